@@ -1,0 +1,117 @@
+"""The one exception tree of vfix.
+
+Every error vfix raises on purpose derives from :class:`VfixError`. Each subclass names a
+kind of misuse or a run-time condition; messages name the offending value and what is allowed.
+
+Hierarchy::
+
+    VfixError
+    ├── ConfigurationError (also ValueError)   bad argument value / shape / type
+    │   ├── InvalidGeometry                     a manifold that is not regular, bad radius, ...
+    │   ├── InvalidRobotModel                   a description file that cannot be used
+    │   └── ScenarioError                       a scenario file with a bad key or value
+    ├── SingularityError                        Euler-angle or Jacobian singularity
+    ├── OutsideFeasibleRegion                   closest point not unique / beta <= 0
+    ├── ProjectionError                         the closest-point search did not converge
+    ├── IKError                                 inverse kinematics did not converge
+    ├── SimulationError                         the plant diverged or was misused
+    └── MissingDependency (also ImportError)    an optional extra is not installed
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class VfixError(Exception):
+    """Root of all vfix exceptions."""
+
+
+class ConfigurationError(VfixError, ValueError):
+    """An argument has a bad value, shape or type.
+
+    Attributes:
+        name: the parameter's name (``"radius"``, ``"points"``, ``"gains.a_xi"``).
+        value: the offending value.
+    """
+
+    def __init__(self, message: str, *, name: str | None = None, value: Any = None) -> None:
+        super().__init__(message)
+        self.name = name
+        self.value = value
+
+
+class InvalidGeometry(ConfigurationError):
+    """A curve or surface cannot be built: non-regular parametrization, bad radius, NaN, ..."""
+
+
+class InvalidRobotModel(ConfigurationError):
+    """A robot description cannot be used (not 6 DOF, missing TCP frame, ...)."""
+
+
+class ScenarioError(ConfigurationError):
+    """A scenario file is invalid.
+
+    Attributes:
+        file: the scenario file (or ``"<dict>"``).
+        key: the dotted key path, e.g. ``"controller.gains.a_xi"``.
+    """
+
+    def __init__(
+        self, message: str, *, file: str | None = None, key: str | None = None, value: Any = None
+    ) -> None:
+        prefix = ""
+        if file is not None:
+            prefix += f"{file}: "
+        if key is not None:
+            prefix += f"[{key}] "
+        super().__init__(prefix + message, name=key, value=value)
+        self.file = file
+        self.key = key
+
+
+class SingularityError(VfixError):
+    """A representation (ZYX Euler, cos(theta) = 0) or kinematic (J, J_hat) singularity."""
+
+    def __init__(self, message: str, *, value: Any = None) -> None:
+        super().__init__(message)
+        self.value = value
+
+
+class OutsideFeasibleRegion(VfixError):
+    """The point is outside the feasible neighbourhood (6) of a manifold (beta <= 0)."""
+
+    def __init__(self, message: str, *, beta: Any = None) -> None:
+        super().__init__(message)
+        self.beta = beta
+
+
+class ProjectionError(VfixError):
+    """The closest-point problem (4) could not be solved."""
+
+
+class IKError(VfixError):
+    """Inverse kinematics did not reach the target."""
+
+
+class SimulationError(VfixError):
+    """The simulated plant diverged or was used wrongly."""
+
+
+class MissingDependency(VfixError, ImportError):
+    """An optional dependency is missing; the message names the extra to install."""
+
+
+__all__ = [
+    "ConfigurationError",
+    "IKError",
+    "InvalidGeometry",
+    "InvalidRobotModel",
+    "MissingDependency",
+    "OutsideFeasibleRegion",
+    "ProjectionError",
+    "ScenarioError",
+    "SimulationError",
+    "SingularityError",
+    "VfixError",
+]

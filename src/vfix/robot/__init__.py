@@ -1,0 +1,13 @@
+"""Robot model on Pinocchio: kinematics, dynamics, friction, IK, built-in six-axis arm."""
+
+from vfix._lazy import lazy_exports
+
+__getattr__, __all__ = lazy_exports(
+    __name__,
+    {
+        "Robot": ".robot",
+        "RobotState": ".robot",
+        "JointFriction": ".friction",
+        "builtin_description_path": ".builtin",
+    },
+)
