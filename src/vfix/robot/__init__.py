@@ -9,5 +9,10 @@ __getattr__, __all__ = lazy_exports(
         "RobotState": ".robot",
         "JointFriction": ".friction",
         "builtin_description_path": ".builtin",
+        "inverse_kinematics": ".ik",
+        "IKResult": ".ik",
+        "check_reachability": ".reachability",
+        "scene_samples": ".reachability",
+        "SceneReach": ".reachability",
     },
 )

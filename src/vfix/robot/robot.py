@@ -1,0 +1,821 @@
+"""Robot model on Pinocchio: kinematics and dynamics at the tool centre point (TCP).
+
+Conventions (SPEC §2, docs/architecture.md):
+
+* output y = [p (3,); φ_e (3,)]: TCP position in the world (robot base) frame [m] and ZYX Euler
+  angles [rad] with R = Rz(φ) Ry(ϑ) Rx(ψ) (:func:`vfix.geometry.rotations.euler_zyx_from_matrix`);
+* geometric Jacobian J_g (48), shape (6, 6): rows [ṗ; ω], ω in world axes — Pinocchio's
+  ``LOCAL_WORLD_ALIGNED`` frame Jacobian at the TCP;
+* analytic Jacobian J_a = blockdiag(I, T⁻¹(φ_e)) J_g (50);
+* J̇_g q̇ = the TCP's classical acceleration at q̈ = 0 ([m/s²; rad/s²], world axes);
+* joint-space model D(q) q̈ + n(q, q̇) = τ (14) with n = C(q, q̇) q̇ + g(q) + τ_f(q̇): the paper's n
+  includes the joint friction τ_f (:class:`vfix.robot.friction.JointFriction`);
+* wrenches [f (3,); m (3,)] in [N; Nm], world axes, moment about the TCP point.
+
+A :class:`Robot` owns one Pinocchio ``Data`` work buffer: an instance is not thread-safe (use one
+instance per thread). Every returned array is a fresh copy.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+import pinocchio as pin
+from numba import njit
+
+from vfix._validate import as_array, as_nonnegative, as_vector
+from vfix.errors import ConfigurationError, InvalidRobotModel
+from vfix.geometry.rotations import (
+    GIMBAL_TOL,
+    euler_rate_matrix_zyx_dot,
+    euler_rate_matrix_zyx_inv,
+    euler_zyx_from_matrix,
+)
+from vfix.robot.builtin import (
+    BUILTIN_Q_HOME,
+    BUILTIN_SENSOR_FRAME,
+    BUILTIN_TCP_FRAME,
+    builtin_description_path,
+)
+from vfix.robot.friction import DEFAULT_V_SMOOTH, JointFriction
+
+__all__ = ["Robot", "RobotState"]
+
+logger = logging.getLogger(__name__)
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_NQ = 6
+_BIG = 1e300  # Pinocchio's stand-in for "no limit" is +-max(double)
+_SHAPE = (_NQ,)
+_F64 = np.dtype(np.float64)
+
+
+class RobotState(NamedTuple):
+    """Everything one control step needs, from :meth:`Robot.compute` (one Pinocchio pass).
+
+    Attributes:
+        p: TCP position in the world frame, (3,) [m].
+        R: TCP orientation (TCP axes in world coordinates), (3, 3).
+        euler_zyx: ZYX Euler angles [φ, ϑ, ψ] of ``R``, (3,) [rad].
+        J: geometric Jacobian J_g (48), (6, 6): rows [ṗ; ω] in the world frame.
+        Jdot_qdot: J̇_g q̇ = TCP classical acceleration at q̈ = 0, (6,) [m/s²; rad/s²].
+        D: joint-space mass matrix D(q) (14), symmetric (6, 6) [kg m²].
+        n: n(q, q̇) = C q̇ + g + τ_f(q̇) (14), (6,) [Nm].
+    """
+
+    p: np.ndarray
+    R: np.ndarray
+    euler_zyx: np.ndarray
+    J: np.ndarray
+    Jdot_qdot: np.ndarray
+    D: np.ndarray
+    n: np.ndarray
+
+
+@njit(cache=True)
+def _finish_state(H, Mt, nle, acc, q, dq, params):  # pragma: no cover - compiled by numba
+    """Pack one RobotState into a (64,) buffer.
+
+    Layout: p [0:3], R [3:12] (row-major), euler_zyx [12:15], Jdot_qdot [15:21], D [21:57]
+    (row-major, symmetrized from the upper triangle of Pinocchio's M, i.e. the lower triangle of
+    ``Mt`` = Mᵀ), n [57:63] = nle + τ_f(q̇), and [63] = 1.0 if q or q̇ is not finite.
+    ``params`` = [viscous (6), coulomb (6), 1 / v_smooth, gimbal_tol].
+    """
+    out = np.empty(64)
+    for i in range(3):
+        out[i] = H[i, 3]
+        for j in range(3):
+            out[3 + 3 * i + j] = H[i, j]
+    # ZYX angles, same formulas as vfix.geometry.rotations.euler_zyx_from_matrix (tested).
+    r00, r10, r20 = out[3], out[6], out[9]
+    c_theta = math.hypot(r00, r10)
+    out[13] = math.atan2(-r20, c_theta)
+    if c_theta < params[13]:
+        out[12] = math.atan2(-out[4], out[7])
+        out[14] = 0.0
+    else:
+        out[12] = math.atan2(r10, r00)
+        out[14] = math.atan2(out[10], out[11])
+    bad = 0.0
+    inv_vs = params[12]
+    for i in range(6):
+        out[15 + i] = acc[i]
+        out[21 + 7 * i] = Mt[i, i]
+        for j in range(i + 1, 6):
+            v = Mt[j, i]
+            out[21 + 6 * i + j] = v
+            out[21 + 6 * j + i] = v
+        v = dq[i]
+        out[57 + i] = nle[i] + params[i] * v + params[6 + i] * math.tanh(v * inv_vs)
+        if not (math.isfinite(q[i]) and math.isfinite(v)):
+            bad = 1.0
+    out[63] = bad
+    return out
+
+
+@njit(cache=True)
+def _symmetric_from_upper(Mt):  # pragma: no cover - compiled by numba
+    """D (n, n) from the upper triangle of M, given ``Mt`` = Mᵀ (C-contiguous view)."""
+    nv = Mt.shape[0]
+    D = np.empty((nv, nv))
+    for i in range(nv):
+        D[i, i] = Mt[i, i]
+        for j in range(i + 1, nv):
+            D[i, j] = Mt[j, i]
+            D[j, i] = Mt[j, i]
+    return D
+
+
+@njit(cache=True)
+def _add_friction(tau, dq, params, sign):  # pragma: no cover - compiled by numba
+    """tau += sign · τ_f(q̇) in place; ``params`` as in :func:`_finish_state`."""
+    inv_vs = params[12]
+    for i in range(6):
+        v = dq[i]
+        tau[i] += sign * (params[i] * v + params[6 + i] * math.tanh(v * inv_vs))
+    return tau
+
+
+@njit(cache=True)
+def _wrench_transform(Hs, Ht, w, to_tcp):  # pragma: no cover - compiled by numba
+    """Sensor wrench (sensor axes, about the sensor origin) <-> world wrench about the TCP.
+
+    to_tcp: f = R_s f_s, m = R_s m_s + (p_s − p_t) × f. Otherwise the inverse.
+    """
+    out = np.empty(6)
+    rx = Hs[0, 3] - Ht[0, 3]
+    ry = Hs[1, 3] - Ht[1, 3]
+    rz = Hs[2, 3] - Ht[2, 3]
+    if to_tcp:
+        for i in range(3):
+            out[i] = Hs[i, 0] * w[0] + Hs[i, 1] * w[1] + Hs[i, 2] * w[2]
+            out[3 + i] = Hs[i, 0] * w[3] + Hs[i, 1] * w[4] + Hs[i, 2] * w[5]
+        out[3] += ry * out[2] - rz * out[1]
+        out[4] += rz * out[0] - rx * out[2]
+        out[5] += rx * out[1] - ry * out[0]
+    else:
+        f0, f1, f2 = w[0], w[1], w[2]
+        # moment about the sensor origin in world axes: m_t − (p_s − p_t) × f
+        m0 = w[3] - (ry * f2 - rz * f1)
+        m1 = w[4] - (rz * f0 - rx * f2)
+        m2 = w[5] - (rx * f1 - ry * f0)
+        for i in range(3):
+            out[i] = Hs[0, i] * f0 + Hs[1, i] * f1 + Hs[2, i] * f2
+            out[3 + i] = Hs[0, i] * m0 + Hs[1, i] * m1 + Hs[2, i] * m2
+    return out
+
+
+def _limit_vector(values: np.ndarray) -> np.ndarray:
+    """Pinocchio limits with +-max(double) ("no limit") mapped to +-inf; read-only copy."""
+    out = np.array(values, dtype=np.float64)
+    out[out >= _BIG] = np.inf
+    out[out <= -_BIG] = -np.inf
+    out.setflags(write=False)
+    return out
+
+
+def _readonly(values: Any) -> np.ndarray:
+    out = np.array(values, dtype=np.float64)
+    out.setflags(write=False)
+    return out
+
+
+class Robot:
+    """A 6-DOF serial arm on Pinocchio, seen at its tool centre point.
+
+    Build it with :meth:`builtin`, :meth:`from_urdf` or :meth:`from_mjcf`; the constructor takes a
+    ready ``pinocchio.Model`` (it is copied, never modified).
+
+    Args:
+        model: Pinocchio model with six 1-DOF joints (nq = nv = 6).
+        description_path: file the model came from (kept for MuJoCo and for messages).
+        tcp_frame: name of the TCP frame in the model.
+        sensor_frame: name of the force/torque-sensor frame, or None (no wrench transforms).
+        friction: joint friction model; default: from the model's ``damping`` (viscous) and
+            ``friction`` (Coulomb) read from the file, smoothed with ``friction_smoothing``.
+        friction_smoothing: smoothing velocity v_s of the Coulomb term [rad/s].
+        q_home: ready posture (6,) [rad] that inverse kinematics prefers; default: zeros moved
+            inside the joint limits.
+
+    Attributes:
+        description_path: the description file (URDF or MJCF).
+        tcp_frame, sensor_frame: frame names.
+        nq: number of joints (6).
+        joint_names: the six joint names, base to tool.
+        q_min, q_max: position limits (6,) [rad] (±inf where the file gives none).
+        dq_max: velocity limits (6,) [rad/s]; tau_max: effort limits (6,) [Nm].
+        friction: :class:`JointFriction`.
+        q_home: preferred posture (6,) [rad].
+        payload_mass: extra mass added by :meth:`with_payload` [kg] (0 for a plain model).
+
+    Raises:
+        InvalidRobotModel: not 6 DOF, a joint with nq != 1, missing frame, bad limits, or a mass
+            matrix that is not positive definite.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        *,
+        description_path: str | Path,
+        tcp_frame: str,
+        sensor_frame: str | None = None,
+        friction: JointFriction | None = None,
+        friction_smoothing: float = DEFAULT_V_SMOOTH,
+        q_home: Sequence[float] | np.ndarray | None = None,
+    ) -> None:
+        self.description_path = Path(description_path)
+        where = str(self.description_path)
+        if not isinstance(model, pin.Model):
+            raise InvalidRobotModel(
+                f"{where}: model must be a pinocchio.Model, got {type(model).__name__}",
+                name="model",
+                value=model,
+            )
+        self._model = pin.Model(model)  # own copy: never touch the caller's object
+        m = self._model
+        joints = [f"{m.names[i]} ({m.joints[i].shortname()})" for i in range(1, m.njoints)]
+        if m.nq != _NQ or m.nv != _NQ:
+            raise InvalidRobotModel(
+                f"{where}: the robot must have exactly 6 degrees of freedom (nq = nv = 6), got "
+                f"nq = {m.nq}, nv = {m.nv}; joints: {joints}",
+                name="model",
+                value=(m.nq, m.nv),
+            )
+        for i in range(1, m.njoints):
+            if m.joints[i].nq != 1 or m.joints[i].nv != 1:
+                raise InvalidRobotModel(
+                    f"{where}: every joint must have one coordinate (revolute or prismatic); "
+                    f"joint {m.names[i]!r} is {m.joints[i].shortname()} with nq = "
+                    f"{m.joints[i].nq}; joints: {joints}",
+                    name="model",
+                    value=m.names[i],
+                )
+        self.nq = _NQ
+        self.joint_names: tuple[str, ...] = tuple(m.names[i] for i in range(1, m.njoints))
+        self.tcp_frame = str(tcp_frame)
+        self.sensor_frame = None if sensor_frame is None else str(sensor_frame)
+        self._frame_ids: dict[str, int] = {}
+        self._tcp_id = self._resolve_frame(self.tcp_frame, "tcp_frame", InvalidRobotModel)
+        self._sensor_id = (
+            None
+            if self.sensor_frame is None
+            else self._resolve_frame(self.sensor_frame, "sensor_frame", InvalidRobotModel)
+        )
+
+        self.q_min = _limit_vector(m.lowerPositionLimit)
+        self.q_max = _limit_vector(m.upperPositionLimit)
+        if np.any(self.q_min >= self.q_max):
+            raise InvalidRobotModel(
+                f"{where}: joint position limits must satisfy lower < upper, got lower = "
+                f"{self.q_min.tolist()}, upper = {self.q_max.tolist()}",
+                name="limits",
+                value=(self.q_min, self.q_max),
+            )
+        self.dq_max = _limit_vector(m.velocityLimit)
+        self.tau_max = _limit_vector(m.effortLimit)
+        if friction is None:
+            friction = JointFriction(
+                np.array(m.damping), np.array(m.friction), v_smooth=friction_smoothing
+            )
+        elif not isinstance(friction, JointFriction) or friction.n != _NQ:
+            raise ConfigurationError(
+                f"friction must be a JointFriction for 6 joints, got {friction!r}",
+                name="friction",
+                value=friction,
+            )
+        self.friction = friction
+
+        if q_home is None:
+            home = np.clip(np.zeros(_NQ), self.q_min, self.q_max)
+        else:
+            home = as_vector(q_home, "q_home", _NQ)
+            if np.any(home < self.q_min) or np.any(home > self.q_max):
+                raise ConfigurationError(
+                    f"q_home must lie inside the joint limits [{self.q_min.tolist()}, "
+                    f"{self.q_max.tolist()}], got {home.tolist()}",
+                    name="q_home",
+                    value=home,
+                )
+        self.q_home = _readonly(home)
+        self.payload_mass = 0.0
+
+        self._data = m.createData()
+        self._zeros = np.zeros(_NQ)
+        self._set_fast_buffers()
+        D = self.mass_matrix(self.q_home)
+        try:
+            np.linalg.cholesky(D)
+        except np.linalg.LinAlgError:
+            raise InvalidRobotModel(
+                f"{where}: the joint-space mass matrix is not positive definite at q_home = "
+                f"{self.q_home.tolist()} (links without mass/inertia?): D = {D.tolist()}",
+                name="inertia",
+                value=D,
+            ) from None
+        logger.debug("loaded %s: joints %s, tcp %r", where, self.joint_names, self.tcp_frame)
+
+    # ------------------------------------------------------------------ constructors
+    @classmethod
+    def builtin(cls, **kwargs: Any) -> Robot:
+        """The built-in six-axis arm ``vfix6`` (docs/robot.md), TCP ``tcp``, sensor ``ft_sensor``.
+
+        Keyword arguments go to the constructor (``friction_smoothing``, ``friction``, ``q_home``).
+        """
+        kwargs.setdefault("q_home", BUILTIN_Q_HOME)
+        return cls.from_urdf(
+            builtin_description_path(),
+            tcp_frame=BUILTIN_TCP_FRAME,
+            sensor_frame=BUILTIN_SENSOR_FRAME,
+            **kwargs,
+        )
+
+    @classmethod
+    def from_urdf(
+        cls,
+        path: str | Path,
+        tcp_frame: str = "tcp",
+        sensor_frame: str | None = None,
+        **kwargs: Any,
+    ) -> Robot:
+        """Load a fixed-base 6-DOF arm from a URDF file (``pin.buildModelFromUrdf``).
+
+        Args:
+            path: the URDF file. Limits come from ``<limit>``, friction from ``<dynamics>``.
+            tcp_frame: link or fixed-joint name of the TCP.
+            sensor_frame: link or fixed-joint name of the force/torque sensor, or None.
+            **kwargs: further constructor arguments (``friction_smoothing``, ``q_home``, ...).
+
+        Raises:
+            InvalidRobotModel: file missing or unparsable, not 6 DOF, frame missing.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise InvalidRobotModel(
+                f"URDF file {str(path)!r} does not exist", name="path", value=str(path)
+            )
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except (RuntimeError, ValueError) as exc:
+            raise InvalidRobotModel(
+                f"{path}: Pinocchio cannot parse this URDF: {exc}", name="path", value=str(path)
+            ) from exc
+        return cls(
+            model,
+            description_path=path,
+            tcp_frame=tcp_frame,
+            sensor_frame=sensor_frame,
+            **kwargs,
+        )
+
+    @classmethod
+    def from_mjcf(
+        cls,
+        path: str | Path,
+        tcp_frame: str,
+        sensor_frame: str | None = None,
+        **kwargs: Any,
+    ) -> Robot:
+        """Load a fixed-base 6-DOF arm from a MuJoCo MJCF file (``pin.buildModelFromMJCF``).
+
+        Args:
+            path: the MJCF file. Friction from joint ``damping`` / ``frictionloss``; limits from
+                ``range`` (velocity limits are +inf: MJCF has none).
+            tcp_frame: body name of the TCP.
+            sensor_frame: body name of the force/torque sensor, or None.
+            **kwargs: further constructor arguments.
+
+        Raises:
+            InvalidRobotModel: file missing or unparsable, not 6 DOF (e.g. a free joint), frame
+                missing.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise InvalidRobotModel(
+                f"MJCF file {str(path)!r} does not exist", name="path", value=str(path)
+            )
+        try:
+            model = pin.buildModelFromMJCF(str(path))
+        except (RuntimeError, ValueError) as exc:
+            raise InvalidRobotModel(
+                f"{path}: Pinocchio cannot parse this MJCF: {exc}", name="path", value=str(path)
+            ) from exc
+        return cls(
+            model,
+            description_path=path,
+            tcp_frame=tcp_frame,
+            sensor_frame=sensor_frame,
+            **kwargs,
+        )
+
+    # ------------------------------------------------------------------ helpers
+    @property
+    def model(self) -> pin.Model:
+        """The (private copy of the) Pinocchio model. Read it; do not modify it."""
+        return self._model
+
+    @property
+    def frame_names(self) -> tuple[str, ...]:
+        """All frame names of the model."""
+        return tuple(f.name for f in self._model.frames)
+
+    def _resolve_frame(
+        self, name: str, what: str = "frame", error: type[ConfigurationError] = ConfigurationError
+    ) -> int:
+        fid = self._frame_ids.get(name)
+        if fid is not None:
+            return fid
+        if not isinstance(name, str) or not self._model.existFrame(name):
+            raise error(
+                f"{self.description_path}: {what} {name!r} is not a frame of the model; "
+                f"frames: {list(self.frame_names)}",
+                name=what,
+                value=name,
+            )
+        fid = self._model.getFrameId(name)
+        self._frame_ids[name] = fid
+        return fid
+
+    def _frame_id(self, frame: str | None) -> int:
+        return self._tcp_id if frame is None else self._resolve_frame(frame)
+
+    def _set_fast_buffers(self) -> None:
+        d = self._data
+        pin.computeAllTerms(self._model, d, self._zeros, self._zeros)
+        # Persistent numpy views of Data buffers that computeAllTerms overwrites in place.
+        self._Mt_view = d.M.T  # C-contiguous view (Eigen is column-major)
+        self._nle_view = d.nle
+        if not (self._Mt_view.flags.c_contiguous and self._nle_view.flags.c_contiguous):
+            raise RuntimeError("unexpected memory layout of pinocchio Data.M / Data.nle")
+        self._params = np.concatenate(
+            (
+                self.friction.viscous,
+                self.friction.coulomb,
+                [1.0 / self.friction.v_smooth, GIMBAL_TOL],
+            )
+        )
+
+    def _q(self, q: Any, name: str = "q") -> np.ndarray:
+        """Fast check of a (6,) float64 vector; falls back to the full validator."""
+        if q.__class__ is np.ndarray and q.shape == _SHAPE and q.dtype is _F64:
+            if math.isfinite(q @ q):
+                return q
+        return as_vector(q, name, _NQ)
+
+    def limit_margin(self, q: Any) -> np.ndarray:
+        """Distance of each joint to its nearer position limit, (6,) [rad] (< 0: outside)."""
+        q = self._q(q)
+        return np.minimum(q - self.q_min, self.q_max - q)
+
+    # ------------------------------------------------------------------ kinematics
+    def fk(self, q: Any, frame: str | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Forward kinematics of the TCP (or of ``frame``).
+
+        Args:
+            q: joint positions (6,) [rad].
+            frame: frame name; default the TCP.
+
+        Returns:
+            ``(p, R)``: position (3,) [m] in the world frame and rotation (3, 3) (frame axes in
+            world coordinates).
+        """
+        q = self._q(q)
+        fid = self._frame_id(frame)
+        pin.forwardKinematics(self._model, self._data, q)
+        H = pin.updateFramePlacement(self._model, self._data, fid).homogeneous
+        return np.ascontiguousarray(H[:3, 3]), np.ascontiguousarray(H[:3, :3])
+
+    def output(self, q: Any) -> np.ndarray:
+        """Output y = [p; φ_e] (6,): TCP position [m] and ZYX Euler angles [rad] (SPEC §2)."""
+        p, R = self.fk(q)
+        return np.concatenate((p, euler_zyx_from_matrix(R)))
+
+    def jacobian(self, q: Any, frame: str | None = None) -> np.ndarray:
+        """Geometric Jacobian J_g (48) at the TCP (or ``frame``), (6, 6): rows [ṗ; ω], world."""
+        q = self._q(q)
+        return pin.computeFrameJacobian(self._model, self._data, q, self._frame_id(frame), _LWA)
+
+    def jacobian_analytic(self, q: Any) -> np.ndarray:
+        """Analytic Jacobian J_a = blockdiag(I, T⁻¹(φ_e)) J_g (50), (6, 6): ẏ = J_a q̇.
+
+        Raises:
+            SingularityError: at the ZYX representation singularity |cos ϑ| ≈ 0.
+        """
+        q = self._q(q)
+        m, d = self._model, self._data
+        pin.computeJointJacobians(m, d, q)
+        H = pin.updateFramePlacement(m, d, self._tcp_id).homogeneous
+        J = pin.getFrameJacobian(m, d, self._tcp_id, _LWA)
+        Tinv = euler_rate_matrix_zyx_inv(euler_zyx_from_matrix(H[:3, :3]))
+        J[3:] = Tinv @ J[3:]
+        return J
+
+    def jdot_qdot(self, q: Any, dq: Any, frame: str | None = None) -> np.ndarray:
+        """J̇_g q̇ (6,): classical acceleration of the TCP at q̈ = 0 [m/s²; rad/s²], world axes.
+
+        Args:
+            q: joint positions (6,) [rad].
+            dq: joint velocities (6,) [rad/s].
+            frame: frame name; default the TCP.
+        """
+        q = self._q(q)
+        dq = self._q(dq, "dq")
+        fid = self._frame_id(frame)
+        pin.forwardKinematics(self._model, self._data, q, dq, self._zeros)
+        pin.updateFramePlacement(self._model, self._data, fid)
+        acc = pin.getFrameClassicalAcceleration(self._model, self._data, fid, _LWA)
+        return np.array(acc.vector)
+
+    def analytic_terms(self, q: Any, dq: Any) -> tuple[np.ndarray, np.ndarray]:
+        """J_a (50) and J̇_a q̇ for the Euler-angle output y = [p; φ_e].
+
+        With ω = J_g,rot q̇, φ̇_e = T⁻¹ ω and ω̇ = T φ̈_e + Ṫ φ̇_e:
+        J̇_a q̇ = [J̇_g q̇ (linear); T⁻¹ (J̇_g q̇ (angular) − Ṫ(φ_e, φ̇_e) φ̇_e)].
+
+        Returns:
+            ``(J_a (6, 6), Jdot_a_qdot (6,))``.
+
+        Raises:
+            SingularityError: at |cos ϑ| ≈ 0.
+        """
+        q = self._q(q)
+        dq = self._q(dq, "dq")
+        m, d = self._model, self._data
+        pin.forwardKinematics(m, d, q, dq, self._zeros)
+        H = pin.updateFramePlacement(m, d, self._tcp_id).homogeneous
+        acc = pin.getFrameClassicalAcceleration(m, d, self._tcp_id, _LWA)
+        jdq = np.array(acc.vector)
+        pin.computeJointJacobians(m, d, q)
+        J = pin.getFrameJacobian(m, d, self._tcp_id, _LWA)
+        eul = euler_zyx_from_matrix(H[:3, :3])
+        Tinv = euler_rate_matrix_zyx_inv(eul)
+        deul = Tinv @ (J[3:] @ dq)
+        jdq[3:] = Tinv @ (jdq[3:] - euler_rate_matrix_zyx_dot(eul, deul) @ deul)
+        J[3:] = Tinv @ J[3:]
+        return J, jdq
+
+    # ------------------------------------------------------------------ dynamics
+    def mass_matrix(self, q: Any) -> np.ndarray:
+        """Joint-space mass matrix D(q) (14), symmetric (6, 6) [kg m²] (CRBA)."""
+        pin.crba(self._model, self._data, self._q(q))
+        return _symmetric_from_upper(self._Mt_view)
+
+    def gravity(self, q: Any) -> np.ndarray:
+        """Gravity torques g(q) (6,) [Nm] (the model's gravity, default 9.81 m/s² along −z)."""
+        return pin.computeGeneralizedGravity(self._model, self._data, self._q(q))
+
+    def coriolis(self, q: Any, dq: Any) -> np.ndarray:
+        """Coriolis and centrifugal torques C(q, q̇) q̇ (6,) [Nm] (no gravity, no friction)."""
+        q = self._q(q)
+        dq = self._q(dq, "dq")
+        nle = pin.nonLinearEffects(self._model, self._data, q, dq)
+        return nle - pin.computeGeneralizedGravity(self._model, self._data, q)
+
+    def coriolis_matrix(self, q: Any, dq: Any) -> np.ndarray:
+        """Coriolis matrix C(q, q̇) (6, 6) with Ḋ − 2C skew-symmetric (Pinocchio's choice)."""
+        q = self._q(q)
+        dq = self._q(dq, "dq")
+        return np.array(pin.computeCoriolisMatrix(self._model, self._data, q, dq))
+
+    def nonlinear_effects(self, q: Any, dq: Any, *, friction: bool = True) -> np.ndarray:
+        """n(q, q̇) = C(q, q̇) q̇ + g(q) [+ τ_f(q̇)] (14), (6,) [Nm].
+
+        Args:
+            q: joint positions (6,) [rad].
+            dq: joint velocities (6,) [rad/s].
+            friction: include the joint friction τ_f (the paper's n does); False omits it.
+        """
+        q = self._q(q)
+        dq = self._q(dq, "dq")
+        n = pin.nonLinearEffects(self._model, self._data, q, dq)
+        if friction:
+            _add_friction(n, dq, self._params, 1.0)
+        return n
+
+    def inverse_dynamics(self, q: Any, dq: Any, ddq: Any, *, friction: bool = True) -> np.ndarray:
+        """τ = D(q) q̈ + n(q, q̇) (14), (6,) [Nm] (RNEA; friction included unless False)."""
+        q = self._q(q)
+        dq = self._q(dq, "dq")
+        ddq = self._q(ddq, "ddq")
+        tau = pin.rnea(self._model, self._data, q, dq, ddq)
+        if friction:
+            _add_friction(tau, dq, self._params, 1.0)
+        return tau
+
+    def forward_dynamics(self, q: Any, dq: Any, tau: Any, *, friction: bool = True) -> np.ndarray:
+        """q̈ = D⁻¹ (τ − n(q, q̇)) (6,) [rad/s²] (ABA): the exact plant of the model.
+
+        Args:
+            q: joint positions (6,) [rad]; dq: velocities (6,) [rad/s].
+            tau: joint torques (6,) [Nm].
+            friction: subtract the (smoothed) joint friction; False: frictionless plant.
+        """
+        q = self._q(q)
+        dq = self._q(dq, "dq")
+        tau = self._q(tau, "tau")
+        if friction:
+            tau = _add_friction(tau.copy(), dq, self._params, -1.0)
+        return pin.aba(self._model, self._data, q, dq, tau)
+
+    def compute(self, q: Any, dq: Any) -> RobotState:
+        """All terms of one control step in one pass (the hot path).
+
+        One ``pin.computeAllTerms`` (kinematics, joint Jacobians, CRBA, RNEA at q̈ = 0; the
+        latter leaves the zero-acceleration spatial accelerations in ``data.a``), then the TCP
+        placement, frame Jacobian and classical acceleration, then one compiled kernel that
+        symmetrizes D, adds friction to n and extracts the Euler angles.
+
+        Args:
+            q: joint positions (6,) [rad].
+            dq: joint velocities (6,) [rad/s].
+
+        Returns:
+            :class:`RobotState` ``(p, R, euler_zyx, J, Jdot_qdot, D, n)``, all fresh arrays.
+        """
+        if not (
+            q.__class__ is np.ndarray
+            and dq.__class__ is np.ndarray
+            and q.shape == _SHAPE
+            and dq.shape == _SHAPE
+            and q.dtype is _F64
+            and dq.dtype is _F64
+        ):
+            q = as_vector(q, "q", _NQ)
+            dq = as_vector(dq, "dq", _NQ)
+        m, d, fid = self._model, self._data, self._tcp_id
+        pin.computeAllTerms(m, d, q, dq)
+        H = pin.updateFramePlacement(m, d, fid).homogeneous
+        J = pin.getFrameJacobian(m, d, fid, _LWA)
+        acc = pin.getFrameClassicalAcceleration(m, d, fid, _LWA)
+        out = _finish_state(H, self._Mt_view, self._nle_view, acc.vector, q, dq, self._params)
+        if out[63]:
+            as_vector(q, "q", _NQ)  # raises with the offending value
+            as_vector(dq, "dq", _NQ)
+        return RobotState(
+            out[0:3],
+            out[3:12].reshape(3, 3),
+            out[12:15],
+            J,
+            out[15:21],
+            out[21:57].reshape(6, 6),
+            out[57:63],
+        )
+
+    # ------------------------------------------------------------------ wrenches
+    def _sensor_and_tcp(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if self._sensor_id is None:
+            raise ConfigurationError(
+                f"{self.description_path}: this Robot has no sensor_frame; pass "
+                "sensor_frame=... when loading it to transform sensor wrenches",
+                name="sensor_frame",
+                value=None,
+            )
+        m, d = self._model, self._data
+        pin.forwardKinematics(m, d, q)
+        Hs = pin.updateFramePlacement(m, d, self._sensor_id).homogeneous
+        Ht = pin.updateFramePlacement(m, d, self._tcp_id).homogeneous
+        return Hs, Ht
+
+    def wrench_sensor_to_world_tcp(self, q: Any, w_sensor: Any) -> np.ndarray:
+        """Map a sensor wrench to world axes about the TCP point.
+
+        f = R_s f_s, m = R_s m_s + (p_s − p_tcp) × f, so that J_sensorᵀ [f; R_s m_s] =
+        J_tcpᵀ [f; m] (virtual work).
+
+        Args:
+            q: joint positions (6,) [rad].
+            w_sensor: [f_s; m_s] (6,) [N; Nm] in sensor axes, moment about the sensor origin.
+
+        Returns:
+            [f; m] (6,) [N; Nm], world axes, moment about the TCP point.
+
+        Raises:
+            ConfigurationError: if the robot has no sensor frame or on a bad shape.
+        """
+        q = self._q(q)
+        w = self._q(w_sensor, "w_sensor")
+        Hs, Ht = self._sensor_and_tcp(q)
+        return _wrench_transform(Hs, Ht, w, True)
+
+    def wrench_world_tcp_to_sensor(self, q: Any, w_world_tcp: Any) -> np.ndarray:
+        """Inverse of :meth:`wrench_sensor_to_world_tcp`: what the sensor reads, (6,) [N; Nm].
+
+        Args:
+            q: joint positions (6,) [rad].
+            w_world_tcp: [f; m] (6,) in world axes, moment about the TCP point.
+        """
+        q = self._q(q)
+        w = self._q(w_world_tcp, "w_world_tcp")
+        Hs, Ht = self._sensor_and_tcp(q)
+        return _wrench_transform(Hs, Ht, w, False)
+
+    # ------------------------------------------------------------------ variants
+    def with_payload(
+        self,
+        mass: float,
+        com: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0),
+        inertia: Any = None,
+    ) -> Robot:
+        """A copy with an extra rigid payload fixed to the TCP's link (model-mismatch studies).
+
+        The description file is unchanged (``description_path`` still names it); only this
+        copy's Pinocchio model carries the payload.
+
+        Args:
+            mass: payload mass >= 0 [kg].
+            com: payload centre of mass in TCP-frame coordinates (3,) [m].
+            inertia: payload inertia about its CoM in TCP axes (3, 3) [kg m²], symmetric positive
+                semidefinite; default zero (point mass).
+
+        Returns:
+            A new :class:`Robot`; ``payload_mass`` accumulates.
+        """
+        mass = as_nonnegative(mass, "mass")
+        com_arr = as_vector(com, "com", 3)
+        if inertia is None:
+            I = np.zeros((3, 3))
+        else:
+            I = as_array(inertia, "inertia", (3, 3))
+            if not np.allclose(I, I.T, rtol=0.0, atol=1e-12) or np.linalg.eigvalsh(I)[0] < -1e-12:
+                raise ConfigurationError(
+                    f"inertia must be symmetric positive semidefinite, got {I.tolist()}",
+                    name="inertia",
+                    value=I,
+                )
+        model = pin.Model(self._model)
+        frame = model.frames[self._tcp_id]
+        joint = frame.parentJoint
+        extra = frame.placement.act(pin.Inertia(mass, com_arr, I))
+        model.inertias[joint] = model.inertias[joint] + extra
+        new = Robot(
+            model,
+            description_path=self.description_path,
+            tcp_frame=self.tcp_frame,
+            sensor_frame=self.sensor_frame,
+            friction=self.friction,
+            q_home=self.q_home,
+        )
+        new.payload_mass = self.payload_mass + mass
+        return new
+
+    def inverse_kinematics(
+        self, p: Any, euler_zyx: Any, q0: Any = None, **kwargs: Any
+    ) -> np.ndarray:
+        """Joint positions reaching TCP position ``p`` and orientation ``euler_zyx``.
+
+        See :func:`vfix.robot.ik.inverse_kinematics` for the keyword arguments.
+
+        Raises:
+            IKError: if no solution inside the joint limits is found.
+        """
+        from vfix.robot.ik import inverse_kinematics
+
+        return inverse_kinematics(self, p, euler_zyx, q0=q0, **kwargs)
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        # Rebuild on unpickling/deepcopy: the numpy views of Data must point into the new Data.
+        return (
+            _rebuild_robot,
+            (
+                self._model,
+                str(self.description_path),
+                self.tcp_frame,
+                self.sensor_frame,
+                self.friction,
+                self.q_home.tolist(),
+                self.payload_mass,
+            ),
+        )
+
+    def __repr__(self) -> str:
+        payload = f", payload_mass={self.payload_mass:g}" if self.payload_mass else ""
+        return (
+            f"Robot({self.description_path.name!r}, tcp_frame={self.tcp_frame!r}, "
+            f"sensor_frame={self.sensor_frame!r}{payload})"
+        )
+
+
+def _rebuild_robot(
+    model: pin.Model,
+    description_path: str,
+    tcp_frame: str,
+    sensor_frame: str | None,
+    friction: JointFriction,
+    q_home: list[float],
+    payload_mass: float,
+) -> Robot:
+    robot = Robot(
+        model,
+        description_path=description_path,
+        tcp_frame=tcp_frame,
+        sensor_frame=sensor_frame,
+        friction=friction,
+        q_home=q_home,
+    )
+    robot.payload_mass = payload_mass
+    return robot
