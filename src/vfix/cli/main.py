@@ -1,0 +1,198 @@
+"""The ``vfix`` command line: run scenarios, list them, write the reproduction report, compare.
+
+Examples::
+
+    vfix scenarios                       # list the built-in scenarios
+    vfix run paper-ex4 --out out/ex4     # simulate, write log.npz, metrics.json and figures
+    vfix run my_fixture.toml --seed 3    # a scenario file of your own
+    vfix report                          # regenerate docs/reproduction.md from the paper runs
+    vfix compare paper-ex2               # PFC/SFC fixture against the baselines
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import time
+from pathlib import Path
+
+from vfix.errors import VfixError
+
+__all__ = ["main"]
+
+logger = logging.getLogger(__name__)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="vfix",
+        description="Virtual fixtures by path/surface following control (Bischof et al.).",
+    )
+    p.add_argument("-v", "--verbose", action="count", default=0, help="more log output")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    r = sub.add_parser(
+        "run",
+        help="simulate a scenario",
+        description=(
+            "Simulate a scenario (a built-in name, see `vfix scenarios`, or a TOML file; format in "
+            "docs/scenarios.md) against the MuJoCo plant and write OUT/log.npz "
+            "(docs/log-format.md), OUT/metrics.json and, for scenarios with a figure set, "
+            "OUT/*.png and OUT/*.pdf. Prints a summary table."
+        ),
+    )
+    r.add_argument("scenario", help="built-in scenario name or path to a .toml file")
+    r.add_argument("--out", type=Path, default=None, help="output directory (default out/<name>)")
+    r.add_argument("--seed", type=int, default=None, help="random seed (default: the file's)")
+    r.add_argument(
+        "--duration", type=float, default=None, help="override the simulated duration [s]"
+    )
+    r.add_argument("--no-figures", action="store_true", help="skip the figures")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    sub.add_parser("scenarios", help="list the built-in scenarios")
+
+    rep = sub.add_parser(
+        "report",
+        help="write docs/reproduction.md from the paper experiments",
+        description=(
+            "Run (or reuse, with --reuse) the five paper scenarios and write the reproduction "
+            "report: the paper's figures of merit next to ours, with the figures embedded."
+        ),
+    )
+    rep.add_argument("--runs", type=Path, default=Path("out"), help="run directory root")
+    rep.add_argument("--output", type=Path, default=Path("docs/reproduction.md"))
+    rep.add_argument("--reuse", action="store_true", help="reuse existing runs in --runs")
+    rep.add_argument("--seed", type=int, default=None)
+
+    c = sub.add_parser(
+        "compare",
+        help="compare the PFC/SFC fixture with the baseline methods on one scenario",
+    )
+    c.add_argument("scenario")
+    c.add_argument("--out", type=Path, default=None)
+    c.add_argument("--seed", type=int, default=None)
+    return p
+
+
+def _cmd_scenarios() -> int:
+    from vfix.scenarios import builtin_scenario_names, load_scenario
+
+    names = builtin_scenario_names()
+    width = max(len(n) for n in names)
+    for n in names:
+        sc = load_scenario(n)
+        print(f"{n:<{width}}  {sc.title}")
+    return 0
+
+
+def _print_table(title: str, rows: list[tuple[str, str]]) -> None:
+    width = max(len(k) for k, _ in rows) if rows else 0
+    print(title)
+    print("-" * max(len(title), width + 20))
+    for k, v in rows:
+        print(f"  {k:<{width}}  {v}")
+
+
+def _fmt(value: object) -> str:
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return str(value)
+
+
+def run_scenario(
+    scenario: str,
+    out: Path | None = None,
+    *,
+    seed: int | None = None,
+    duration: float | None = None,
+    figures: bool = True,
+    progress: bool = True,
+) -> dict:
+    """Load, build, simulate and report one scenario; returns the metrics dict."""
+    from vfix.cli.progress import ProgressBar
+    from vfix.report.summary import summarize, write_outputs
+    from vfix.scenarios import load_scenario
+    from vfix.sim import run
+
+    sc = load_scenario(scenario)
+    built = sc.build(seed=seed)
+    if duration is not None:
+        built.duration = float(duration)
+    out = Path(out) if out is not None else Path("out") / sc.name
+    out.mkdir(parents=True, exist_ok=True)
+    bar = ProgressBar(built.duration, label=sc.name) if progress else None
+    wall = time.perf_counter()
+    log = run(
+        built.plant,
+        built.controller,
+        built.operator,
+        built.duration,
+        robot=built.robot,
+        progress=(lambda f: bar(f * built.duration)) if bar else None,
+    )
+    wall = time.perf_counter() - wall
+    if bar:
+        bar.close()
+    metrics = summarize(built, log)
+    metrics["wall_time_s"] = wall
+    metrics["real_time_factor"] = built.duration / wall if wall > 0 else float("inf")
+    write_outputs(built, log, metrics, out, figures=figures)
+    return metrics
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    metrics = run_scenario(
+        args.scenario,
+        args.out,
+        seed=args.seed,
+        duration=args.duration,
+        figures=not args.no_figures,
+        progress=not args.quiet,
+    )
+    rows = [(k, _fmt(v)) for k, v in metrics.items() if not isinstance(v, dict | list)]
+    _print_table(f"vfix run {args.scenario}: summary", rows)
+    return 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from vfix.report.reproduction import write_report
+
+    path = write_report(args.runs, args.output, reuse=args.reuse, seed=args.seed)
+    print(f"wrote {path}")
+    return 0
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from vfix.baselines.compare import compare
+
+    table = compare(args.scenario, out=args.out, seed=args.seed)
+    print(table)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``vfix`` command. Returns the process exit code."""
+    args = _parser().parse_args(argv)
+    logging.basicConfig(
+        level=logging.WARNING - 10 * min(args.verbose, 2),
+        format="%(levelname)s %(name)s: %(message)s",
+    )
+    try:
+        if args.command == "scenarios":
+            return _cmd_scenarios()
+        if args.command == "run":
+            return _cmd_run(args)
+        if args.command == "report":
+            return _cmd_report(args)
+        if args.command == "compare":
+            return _cmd_compare(args)
+    except VfixError as exc:
+        print(f"vfix: error: {exc}", file=sys.stderr)
+        return 2
+    return 1  # pragma: no cover - argparse enforces a command
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,386 @@
+"""Factories turning scenario tables into library objects (used by :mod:`vfix.scenarios.scenario`).
+
+Every table's keys are the keyword arguments of the class it builds (see docs/scenarios.md);
+:func:`vfix.scenarios.construct.construct` validates them.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vfix.errors import ConfigurationError, IKError, ScenarioError
+from vfix.scenarios.construct import construct, parameters_of
+from vfix.scenarios.reader import Table
+from vfix.sim.trajectory import Trajectory
+
+__all__ = [
+    "GEOMETRY_TYPES",
+    "OPERATOR_TYPES",
+    "TRAJECTORY_TYPES",
+    "build_forbidden_region",
+    "build_guidance",
+    "build_manifold",
+    "build_operators",
+    "build_plant",
+    "build_robot",
+    "start_configuration",
+]
+
+# keys of a [[manifold]] table that belong to the region, not to the geometry constructor
+_PATCH_KEYS = ("type", "name", "feasible_side", "motion")
+
+
+def _geometry_types() -> dict[str, Any]:
+    from vfix import geometry as g
+
+    types = {
+        "line": g.Line,
+        "circle": g.Circle,
+        "helix": g.Helix,
+        "spline": g.CubicSplineCurve,
+        "plane": g.Plane,
+        "sphere": g.Sphere,
+        "cylinder": g.Cylinder,
+        "paraboloid": g.Paraboloid,
+        "revolution": g.RevolutionSurface,
+        "bspline": g.BSplineSurface,
+    }
+    paper = getattr(g.GraphSurface, "paper_paraboloid", None) or getattr(
+        g.Paraboloid, "paper", None
+    )
+    if paper is not None:
+        types["paper_paraboloid"] = paper
+    return types
+
+
+GEOMETRY_TYPES = (
+    "line", "circle", "helix", "spline", "plane", "sphere", "cylinder", "paraboloid",
+    "revolution", "bspline", "paper_paraboloid",
+)  # fmt: skip
+TRAJECTORY_TYPES = ("waypoints", "circle", "constant", "manifold_waypoints")
+OPERATOR_TYPES = ("hand", "push", "constant")
+
+
+def build_manifold(t: Table) -> Any:
+    """A curve or surface from a ``[[manifold]]`` table (``type`` + constructor keys)."""
+    types = _geometry_types()
+    kind = t.str("type", choices=sorted(types))
+    for key in _PATCH_KEYS[1:]:
+        if key in t:
+            t.raw(key)
+    return construct(types[kind], t, skip=_PATCH_KEYS)
+
+
+def build_robot(t: Table, scenario_file: Path) -> tuple[Any, dict[str, Any]]:
+    """The controller's robot model and the start specification from ``[robot]``."""
+    from vfix.robot import Robot
+
+    model = t.str("model", "builtin", choices=("builtin", "urdf", "mjcf"))
+    tcp = t.str("tcp_frame", "tcp")
+    sensor = t.str("sensor_frame", None)
+    try:
+        if model == "builtin":
+            robot = Robot.builtin()
+        else:
+            file = Path(t.str("file"))
+            if not file.is_absolute():
+                file = (scenario_file.parent / file).resolve()
+            if model == "urdf":
+                robot = Robot.from_urdf(file, tcp_frame=tcp, sensor_frame=sensor)
+            else:
+                robot = Robot.from_mjcf(file, tcp_frame=tcp, sensor_frame=sensor)
+        payload = t.float("model_payload_mass", 0.0, min=0.0)
+        if payload > 0.0:
+            robot = robot.with_payload(payload, com=t.vector("model_payload_com", 3, np.zeros(3)))
+    except ConfigurationError as exc:
+        raise ScenarioError(str(exc), file=t.file, key=t.key("model"), value=exc.value) from exc
+    start = {
+        "q0": t.vector("q0", 6, None),
+        "position": t.vector("start_position", 3, None),
+        "orientation": t.vector("start_orientation", 3, None),
+    }
+    t.finish()
+    if start["q0"] is None and start["position"] is None:
+        raise t.error(None, "give either q0 or start_position (+ start_orientation)")
+    return robot, start
+
+
+def start_configuration(robot: Any, start: dict[str, Any], top: Table) -> np.ndarray:
+    """q0 from the file, or the IK solution of the start pose."""
+    if start["q0"] is not None:
+        return start["q0"]
+    orientation = start["orientation"]
+    if orientation is None:
+        raise top.error("robot.start_orientation", "is required with start_position")
+    try:
+        return np.asarray(robot.inverse_kinematics(start["position"], orientation), float)
+    except IKError as exc:
+        raise ScenarioError(
+            f"start pose not reachable: {exc}", file=top.file, key="robot.start_position"
+        ) from exc
+
+
+def build_plant(t: Table, robot: Any, command_mode: str, seed: int) -> Any:
+    """The MuJoCo plant from ``[plant]`` (PlantConfig keys) and ``[plant.sensor]``."""
+    from vfix.sim import ForceTorqueSensor, MujocoPlant, PlantConfig
+
+    sensor_table = t.table("sensor", None) if "sensor" in t else Table({}, t.file, t.key("sensor"))
+    sensor = construct(
+        ForceTorqueSensor,
+        sensor_table,
+        skip=(),
+        extra={"seed": seed} if "seed" not in sensor_table else None,
+    )
+    if "command_mode" in t:
+        raise t.error("command_mode", "is set by the controller, remove it")
+    extra = {"command_mode": command_mode, "tcp_frame": robot.tcp_frame}
+    if getattr(robot, "sensor_frame", None):
+        extra["sensor_frame"] = robot.sensor_frame
+    config = construct(PlantConfig, t, skip=("sensor",), extra=extra)
+    return MujocoPlant(robot.description_path, config, sensor=sensor)
+
+
+class ManifoldWaypoints(Trajectory):
+    """A hand target that moves through waypoints given in manifold parameters θ.
+
+    The target is σ_t(θ(t)) + offset · e_n(θ(t)), with θ(t) rest-to-rest between the waypoints
+    (a :class:`vfix.sim.WaypointTrajectory` in parameter space) and e_n the surface normal or
+    the curve's e_⊥; a non-zero ``normal_offset`` [m] makes the hand press along the normal.
+
+    Args:
+        manifold: a vfix.geometry curve or surface.
+        theta: waypoints (N, k) in the manifold's parameters.
+        durations: segment durations [s], scalar or (N-1,).
+        profile: ``"minimum_jerk"`` or ``"linear"``.
+        start_time: [s].
+        normal_offset: [m] along e_⊥ (signed).
+        normalized: if True, θ is given as fractions in [0, 1] of the manifold's domain
+            (convenient for splines parametrized by chord length).
+    """
+
+    def __init__(
+        self,
+        manifold: Any,
+        theta: Any,
+        durations: Any,
+        profile: str = "minimum_jerk",
+        start_time: float = 0.0,
+        normal_offset: float = 0.0,
+        normalized: bool = False,
+    ) -> None:
+        from vfix import sim
+
+        th = np.atleast_2d(np.asarray(theta, dtype=float))
+        k = int(manifold.k)
+        if k == 1 and th.shape[0] == 1:
+            th = th.T
+        if th.ndim != 2 or th.shape[1] != k or th.shape[0] < 2:
+            raise ConfigurationError(
+                f"theta must have shape (N >= 2, {k}), got {np.shape(theta)}",
+                name="theta",
+                value=theta,
+            )
+        if normalized:
+            dom = np.asarray(manifold.domain, dtype=float)
+            if not np.all(np.isfinite(dom)):
+                raise ConfigurationError(
+                    f"normalized theta needs a bounded domain, got {dom.tolist()}",
+                    name="normalized",
+                    value=normalized,
+                )
+            th = dom[:, 0] + th * (dom[:, 1] - dom[:, 0])
+        pts = np.zeros((th.shape[0], 3))
+        pts[:, :k] = th
+        self._param = sim.WaypointTrajectory(
+            pts, durations=durations, profile=profile, start_time=start_time
+        )
+        self.manifold = manifold
+        self.k = k
+        self.offset = float(normal_offset)
+        self.duration = self._param.duration
+
+    def _point(self, t: float) -> np.ndarray:
+        th = self._param.evaluate(t)[0][: self.k]
+        if self.k == 1:
+            p = self.manifold.point_at(float(th[0]))
+            if self.offset:
+                p = p + self.offset * self.manifold.frame_jet(float(th[0]))[0][:, 1]
+            return p
+        p = self.manifold.point_at(th)
+        if self.offset:
+            p = p + self.offset * self.manifold.normal_at(th)
+        return p
+
+    def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        h = 1e-5
+        p = self._point(t)
+        v = (self._point(t + h) - self._point(t - h)) / (2 * h)
+        return p, v
+
+    def position(self, t: float) -> np.ndarray:
+        return self._point(t)
+
+
+def _trajectory(t: Table, manifolds: list[Any]) -> Any:
+    from vfix import sim
+
+    kind = t.str("type", choices=TRAJECTORY_TYPES)
+    if kind == "manifold_waypoints":
+        which = t.int("manifold", 0, min=0)
+        if which >= len(manifolds):
+            raise t.error("manifold", f"index {which} out of range ({len(manifolds)} manifolds)")
+        return construct(
+            ManifoldWaypoints, t, skip=("type", "manifold"), extra={"manifold": manifolds[which]}
+        )
+    cls = {
+        "waypoints": sim.WaypointTrajectory,
+        "circle": sim.CircleTrajectory,
+        "constant": sim.ConstantTarget,
+    }[kind]
+    return construct(cls, t)
+
+
+def build_operators(
+    tables: list[Table], manifolds: list[Any], region: Any, seed: int, dt: float
+) -> Any:
+    """The operator (sum of ``[[operator]]`` entries), or None when there is none."""
+    from vfix import sim
+
+    ops = []
+    for i, t in enumerate(tables):
+        kind = t.str("type", choices=OPERATOR_TYPES)
+        if kind == "hand":
+            target = t.raw("target")
+            if isinstance(target, dict):
+                target = _trajectory(Table(target, t.file, t.key("target")), manifolds)
+            else:
+                target = t.vector("target", 3)
+            extra = {"target": target, "noise_dt": dt}
+            if "seed" not in t:
+                extra["seed"] = seed + 1000 * (i + 1)
+            ops.append(construct(sim.HandOperator, t, skip=("type", "target"), extra=extra))
+        elif kind == "push":
+            extra = {}
+            if t.data.get("frame") == "manifold":
+                which = t.int("manifold", 0, min=0)
+                if which >= len(manifolds):
+                    raise t.error("manifold", f"index {which} out of range ({len(manifolds)})")
+                extra["manifold"] = manifolds[which]
+            ops.append(construct(sim.ScriptedPush, t, skip=("type", "manifold"), extra=extra))
+        else:
+            ops.append(construct(sim.ConstantWrench, t))
+    if not ops:
+        return None
+    return ops[0] if len(ops) == 1 else sim.CompositeOperator(ops)
+
+
+# ------------------------------------------------------------------------ control objects
+def _gains(t: Table, law: str) -> Any:
+    from vfix.control.gains import DynamicGains, KinematicGains
+
+    cls = DynamicGains if law == "dynamic" else KinematicGains
+    preset = t.str("preset", None)
+    if preset is not None:
+        presets = {
+            "dynamic": {"paper": DynamicGains.paper},
+            "kinematic": {
+                "table6": KinematicGains.paper_table6,
+                "table7": KinematicGains.paper_table7,
+            },
+        }[law]
+        if preset not in presets:
+            raise t.error("preset", f"must be one of {sorted(presets)} for the {law} law", preset)
+        t.finish()
+        return presets[preset]()
+    return construct(
+        cls,
+        t,
+        skip=("preset",),
+        convert={k: tuple for k in ("a_eta", "a_xi", "a_o")} if law == "dynamic" else None,
+    )
+
+
+def _impedance(t: Table) -> Any:
+    from vfix.control.gains import Impedance, ImpedanceParams
+
+    base = Impedance.paper()
+    parts = {}
+    for name in ("tangential", "normal", "rotational"):
+        if name in t:
+            sub = t.table(name)
+            default = getattr(base, name)
+            parts[name] = construct(
+                ImpedanceParams,
+                sub,
+                skip=(),
+                extra={k: getattr(default, k) for k in ("m", "d", "k") if k not in sub},
+            )
+        else:
+            parts[name] = getattr(base, name)
+    t.finish()
+    return Impedance(**parts)
+
+
+def _deviation(t: Table, dim: int) -> Any:
+    from vfix.control import references as ref
+
+    kind = t.str("type", choices=("sinusoid", "constant"))
+    if kind == "sinusoid":
+        return construct(ref.SinusoidalDeviation, t)
+    return construct(ref.ConstantDeviation, t)
+
+
+def build_guidance(t: Table, manifold: Any, robot: Any, plant_table: Table) -> tuple[Any, Any]:
+    """A :class:`vfix.fixtures.GuidanceFixture` and its controller from ``[fixture]``."""
+    from vfix.fixtures import GuidanceFixture
+
+    law = t.data.get("law", "dynamic")
+    extra: dict[str, Any] = {"manifold": manifold}
+    if "gains" in t:
+        extra["gains"] = _gains(t.table("gains"), law)
+    if "impedance" in t:
+        extra["impedance"] = _impedance(t.table("impedance"))
+    if "deviation" in t:
+        extra["deviation"] = _deviation(t.table("deviation"), 3 - int(manifold.k))
+    fixture = construct(GuidanceFixture, t, skip=("gains", "impedance", "deviation"), extra=extra)
+    dt = plant_table.data.get("dt", 1e-3)
+    return fixture, fixture.controller(robot, dt=dt)
+
+
+def build_forbidden_region(
+    t: Table, manifold_tables: list[Table], manifolds: list[Any], robot: Any, plant_table: Table
+) -> tuple[Any, Any]:
+    """A :class:`vfix.fixtures.ForbiddenRegion` and its controller from ``[region]``."""
+    from vfix.fixtures import ForbiddenRegion, ForbiddenRegionController, Patch
+
+    patches = []
+    for mt, surface in zip(manifold_tables, manifolds, strict=True):
+        kw: dict[str, Any] = {}
+        if "feasible_side" in mt.data:
+            kw["feasible_side"] = int(mt.data["feasible_side"])
+        if "name" in mt.data:
+            kw["name"] = str(mt.data["name"])
+        try:
+            patches.append(Patch(surface, **kw))
+        except ConfigurationError as exc:
+            raise ScenarioError(str(exc), file=mt.file, key=mt.path, value=exc.value) from exc
+    region_keys = set(parameters_of(ForbiddenRegion)) - {"patches"}
+    ctrl_keys = set(parameters_of(ForbiddenRegionController)) - {"robot", "region"}
+    region_t = Table({k: v for k, v in t.data.items() if k in region_keys}, t.file, t.path)
+    ctrl_data = {k: v for k, v in t.data.items() if k not in region_keys}
+    ctrl_t = Table(ctrl_data, t.file, t.path)
+    region = construct(ForbiddenRegion, region_t, skip=(), extra={"patches": patches})
+    extra: dict[str, Any] = {"robot": robot, "region": region}
+    if "dt" in ctrl_keys:
+        extra["dt"] = plant_table.data.get("dt", 1e-3)
+    if "gains" in ctrl_data:
+        extra["gains"] = _gains(ctrl_t.table("gains"), "kinematic")
+    if "impedance" in ctrl_data:
+        extra["impedance"] = _impedance(ctrl_t.table("impedance"))
+    controller = construct(
+        ForbiddenRegionController, ctrl_t, skip=("gains", "impedance"), extra=extra
+    )
+    return region, controller

@@ -1,0 +1,189 @@
+"""Scenario files: one TOML file declares robot, plant, fixture, operator and duration.
+
+The format is documented in ``docs/scenarios.md``; the built-in scenarios live in
+``vfix/scenarios/builtin/*.toml`` and are listed by ``vfix scenarios``. A scenario is loaded
+(parsed and its top level checked) by :func:`load_scenario` and turned into live objects by
+:meth:`Scenario.build`, which validates every key and raises :class:`vfix.errors.ScenarioError`
+naming the file, the key and the reason.
+"""
+
+from __future__ import annotations
+
+import logging
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vfix.errors import ScenarioError
+from vfix.scenarios.reader import Table
+
+__all__ = [
+    "BuiltScenario",
+    "Scenario",
+    "builtin_scenario_names",
+    "load_scenario",
+]
+
+logger = logging.getLogger(__name__)
+
+KINDS = ("guidance", "forbidden_region")
+
+
+def _builtin_dir() -> Path:
+    return Path(str(resources.files("vfix.scenarios") / "builtin"))
+
+
+def builtin_scenario_names() -> list[str]:
+    """Names of the built-in scenarios (file stems in ``vfix/scenarios/builtin``)."""
+    return sorted(p.stem for p in _builtin_dir().glob("*.toml"))
+
+
+@dataclass
+class Scenario:
+    """A parsed scenario file (not yet built).
+
+    Attributes:
+        name: scenario name (file stem unless ``name`` is set in the file).
+        file: the file it came from.
+        data: the parsed TOML document.
+    """
+
+    name: str
+    file: Path
+    data: dict[str, Any]
+
+    @property
+    def title(self) -> str:
+        return str(self.data.get("title", self.name))
+
+    @property
+    def description(self) -> str:
+        return str(self.data.get("description", "")).strip()
+
+    @property
+    def kind(self) -> str:
+        return str(self.data.get("kind", "guidance"))
+
+    def build(self, seed: int | None = None) -> BuiltScenario:
+        """Create robot, plant, controller and operator. ``seed`` overrides the file's."""
+        return _build(self, seed)
+
+
+@dataclass
+class BuiltScenario:
+    """Live objects of a scenario, ready for :func:`vfix.sim.run`."""
+
+    scenario: Scenario
+    robot: Any
+    plant: Any
+    controller: Any
+    operator: Any
+    duration: float
+    seed: int
+    q0: np.ndarray
+    manifolds: list[Any] = field(default_factory=list)
+    region: Any = None
+    fixture: Any = None
+    analysis: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def name(self) -> str:
+        return self.scenario.name
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load a built-in scenario by name (``"paper-ex4"``) or a scenario file by path."""
+    text = str(name_or_path)
+    path = Path(text)
+    if not (path.suffix == ".toml" or path.exists()):
+        path = _builtin_dir() / f"{text}.toml"
+        if not path.is_file():
+            names = builtin_scenario_names()
+            import difflib
+
+            hint = difflib.get_close_matches(text, names, n=1)
+            more = f"; did you mean {hint[0]!r}?" if hint else ""
+            raise ScenarioError(
+                f"no built-in scenario {text!r} and no such file{more} "
+                f"(built-in: {', '.join(names)})",
+                file=text,
+            )
+    if not path.is_file():
+        raise ScenarioError("scenario file not found", file=str(path))
+    try:
+        with path.open("rb") as fh:
+            data = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"not valid TOML: {exc}", file=str(path)) from exc
+    name = data.get("name", path.stem)
+    if not isinstance(name, str):
+        raise ScenarioError(f"must be a string, got {name!r}", file=str(path), key="name")
+    kind = data.get("kind", "guidance")
+    if kind not in KINDS:
+        raise ScenarioError(
+            f"must be one of {list(KINDS)}, got {kind!r}", file=str(path), key="kind"
+        )
+    return Scenario(name=name, file=path, data=data)
+
+
+# ---------------------------------------------------------------------------------- building
+def _build(sc: Scenario, seed_override: int | None) -> BuiltScenario:
+    from vfix.scenarios import factories as fx
+
+    top = Table(sc.data, str(sc.file))
+    top.str("name", sc.name)
+    top.str("title", sc.name)
+    top.str("description", "")
+    kind = top.str("kind", "guidance", choices=KINDS)
+    top.str("experiment", None)
+    duration = top.float("duration", min=0.0, strict_min=True)
+    seed = top.int("seed", 0, min=0) if seed_override is None else int(seed_override)
+    analysis = top.raw("analysis", {})
+    if not isinstance(analysis, dict):
+        raise top.error("analysis", f"must be a table, got {analysis!r}", analysis)
+
+    robot, start = fx.build_robot(top.table("robot"), sc.file)
+    plant_table = top.table("plant", None) if "plant" in top else Table({}, str(sc.file), "plant")
+    manifold_tables = top.tables("manifold")
+    manifolds = [fx.build_manifold(t) for t in manifold_tables]
+    if not manifolds:
+        raise top.error("manifold", "at least one [[manifold]] table is required")
+
+    fixture = region = None
+    if kind == "guidance":
+        if len(manifolds) != 1:
+            raise top.error(
+                "manifold", f"a guidance fixture takes one manifold, got {len(manifolds)}"
+            )
+        fixture_table = top.table("fixture")
+        fixture, controller = fx.build_guidance(fixture_table, manifolds[0], robot, plant_table)
+    else:
+        region_table = (
+            top.table("region", None) if "region" in top else Table({}, str(sc.file), "region")
+        )
+        region, controller = fx.build_forbidden_region(
+            region_table, manifold_tables, manifolds, robot, plant_table
+        )
+    q0 = fx.start_configuration(robot, start, top)
+    plant = fx.build_plant(plant_table, robot, controller.command_mode, seed)
+    operator = fx.build_operators(top.tables("operator"), manifolds, region, seed, plant.config.dt)
+    top.finish()
+    plant.reset(q0)
+    return BuiltScenario(
+        scenario=sc,
+        robot=robot,
+        plant=plant,
+        controller=controller,
+        operator=operator,
+        duration=duration,
+        seed=seed,
+        q0=q0,
+        manifolds=manifolds,
+        region=region,
+        fixture=fixture,
+        analysis=dict(analysis),
+    )
