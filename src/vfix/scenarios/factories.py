@@ -203,22 +203,30 @@ class ManifoldWaypoints(Trajectory):
         self.duration = self._param.duration
 
     def _point(self, t: float) -> np.ndarray:
-        th = self._param.evaluate(t)[0][: self.k]
-        if self.k == 1:
-            p = self.manifold.point_at(float(th[0]))
-            if self.offset:
-                p = p + self.offset * self.manifold.frame_jet(float(th[0]))[0][:, 1]
-            return p
-        p = self.manifold.point_at(th)
-        if self.offset:
-            p = p + self.offset * self.manifold.normal_at(th)
-        return p
+        return self.evaluate(t)[0]
 
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        h = 1e-5
-        p = self._point(t)
-        v = (self._point(t + h) - self._point(t - h)) / (2 * h)
-        return p, v
+        pth, vth = self._param.evaluate(t)
+        if self.k == 1:
+            th = float(pth[0])
+            d = self.manifold.derivatives(th)
+            p, v = d[0], d[1] * float(vth[0])
+        else:
+            jet = self.manifold.derivatives(pth[:2])
+            p, v = jet.p, vth[:2] @ jet.d1
+        if self.offset:
+            # the offset's own rate (normal turning) by a central difference: rarely used
+            h = 1e-5
+
+            def normal(s: float) -> np.ndarray:
+                th_s = self._param.evaluate(s)[0][: self.k]
+                if self.k == 1:
+                    return self.manifold.frame_jet(float(th_s[0]))[0][:, 1]
+                return self.manifold.normal_at(th_s)
+
+            p = p + self.offset * normal(t)
+            v = v + self.offset * (normal(t + h) - normal(t - h)) / (2 * h)
+        return np.array(p, dtype=float), np.array(v, dtype=float)
 
     def position(self, t: float) -> np.ndarray:
         return self._point(t)

@@ -99,7 +99,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     """Load a built-in scenario by name (``"paper-ex4"``) or a scenario file by path."""
     text = str(name_or_path)
     path = Path(text)
-    if not (path.suffix == ".toml" or path.exists()):
+    if not (path.suffix == ".toml" or path.is_file()):
         path = _builtin_dir() / f"{text}.toml"
         if not path.is_file():
             names = builtin_scenario_names()
