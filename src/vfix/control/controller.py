@@ -1,0 +1,1296 @@
+"""Shared base of the manifold-stabilizing control laws (dynamic/kinematic SFC and PFC).
+
+One sample of every law is (Sec. II, App. A)::
+
+    robot.compute(q, q̇)                      p, R, φ_e, J_g, J̇_g q̇, D, n
+    coordinates.update(p, J q̇, J, J̇ q̇)      η, ξ, Ĵ = L J, J̇̂ q̇, E          (12)–(14), (37)–(38)
+    references                                 impedance (23)/(25)/(42), Δσ(t) (34)/(35), σ_r(θ*)
+    position law                               (19)/(41) dynamic, (31)/(45) kinematic
+    orientation law                            (26) dynamic, (32) kinematic (geometric J)
+                                               or Euler rows of (19)/(31) (analytic J_a)
+    feedback transformation                    (17)/(39): τ_d, or (29)/(43): q̇_ref
+
+Uniform row formulation. Both a surface (k = 2) and a path (k = 1) have three translational
+manifold coordinates ``y_t^ = [η (k); ξ (3 − k)]``; row ``i`` of the inner loop has its own
+impedance ``(m_i, d_i, k_i)``, gains and a *hard* flag. A hard row tracks its external reference
+directly (``x^p = x^d``, e.g. ``ξ^p = Δσ(t)``); a soft row filters it through the impedance
+``m ë^pd + d ė^pd + k e^pd = τ_i`` with ``e^pd = x^p − x^d`` and ``τ_i`` row ``i`` of
+``Ĵ⁻ᵀ τ_ext = L⁻ᵀ f_op`` (22). Tangential rows are always soft (their desired position η^d is
+anchored at the measured η on :meth:`ManifoldController.reset`).
+
+Reference integration (explicit Euler, the paper's choice). At sample ``k`` the stored reference
+``(x_k, ẋ_k)`` is used; ``ẍ_k`` is computed from it and the force measured at sample ``k``;
+then ``x_{k+1} = x_k + dt ẋ_k`` and ``ẋ_{k+1} = ẋ_k + dt ẍ_k``. The integral of the position
+error (Table III's ``a_0``) is ``z_{k+1} = z_k + dt e_k`` with ``z_0 = 0``. The state therefore
+always holds the reference for the *next* sample; telemetry reports the values that were used.
+
+Orientation (geometric Jacobian, Sec. II-A.6 and II-B): R_d = R(σ_r(θ*)); the compliant frame
+R_p = R_d R(φ_pd) follows the impedance (25) driven by ``μ^d = Tᵀ(φ_pd) R_dᵀ m_op``; ``hard``
+means φ_pd ≡ 0. Only the *relative* rotations φ_ed = ZYX(R_dᵀ R_e) and φ_ep = ZYX(R_pᵀ R_e) are
+inverted, so the laws stay regular when the tool's absolute ZYX angle ϑ passes ±90°.
+
+For a non-constant σ_r the rates use θ̇* = Υ⁻¹ η̇ (exact by (7)) and, in the dynamic law,
+θ̈* = Υ⁻¹(v_η − Υ̇ θ̇*) with the tangential input v_η (exact because η̈ = v_η after (17)); the
+kinematic law uses η̇ = v_η (exact after (29)). See :mod:`vfix.control.references`.
+
+The numerics of one sample run in a single numba kernel (one call, few allocations).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from typing import Any, ClassVar, Literal, Protocol, runtime_checkable
+
+import numpy as np
+from numba import njit
+
+from vfix._validate import as_positive, as_vector
+from vfix.control.gains import DynamicGains, Impedance, ImpedanceParams, KinematicGains
+from vfix.control.references import Deviation, OrientationReference, ZeroDeviation, as_deviation
+from vfix.errors import ConfigurationError, SingularityError
+from vfix.geometry.rotations import (
+    euler_rate_matrix_zyx,
+    euler_zyx_from_matrix,
+    matrix_from_euler_zyx,
+)
+
+__all__ = [
+    "Controller",
+    "DynamicManifoldController",
+    "KinematicManifoldController",
+    "ManifoldController",
+    "OrientationJacobian",
+    "OrientationMode",
+    "ReferenceState",
+    "TransversalMode",
+]
+
+logger = logging.getLogger(__name__)
+
+TransversalMode = Literal["hard", "soft"]
+OrientationMode = Literal["hard", "soft"]
+OrientationJacobian = Literal["geometric", "analytic"]
+
+_GIMBAL_TOL = 1e-9  # same as vfix.geometry.rotations.GIMBAL_TOL
+_MIN_COS = 1e-6  # |cos ϑ| below which T⁻¹ is treated as singular
+_TWO_PI = 2.0 * math.pi
+
+# --- parameter / state / telemetry layouts (shared with the kernels) --------------------------
+P_M, P_D, P_K, P_A0, P_A1, P_A2, P_HARD = range(7)
+S_XP, S_VP, S_XD, S_VD, S_AD, S_Z = range(6)
+TEL_XP = 0  # (6) reference positions used: [η^p, ξ^p, φ_pd or y_r^p]
+TEL_VP = 6  # (6) reference velocities used
+TEL_AP = 12  # (6) reference accelerations used
+TEL_XD = 18  # (6) external references used: [η^d, ξ^d, σ_r]
+TEL_VD = 24  # (6)
+TEL_FORCE = 30  # (6) projected operator wrench: [τ_∥, τ_⊥ (τ_⋔), μ^d or τ_r]
+TEL_V = 36  # (6) new input v of the linearized system
+TEL_E = 42  # (6) position errors e^p = y − y^p (rotational: φ_ed − φ_pd or wrapped Euler)
+TEL_PHI_ED = 48  # (3) φ_ed = ZYX(R_dᵀ R_e) (Euler mode: wrap(φ_e − σ_r))
+TEL_PHI_EP = 51  # (3) φ_ep = ZYX(R_pᵀ R_e) (kinematic geometric law)
+TEL_OMEGA_D = 54  # (3) ω_d [rad/s]
+TEL_CMD = 57  # (6) the command τ_d [N m] or q̇_ref [rad/s]
+TEL_SIZE = 63
+
+_F64 = np.dtype(np.float64)
+_SHAPE6 = (6,)
+
+STATUS_OK = 0
+STATUS_JHAT_SINGULAR = 1
+STATUS_E_SINGULAR = 2
+STATUS_RELATIVE_EULER_SINGULAR = 3
+STATUS_BAD_WRENCH = 4
+
+
+# ============================================================================ numba kernels ===
+# Rotation helpers follow vfix.geometry.rotations exactly (R = Rz(φ) Ry(ϑ) Rx(ψ), T of (47)).
+# The ``t_*`` helpers work on tuples (3-vectors as 3-tuples, 3×3 matrices as row-major 9-tuples)
+# so that one sample allocates almost nothing; the ``nb_*`` functions are array interfaces.
+
+
+@njit(cache=True)
+def nb_wrap(a: float) -> float:
+    """Wrap an angle to [−π, π)."""
+    return (a + math.pi) % _TWO_PI - math.pi
+
+
+@njit(cache=True)
+def t_vec(a: np.ndarray, o: int = 0) -> tuple[float, float, float]:
+    """``(a[o], a[o+1], a[o+2])``."""
+    return (a[o], a[o + 1], a[o + 2])
+
+
+@njit(cache=True)
+def t_mat(A: np.ndarray) -> tuple:
+    """A (3, 3) array as a row-major 9-tuple."""
+    return (A[0, 0], A[0, 1], A[0, 2], A[1, 0], A[1, 1], A[1, 2], A[2, 0], A[2, 1], A[2, 2])
+
+
+@njit(cache=True)
+def t_add(a: tuple, b: tuple) -> tuple:
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+@njit(cache=True)
+def t_sub(a: tuple, b: tuple) -> tuple:
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+@njit(cache=True)
+def t_scale(s: float, a: tuple) -> tuple:
+    return (s * a[0], s * a[1], s * a[2])
+
+
+@njit(cache=True)
+def t_cross(a: tuple, b: tuple) -> tuple:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@njit(cache=True)
+def t_mv(M: tuple, v: tuple) -> tuple:
+    """M v."""
+    return (
+        M[0] * v[0] + M[1] * v[1] + M[2] * v[2],
+        M[3] * v[0] + M[4] * v[1] + M[5] * v[2],
+        M[6] * v[0] + M[7] * v[1] + M[8] * v[2],
+    )
+
+
+@njit(cache=True)
+def t_mtv(M: tuple, v: tuple) -> tuple:
+    """Mᵀ v."""
+    return (
+        M[0] * v[0] + M[3] * v[1] + M[6] * v[2],
+        M[1] * v[0] + M[4] * v[1] + M[7] * v[2],
+        M[2] * v[0] + M[5] * v[1] + M[8] * v[2],
+    )
+
+
+@njit(cache=True)
+def t_mm(A: tuple, B: tuple) -> tuple:
+    """A B."""
+    return (
+        A[0] * B[0] + A[1] * B[3] + A[2] * B[6],
+        A[0] * B[1] + A[1] * B[4] + A[2] * B[7],
+        A[0] * B[2] + A[1] * B[5] + A[2] * B[8],
+        A[3] * B[0] + A[4] * B[3] + A[5] * B[6],
+        A[3] * B[1] + A[4] * B[4] + A[5] * B[7],
+        A[3] * B[2] + A[4] * B[5] + A[5] * B[8],
+        A[6] * B[0] + A[7] * B[3] + A[8] * B[6],
+        A[6] * B[1] + A[7] * B[4] + A[8] * B[7],
+        A[6] * B[2] + A[7] * B[5] + A[8] * B[8],
+    )
+
+
+@njit(cache=True)
+def t_mtm(A: tuple, B: tuple) -> tuple:
+    """Aᵀ B."""
+    return (
+        A[0] * B[0] + A[3] * B[3] + A[6] * B[6],
+        A[0] * B[1] + A[3] * B[4] + A[6] * B[7],
+        A[0] * B[2] + A[3] * B[5] + A[6] * B[8],
+        A[1] * B[0] + A[4] * B[3] + A[7] * B[6],
+        A[1] * B[1] + A[4] * B[4] + A[7] * B[7],
+        A[1] * B[2] + A[4] * B[5] + A[7] * B[8],
+        A[2] * B[0] + A[5] * B[3] + A[8] * B[6],
+        A[2] * B[1] + A[5] * B[4] + A[8] * B[7],
+        A[2] * B[2] + A[5] * B[5] + A[8] * B[8],
+    )
+
+
+@njit(cache=True)
+def t_rot(e: tuple) -> tuple:
+    """R = Rz(φ) Ry(ϑ) Rx(ψ) of ``e = (φ, ϑ, ψ)``."""
+    cf, sf = math.cos(e[0]), math.sin(e[0])
+    ct, st = math.cos(e[1]), math.sin(e[1])
+    cp, sp = math.cos(e[2]), math.sin(e[2])
+    return (
+        cf * ct,
+        cf * st * sp - sf * cp,
+        cf * st * cp + sf * sp,
+        sf * ct,
+        sf * st * sp + cf * cp,
+        sf * st * cp - cf * sp,
+        -st,
+        ct * sp,
+        ct * cp,
+    )
+
+
+@njit(cache=True)
+def t_euler(R: tuple) -> tuple:
+    """ZYX angles of R (same branch and gimbal-lock rule as ``euler_zyx_from_matrix``)."""
+    c_theta = math.hypot(R[0], R[3])
+    theta = math.atan2(-R[6], c_theta)
+    if c_theta < _GIMBAL_TOL:
+        return (math.atan2(-R[1], R[4]), theta, 0.0)
+    return (math.atan2(R[3], R[0]), theta, math.atan2(R[7], R[8]))
+
+
+@njit(cache=True)
+def t_T(e: tuple) -> tuple:
+    """T(φ_e) of (47): ω = T φ̇_e."""
+    cf, sf = math.cos(e[0]), math.sin(e[0])
+    ct, st = math.cos(e[1]), math.sin(e[1])
+    return (0.0, -sf, cf * ct, 0.0, cf, sf * ct, 1.0, 0.0, -st)
+
+
+@njit(cache=True)
+def t_T_inv(e: tuple) -> tuple:
+    """``(ok, T⁻¹(φ_e))``; ok is False (and the matrix zero) if |cos ϑ| < 1e-6."""
+    cf, sf = math.cos(e[0]), math.sin(e[0])
+    ct, st = math.cos(e[1]), math.sin(e[1])
+    if abs(ct) < _MIN_COS:
+        return (False, (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+    return (True, (cf * st / ct, sf * st / ct, 1.0, -sf, cf, 0.0, cf / ct, sf / ct, 0.0))
+
+
+@njit(cache=True)
+def t_T_dot(e: tuple, ed: tuple) -> tuple:
+    """Ṫ(φ_e, φ̇_e)."""
+    cf, sf = math.cos(e[0]), math.sin(e[0])
+    ct, st = math.cos(e[1]), math.sin(e[1])
+    dph, dth = ed[0], ed[1]
+    return (
+        0.0,
+        -cf * dph,
+        -sf * dph * ct - cf * st * dth,
+        0.0,
+        -sf * dph,
+        cf * dph * ct - sf * st * dth,
+        0.0,
+        0.0,
+        -ct * dth,
+    )
+
+
+@njit(cache=True)
+def t_solve3t(A: tuple, b: tuple) -> tuple:
+    """``(ok, x)`` with Aᵀ x = b (adjugate formula, A row-major 9-tuple)."""
+    # rows of A = columns of Aᵀ: Aᵀ x = b  <=>  x = A⁻ᵀ b
+    r0 = (A[0], A[1], A[2])
+    r1 = (A[3], A[4], A[5])
+    r2 = (A[6], A[7], A[8])
+    c12 = t_cross(r1, r2)
+    c20 = t_cross(r2, r0)
+    c01 = t_cross(r0, r1)
+    det = r0[0] * c12[0] + r0[1] * c12[1] + r0[2] * c12[2]
+    scale = 0.0
+    for i in range(9):
+        scale = max(scale, abs(A[i]))
+    if not (abs(det) > 1e-13 * scale * scale * scale):
+        return (False, (0.0, 0.0, 0.0))
+    # A⁻¹ = [c12 c20 c01] / det (columns); A⁻ᵀ has these as rows.
+    inv = 1.0 / det
+    return (
+        True,
+        (
+            inv * (c12[0] * b[0] + c12[1] * b[1] + c12[2] * b[2]),
+            inv * (c20[0] * b[0] + c20[1] * b[1] + c20[2] * b[2]),
+            inv * (c01[0] * b[0] + c01[1] * b[1] + c01[2] * b[2]),
+        ),
+    )
+
+
+@njit(cache=True)
+def nb_matrix_from_euler(e: np.ndarray) -> np.ndarray:
+    """R = Rz(φ) Ry(ϑ) Rx(ψ) of ``e = [φ, ϑ, ψ]``. Returns (3, 3)."""
+    return np.array(t_rot(t_vec(e))).reshape(3, 3)
+
+
+@njit(cache=True)
+def nb_euler_from_matrix(R: np.ndarray) -> np.ndarray:
+    """ZYX angles (3,) of ``R`` (3, 3)."""
+    return np.array(t_euler(t_mat(R)))
+
+
+@njit(cache=True)
+def nb_T(e: np.ndarray) -> np.ndarray:
+    """T(φ_e) of (47). Returns (3, 3)."""
+    return np.array(t_T(t_vec(e))).reshape(3, 3)
+
+
+@njit(cache=True)
+def nb_T_inv(e: np.ndarray, out: np.ndarray) -> bool:
+    """Write T⁻¹(φ_e) into ``out`` (3, 3); return False if |cos ϑ| < 1e-6 (singular)."""
+    ok, Ti = t_T_inv(t_vec(e))
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = Ti[3 * i + j]
+    return ok
+
+
+@njit(cache=True)
+def nb_solve(A: np.ndarray, b: np.ndarray, x: np.ndarray) -> bool:
+    """Solve ``A x = b`` (small n) by LU with partial pivoting; False if A is singular."""
+    n = b.shape[0]
+    M = A.copy()
+    r = b.copy()
+    scale = 0.0
+    for i in range(n):
+        for j in range(n):
+            scale = max(scale, abs(M[i, j]))
+    if scale == 0.0 or not math.isfinite(scale):
+        return False
+    tol = 1e-13 * scale
+    for c in range(n):
+        piv = c
+        best = abs(M[c, c])
+        for i in range(c + 1, n):
+            if abs(M[i, c]) > best:
+                best = abs(M[i, c])
+                piv = i
+        if best <= tol:
+            return False
+        if piv != c:
+            for j in range(n):
+                tmp = M[c, j]
+                M[c, j] = M[piv, j]
+                M[piv, j] = tmp
+            tmp = r[c]
+            r[c] = r[piv]
+            r[piv] = tmp
+        inv = 1.0 / M[c, c]
+        for i in range(c + 1, n):
+            f = M[i, c] * inv
+            if f != 0.0:
+                for j in range(c + 1, n):
+                    M[i, j] -= f * M[c, j]
+                r[i] -= f * r[c]
+    for i in range(n - 1, -1, -1):
+        s = r[i]
+        for j in range(i + 1, n):
+            s -= M[i, j] * x[j]
+        x[i] = s / M[i, i]
+    return True
+
+
+@njit(cache=True)
+def nb_analytic_terms(
+    J_g: np.ndarray,
+    jdq_g: np.ndarray,
+    dq: np.ndarray,
+    euler: np.ndarray,
+    J_a: np.ndarray,
+    jdq_a: np.ndarray,
+) -> bool:
+    """J_a = blockdiag(I, T⁻¹) J_g (50) and J̇_a q̇ = A J̇_g q̇ − [0; T⁻¹ Ṫ φ̇_e].
+
+    Writes into ``J_a`` (6, n) and ``jdq_a`` (6,); returns False at |cos ϑ| < 1e-6.
+    """
+    e = t_vec(euler)
+    ok, Ti = t_T_inv(e)
+    if not ok:
+        return False
+    n = J_g.shape[1]
+    w0 = 0.0
+    w1 = 0.0
+    w2 = 0.0
+    for j in range(n):
+        w0 += J_g[3, j] * dq[j]
+        w1 += J_g[4, j] * dq[j]
+        w2 += J_g[5, j] * dq[j]
+        for i in range(3):
+            J_a[i, j] = J_g[i, j]
+            J_a[3 + i, j] = (
+                Ti[3 * i] * J_g[3, j] + Ti[3 * i + 1] * J_g[4, j] + Ti[3 * i + 2] * J_g[5, j]
+            )
+    ed = t_mv(Ti, (w0, w1, w2))
+    corr = t_mv(Ti, t_mv(t_T_dot(e, ed), ed))
+    rot = t_mv(Ti, t_vec(jdq_g, 3))
+    for i in range(3):
+        jdq_a[i] = jdq_g[i]
+        jdq_a[3 + i] = rot[i] - corr[i]
+    return True
+
+
+@njit(cache=True)
+def nb_row(
+    i: int,
+    yi: float,
+    ydi: float,
+    tau: float,
+    dynamic: bool,
+    wrap: bool,
+    P: np.ndarray,
+    S: np.ndarray,
+    dt: float,
+    v: np.ndarray,
+    tel: np.ndarray,
+) -> None:
+    """One row of the reference + position law: impedance (23)/(42), then (19)/(41) or (31)/(45)."""
+    hard = P[P_HARD, i] > 0.5
+    if hard:
+        S[S_XP, i] = S[S_XD, i]
+        S[S_VP, i] = S[S_VD, i]
+        a_p = S[S_AD, i]
+    else:
+        epd = S[S_XP, i] - S[S_XD, i]
+        if wrap:
+            epd = nb_wrap(epd)
+        a_p = (
+            S[S_AD, i] + (tau - P[P_D, i] * (S[S_VP, i] - S[S_VD, i]) - P[P_K, i] * epd) / P[P_M, i]
+        )
+    e = yi - S[S_XP, i]
+    if wrap:
+        e = nb_wrap(e)
+    ed = ydi - S[S_VP, i]
+    if dynamic:
+        v[i] = a_p - P[P_A2, i] * ed - P[P_A1, i] * e - P[P_A0, i] * S[S_Z, i]
+        S[S_Z, i] += dt * e
+    else:
+        v[i] = S[S_VP, i] - P[P_A1, i] * e
+    tel[TEL_XP + i] = S[S_XP, i]
+    tel[TEL_VP + i] = S[S_VP, i]
+    tel[TEL_AP + i] = a_p
+    tel[TEL_XD + i] = S[S_XD, i]
+    tel[TEL_VD + i] = S[S_VD, i]
+    tel[TEL_E + i] = e
+    if not hard:
+        S[S_XP, i] += dt * S[S_VP, i]
+        S[S_VP, i] += dt * a_p
+
+
+@njit(cache=True)
+def t_dynamic_orientation(
+    R_d: tuple,
+    omega_d: tuple,
+    omegadot_d: tuple,
+    R_e: tuple,
+    omega_e: tuple,
+    phi_pd: tuple,
+    dphi_pd: tuple,
+    ddphi_pd: tuple,
+    a_o1: float,
+    a_o2: float,
+) -> tuple:
+    """Orientation law (26). Returns ``(ok, φ_ed, v_o)``; ok False if T(φ_ed) is singular."""
+    phi_ed = t_euler(t_mtm(R_d, R_e))
+    ok, Ti = t_T_inv(phi_ed)
+    if not ok:
+        return (False, phi_ed, (0.0, 0.0, 0.0))
+    dw = t_sub(omega_e, omega_d)
+    dphi_ed = t_mv(Ti, t_mtv(R_d, dw))
+    bdot = t_add(t_cross(omega_d, dw), t_mv(R_d, t_mv(t_T_dot(phi_ed, dphi_ed), dphi_ed)))
+    inner = t_add(
+        ddphi_pd,
+        t_add(t_scale(a_o2, t_sub(dphi_pd, dphi_ed)), t_scale(a_o1, t_sub(phi_pd, phi_ed))),
+    )
+    v_o = t_add(t_add(omegadot_d, bdot), t_mv(R_d, t_mv(t_T(phi_ed), inner)))
+    return (True, phi_ed, v_o)
+
+
+@njit(cache=True)
+def t_kinematic_orientation(
+    R_d: tuple, omega_d: tuple, R_e: tuple, phi_pd: tuple, dphi_pd: tuple, a_r: float
+) -> tuple:
+    """Orientation law (32) with R_p = R_d R(φ_pd), ω_p = ω_d + R_d T(φ_pd) φ̇_pd.
+
+    Returns ``(φ_ep, v_o)``.
+    """
+    R_p = t_mm(R_d, t_rot(phi_pd))
+    omega_p = t_add(omega_d, t_mv(R_d, t_mv(t_T(phi_pd), dphi_pd)))
+    phi_ep = t_euler(t_mtm(R_p, R_e))
+    v_o = t_sub(omega_p, t_mv(R_p, t_mv(t_T(phi_ep), t_scale(a_r, phi_ep))))
+    return (phi_ep, v_o)
+
+
+@njit(cache=True)
+def nb_dynamic_orientation_input(
+    R_d: np.ndarray,
+    omega_d: np.ndarray,
+    omegadot_d: np.ndarray,
+    R_e: np.ndarray,
+    omega_e: np.ndarray,
+    phi_pd: np.ndarray,
+    dphi_pd: np.ndarray,
+    ddphi_pd: np.ndarray,
+    a_o1: float,
+    a_o2: float,
+    phi_ed_out: np.ndarray,
+    v_o: np.ndarray,
+) -> bool:
+    """Array interface of (26); writes φ_ed and v_o; False if T(φ_ed) is singular."""
+    ok, phi_ed, out = t_dynamic_orientation(
+        t_mat(R_d),
+        t_vec(omega_d),
+        t_vec(omegadot_d),
+        t_mat(R_e),
+        t_vec(omega_e),
+        t_vec(phi_pd),
+        t_vec(dphi_pd),
+        t_vec(ddphi_pd),
+        a_o1,
+        a_o2,
+    )
+    for i in range(3):
+        phi_ed_out[i] = phi_ed[i]
+        v_o[i] = out[i]
+    return ok
+
+
+@njit(cache=True)
+def nb_kinematic_orientation_input(
+    R_d: np.ndarray,
+    omega_d: np.ndarray,
+    R_e: np.ndarray,
+    phi_pd: np.ndarray,
+    dphi_pd: np.ndarray,
+    a_r: float,
+    phi_ep_out: np.ndarray,
+    v_o: np.ndarray,
+) -> None:
+    """Array interface of (32); writes φ_ep and v_o."""
+    phi_ep, out = t_kinematic_orientation(
+        t_mat(R_d), t_vec(omega_d), t_mat(R_e), t_vec(phi_pd), t_vec(dphi_pd), a_r
+    )
+    for i in range(3):
+        phi_ep_out[i] = phi_ep[i]
+        v_o[i] = out[i]
+
+
+@njit(cache=True)
+def nb_law_step(
+    dynamic: bool,
+    euler_mode: bool,
+    J_hat: np.ndarray,
+    jdhq: np.ndarray,
+    J_g: np.ndarray,
+    D: np.ndarray,
+    nle: np.ndarray,
+    eta: np.ndarray,
+    xi: np.ndarray,
+    euler_e: np.ndarray,
+    ydh: np.ndarray,
+    E: np.ndarray,
+    R_e: np.ndarray,
+    ori: np.ndarray,
+    wrench: np.ndarray,
+    P: np.ndarray,
+    S: np.ndarray,
+    dt: float,
+    tel: np.ndarray,
+) -> int:
+    """One sample of a manifold law (see the module docstring). Returns a STATUS_* code.
+
+    ``ori`` (5, 3) packs the orientation reference: row 0 σ_r, rows 1..3 S_r, row 4 c_r.
+    The command is written to ``tel[TEL_CMD:TEL_CMD + 6]``.
+    """
+    k = eta.shape[0]
+    for i in range(6):
+        if not math.isfinite(wrench[i]):
+            return STATUS_BAD_WRENCH
+    f = t_vec(wrench)
+    m_op = t_vec(wrench, 3)
+    # (22): translational rows of Ĵ⁻ᵀ τ_ext = L⁻ᵀ f_op, i.e. E⁻ᵀ f.
+    ok, tau_t = t_solve3t(t_mat(E), f)
+    if not ok:
+        return STATUS_E_SINGULAR
+    v = np.zeros(6)
+    for i in range(3):
+        yi = eta[i] if i < k else xi[i - k]
+        nb_row(i, yi, ydh[i], tau_t[i], dynamic, False, P, S, dt, v, tel)
+        tel[TEL_FORCE + i] = tau_t[i]
+    # σ_r rates: σ̇_r = S_r η̇ (measured η̇ in the dynamic law, commanded v_η in the kinematic
+    # law), σ̈_r = S_r v_η + c_r (dynamic law only).
+    sig = t_vec(ori[0])
+    sd = [0.0, 0.0, 0.0]
+    sdd = [0.0, 0.0, 0.0]
+    for i in range(3):
+        a = 0.0
+        b = 0.0
+        for j in range(k):
+            a += ori[1 + i, j] * (ydh[j] if dynamic else v[j])
+            b += ori[1 + i, j] * v[j]
+        sd[i] = a
+        sdd[i] = b + ori[4, i] if dynamic else 0.0
+    sdot = (sd[0], sd[1], sd[2])
+    sddot = (sdd[0], sdd[1], sdd[2])
+    T_s = t_T(sig)
+    omega_d = t_mv(T_s, sdot)
+    for i in range(3):
+        tel[TEL_OMEGA_D + i] = omega_d[i]
+    if euler_mode:
+        # Rows 3..5 of (19)/(31) in ZYX angles; τ_r = Tᵀ(φ_e) m_op (rows of Ĵ_a⁻ᵀ τ_ext).
+        tau_r = t_mtv(t_T(t_vec(euler_e)), m_op)
+        for i in range(3):
+            S[S_XD, 3 + i] = sig[i]
+            S[S_VD, 3 + i] = sdot[i]
+            S[S_AD, 3 + i] = sddot[i]
+            tel[TEL_PHI_ED + i] = nb_wrap(euler_e[i] - sig[i])
+            tel[TEL_PHI_EP + i] = 0.0
+            nb_row(3 + i, euler_e[i], ydh[3 + i], tau_r[i], dynamic, True, P, S, dt, v, tel)
+            tel[TEL_FORCE + 3 + i] = tau_r[i]
+    else:
+        R_d = t_rot(sig)
+        Re = t_mat(R_e)
+        hard = P[P_HARD, 3] > 0.5
+        if hard:
+            phi_pd = (0.0, 0.0, 0.0)
+            dphi_pd = (0.0, 0.0, 0.0)
+        else:
+            phi_pd = t_vec(S[S_XP], 3)
+            dphi_pd = t_vec(S[S_VP], 3)
+        # (25): μ^d = Tᵀ(φ_pd) R_dᵀ m_op
+        mu = t_mtv(t_T(phi_pd), t_mtv(R_d, m_op))
+        if hard:
+            ddphi_pd = (0.0, 0.0, 0.0)
+        else:
+            ddphi_pd = (
+                (mu[0] - P[P_D, 3] * dphi_pd[0] - P[P_K, 3] * phi_pd[0]) / P[P_M, 3],
+                (mu[1] - P[P_D, 4] * dphi_pd[1] - P[P_K, 4] * phi_pd[1]) / P[P_M, 4],
+                (mu[2] - P[P_D, 5] * dphi_pd[2] - P[P_K, 5] * phi_pd[2]) / P[P_M, 5],
+            )
+        omega_e = t_vec(ydh, 3)
+        if dynamic:
+            omegadot_d = t_add(t_mv(T_s, sddot), t_mv(t_T_dot(sig, sdot), sdot))
+            ok, phi_ed, v_o = t_dynamic_orientation(
+                R_d,
+                omega_d,
+                omegadot_d,
+                Re,
+                omega_e,
+                phi_pd,
+                dphi_pd,
+                ddphi_pd,
+                P[P_A1, 3],
+                P[P_A2, 3],
+            )
+            for i in range(3):
+                tel[TEL_PHI_ED + i] = phi_ed[i]
+            if not ok:
+                return STATUS_RELATIVE_EULER_SINGULAR
+            phi_ep = (0.0, 0.0, 0.0)
+        else:
+            phi_ed = t_euler(t_mtm(R_d, Re))
+            phi_ep, v_o = t_kinematic_orientation(R_d, omega_d, Re, phi_pd, dphi_pd, P[P_A1, 3])
+        for i in range(3):
+            j = 3 + i
+            v[j] = v_o[i]
+            tel[TEL_XP + j] = phi_pd[i]
+            tel[TEL_VP + j] = dphi_pd[i]
+            tel[TEL_AP + j] = ddphi_pd[i]
+            tel[TEL_XD + j] = sig[i]
+            tel[TEL_VD + j] = sdot[i]
+            tel[TEL_FORCE + j] = mu[i]
+            tel[TEL_E + j] = phi_ed[i] - phi_pd[i]
+            tel[TEL_PHI_ED + i] = phi_ed[i]
+            tel[TEL_PHI_EP + i] = phi_ep[i]
+            if hard:
+                S[S_XP, j] = 0.0
+                S[S_VP, j] = 0.0
+            else:
+                S[S_XP, j] = phi_pd[i] + dt * dphi_pd[i]
+                S[S_VP, j] = dphi_pd[i] + dt * ddphi_pd[i]
+    for i in range(6):
+        tel[TEL_V + i] = v[i]
+    # Feedback transformation: (17)/(39) or (29)/(43).
+    x = np.empty(6)
+    if dynamic:
+        for i in range(6):
+            v[i] -= jdhq[i]
+    if not nb_solve(J_hat, v, x):
+        return STATUS_JHAT_SINGULAR
+    n = J_g.shape[1]
+    if dynamic:
+        for i in range(n):
+            s = nle[i]
+            for j in range(6):
+                s -= J_g[j, i] * wrench[j]
+            for j in range(n):
+                s += D[i, j] * x[j]
+            tel[TEL_CMD + i] = s
+    else:
+        for i in range(n):
+            tel[TEL_CMD + i] = x[i]
+    return STATUS_OK
+
+
+# ======================================================================== Python classes ===
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """What :mod:`vfix.sim` needs from a controller.
+
+    Attributes:
+        command_mode: ``"torque"`` (``step`` returns τ_d [N m]) or ``"velocity"`` (q̇_ref
+            [rad/s]).
+        mode_names: names of the control states ``telemetry()["mode"]`` indexes.
+    """
+
+    command_mode: str
+    mode_names: tuple[str, ...]
+
+    def reset(self, q: np.ndarray, dq: np.ndarray, t: float = 0.0) -> None: ...
+
+    def step(self, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray, t: float) -> np.ndarray: ...
+
+    def telemetry(self) -> dict[str, Any]: ...
+
+
+class ReferenceState:
+    """The persistent reference state of a manifold controller (explicit, inspectable, settable).
+
+    All attributes are *views* into one (6, 6) buffer the kernel updates in place; rows 0..k−1
+    are tangential (η), rows k..2 transversal (ξ), rows 3..5 rotational (geometric laws:
+    φ_pd of (25); analytic-Jacobian laws: the Euler reference y_r^p). Values are the references
+    for the *next* sample (see the module docstring for the Euler ordering).
+
+    Attributes:
+        buffer: (6, 6) rows ``x^p, ẋ^p, x^d, ẋ^d, ẍ^d, ∫e``.
+        k: number of tangential coordinates (2 surface, 1 path).
+    """
+
+    def __init__(self, k: int) -> None:
+        self.k = int(k)
+        self.buffer = np.zeros((6, 6))
+
+    # tangential
+    @property
+    def eta_ref(self) -> np.ndarray:
+        """η^p, (k,) [m]."""
+        return self.buffer[S_XP, : self.k]
+
+    @property
+    def eta_dot_ref(self) -> np.ndarray:
+        """η̇^p, (k,) [m/s]."""
+        return self.buffer[S_VP, : self.k]
+
+    @property
+    def eta_desired(self) -> np.ndarray:
+        """η^d, (k,) [m] (the tangential spring's anchor)."""
+        return self.buffer[S_XD, : self.k]
+
+    # transversal
+    @property
+    def xi_ref(self) -> np.ndarray:
+        """ξ^p, (3 − k,) [m]."""
+        return self.buffer[S_XP, self.k : 3]
+
+    @property
+    def xi_dot_ref(self) -> np.ndarray:
+        """ξ̇^p, (3 − k,) [m/s]."""
+        return self.buffer[S_VP, self.k : 3]
+
+    @property
+    def xi_desired(self) -> np.ndarray:
+        """ξ^d (soft) or the hard reference Δσ(t), (3 − k,) [m]."""
+        return self.buffer[S_XD, self.k : 3]
+
+    # rotational
+    @property
+    def phi_pd(self) -> np.ndarray:
+        """φ_pd of (25) [rad] (analytic-Jacobian laws: y_r^p)."""
+        return self.buffer[S_XP, 3:]
+
+    @property
+    def phi_pd_dot(self) -> np.ndarray:
+        """φ̇_pd [rad/s]."""
+        return self.buffer[S_VP, 3:]
+
+    @property
+    def error_integral(self) -> np.ndarray:
+        """∫e of the dynamic position law, (6,) [m s]."""
+        return self.buffer[S_Z]
+
+    def copy(self) -> ReferenceState:
+        """A detached copy (for logging or a later :meth:`ManifoldController.restore`)."""
+        out = ReferenceState(self.k)
+        out.buffer[:] = self.buffer
+        return out
+
+    def __repr__(self) -> str:
+        return (
+            f"ReferenceState(eta_ref={self.eta_ref.tolist()}, "
+            f"eta_dot_ref={self.eta_dot_ref.tolist()}, xi_ref={self.xi_ref.tolist()}, "
+            f"phi_pd={self.phi_pd.tolist()})"
+        )
+
+
+def _choice(value: Any, name: str, allowed: tuple[str, ...]) -> str:
+    if value not in allowed:
+        raise ConfigurationError(
+            f"{name} must be one of {allowed}, got {value!r}", name=name, value=value
+        )
+    return str(value)
+
+
+class ManifoldController:
+    """Base of the four manifold laws; subclasses fix ``dynamic`` and the coordinates class.
+
+    Args:
+        robot: a :class:`vfix.robot.Robot` (``compute(q, dq) -> RobotState``), 6 DOF.
+        manifold: the surface (k = 2) or curve (k = 1).
+        coordinates: its manifold coordinates (``SurfaceCoordinates``/``PathCoordinates``).
+        dt: sample time T_s > 0 [s] (reference integration).
+        impedance: reference impedances (Table IV).
+        transversal: ``"hard"`` (ξ^p = Δσ(t), (34)/(35)) or ``"soft"`` (ξ^d = Δσ(t) filtered
+            by the normal impedance).
+        orientation: ``"hard"`` (follow σ_r(θ*)) or ``"soft"`` (compliant, impedance (25) or
+            (23c)).
+        orientation_jacobian: ``"geometric"`` (laws (26)/(32), no representation singularity)
+            or ``"analytic"`` (Euler rows of (19)/(31) with J_a, singular at cos ϑ_e = 0).
+        deviation: Δσ(t) for the transversal coordinates (default 0): a
+            :class:`~vfix.control.references.Deviation`, a constant, or None.
+        orientation_reference: σ_r override: an ``Orientation``, a constant (3,) ZYX triple
+            [rad], or None (use ``manifold.orientation``; if that is None too, hold the
+            orientation measured at :meth:`reset`).
+    """
+
+    command_mode: ClassVar[str] = ""
+    dynamic: ClassVar[bool] = False
+    name: ClassVar[str] = "manifold"
+
+    def __init__(
+        self,
+        robot: Any,
+        manifold: Any,
+        coordinates: Any,
+        *,
+        dt: float,
+        impedance: Impedance | None,
+        transversal: TransversalMode,
+        orientation: OrientationMode,
+        orientation_jacobian: OrientationJacobian,
+        deviation: Deviation | float | np.ndarray | None,
+        orientation_reference: Any,
+    ) -> None:
+        self.robot = robot
+        self.manifold = manifold
+        self.coordinates = coordinates
+        self.dt = as_positive(dt, "dt")
+        k = int(getattr(manifold, "k", 0))
+        if k not in (1, 2):
+            raise ConfigurationError(
+                f"manifold must have k = 1 (curve) or 2 (surface), got k = {k!r}",
+                name="manifold",
+                value=manifold,
+            )
+        self.k = k
+        nq = int(getattr(robot, "nq", 6))
+        if nq != 6:
+            raise ConfigurationError(
+                f"the manifold laws need a 6-DOF robot (square J), got nq = {nq}",
+                name="robot",
+                value=nq,
+            )
+        self.impedance = Impedance.paper() if impedance is None else impedance
+        if not isinstance(self.impedance, Impedance):
+            raise ConfigurationError(
+                f"impedance must be an Impedance, got {impedance!r}", name="impedance"
+            )
+        self.transversal = _choice(transversal, "transversal", ("hard", "soft"))
+        self.orientation = _choice(orientation, "orientation", ("hard", "soft"))
+        self.orientation_jacobian = _choice(
+            orientation_jacobian, "orientation_jacobian", ("geometric", "analytic")
+        )
+        self.euler_mode = self.orientation_jacobian == "analytic"
+        n_tr = 3 - k
+        self.deviation = ZeroDeviation(n_tr) if deviation is None else as_deviation(deviation, n_tr)
+        self._static_deviation = isinstance(self.deviation, ZeroDeviation)
+        self.orientation_ref = OrientationReference(orientation_reference, manifold)
+        self._constant_orientation = self.orientation_ref.constant
+
+        self.mode_names: tuple[str, ...] = (self.name,)
+        self.state = ReferenceState(k)
+        self._P = np.zeros((7, 6))
+        self._nonlinear_rows: list[tuple[int, ImpedanceParams]] = []
+        self._fill_impedance()
+        self._fill_gains()
+
+        self._tel = np.zeros(TEL_SIZE)
+        self._cmd = self._tel[TEL_CMD : TEL_CMD + 6]
+        self._J_a = np.zeros((6, 6))
+        self._jdq_a = np.zeros(6)
+        self._ms: Any = None
+        self._rs: Any = None
+        self._primed: tuple[float, np.ndarray, np.ndarray] | None = None
+        self._last_wrench: Any = None
+        self._is_reset = False
+
+    # ------------------------------------------------------------------ configuration
+    def _fill_impedance(self) -> None:
+        P, k = self._P, self.k
+        self._nonlinear_rows = []
+        rows: list[ImpedanceParams] = [self.impedance.tangential] * k + [self.impedance.normal] * (
+            3 - k
+        )
+        rows += [self.impedance.rotational] * 3
+        for i, par in enumerate(rows):
+            P[P_M, i] = par.m
+            P[P_D, i] = par.d
+            if par.nonlinear:
+                self._nonlinear_rows.append((i, par))
+                P[P_K, i] = 0.0
+            else:
+                P[P_K, i] = par.stiffness(0.0)
+        P[P_HARD, :] = 0.0
+        if self.transversal == "hard":
+            P[P_HARD, k:3] = 1.0
+        if self.orientation == "hard":
+            P[P_HARD, 3:] = 1.0
+
+    def _fill_gains(self) -> None:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    # ------------------------------------------------------------------ robot terms
+    def _robot_terms(self, q: np.ndarray, dq: np.ndarray) -> tuple[Any, np.ndarray, np.ndarray]:
+        """robot.compute plus the Jacobian passed to the coordinates (J_g or J_a)."""
+        rs = self.robot.compute(q, dq)
+        if not self.euler_mode:
+            return rs, rs.J, rs.Jdot_qdot
+        if not nb_analytic_terms(rs.J, rs.Jdot_qdot, dq, rs.euler_zyx, self._J_a, self._jdq_a):
+            raise SingularityError(
+                f"analytic Jacobian J_a (50) is singular at the tool's ZYX angle "
+                f"theta = {float(rs.euler_zyx[1])!r} rad (|cos theta| < {_MIN_COS:g}); use "
+                "orientation_jacobian='geometric'",
+                value=float(rs.euler_zyx[1]),
+            )
+        return rs, self._J_a, self._jdq_a
+
+    def _measure(self, q: np.ndarray, dq: np.ndarray) -> tuple[Any, Any]:
+        rs, J, jdq = self._robot_terms(q, dq)
+        ydot = J @ dq
+        ms = self.coordinates.update(rs.p, ydot, J, jdq)
+        return rs, ms
+
+    # ------------------------------------------------------------------ reset / handover
+    def reset(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        t: float = 0.0,
+        *,
+        theta0: Any = None,
+        eta0: Any = None,
+        eta_dot: Any = None,
+    ) -> None:
+        """Initialise all references from the measured state (Sec. V-D hand-over rule).
+
+        θ* is cold-started (global search) unless ``theta0`` is given. η^p = η (``eta0``
+        re-bases the tangential coordinate), η̇^p = the tangential rows of Ĵ q̇ (or ``eta_dot``
+        [m/s], e.g. the velocity handed over by a supervisor), η^d = η (tangential spring
+        anchor). Soft transversal: ξ^p = ξ, ξ̇^p = ξ̇; hard: ξ^p = Δσ(t). Soft orientation:
+        φ_pd = ZYX(R_dᵀ R_e) and φ̇_pd from the measured ω (no jump); hard: φ_pd = 0. The
+        error integrals are zeroed.
+
+        Args:
+            q: joint positions (6,) [rad].
+            dq: joint velocities (6,) [rad/s].
+            t: time [s] of this sample.
+            theta0: warm start for the closest-point search, or None for a cold start.
+            eta0: tangential coordinate value to start from, (k,) [m], or None.
+            eta_dot: tangential reference velocity to start from, (k,) [m/s], or None.
+        """
+        q = as_vector(q, "q", 6)
+        dq = as_vector(dq, "dq", 6)
+        t = float(t)
+        if self.k == 1:  # PathCoordinates take scalars
+            theta0 = None if theta0 is None else float(np.reshape(theta0, -1)[0])
+            eta0 = None if eta0 is None else float(np.reshape(eta0, -1)[0])
+        else:
+            theta0 = None if theta0 is None else as_vector(theta0, "theta0", 2)
+            eta0 = None if eta0 is None else as_vector(eta0, "eta0", 2)
+        self.coordinates.reset(theta0=theta0, eta0=eta0)
+        rs, ms = self._measure(q, dq)
+        self._rs, self._ms = rs, ms
+        k = self.k
+        S = self.state.buffer
+        S[:] = 0.0
+        S[S_XP, :k] = ms.eta
+        S[S_VP, :k] = ms.y_hat_dot[:k] if eta_dot is None else as_vector(eta_dot, "eta_dot", k)
+        S[S_XD, :k] = ms.eta
+        dev = self.deviation(t)
+        S[S_XD, k:3] = dev.value
+        S[S_VD, k:3] = dev.rate
+        S[S_AD, k:3] = dev.accel
+        if self.transversal == "soft":
+            S[S_XP, k:3] = ms.xi
+            S[S_VP, k:3] = ms.y_hat_dot[k:3]
+        else:
+            S[S_XP, k:3] = dev.value
+            S[S_VP, k:3] = dev.rate
+        self.orientation_ref.reset(rs.R)
+        sigma, S_r, _ = self.orientation_ref.terms(ms.theta, ms.y_hat_dot[:k])
+        if self.orientation == "soft":
+            self._init_soft_orientation(rs, ms, sigma, S_r[:, :k] @ ms.y_hat_dot[:k])
+        self._tel[:] = 0.0
+        self._primed = (t, q.copy(), dq.copy())
+        self._is_reset = True
+        logger.debug("%s reset at t=%g: eta=%s xi=%s", self.name, t, ms.eta, ms.xi)
+
+    def _init_soft_orientation(
+        self, rs: Any, ms: Any, sigma: np.ndarray, sigma_dot: np.ndarray
+    ) -> None:
+        S = self.state.buffer
+        if self.euler_mode:
+            S[S_XP, 3:] = rs.euler_zyx
+            S[S_VP, 3:] = ms.y_hat_dot[3:]
+            return
+        R_d = matrix_from_euler_zyx(sigma)
+        phi = euler_zyx_from_matrix(R_d.T @ rs.R)
+        Ti = np.empty((3, 3))
+        if not nb_T_inv(phi, Ti):
+            raise SingularityError(
+                "relative orientation of the tool to sigma_r has ZYX theta = "
+                f"{float(phi[1])!r} rad; the compliant-orientation impedance (25) needs "
+                "|theta_pd| < pi/2",
+                value=float(phi[1]),
+            )
+        omega_d = euler_rate_matrix_zyx(sigma) @ sigma_dot
+        S[S_XP, 3:] = phi
+        S[S_VP, 3:] = Ti @ (R_d.T @ (ms.y_hat_dot[3:] - omega_d))
+
+    def set_reference_state(
+        self,
+        *,
+        eta_ref: Any = None,
+        eta_dot_ref: Any = None,
+        eta_desired: Any = None,
+        xi_ref: Any = None,
+        xi_dot_ref: Any = None,
+        phi_pd: Any = None,
+        phi_pd_dot: Any = None,
+    ) -> None:
+        """Overwrite parts of the reference state (hand-over between laws); None = keep."""
+        k = self.k
+        S = self.state.buffer
+        if eta_ref is not None:
+            S[S_XP, :k] = as_vector(eta_ref, "eta_ref", k)
+        if eta_dot_ref is not None:
+            S[S_VP, :k] = as_vector(eta_dot_ref, "eta_dot_ref", k)
+        if eta_desired is not None:
+            S[S_XD, :k] = as_vector(eta_desired, "eta_desired", k)
+        if xi_ref is not None:
+            S[S_XP, k:3] = as_vector(xi_ref, "xi_ref", 3 - k)
+        if xi_dot_ref is not None:
+            S[S_VP, k:3] = as_vector(xi_dot_ref, "xi_dot_ref", 3 - k)
+        if phi_pd is not None:
+            S[S_XP, 3:] = as_vector(phi_pd, "phi_pd", 3)
+        if phi_pd_dot is not None:
+            S[S_VP, 3:] = as_vector(phi_pd_dot, "phi_pd_dot", 3)
+
+    def set_eta_desired(self, eta_desired: Any) -> None:
+        """Set the tangential spring anchor η^d, (k,) [m]."""
+        self.set_reference_state(eta_desired=eta_desired)
+
+    def restore(self, state: ReferenceState) -> None:
+        """Load a state saved with ``controller.state.copy()``."""
+        if state.k != self.k:
+            raise ConfigurationError(
+                f"state has k = {state.k}, this controller k = {self.k}", name="state"
+            )
+        self.state.buffer[:] = state.buffer
+
+    # ------------------------------------------------------------------ one sample
+    def step(self, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray, t: float) -> np.ndarray:
+        """One control sample. Returns the command (6,): τ_d [N m] or q̇_ref [rad/s].
+
+        Args:
+            q: joint positions (6,) [rad].
+            dq: joint velocities (6,) [rad/s].
+            wrench: measured operator wrench f_op = [f (3,) N; m (3,) N m] in world axes about
+                the TCP.
+            t: time [s] (for Δσ(t)).
+
+        Raises:
+            SingularityError: Ĵ, E or the relative orientation is singular.
+        """
+        primed = self._primed
+        if primed is None:
+            if not self._is_reset:
+                raise ConfigurationError(
+                    f"{type(self).__name__}.step called before reset(q, dq, t)", name="reset"
+                )
+            if self.euler_mode:
+                rs, J, jdq = self._robot_terms(q, dq)
+            else:
+                rs = self.robot.compute(q, dq)
+                J, jdq = rs.J, rs.Jdot_qdot
+            ms = self.coordinates.update(rs.p, J @ dq, J, jdq)
+            self._rs, self._ms = rs, ms
+        elif primed[0] == t and np.array_equal(primed[1], q) and np.array_equal(primed[2], dq):
+            rs, ms = self._rs, self._ms  # same sample as reset: do not integrate η twice
+            self._primed = None
+        else:
+            rs, ms = self._measure(q, dq)
+            self._rs, self._ms = rs, ms
+            self._primed = None
+        S = self.state.buffer
+        if not self._static_deviation:
+            k = self.k
+            dev = self.deviation(t)
+            S[S_XD, k:3] = dev.value
+            S[S_VD, k:3] = dev.rate
+            S[S_AD, k:3] = dev.accel
+        for i, par in self._nonlinear_rows:
+            self._P[P_K, i] = par.stiffness(float(S[S_XP, i] - S[S_XD, i]))
+        if not self._constant_orientation:
+            self.orientation_ref.terms(ms.theta, ms.y_hat_dot[: self.k])
+        if wrench.__class__ is not np.ndarray or wrench.dtype is not _F64:
+            wrench = np.asarray(wrench, dtype=np.float64)
+        if wrench.shape != _SHAPE6:
+            raise ConfigurationError(
+                f"wrench must have shape (6,) [f; m], got shape {wrench.shape}",
+                name="wrench",
+                value=wrench,
+            )
+        status = nb_law_step(
+            self.dynamic,
+            self.euler_mode,
+            ms.J_hat,
+            ms.Jdot_hat_qdot,
+            rs.J,
+            rs.D,
+            rs.n,
+            ms.eta,
+            ms.xi,
+            rs.euler_zyx,
+            ms.y_hat_dot,
+            ms.E,
+            rs.R,
+            self.orientation_ref.packed,
+            wrench,
+            self._P,
+            S,
+            self.dt,
+            self._tel,
+        )
+        if status != STATUS_OK:
+            self._last_wrench = wrench
+            self._raise_status(status, ms)
+        return self._cmd.copy()
+
+    def _raise_status(self, status: int, ms: Any) -> None:
+        if status == STATUS_BAD_WRENCH:
+            w = self._last_wrench
+            raise ConfigurationError(
+                f"wrench must be finite, got {np.asarray(w).tolist()}", name="wrench", value=w
+            )
+        if status == STATUS_JHAT_SINGULAR:
+            raise SingularityError(
+                f"{self.name}: the manifold Jacobian Ĵ = L J is singular (feasible="
+                f"{ms.feasible}, beta={np.asarray(ms.beta).tolist()}): robot singularity or "
+                "outside the feasible neighbourhood (6)",
+                value=np.asarray(ms.beta).tolist(),
+            )
+        if status == STATUS_E_SINGULAR:
+            raise SingularityError(
+                f"{self.name}: E (manifold coordinate map) is singular, beta="
+                f"{np.asarray(ms.beta).tolist()}: outside the feasible neighbourhood (6)",
+                value=np.asarray(ms.beta).tolist(),
+            )
+        raise SingularityError(
+            f"{self.name}: the tool's orientation relative to sigma_r reached ZYX "
+            f"theta_ed = ±pi/2 (phi_ed = {self._tel[TEL_PHI_ED : TEL_PHI_ED + 3].tolist()}); "
+            "the relative rotation must stay below 90 deg",
+            value=self._tel[TEL_PHI_ED : TEL_PHI_ED + 3].tolist(),
+        )
+
+    # ------------------------------------------------------------------ telemetry
+    def telemetry(self) -> dict[str, Any]:
+        """Signals of the last sample (copies). Keys and shapes (k tangential, 3 − k transversal):
+
+        ``mode`` int (0), ``theta`` (k,), ``eta``/``eta_ref``/``eta_desired`` (k,) [m],
+        ``eta_dot``/``eta_dot_ref``/``eta_ddot_ref`` (k,), ``xi``/``xi_ref``/``xi_desired``
+        (3 − k,) [m], ``xi_dot``/``xi_dot_ref`` (3 − k,), ``tau_manifold`` (3,) projected operator
+        forces [τ_∥; τ_⊥ (τ_⋔)] (22) [N], ``mu`` (3,) projected torques (μ^d of (25) or τ_r)
+        [N m], ``phi_ed``/``phi_pd``/``phi_pd_dot``/``phi_ep`` (3,) [rad], ``omega_d`` (3,),
+        ``v`` (6,) the linearized system's input, ``error`` (6,), ``command`` (6,), ``beta``,
+        ``feasible`` bool, ``point`` (3,) σ_t(θ*), ``frame`` (3, 3) the manifold frame at θ*
+        (columns: surface (t1, t2, e_⊥), path (e_∥, e_⊥, e_⋔)).
+        """
+        tel = self._tel.copy()
+        ms = self._ms
+        k = self.k
+        out: dict[str, Any] = {
+            "mode": 0,
+            "eta_ref": tel[TEL_XP : TEL_XP + k],
+            "eta_dot_ref": tel[TEL_VP : TEL_VP + k],
+            "eta_ddot_ref": tel[TEL_AP : TEL_AP + k],
+            "eta_desired": tel[TEL_XD : TEL_XD + k],
+            "xi_ref": tel[TEL_XP + k : TEL_XP + 3],
+            "xi_dot_ref": tel[TEL_VP + k : TEL_VP + 3],
+            "xi_ddot_ref": tel[TEL_AP + k : TEL_AP + 3],
+            "xi_desired": tel[TEL_XD + k : TEL_XD + 3],
+            "tau_manifold": tel[TEL_FORCE : TEL_FORCE + 3],
+            "mu": tel[TEL_FORCE + 3 : TEL_FORCE + 6],
+            "phi_pd": tel[TEL_XP + 3 : TEL_XP + 6],
+            "phi_pd_dot": tel[TEL_VP + 3 : TEL_VP + 6],
+            "phi_ed": tel[TEL_PHI_ED : TEL_PHI_ED + 3],
+            "phi_ep": tel[TEL_PHI_EP : TEL_PHI_EP + 3],
+            "omega_d": tel[TEL_OMEGA_D : TEL_OMEGA_D + 3],
+            "v": tel[TEL_V : TEL_V + 6],
+            "error": tel[TEL_E : TEL_E + 6],
+            "command": self._cmd.copy(),
+        }
+        if ms is not None:
+            out.update(
+                theta=np.array(ms.theta, dtype=float, ndmin=1),
+                eta=np.array(ms.eta, dtype=float),
+                eta_dot=np.array(ms.y_hat_dot[:k], dtype=float),
+                xi=np.array(ms.xi, dtype=float),
+                xi_dot=np.array(ms.y_hat_dot[k:3], dtype=float),
+                beta=np.array(ms.beta, dtype=float),
+                feasible=bool(ms.feasible),
+                point=np.array(ms.point, dtype=float),
+                frame=np.array(ms.frame, dtype=float),
+            )
+        return out
+
+
+class DynamicManifoldController(ManifoldController):
+    """Dynamic SFC/PFC: torque command τ_d of (17)/(39) with position control (19)/(41).
+
+    Args (beyond :class:`ManifoldController`):
+        gains: :class:`DynamicGains` (default Table III).
+    """
+
+    command_mode: ClassVar[str] = "torque"
+    dynamic: ClassVar[bool] = True
+
+    def __init__(self, *args: Any, gains: DynamicGains | None = None, **kwargs: Any) -> None:
+        self.gains = DynamicGains.paper() if gains is None else gains
+        if not isinstance(self.gains, DynamicGains):
+            raise ConfigurationError(
+                f"gains must be a DynamicGains, got {gains!r}", name="gains", value=gains
+            )
+        super().__init__(*args, **kwargs)
+
+    def _fill_gains(self) -> None:
+        P, k, g = self._P, self.k, self.gains
+        for i in range(3):
+            a0, a1, a2 = g.a_eta if i < k else g.a_xi
+            P[P_A0, i], P[P_A1, i], P[P_A2, i] = a0, a1, a2
+        P[P_A0, 3:] = 0.0
+        P[P_A1, 3:] = g.a_o[0]
+        P[P_A2, 3:] = g.a_o[1]
+
+
+class KinematicManifoldController(ManifoldController):
+    """Kinematic SFC/PFC: velocity command q̇_ref of (29)/(43) with position control (31)/(45).
+
+    Args (beyond :class:`ManifoldController`):
+        gains: :class:`KinematicGains` (default Table VI).
+    """
+
+    command_mode: ClassVar[str] = "velocity"
+    dynamic: ClassVar[bool] = False
+
+    def __init__(self, *args: Any, gains: KinematicGains | None = None, **kwargs: Any) -> None:
+        self.gains = KinematicGains.paper_table6() if gains is None else gains
+        if not isinstance(self.gains, KinematicGains):
+            raise ConfigurationError(
+                f"gains must be a KinematicGains, got {gains!r}", name="gains", value=gains
+            )
+        super().__init__(*args, **kwargs)
+
+    def _fill_gains(self) -> None:
+        P, k, g = self._P, self.k, self.gains
+        P[P_A0, :] = 0.0
+        P[P_A2, :] = 0.0
+        for i in range(3):
+            P[P_A1, i] = g.a_eta if i < k else g.a_xi
+        P[P_A1, 3:] = g.a_r
