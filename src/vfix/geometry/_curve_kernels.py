@@ -1,0 +1,861 @@
+"""Numba kernels of the built-in curves (private).
+
+Every built-in curve (Line, Circle, Helix, CubicSplineCurve) is described to these kernels by
+the same bundle of arrays, so one compiled specialization serves all of them:
+
+* ``kind``: :data:`KIND_LINE`, :data:`KIND_CIRCLE`, :data:`KIND_HELIX`, :data:`KIND_SPLINE`.
+* ``par`` (float64 vector): closed-form parameters (layout per kind, see the curve modules).
+* ``knots`` (m+1,), ``coef`` (4, m, 3): piecewise cubic σ(θ) in scipy's ``PPoly`` layout
+  (spline only; dummies otherwise).
+* ``fgrid`` (N+1,), ``fcoef`` (6, N, 3): piecewise quintic s(θ) of the transported normals
+  (generic parallel-transport frame; spline and Python curves).
+* ``cum`` (N+1,): arc length at ``fgrid`` (spline).
+* ``samp_t`` (M,), ``samp_p`` (M, 3): samples for the global (cold-start) search.
+
+Frame arrays ``F`` have shape (3, 3, 3): ``F[k, :, j]`` is the k-th θ-derivative of frame
+column j (e_∥, e_⊥, e_⋔).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+KIND_PY = -1
+KIND_LINE = 0
+KIND_CIRCLE = 1
+KIND_HELIX = 2
+KIND_SPLINE = 3
+
+STATUS_OK = 0
+STATUS_ENDPOINT = 1
+STATUS_NOT_CONVERGED = 2
+STATUS_DEGENERATE = 3
+STATUS_NONFINITE = 4
+
+H_TOL = 1e-9
+"""Feasible iff the denominator h = ‖σ'‖² − σ''ᵀr exceeds ``H_TOL·‖σ'‖²`` (i.e. β < 1e9)."""
+
+MAX_ITER = 60
+N_CANDIDATES = 6
+_STEP_TOL = 1e-11  # [m]: stop when a Newton step moves the foot point less than this
+_NO_LS_STEP = 1e-7  # [m]: Newton steps shorter than this skip the line search (round-off)
+
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
+GL_X = np.ascontiguousarray(_GL_X)
+GL_W = np.ascontiguousarray(_GL_W)
+
+
+# ----------------------------------------------------------------------------- small helpers
+@njit(cache=True)
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@njit(cache=True)
+def _wrap(theta, lo, hi):
+    p = hi - lo
+    t = theta - p * math.floor((theta - lo) / p)
+    if t >= hi or t < lo:
+        t = lo
+    return t
+
+
+@njit(cache=True)
+def locate(breaks, x):
+    """Index i of the piece with breaks[i] <= x < breaks[i+1], clamped to [0, m-1]."""
+    m = breaks.shape[0] - 1
+    if x < breaks[1]:
+        return 0
+    if x >= breaks[m - 1]:
+        return m - 1
+    lo = 1
+    hi = m - 1
+    while hi - lo > 1:
+        mid = (lo + hi) >> 1
+        if breaks[mid] <= x:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True)
+def pp3(breaks, coef, x, out, nder):
+    """Evaluate a 3-D piecewise cubic and its derivatives up to ``nder`` into out[0..nder]."""
+    i = locate(breaks, x)
+    t = x - breaks[i]
+    for c in range(3):
+        c0 = coef[0, i, c]
+        c1 = coef[1, i, c]
+        c2 = coef[2, i, c]
+        c3 = coef[3, i, c]
+        out[0, c] = ((c0 * t + c1) * t + c2) * t + c3
+        if nder >= 1:
+            out[1, c] = (3.0 * c0 * t + 2.0 * c1) * t + c2
+        if nder >= 2:
+            out[2, c] = 6.0 * c0 * t + 2.0 * c1
+        if nder >= 3:
+            out[3, c] = 6.0 * c0
+
+
+@njit(cache=True)
+def pp5(breaks, coef, x, out):
+    """Evaluate a 3-D piecewise quintic (coef (6, m, 3)) with 2 derivatives into out[0..2]."""
+    i = locate(breaks, x)
+    t = x - breaks[i]
+    for c in range(3):
+        c0 = coef[0, i, c]
+        c1 = coef[1, i, c]
+        c2 = coef[2, i, c]
+        c3 = coef[3, i, c]
+        c4 = coef[4, i, c]
+        c5 = coef[5, i, c]
+        out[0, c] = ((((c0 * t + c1) * t + c2) * t + c3) * t + c4) * t + c5
+        out[1, c] = (((5.0 * c0 * t + 4.0 * c1) * t + 3.0 * c2) * t + 2.0 * c3) * t + c4
+        out[2, c] = ((20.0 * c0 * t + 12.0 * c1) * t + 6.0 * c2) * t + 2.0 * c3
+
+
+# ----------------------------------------------------------------------------- σ and derivatives
+@njit(cache=True)
+def derivs_into(kind, par, knots, coef, closed, lo, hi, theta, d):
+    """Rows σ, σ', σ'', σ''' at θ into d (4, 3)."""
+    if closed:
+        theta = _wrap(theta, lo, hi)
+    if kind == KIND_LINE:
+        # par: start (0:3), unit direction (3:6), e_perp (6:9), e_trans (9:12)
+        for c in range(3):
+            d[0, c] = par[c] + theta * par[3 + c]
+            d[1, c] = par[3 + c]
+            d[2, c] = 0.0
+            d[3, c] = 0.0
+    elif kind == KIND_CIRCLE or kind == KIND_HELIX:
+        # par: centre (0:3), u (3:6), v (6:9), axis (9:12), r (12), b (13), w (14)
+        r = par[12]
+        b = par[13]
+        ct = math.cos(theta)
+        st = math.sin(theta)
+        for c in range(3):
+            R = ct * par[3 + c] + st * par[6 + c]
+            Q = st * par[3 + c] - ct * par[6 + c]
+            d[0, c] = par[c] + r * R + b * theta * par[9 + c]
+            d[1, c] = -r * Q + b * par[9 + c]
+            d[2, c] = -r * R
+            d[3, c] = r * Q
+    else:
+        pp3(knots, coef, theta, d, 3)
+
+
+@njit(cache=True)
+def derivs(kind, par, knots, coef, closed, lo, hi, theta):
+    d = np.empty((4, 3))
+    derivs_into(kind, par, knots, coef, closed, lo, hi, theta, d)
+    return d
+
+
+@njit(cache=True)
+def derivs_grid(kind, par, knots, coef, closed, lo, hi, thetas):
+    """σ..σ''' at many θ: (m, 4, 3)."""
+    n = thetas.shape[0]
+    out = np.empty((n, 4, 3))
+    for i in range(n):
+        derivs_into(kind, par, knots, coef, closed, lo, hi, thetas[i], out[i])
+    return out
+
+
+# ----------------------------------------------------------------------------- frames
+@njit(cache=True)
+def _normalize_jet(U, F, j):
+    """Column j of F <- (w, w', w'') with w = u/‖u‖ (exact); U (3, 3) rows u, u', u''."""
+    nu = math.sqrt(U[0, 0] * U[0, 0] + U[0, 1] * U[0, 1] + U[0, 2] * U[0, 2])
+    inv = 1.0 / nu
+    nu1 = 0.0
+    for c in range(3):
+        F[0, c, j] = U[0, c] * inv
+        nu1 += F[0, c, j] * U[1, c]
+    nu2 = -nu1 * nu1
+    for c in range(3):
+        F[1, c, j] = (U[1, c] - F[0, c, j] * nu1) * inv
+        nu2 += U[1, c] * U[1, c] + U[0, c] * U[2, c]
+    nu2 *= inv
+    for c in range(3):
+        F[2, c, j] = (U[2, c] - 2.0 * F[1, c, j] * nu1 - F[0, c, j] * nu2) * inv
+
+
+@njit(cache=True)
+def _third_column(F):
+    """e_⋔ = e_∥ × e_⊥ and its first two derivatives (product rule)."""
+    for k in range(3):
+        for c in range(3):
+            F[k, c, 2] = 0.0
+    # (order of t, order of p, weight) for k = 0, 1, 2
+    for k in range(3):
+        for i in range(k + 1):
+            w = 1.0 if (i == 0 or i == k) else 2.0
+            a0 = F[i, 0, 0]
+            a1 = F[i, 1, 0]
+            a2 = F[i, 2, 0]
+            b0 = F[k - i, 0, 1]
+            b1 = F[k - i, 1, 1]
+            b2 = F[k - i, 2, 1]
+            F[k, 0, 2] += w * (a1 * b2 - a2 * b1)
+            F[k, 1, 2] += w * (a2 * b0 - a0 * b2)
+            F[k, 2, 2] += w * (a0 * b1 - a1 * b0)
+
+
+@njit(cache=True)
+def frame_from_normal(d, s, F):
+    """Frame jet of e_∥ = σ'/‖σ'‖, e_⊥ = normalize((I − e_∥e_∥ᵀ) s), e_⋔ = e_∥ × e_⊥.
+
+    d: (4, 3) σ..σ'''; s: (3, 3) s, s', s'' of the normal interpolant; F: (3, 3, 3) output.
+    """
+    U = np.empty((3, 3))
+    for k in range(3):
+        for c in range(3):
+            U[k, c] = d[k + 1, c]
+    _normalize_jet(U, F, 0)
+    a0 = 0.0
+    a1 = 0.0
+    a2 = 0.0
+    for c in range(3):
+        t0 = F[0, c, 0]
+        t1 = F[1, c, 0]
+        t2 = F[2, c, 0]
+        a0 += t0 * s[0, c]
+        a1 += t1 * s[0, c] + t0 * s[1, c]
+        a2 += t2 * s[0, c] + 2.0 * t1 * s[1, c] + t0 * s[2, c]
+    for c in range(3):
+        t0 = F[0, c, 0]
+        t1 = F[1, c, 0]
+        t2 = F[2, c, 0]
+        U[0, c] = s[0, c] - t0 * a0
+        U[1, c] = s[1, c] - t1 * a0 - t0 * a1
+        U[2, c] = s[2, c] - t2 * a0 - 2.0 * t1 * a1 - t0 * a2
+    _normalize_jet(U, F, 1)
+    _third_column(F)
+
+
+@njit(cache=True)
+def rmf_frame_into(d, fgrid, fcoef, closed, lo, hi, theta, F):
+    """Generic parallel-transport frame jet at θ from the normal spline (fgrid, fcoef)."""
+    if closed:
+        theta = _wrap(theta, lo, hi)
+    s = np.empty((3, 3))
+    pp5(fgrid, fcoef, theta, s)
+    frame_from_normal(d, s, F)
+
+
+@njit(cache=True)
+def rmf_frame(d, fgrid, fcoef, closed, lo, hi, theta):
+    F = np.empty((3, 3, 3))
+    rmf_frame_into(d, fgrid, fcoef, closed, lo, hi, theta, F)
+    return F
+
+
+@njit(cache=True)
+def frame_into(kind, par, fgrid, fcoef, closed, lo, hi, theta, d, F):
+    """Frame jet [F, F', F''] at θ for a built-in curve (d = derivatives at θ)."""
+    if kind == KIND_LINE:
+        for c in range(3):
+            F[0, c, 0] = par[3 + c]
+            F[0, c, 1] = par[6 + c]
+            F[0, c, 2] = par[9 + c]
+        for k in range(1, 3):
+            for c in range(3):
+                for j in range(3):
+                    F[k, c, j] = 0.0
+    elif kind == KIND_CIRCLE:
+        ct = math.cos(theta)
+        st = math.sin(theta)
+        for c in range(3):
+            R = ct * par[3 + c] + st * par[6 + c]
+            Q = st * par[3 + c] - ct * par[6 + c]
+            F[0, c, 0] = -Q
+            F[1, c, 0] = -R
+            F[2, c, 0] = Q
+            F[0, c, 1] = R
+            F[1, c, 1] = -Q
+            F[2, c, 1] = -R
+            F[0, c, 2] = -par[9 + c]
+            F[1, c, 2] = 0.0
+            F[2, c, 2] = 0.0
+    elif kind == KIND_HELIX:
+        # closed-form rotation-minimizing frame, see vfix.geometry.helix
+        r = par[12]
+        b = par[13]
+        w = par[14]
+        k = b / w
+        ct = math.cos(theta)
+        st = math.sin(theta)
+        phi = k * theta
+        cp = math.cos(phi)
+        sp = math.sin(phi)
+        for c in range(3):
+            u = par[3 + c]
+            v = par[6 + c]
+            a = par[9 + c]
+            R = ct * u + st * v
+            Q = st * u - ct * v
+            B = (r * a + b * Q) / w
+            F[0, c, 0] = (-r * Q + b * a) / w
+            F[1, c, 0] = -r * R / w
+            F[2, c, 0] = r * Q / w
+            F[0, c, 1] = cp * R + sp * B
+            F[1, c, 1] = -cp * Q + k * cp * B
+            F[2, c, 1] = k * sp * Q - k * k * sp * B + (k * k - 1.0) * cp * R
+        _third_column(F)
+    else:
+        rmf_frame_into(d, fgrid, fcoef, closed, lo, hi, theta, F)
+
+
+@njit(cache=True)
+def jet(kind, par, knots, coef, fgrid, fcoef, closed, lo, hi, theta):
+    """(d (4, 3), F (3, 3, 3)) at θ."""
+    d = np.empty((4, 3))
+    F = np.empty((3, 3, 3))
+    derivs_into(kind, par, knots, coef, closed, lo, hi, theta, d)
+    frame_into(kind, par, fgrid, fcoef, closed, lo, hi, theta, d, F)
+    return d, F
+
+
+@njit(cache=True)
+def double_reflection(pts, tan, r0):
+    """Rotation-minimizing normals by the double-reflection method (Wang et al. 2008).
+
+    pts, tan: (N+1, 3) points and unit tangents; r0: (3,) unit normal ⊥ tan[0].
+    Returns (N+1, 3) unit normals, each ⊥ its tangent.
+    """
+    n = pts.shape[0]
+    r = np.empty((n, 3))
+    for c in range(3):
+        r[0, c] = r0[c]
+    v1 = np.empty(3)
+    rl = np.empty(3)
+    tl = np.empty(3)
+    v2 = np.empty(3)
+    for i in range(n - 1):
+        for c in range(3):
+            v1[c] = pts[i + 1, c] - pts[i, c]
+        c1 = _dot(v1, v1)
+        if c1 <= 0.0:
+            for c in range(3):
+                r[i + 1, c] = r[i, c]
+            continue
+        f = 0.0
+        g = 0.0
+        for c in range(3):
+            f += v1[c] * r[i, c]
+            g += v1[c] * tan[i, c]
+        f *= 2.0 / c1
+        g *= 2.0 / c1
+        for c in range(3):
+            rl[c] = r[i, c] - f * v1[c]
+            tl[c] = tan[i, c] - g * v1[c]
+            v2[c] = tan[i + 1, c] - tl[c]
+        c2 = _dot(v2, v2)
+        f2 = 0.0 if c2 <= 1e-300 else 2.0 / c2 * _dot(v2, rl)
+        q = 0.0
+        for c in range(3):
+            r[i + 1, c] = rl[c] - f2 * v2[c]
+            q += r[i + 1, c] * tan[i + 1, c]
+        # remove round-off drift: re-orthogonalize against the tangent and normalize
+        nr = 0.0
+        for c in range(3):
+            r[i + 1, c] -= q * tan[i + 1, c]
+            nr += r[i + 1, c] * r[i + 1, c]
+        nr = math.sqrt(nr)
+        for c in range(3):
+            r[i + 1, c] /= nr
+    return r
+
+
+# ----------------------------------------------------------------------------- arc length
+@njit(cache=True)
+def _speed_integral(kind, par, knots, coef, closed, lo, hi, a, b):
+    """∫_a^b ‖σ'‖ dθ by 8-point Gauss-Legendre."""
+    half = 0.5 * (b - a)
+    mid = 0.5 * (a + b)
+    d = np.empty((4, 3))
+    acc = 0.0
+    for i in range(GL_X.shape[0]):
+        derivs_into(kind, par, knots, coef, closed, lo, hi, mid + half * GL_X[i], d)
+        acc += GL_W[i] * math.sqrt(_dot(d[1], d[1]))
+    return acc * half
+
+
+@njit(cache=True)
+def cumulative_arc_length(kind, par, knots, coef, closed, lo, hi, grid):
+    n = grid.shape[0]
+    cum = np.empty(n)
+    cum[0] = 0.0
+    for i in range(n - 1):
+        cum[i + 1] = cum[i] + _speed_integral(
+            kind, par, knots, coef, closed, lo, hi, grid[i], grid[i + 1]
+        )
+    return cum
+
+
+@njit(cache=True)
+def arc_length(kind, par, knots, coef, fgrid, cum, closed, lo, hi, total, theta):
+    """Arc length from lo to θ (closed curves: unwrapped, whole laps add ``total``)."""
+    base = 0.0
+    if closed:
+        p = hi - lo
+        k = math.floor((theta - lo) / p)
+        theta = theta - k * p
+        base = k * total
+    if kind == KIND_LINE:
+        return base + (theta - lo)
+    if kind == KIND_CIRCLE or kind == KIND_HELIX:
+        return base + par[14] * (theta - lo)
+    j = locate(fgrid, theta)
+    return base + cum[j] + _speed_integral(kind, par, knots, coef, closed, lo, hi, fgrid[j], theta)
+
+
+# ----------------------------------------------------------------------------- projection
+@njit(cache=True)
+def _copy43(src, dst):
+    for i in range(4):
+        for c in range(3):
+            dst[i, c] = src[i, c]
+
+
+@njit(cache=True)
+def _f_g_h(d, y):
+    rr = 0.0
+    g = 0.0
+    h = 0.0
+    for c in range(3):
+        r = y[c] - d[0, c]
+        rr += r * r
+        g -= d[1, c] * r
+        h += d[1, c] * d[1, c] - d[2, c] * r
+    return 0.5 * rr, g, h
+
+
+@njit(cache=True)
+def newton(kind, par, knots, coef, closed, lo, hi, y, theta, maxstep, d):
+    """Safeguarded Newton on f(θ) = ½‖y − σ(θ)‖² from θ; d <- derivatives at the result.
+
+    Newton step −f'/f'' where f'' = h > 0, otherwise a descent step of length ``maxstep``;
+    steps are limited to ``maxstep`` and backtracked until f decreases (Armijo). Open curves
+    clamp to [lo, hi]; closed curves wrap. Returns (θ, status).
+    """
+    if closed:
+        theta = _wrap(theta, lo, hi)
+    else:
+        theta = min(max(theta, lo), hi)
+    derivs_into(kind, par, knots, coef, closed, lo, hi, theta, d)
+    f, g, h = _f_g_h(d, y)
+    dn = np.empty((4, 3))
+    for _ in range(MAX_ITER):
+        if not closed:
+            if theta <= lo and g >= 0.0:
+                return theta, STATUS_ENDPOINT
+            if theta >= hi and g <= 0.0:
+                return theta, STATUS_ENDPOINT
+        if h > 0.0:
+            step = -g / h
+        elif g != 0.0:
+            step = -maxstep if g > 0.0 else maxstep
+        else:
+            step = 1e-3 * maxstep  # stationary but not a minimum: leave the maximum
+        if step > maxstep:
+            step = maxstep
+        elif step < -maxstep:
+            step = -maxstep
+        speed = math.sqrt(_dot(d[1], d[1]))
+        small = abs(step) * speed < _NO_LS_STEP
+        alpha = 1.0
+        tn = theta
+        fn = f
+        gn = g
+        hn = h
+        moved = False
+        for _ls in range(60):
+            tn = theta + alpha * step
+            if closed:
+                tn = _wrap(tn, lo, hi)
+            else:
+                tn = min(max(tn, lo), hi)
+            derivs_into(kind, par, knots, coef, closed, lo, hi, tn, dn)
+            fn, gn, hn = _f_g_h(dn, y)
+            if small or fn <= f + 1e-4 * alpha * step * g:
+                moved = True
+                break
+            alpha *= 0.5
+        if not moved:
+            # no decrease possible at round-off level: we are at the minimum
+            return theta, STATUS_OK if h > 0.0 else STATUS_NOT_CONVERGED
+        taken = abs(alpha * step)
+        theta = tn
+        f = fn
+        g = gn
+        h = hn
+        _copy43(dn, d)
+        if taken * speed <= _STEP_TOL:
+            if not closed and (theta <= lo or theta >= hi):
+                continue  # let the endpoint test above decide
+            return theta, STATUS_OK
+    return theta, STATUS_NOT_CONVERGED
+
+
+@njit(cache=True)
+def cold_start(kind, par, knots, coef, samp_t, samp_p, closed, lo, hi, y, maxstep, d):
+    """Global search: Newton from the best discrete local minima of the sampled distance."""
+    n = samp_t.shape[0]
+    dist2 = np.empty(n)
+    for i in range(n):
+        a = y[0] - samp_p[i, 0]
+        b = y[1] - samp_p[i, 1]
+        c = y[2] - samp_p[i, 2]
+        dist2[i] = a * a + b * b + c * c
+    # keep the N_CANDIDATES best discrete local minima, sorted (insertion; no argsort)
+    best_i = np.full(N_CANDIDATES, -1, dtype=np.int64)
+    best_d = np.full(N_CANDIDATES, np.inf)
+    nc = 0
+    for i in range(n):
+        if closed:
+            left = dist2[(i - 1) % n]
+            right = dist2[(i + 1) % n]
+        else:
+            left = dist2[i - 1] if i > 0 else np.inf
+            right = dist2[i + 1] if i < n - 1 else np.inf
+        di = dist2[i]
+        if di <= left and di <= right and di < best_d[N_CANDIDATES - 1]:
+            k = N_CANDIDATES - 1
+            while k > 0 and best_d[k - 1] > di:
+                best_d[k] = best_d[k - 1]
+                best_i[k] = best_i[k - 1]
+                k -= 1
+            best_d[k] = di
+            best_i[k] = i
+            nc = min(nc + 1, N_CANDIDATES)
+    best_f = np.inf
+    best_t = samp_t[best_i[0]]
+    best_s = STATUS_NOT_CONVERGED
+    dd = np.empty((4, 3))
+    for jj in range(nc):
+        t0 = samp_t[best_i[jj]]
+        t, s = newton(kind, par, knots, coef, closed, lo, hi, y, t0, maxstep, dd)
+        f, _g, _h = _f_g_h(dd, y)
+        better = f < best_f * (1.0 - 1e-12) - 1e-30
+        tie = abs(f - best_f) <= 1e-12 * best_f + 1e-30
+        if better or (tie and s == STATUS_OK and best_s != STATUS_OK):
+            best_f = f
+            best_t = t
+            best_s = s
+            _copy43(dd, d)
+    return best_t, best_s
+
+
+@njit(cache=True)
+def project(kind, par, knots, coef, samp_t, samp_p, closed, lo, hi, maxstep, y, theta0, warm):
+    """Closest point: returns (θ*, status, d (4, 3) at θ*)."""
+    d = np.empty((4, 3))
+    if not (math.isfinite(y[0]) and math.isfinite(y[1]) and math.isfinite(y[2])):
+        derivs_into(kind, par, knots, coef, closed, lo, hi, lo, d)
+        return lo, STATUS_NONFINITE, d
+    if warm and not math.isfinite(theta0):
+        warm = False
+    status = STATUS_OK
+    if kind == KIND_LINE:
+        s = 0.0
+        for c in range(3):
+            s += par[3 + c] * (y[c] - par[c])
+        if s <= lo:
+            s = lo
+            status = STATUS_ENDPOINT
+        elif s >= hi:
+            s = hi
+            status = STATUS_ENDPOINT
+        theta = s
+    elif kind == KIND_CIRCLE:
+        x = 0.0
+        z = 0.0
+        for c in range(3):
+            q = y[c] - par[c]
+            x += par[3 + c] * q
+            z += par[6 + c] * q
+        rho = math.hypot(x, z)
+        if rho <= 1e-12 * par[12]:
+            theta = _wrap(theta0, lo, hi) if warm else lo
+            status = STATUS_DEGENERATE
+        else:
+            theta = math.atan2(z, x)
+            if theta < 0.0:
+                theta += 2.0 * math.pi
+            if theta >= hi:
+                theta = lo
+    else:
+        if warm:
+            theta, status = newton(kind, par, knots, coef, closed, lo, hi, y, theta0, maxstep, d)
+        else:
+            theta, status = cold_start(
+                kind, par, knots, coef, samp_t, samp_p, closed, lo, hi, y, maxstep, d
+            )
+        return theta, status, d
+    derivs_into(kind, par, knots, coef, closed, lo, hi, theta, d)
+    return theta, status, d
+
+
+# ----------------------------------------------------------------------------- path coordinates
+@njit(cache=True)
+def path_coordinates_into(d, F, y, ydot, jdq, J, E, yhd, jdh, Jh, xi):
+    """PFC coordinate transformation (37)-(38) and its time derivative, into the outputs.
+
+    E (3,3) = E_p, yhd (6,) = L_p ẏ, jdh (6,) = L̇_p ẏ + L_p J̇q̇, Jh (6,n) = L_p J, xi (2,).
+    Returns (h, theta_dot, code) with code 0 = ok, 1 = non-finite ydot, 2 = non-finite
+    Jdot_qdot, 3 = non-finite J.
+    """
+    n = J.shape[1]
+    code = 0
+    for i in range(6):
+        if not math.isfinite(ydot[i]):
+            code = 1
+        elif not math.isfinite(jdq[i]):
+            code = 2
+    if code == 0:
+        for i in range(6):
+            for j in range(n):
+                if not math.isfinite(J[i, j]):
+                    code = 3
+    s1 = d[1]
+    s2 = d[2]
+    s3 = d[3]
+    r0 = y[0] - d[0, 0]
+    r1 = y[1] - d[0, 1]
+    r2 = y[2] - d[0, 2]
+    r = np.empty(3)
+    r[0] = r0
+    r[1] = r1
+    r[2] = r2
+    sp2 = _dot(s1, s1)
+    sp = math.sqrt(sp2)
+    h = sp2 - _dot(s2, r)
+    hmin = H_TOL * sp2
+    hs = h
+    if abs(h) < hmin:
+        hs = -hmin if h < 0.0 else hmin
+    G = np.empty((8, 3))  # contiguous copies: e_⊥, e_⋔ and derivatives, v, a
+    for c in range(3):
+        for k in range(3):
+            G[2 * k, c] = F[k, c, 1]
+            G[2 * k + 1, c] = F[k, c, 2]
+        G[6, c] = ydot[c]
+        G[7, c] = jdq[c]
+    ep = G[0]
+    et = G[1]
+    ep1 = G[2]
+    et1 = G[3]
+    ep2 = G[4]
+    et2 = G[5]
+    v = G[6]
+    a = G[7]
+    c1 = _dot(ep1, r)
+    c3 = _dot(et1, r)
+    for c in range(3):
+        E[0, c] = sp * s1[c] / hs
+        E[1, c] = ep[c] + c1 * s1[c] / hs
+        E[2, c] = et[c] + c3 * s1[c] / hs
+    th_d = _dot(s1, v) / hs
+    yhd[0] = sp * th_d
+    yhd[1] = _dot(ep, v) + c1 * th_d
+    yhd[2] = _dot(et, v) + c3 * th_d
+    rd = np.empty(3)
+    for c in range(3):
+        rd[c] = v[c] - s1[c] * th_d
+    hdot = (2.0 * _dot(s1, s2) - _dot(s3, r)) * th_d - _dot(s2, rd)
+    th_dd = (_dot(s1, a) + _dot(s2, v) * th_d - hdot * th_d) / hs
+    jdh[0] = sp * th_dd + _dot(s1, s2) / sp * th_d * th_d
+    jdh[1] = (
+        _dot(ep1, v) * th_d
+        + _dot(ep, a)
+        + (_dot(ep2, r) * th_d + _dot(ep1, rd)) * th_d
+        + c1 * th_dd
+    )
+    jdh[2] = (
+        _dot(et1, v) * th_d
+        + _dot(et, a)
+        + (_dot(et2, r) * th_d + _dot(et1, rd)) * th_d
+        + c3 * th_dd
+    )
+    for i in range(3, 6):
+        yhd[i] = ydot[i]
+        jdh[i] = jdq[i]
+    for j in range(n):
+        for i in range(3):
+            Jh[i, j] = E[i, 0] * J[0, j] + E[i, 1] * J[1, j] + E[i, 2] * J[2, j]
+        for i in range(3, 6):
+            Jh[i, j] = J[i, j]
+    xi[0] = _dot(ep, r)
+    xi[1] = _dot(et, r)
+    return h, th_d, code
+
+
+@njit(cache=True)
+def path_coordinates(d, F, y, ydot, jdq, J):
+    """Allocating wrapper of :func:`path_coordinates_into` (generic Python curves).
+
+    Returns (E, y_hat_dot, Jdot_hat_qdot, J_hat, xi, h, theta_dot, code).
+    """
+    E = np.empty((3, 3))
+    yhd = np.empty(6)
+    jdh = np.empty(6)
+    Jh = np.empty((6, J.shape[1]))
+    xi = np.empty(2)
+    h, th_d, code = path_coordinates_into(d, F, y, ydot, jdq, J, E, yhd, jdh, Jh, xi)
+    return E, yhd, jdh, Jh, xi, h, th_d, code
+
+
+# ----------------------------------------------------------------------------- packed entry points
+# Python -> numba dispatch costs ~0.1 µs per argument and ~0.7 µs per returned array, so the
+# curve data travel as two arrays (meta, data) and outputs are filled in place.
+#
+# meta (int64): [kind, closed, n_par, n_knots, m_coef, n_fgrid, m_fcoef, n_cum, n_samp]
+# data (float64): [lo, hi, total, maxstep, par, knots, coef (4,m,3), fgrid, fcoef (6,m,3), cum,
+#                  samp_t, samp_p (n_samp, 3)]
+
+
+def pack(kind, closed, lo, hi, total, maxstep, par, knots, coef, fgrid, fcoef, cum, samp_t, samp_p):
+    """(meta, data) arrays for the packed kernels (plain Python, called at construction)."""
+    meta = np.array(
+        [
+            kind,
+            1 if closed else 0,
+            par.size,
+            knots.size,
+            coef.shape[1],
+            fgrid.size,
+            fcoef.shape[1],
+            cum.size,
+            samp_t.size,
+        ],
+        dtype=np.int64,
+    )
+    parts = [np.array([lo, hi, total, maxstep], dtype=np.float64)]
+    for arr in (par, knots, coef, fgrid, fcoef, cum, samp_t, samp_p):
+        parts.append(np.ascontiguousarray(arr, dtype=np.float64).ravel())
+    return meta, np.ascontiguousarray(np.concatenate(parts))
+
+
+@njit(cache=True)
+def unpack(meta, data):
+    kind = meta[0]
+    closed = meta[1] != 0
+    lo = data[0]
+    hi = data[1]
+    total = data[2]
+    maxstep = data[3]
+    o = 4
+    par = data[o : o + meta[2]]
+    o += meta[2]
+    knots = data[o : o + meta[3]]
+    o += meta[3]
+    coef = data[o : o + 12 * meta[4]].reshape((4, meta[4], 3))
+    o += 12 * meta[4]
+    fgrid = data[o : o + meta[5]]
+    o += meta[5]
+    fcoef = data[o : o + 18 * meta[6]].reshape((6, meta[6], 3))
+    o += 18 * meta[6]
+    cum = data[o : o + meta[7]]
+    o += meta[7]
+    samp_t = data[o : o + meta[8]]
+    o += meta[8]
+    samp_p = data[o : o + 3 * meta[8]].reshape((meta[8], 3))
+    return kind, closed, lo, hi, total, maxstep, par, knots, coef, fgrid, fcoef, cum, samp_t, samp_p
+
+
+@njit(cache=True)
+def k_derivs(meta, data, theta):
+    kind, closed, lo, hi, _t, _m, par, knots, coef, _fg, _fc, _c, _st, _sp = unpack(meta, data)
+    return derivs(kind, par, knots, coef, closed, lo, hi, theta)
+
+
+@njit(cache=True)
+def k_derivs_grid(meta, data, thetas):
+    kind, closed, lo, hi, _t, _m, par, knots, coef, _fg, _fc, _c, _st, _sp = unpack(meta, data)
+    return derivs_grid(kind, par, knots, coef, closed, lo, hi, thetas)
+
+
+@njit(cache=True)
+def k_cumulative(meta, data, grid):
+    kind, closed, lo, hi, _t, _m, par, knots, coef, _fg, _fc, _c, _st, _sp = unpack(meta, data)
+    return cumulative_arc_length(kind, par, knots, coef, closed, lo, hi, grid)
+
+
+@njit(cache=True)
+def k_jet(meta, data, theta):
+    kind, closed, lo, hi, _t, _m, par, knots, coef, fgrid, fcoef, _c, _st, _sp = unpack(meta, data)
+    return jet(kind, par, knots, coef, fgrid, fcoef, closed, lo, hi, theta)
+
+
+@njit(cache=True)
+def k_arc(meta, data, theta):
+    kind, closed, lo, hi, total, _m, par, knots, coef, fgrid, _fc, cum, _st, _sp = unpack(
+        meta, data
+    )
+    return arc_length(kind, par, knots, coef, fgrid, cum, closed, lo, hi, total, theta)
+
+
+@njit(cache=True)
+def k_closest(meta, data, y, theta0, warm, point, frame, xi):
+    """Closest point into point (3,), frame (3,3), xi (2,); returns (θ*, status, dist, h, ‖σ'‖²)."""
+    kind, closed, lo, hi, _t, maxstep, par, knots, coef, fgrid, fcoef, _c, st, sp = unpack(
+        meta, data
+    )
+    theta, status, d = project(
+        kind, par, knots, coef, st, sp, closed, lo, hi, maxstep, y, theta0, warm
+    )
+    F = np.empty((3, 3, 3))
+    frame_into(kind, par, fgrid, fcoef, closed, lo, hi, theta, d, F)
+    rr = 0.0
+    x1 = 0.0
+    x3 = 0.0
+    h = 0.0
+    sp2 = 0.0
+    for c in range(3):
+        r = y[c] - d[0, c]
+        rr += r * r
+        x1 += F[0, c, 1] * r
+        x3 += F[0, c, 2] * r
+        h += d[1, c] * d[1, c] - d[2, c] * r
+        sp2 += d[1, c] * d[1, c]
+        point[c] = d[0, c]
+        for j in range(3):
+            frame[c, j] = F[0, c, j]
+    xi[0] = x1
+    xi[1] = x3
+    return theta, status, math.sqrt(rr), h, sp2
+
+
+@njit(cache=True)
+def k_path_update(
+    meta, data, y, theta0, warm, ref, use_ref, ydot, jdq, J, point, frame, xi, E, yhd, jdh, Jh
+):
+    """Fused PathCoordinates step: projection, unwrapping, arc length, (37)-(38).
+
+    Returns (θ* unwrapped, status, arc length, h, θ̇*, ‖σ'‖², code).
+    """
+    kind, closed, lo, hi, total, maxstep, par, knots, coef, fgrid, fcoef, cum, st, sp = unpack(
+        meta, data
+    )
+    theta, status, d = project(
+        kind, par, knots, coef, st, sp, closed, lo, hi, maxstep, y, theta0, warm
+    )
+    F = np.empty((3, 3, 3))
+    frame_into(kind, par, fgrid, fcoef, closed, lo, hi, theta, d, F)
+    if closed and use_ref:
+        p = hi - lo
+        theta += math.floor((ref - theta) / p + 0.5) * p
+    arc = arc_length(kind, par, knots, coef, fgrid, cum, closed, lo, hi, total, theta)
+    h, th_d, code = path_coordinates_into(d, F, y, ydot, jdq, J, E, yhd, jdh, Jh, xi)
+    sp2 = 0.0
+    for c in range(3):
+        sp2 += d[1, c] * d[1, c]
+        point[c] = d[0, c]
+        for j in range(3):
+            frame[c, j] = F[0, c, j]
+    return theta, status, arc, h, th_d, sp2, code
