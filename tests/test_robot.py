@@ -433,3 +433,13 @@ def test_deepcopy_and_pickle_give_an_independent_consistent_robot(robot: Robot) 
         s, ref = clone.compute(q, dq), heavy.compute(q, dq)
         for a, b in zip(s, ref, strict=True):
             assert np.array_equal(a, b)
+
+
+def test_sensor_wrench_conversion_passes_a_faulty_nan_reading_through(robot: Robot) -> None:
+    """A NaN sensor sample must reach the controller/supervisor as NaN, not abort the loop."""
+    w = np.array([1.0, np.nan, 0.0, 0.0, 0.0, 0.0])
+    out = robot.wrench_sensor_to_world_tcp(np.array(robot.q_home), w)
+    assert out.shape == (6,)
+    assert not np.all(np.isfinite(out))
+    with pytest.raises(ConfigurationError, match="w_sensor"):
+        robot.wrench_sensor_to_world_tcp(np.array(robot.q_home), np.zeros(5))

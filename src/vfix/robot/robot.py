@@ -692,13 +692,17 @@ class Robot:
             w_sensor: [f_s; m_s] (6,) [N; Nm] in sensor axes, moment about the sensor origin.
 
         Returns:
-            [f; m] (6,) [N; Nm], world axes, moment about the TCP point.
+            [f; m] (6,) [N; Nm], world axes, moment about the TCP point. A non-finite reading
+            (a faulty sensor) is passed through as NaN/inf so that a supervisor downstream can
+            detect it; it is not an error here.
 
         Raises:
             ConfigurationError: if the robot has no sensor frame or on a bad shape.
         """
         q = self._q(q)
-        w = self._q(w_sensor, "w_sensor")
+        w = np.asarray(w_sensor, dtype=np.float64)
+        if w.shape != _SHAPE:
+            w = self._q(w_sensor, "w_sensor")
         Hs, Ht = self._sensor_and_tcp(q)
         return _wrench_transform(Hs, Ht, w, True)
 
