@@ -1,0 +1,1009 @@
+"""Numba kernels behind the built-in surfaces (private).
+
+Everything that runs once per control sample lives here, compiled with ``@njit(cache=True)``:
+
+* ``eval_jet``: σ and its θ-derivatives up to third order for every built-in surface kind,
+  written into a ``(15, 3)`` *jet* array with rows
+
+  ====  ==========================================================
+  0     σ
+  1, 2  σ_θ1, σ_θ2
+  3..6  σ_θiθj at row ``3 + 2 i + j``
+  7..14 σ_θiθjθk at row ``7 + 4 i + 2 j + k``
+  ====  ==========================================================
+
+* ``newton``: the safeguarded Newton method for the closest-point problem (4),
+  f = ½‖y − σ(θ)‖², H_ij = σ_iᵀσ_j − σ_ijᵀ(y − σ) (the Hessian of (5)–(6)); Armijo
+  backtracking, Gauss–Newton fall-back when H is not positive definite, a step along the most
+  negative curvature at stationary points that are not minima (saddle/maximum, e.g. y beyond
+  the centre of curvature on the normal line of θ0), projection onto the box domain with an
+  active set, wrap-around of closed directions.
+* ``project``: closed forms (plane, sphere, cylinder) or ``newton``, then :func:`fill_result`.
+* ``coords_core`` / ``coords_step``: the SFC coordinates (7)–(13) and J̇̂q̇ (needs σ_ijk).
+
+All surface data are packed into one float64 vector ``prm``; its first ``HDR`` entries are the
+domain ``[lo1, hi1, lo2, hi2]`` and the closed flags ``[c1, c2]`` (1.0 = closed).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# surface kinds
+PLANE = 0
+SPHERE = 1
+CYLINDER = 2
+PARABOLOID = 3
+BSPLINE = 4
+REVOLUTION = 5
+POLY_GRAPH = 6
+
+HDR = 6
+"""Length of the common header of ``prm``: lo1, hi1, lo2, hi2, closed1, closed2."""
+
+# status codes of a projection
+OK = 0
+INFEASIBLE = 1  # converged, but beta <= 0 (H not positive definite) or degenerate normal
+PINNED = 2  # converged to a point on the edge of a bounded domain
+NOT_CONVERGED = 3
+NONFINITE = 4  # the query point (or the surface evaluation) is not finite
+
+RES_SIZE = 16
+"""Layout of a projection result: θ (2), σ (3), e_⊥ (3), ξ1, β1, β2, H (4, row-major), status."""
+
+STEP_TOL = 1e-10
+"""Newton stops when the metric length ‖Σ Δθ‖ of the next step is below this [m]."""
+QUAD_TOL = 1e-6
+"""Below this step length [m] a full Newton step (H positive definite, not clamped) is taken
+without line search: the error after it is O(κ·step²), verified by the next iteration."""
+EPS_PD = 1e-10
+"""H counts as positive definite when H11 > EPS_PD·G11 and det H > EPS_PD·det G (G = ΣᵀΣ)."""
+MAX_ITER = 100
+WK_SIZE = 160
+
+# coordinate output layout (coords_core); J_hat (6, n) starts at C_JHAT
+C_THETA = 0
+C_POINT = 2
+C_FRAME = 5
+C_ETA = 14
+C_XI = 16
+C_YHD = 17
+C_E = 23
+C_JDHQ = 32
+C_BETA = 38
+C_STATUS = 40
+C_JHAT = 41
+
+
+# ----------------------------------------------------------------------------- helpers
+# Note: integer and boolean *literals* passed to another jitted function make numba compile a
+# separate specialization (Literal[int](2), ...) of the whole callee tree. Internal calls
+# therefore pass np.int64(...) or variables, never bare literals.
+@njit(cache=True)
+def _sym(jet, order):
+    """Copy the unique mixed partials into the symmetric rows of the jet."""
+    if order >= 2:
+        for q in range(3):
+            jet[5, q] = jet[4, q]
+    if order >= 3:
+        for q in range(3):
+            jet[9, q] = jet[8, q]
+            jet[11, q] = jet[8, q]
+            jet[12, q] = jet[10, q]
+            jet[13, q] = jet[10, q]
+
+
+# ----------------------------------------------------------------------------- surfaces
+@njit(cache=True)
+def _eval_plane(prm, t1, t2, order, jet):
+    o = prm[HDR : HDR + 3]
+    u = prm[HDR + 3 : HDR + 6]
+    v = prm[HDR + 6 : HDR + 9]
+    for q in range(3):
+        jet[0, q] = o[q] + t1 * u[q] + t2 * v[q]
+    if order >= 1:
+        for q in range(3):
+            jet[1, q] = u[q]
+            jet[2, q] = v[q]
+    if order >= 2:
+        jet[3:7, :] = 0.0
+    if order >= 3:
+        jet[7:15, :] = 0.0
+
+
+@njit(cache=True)
+def _eval_sphere(prm, t1, t2, order, jet):
+    # θ1 = longitude φ, θ2 = latitude λ; A = cφ u + sφ v, B = -sφ u + cφ v, e = cλ A + sλ w
+    c = prm[HDR : HDR + 3]
+    R = prm[HDR + 3]
+    u = prm[HDR + 4 : HDR + 7]
+    v = prm[HDR + 7 : HDR + 10]
+    w = prm[HDR + 10 : HDR + 13]
+    cp, sp = math.cos(t1), math.sin(t1)
+    cl, sl = math.cos(t2), math.sin(t2)
+    for q in range(3):
+        A = cp * u[q] + sp * v[q]
+        B = -sp * u[q] + cp * v[q]
+        jet[0, q] = c[q] + R * (cl * A + sl * w[q])
+        if order >= 1:
+            jet[1, q] = R * cl * B
+            jet[2, q] = R * (-sl * A + cl * w[q])
+        if order >= 2:
+            jet[3, q] = -R * cl * A
+            jet[4, q] = -R * sl * B
+            jet[6, q] = -R * (cl * A + sl * w[q])
+        if order >= 3:
+            jet[7, q] = -R * cl * B
+            jet[8, q] = R * sl * A
+            jet[10, q] = -R * cl * B
+            jet[14, q] = R * (sl * A - cl * w[q])
+    _sym(jet, order)
+
+
+@njit(cache=True)
+def _eval_cylinder(prm, t1, t2, order, jet):
+    # θ1 = arc length around (φ = θ1/R), θ2 = height along w
+    p0 = prm[HDR : HDR + 3]
+    R = prm[HDR + 3]
+    u = prm[HDR + 4 : HDR + 7]
+    v = prm[HDR + 7 : HDR + 10]
+    w = prm[HDR + 10 : HDR + 13]
+    phi = t1 / R
+    cp, sp = math.cos(phi), math.sin(phi)
+    for q in range(3):
+        A = cp * u[q] + sp * v[q]
+        B = -sp * u[q] + cp * v[q]
+        jet[0, q] = p0[q] + R * A + t2 * w[q]
+        if order >= 1:
+            jet[1, q] = B
+            jet[2, q] = w[q]
+        if order >= 2:
+            jet[3, q] = -A / R
+            jet[4, q] = 0.0
+            jet[6, q] = 0.0
+        if order >= 3:
+            jet[7, q] = -B / (R * R)
+            jet[8, q] = 0.0
+            jet[10, q] = 0.0
+            jet[14, q] = 0.0
+    _sym(jet, order)
+
+
+@njit(cache=True)
+def _eval_paraboloid(prm, t1, t2, order, jet):
+    # σ = apex + θ1 u + θ2 v + a (θ1² + θ2²) w
+    ap = prm[HDR : HDR + 3]
+    a = prm[HDR + 3]
+    u = prm[HDR + 4 : HDR + 7]
+    v = prm[HDR + 7 : HDR + 10]
+    w = prm[HDR + 10 : HDR + 13]
+    h = a * (t1 * t1 + t2 * t2)
+    for q in range(3):
+        jet[0, q] = ap[q] + t1 * u[q] + t2 * v[q] + h * w[q]
+        if order >= 1:
+            jet[1, q] = u[q] + 2.0 * a * t1 * w[q]
+            jet[2, q] = v[q] + 2.0 * a * t2 * w[q]
+        if order >= 2:
+            jet[3, q] = 2.0 * a * w[q]
+            jet[4, q] = 0.0
+            jet[6, q] = 2.0 * a * w[q]
+    if order >= 3:
+        jet[7:15, :] = 0.0
+    _sym(jet, order)
+
+
+@njit(cache=True)
+def _eval_revolution(prm, t1, t2, order, jet):
+    # θ1 = angle φ about w, θ2 = z along w; profile r(z) = cubic spline (x breaks, c coeffs)
+    c0 = prm[HDR : HDR + 3]
+    u = prm[HDR + 3 : HDR + 6]
+    v = prm[HDR + 6 : HDR + 9]
+    w = prm[HDR + 9 : HDR + 12]
+    m = int(prm[HDR + 12])
+    xo = HDR + 13
+    co = xo + m
+    nseg = m - 1
+    # interval search (binary), extrapolating with the end pieces
+    lo = 0
+    hi = nseg - 1
+    if t2 >= prm[xo + hi]:
+        i = hi
+    else:
+        while lo < hi:
+            mid = (lo + hi + 1) // 2
+            if prm[xo + mid] <= t2:
+                lo = mid
+            else:
+                hi = mid - 1
+        i = lo
+    dz = t2 - prm[xo + i]
+    k0 = prm[co + i]
+    k1 = prm[co + nseg + i]
+    k2 = prm[co + 2 * nseg + i]
+    k3 = prm[co + 3 * nseg + i]
+    r = ((k0 * dz + k1) * dz + k2) * dz + k3
+    r1 = (3.0 * k0 * dz + 2.0 * k1) * dz + k2
+    r2 = 6.0 * k0 * dz + 2.0 * k1
+    r3 = 6.0 * k0
+    cp, sp = math.cos(t1), math.sin(t1)
+    for q in range(3):
+        A = cp * u[q] + sp * v[q]
+        B = -sp * u[q] + cp * v[q]
+        jet[0, q] = c0[q] + r * A + t2 * w[q]
+        if order >= 1:
+            jet[1, q] = r * B
+            jet[2, q] = r1 * A + w[q]
+        if order >= 2:
+            jet[3, q] = -r * A
+            jet[4, q] = r1 * B
+            jet[6, q] = r2 * A
+        if order >= 3:
+            jet[7, q] = -r * B
+            jet[8, q] = -r1 * A
+            jet[10, q] = r2 * B
+            jet[14, q] = r3 * A
+    _sym(jet, order)
+
+
+@njit(cache=True)
+def _eval_poly_graph(prm, t1, t2, order, jet, wk):
+    # σ = o + [θ1, θ2, f(θ1, θ2)], f = Σ_ij c_ij θ1^i θ2^j; c (nx, ny) row-major after the header
+    o = prm[HDR : HDR + 3]
+    nx = int(prm[HDR + 3])
+    ny = int(prm[HDR + 4])
+    co = HDR + 5
+    px = wk[0:nx]
+    py = wk[64 : 64 + ny]
+    acc = 1.0
+    for i in range(nx):
+        px[i] = acc
+        acc *= t1
+    acc = 1.0
+    for j in range(ny):
+        py[j] = acc
+        acc *= t2
+    nrow = 1 if order == 0 else (3 if order == 1 else (7 if order == 2 else 15))
+    jet[0:nrow, :] = 0.0
+    jet[0, 0] = o[0] + t1
+    jet[0, 1] = o[1] + t2
+    for a in range(order + 1):
+        for b in range(order + 1 - a):
+            s = 0.0
+            for i in range(a, nx):
+                fa = 1.0
+                for m in range(a):
+                    fa *= i - m
+                xi = fa * px[i - a]
+                for j in range(b, ny):
+                    fb = 1.0
+                    for m in range(b):
+                        fb *= j - m
+                    s += prm[co + i * ny + j] * xi * fb * py[j - b]
+            if a + b == 0:
+                jet[0, 2] = o[2] + s
+            elif a + b == 1:
+                jet[1 if a == 1 else 2, 2] = s
+            elif a + b == 2:
+                jet[3 if a == 2 else (4 if a == 1 else 6), 2] = s
+            else:
+                jet[7 if a == 3 else (8 if a == 2 else (10 if a == 1 else 14)), 2] = s
+    if order >= 1:
+        jet[1, 0] = 1.0
+        jet[2, 1] = 1.0
+    _sym(jet, order)
+
+
+@njit(cache=True)
+def _bspline_span(n, t):
+    """Knot span index (Piegl–Tiller A2.1) for a clamped uniform cubic knot vector, n points."""
+    nspan = n - 3
+    s = math.floor(t * nspan)
+    if s < 0:
+        s = 0
+    if s > nspan - 1:
+        s = nspan - 1
+    return s + 3
+
+
+@njit(cache=True)
+def _ders_basis(span, t, U, uo, order, wk, do):
+    """Basis functions N_{span-3..span,3}(t) and their derivatives up to ``order``.
+
+    Piegl & Tiller, The NURBS Book, algorithm A2.3 (degree p = 3), on flat scratch storage:
+    the k-th derivative of N_{span-3+j} goes to ``wk[do + 4 k + j]``; ``U`` is read from
+    ``U[uo:]``; wk[64:96] is used as scratch (ndu (4, 4), left, right, a (2, 4)).
+    """
+    p = 3
+    nd = 64  # ndu[j, r] at nd + 4 j + r
+    lf = 80  # left[j]
+    rt = 84  # right[j]
+    aa = 88  # a[s, j] at aa + 4 s + j
+    wk[nd] = 1.0
+    for j in range(1, p + 1):
+        wk[lf + j] = t - U[uo + span + 1 - j]
+        wk[rt + j] = U[uo + span + j] - t
+        saved = 0.0
+        for r in range(j):
+            wk[nd + 4 * j + r] = wk[rt + r + 1] + wk[lf + j - r]
+            temp = wk[nd + 4 * r + j - 1] / wk[nd + 4 * j + r]
+            wk[nd + 4 * r + j] = saved + wk[rt + r + 1] * temp
+            saved = wk[lf + j - r] * temp
+        wk[nd + 4 * j + j] = saved
+    for j in range(p + 1):
+        wk[do + j] = wk[nd + 4 * j + p]
+    for r in range(p + 1):
+        s1 = 0
+        s2 = 1
+        wk[aa] = 1.0
+        for k in range(1, order + 1):
+            d = 0.0
+            rk = r - k
+            pk = p - k
+            if r >= k:
+                wk[aa + 4 * s2] = wk[aa + 4 * s1] / wk[nd + 4 * (pk + 1) + rk]
+                d = wk[aa + 4 * s2] * wk[nd + 4 * rk + pk]
+            j1 = 1 if rk >= -1 else -rk
+            j2 = k - 1 if r - 1 <= pk else p - r
+            for j in range(j1, j2 + 1):
+                wk[aa + 4 * s2 + j] = (wk[aa + 4 * s1 + j] - wk[aa + 4 * s1 + j - 1]) / wk[
+                    nd + 4 * (pk + 1) + rk + j
+                ]
+                d += wk[aa + 4 * s2 + j] * wk[nd + 4 * (rk + j) + pk]
+            if r <= pk:
+                wk[aa + 4 * s2 + k] = -wk[aa + 4 * s1 + k - 1] / wk[nd + 4 * (pk + 1) + r]
+                d += wk[aa + 4 * s2 + k] * wk[nd + 4 * r + pk]
+            wk[do + 4 * k + r] = d
+            s1, s2 = s2, s1
+    fac = float(p)
+    for k in range(1, order + 1):
+        for j in range(p + 1):
+            wk[do + 4 * k + j] *= fac
+        fac *= p - k
+
+
+@njit(cache=True)
+def _eval_bspline(prm, t1, t2, order, jet, wk):
+    nu = int(prm[HDR])
+    nv = int(prm[HDR + 1])
+    uo = HDR + 2
+    vo = uo + nu + 4
+    po = vo + nv + 4
+    su = _bspline_span(nu, t1)
+    sv = _bspline_span(nv, t2)
+    du = 0  # du[a, i] at wk[du + 4 a + i]
+    dv = 16
+    _ders_basis(su, t1, prm, uo, order, wk, du)
+    _ders_basis(sv, t2, prm, vo, order, wk, dv)
+    # Q[b, i, :] = Σ_j dv[b, j] P[su-3+i, sv-3+j] at wk[96 + 12 b + 3 i + q] (48 floats)
+    qo = 96
+    for b in range(order + 1):
+        for i in range(4):
+            base = po + ((su - 3 + i) * nv + (sv - 3)) * 3
+            x = 0.0
+            y = 0.0
+            z = 0.0
+            for j in range(4):
+                c = wk[dv + 4 * b + j]
+                x += c * prm[base + 3 * j]
+                y += c * prm[base + 3 * j + 1]
+                z += c * prm[base + 3 * j + 2]
+            o = qo + 12 * b + 3 * i
+            wk[o] = x
+            wk[o + 1] = y
+            wk[o + 2] = z
+    # σ^(a,b) = Σ_i du[a, i] Q[b, i]
+    for a_ in range(order + 1):
+        for b in range(order + 1 - a_):
+            if a_ == 0 and b == 0:
+                row = 0
+            elif a_ + b == 1:
+                row = 1 if a_ == 1 else 2
+            elif a_ + b == 2:
+                row = 3 if a_ == 2 else (4 if a_ == 1 else 6)
+            else:
+                row = 7 if a_ == 3 else (8 if a_ == 2 else (10 if a_ == 1 else 14))
+            for q in range(3):
+                acc = 0.0
+                for i in range(4):
+                    acc += wk[du + 4 * a_ + i] * wk[qo + 12 * b + 3 * i + q]
+                jet[row, q] = acc
+    _sym(jet, order)
+
+
+@njit(cache=True)
+def eval_jet(prm, kind, t1, t2, order, jet, wk):
+    """Fill ``jet`` (15, 3) with σ and its derivatives up to ``order`` (0..3) at (t1, t2)."""
+    if kind == PLANE:
+        _eval_plane(prm, t1, t2, order, jet)
+    elif kind == SPHERE:
+        _eval_sphere(prm, t1, t2, order, jet)
+    elif kind == CYLINDER:
+        _eval_cylinder(prm, t1, t2, order, jet)
+    elif kind == PARABOLOID:
+        _eval_paraboloid(prm, t1, t2, order, jet)
+    elif kind == BSPLINE:
+        _eval_bspline(prm, t1, t2, order, jet, wk)
+    elif kind == POLY_GRAPH:
+        _eval_poly_graph(prm, t1, t2, order, jet, wk)
+    else:
+        _eval_revolution(prm, t1, t2, order, jet)
+
+
+@njit(cache=True)
+def eval_jets(prm, kind, thetas, order, out):
+    """Jets at every row of ``thetas`` (m, 2) into ``out`` (m, 15, 3)."""
+    wk = np.empty(WK_SIZE)
+    for i in range(thetas.shape[0]):
+        eval_jet(prm, kind, thetas[i, 0], thetas[i, 1], order, out[i], wk)
+
+
+# ----------------------------------------------------------------------------- Newton
+@njit(cache=True)
+def _wrap(t, lo, hi):
+    per = hi - lo
+    return lo + (t - lo) % per
+
+
+@njit(cache=True)
+def newton_direction(g1, g2, G11, G12, G22, H11, H12, H22, t1, t2, lo1, hi1, lo2, hi2, c1, c2):
+    """Descent direction for f at (t1, t2) with gradient g, metric G = ΣᵀΣ and Hessian H.
+
+    Newton (-H⁻¹g) when H is positive definite, Gauss–Newton (-G⁻¹g) otherwise; bounded
+    directions that sit on their bound with the gradient pointing outward are held fixed
+    (active set) and the remaining direction takes the 1-D step. Returns (d1, d2, is_newton),
+    is_newton telling whether the step used H (quadratic convergence) rather than G.
+    """
+    detH = H11 * H22 - H12 * H12
+    detG = G11 * G22 - G12 * G12
+    is_newton = H11 > EPS_PD * G11 and detH > EPS_PD * detG
+    if is_newton:
+        A11, A12, A22, detA = H11, H12, H22, detH
+    else:
+        A11, A12, A22, detA = G11, G12, G22, detG
+    fix1 = (not c1) and ((t1 <= lo1 and g1 > 0.0) or (t1 >= hi1 and g1 < 0.0))
+    fix2 = (not c2) and ((t2 <= lo2 and g2 > 0.0) or (t2 >= hi2 and g2 < 0.0))
+    if fix1 and fix2:
+        return 0.0, 0.0, False
+    if fix1:
+        if H22 > EPS_PD * G22:
+            return 0.0, -g2 / H22, True
+        return 0.0, -g2 / G22, False
+    if fix2:
+        if H11 > EPS_PD * G11:
+            return -g1 / H11, 0.0, True
+        return -g1 / G11, 0.0, False
+    d1 = -(A22 * g1 - A12 * g2) / detA
+    d2 = -(-A12 * g1 + A11 * g2) / detA
+    return d1, d2, is_newton
+
+
+@njit(cache=True)
+def negative_curvature_direction(G11, G12, G22, H11, H12, H22):
+    """Direction v of most negative curvature of f in the metric G, scaled to ‖v‖_G = 1.
+
+    λ = smallest root of det(H − λG) = 0. Returns (v1, v2, λ); v = 0 when λ >= −EPS_PD (H is
+    positive semidefinite: θ is a (possibly degenerate) minimizer, not a saddle).
+    """
+    detG = G11 * G22 - G12 * G12
+    detH = H11 * H22 - H12 * H12
+    b = H11 * G22 + H22 * G11 - 2.0 * H12 * G12
+    disc = max(b * b - 4.0 * detG * detH, 0.0)
+    lam = (b - math.sqrt(disc)) / (2.0 * detG)
+    if not lam < -EPS_PD:
+        return 0.0, 0.0, lam
+    a1, a2 = -(H12 - lam * G12), H11 - lam * G11
+    b1, b2 = H22 - lam * G22, -(H12 - lam * G12)
+    if a1 * a1 + a2 * a2 < b1 * b1 + b2 * b2:
+        a1, a2 = b1, b2
+    if a1 * a1 + a2 * a2 <= 1e-24 * (H11 * H11 + H22 * H22 + G11 * G11 + G22 * G22):
+        a1, a2 = 1.0, 0.0  # H = λG: every direction has curvature λ
+    nrm = math.sqrt(max(G11 * a1 * a1 + 2.0 * G12 * a1 * a2 + G22 * a2 * a2, 1e-300))
+    return a1 / nrm, a2 / nrm, lam
+
+
+@njit(cache=True)
+def _clip(t, lo, hi):
+    if t < lo:
+        return lo
+    if t > hi:
+        return hi
+    return t
+
+
+@njit(cache=True)
+def _clamp(t, lo, hi, closed):
+    if closed:
+        return t
+    if t < lo:
+        return lo
+    if t > hi:
+        return hi
+    return t
+
+
+@njit(cache=True)
+def _grad_hess(y0, y1, y2, jet):
+    r0 = y0 - jet[0, 0]
+    r1 = y1 - jet[0, 1]
+    r2 = y2 - jet[0, 2]
+    g1 = -(jet[1, 0] * r0 + jet[1, 1] * r1 + jet[1, 2] * r2)
+    g2 = -(jet[2, 0] * r0 + jet[2, 1] * r1 + jet[2, 2] * r2)
+    G11 = jet[1, 0] * jet[1, 0] + jet[1, 1] * jet[1, 1] + jet[1, 2] * jet[1, 2]
+    G12 = jet[1, 0] * jet[2, 0] + jet[1, 1] * jet[2, 1] + jet[1, 2] * jet[2, 2]
+    G22 = jet[2, 0] * jet[2, 0] + jet[2, 1] * jet[2, 1] + jet[2, 2] * jet[2, 2]
+    H11 = G11 - (jet[3, 0] * r0 + jet[3, 1] * r1 + jet[3, 2] * r2)
+    H12 = G12 - (jet[4, 0] * r0 + jet[4, 1] * r1 + jet[4, 2] * r2)
+    H22 = G22 - (jet[6, 0] * r0 + jet[6, 1] * r1 + jet[6, 2] * r2)
+    return g1, g2, G11, G12, G22, H11, H12, H22
+
+
+@njit(cache=True)
+def _fval(y0, y1, y2, jet):
+    r0 = y0 - jet[0, 0]
+    r1 = y1 - jet[0, 1]
+    r2 = y2 - jet[0, 2]
+    return 0.5 * (r0 * r0 + r1 * r1 + r2 * r2)
+
+
+@njit(cache=True)
+def newton(prm, kind, y0, y1, y2, t1, t2, lo1, hi1, lo2, hi2, max_iter, jet, wk):
+    """Safeguarded Newton for (4) on the box [lo1, hi1] × [lo2, hi2] (closed flags in prm).
+
+    Leaves the order-2 jet of the returned θ in ``jet``. Returns (t1, t2, code) with code
+    ``OK`` (converged) or ``NOT_CONVERGED``.
+    """
+    c1 = prm[4] > 0.5
+    c2 = prm[5] > 0.5
+    if c1:
+        t1 = _wrap(t1, lo1, hi1)
+    else:
+        t1 = _clip(t1, lo1, hi1)
+    if c2:
+        t2 = _wrap(t2, lo2, hi2)
+    else:
+        t2 = _clip(t2, lo2, hi2)
+    eval_jet(prm, kind, t1, t2, np.int64(2), jet, wk)
+    f = _fval(y0, y1, y2, jet)
+    if not math.isfinite(f):
+        return t1, t2, NOT_CONVERGED
+    for _it in range(max_iter):
+        g1, g2, G11, G12, G22, H11, H12, H22 = _grad_hess(y0, y1, y2, jet)
+        d1, d2, is_newton = newton_direction(
+            g1, g2, G11, G12, G22, H11, H12, H22, t1, t2, lo1, hi1, lo2, hi2, c1, c2
+        )
+        n1 = t1 + d1
+        n2 = t2 + d2
+        m1 = _clamp(n1, lo1, hi1, c1)
+        m2 = _clamp(n2, lo2, hi2, c2)
+        if m1 != n1 or m2 != n2:
+            is_newton = False
+        D1 = m1 - t1
+        D2 = m2 - t2
+        slope = g1 * D1 + g2 * D2
+        if slope > 0.0:
+            # projected Newton step is not a descent direction: scaled projected gradient
+            D1 = _clamp(t1 - g1 / G11, lo1, hi1, c1) - t1
+            D2 = _clamp(t2 - g2 / G22, lo2, hi2, c2) - t2
+            slope = g1 * D1 + g2 * D2
+            is_newton = False
+        step = math.sqrt(max(G11 * D1 * D1 + 2.0 * G12 * D1 * D2 + G22 * D2 * D2, 0.0))
+        if step <= STEP_TOL:
+            # stationary; if H has negative curvature (saddle or maximum, e.g. y beyond the
+            # centre of curvature on the normal line of θ), move along it
+            if is_newton:
+                return t1, t2, OK
+            v1, v2, _lam = negative_curvature_direction(G11, G12, G22, H11, H12, H22)
+            if v1 == 0.0 and v2 == 0.0:
+                return t1, t2, OK
+            ell = math.sqrt(2.0 * f) + 1e-9
+            moved = False
+            for _ls in range(60):
+                for sgn in (1.0, -1.0):
+                    n1 = _clamp(t1 + sgn * ell * v1, lo1, hi1, c1)
+                    n2 = _clamp(t2 + sgn * ell * v2, lo2, hi2, c2)
+                    eval_jet(prm, kind, n1, n2, np.int64(2), jet, wk)
+                    fn = _fval(y0, y1, y2, jet)
+                    if math.isfinite(fn) and fn < f * (1.0 - 1e-12):
+                        moved = True
+                        break
+                if moved:
+                    break
+                ell *= 0.5
+            if not moved:
+                eval_jet(prm, kind, t1, t2, np.int64(2), jet, wk)
+                return t1, t2, OK
+            t1 = _wrap(n1, lo1, hi1) if c1 else n1
+            t2 = _wrap(n2, lo2, hi2) if c2 else n2
+            f = fn
+            continue
+        if is_newton and step <= QUAD_TOL:
+            # quadratic regime: take the full step, the next iteration verifies it
+            t1 += D1
+            t2 += D2
+            if c1:
+                t1 = _wrap(t1, lo1, hi1)
+            if c2:
+                t2 = _wrap(t2, lo2, hi2)
+            eval_jet(prm, kind, t1, t2, np.int64(2), jet, wk)
+            f = _fval(y0, y1, y2, jet)
+            continue
+        alpha = 1.0
+        accepted = False
+        # rounding level of f: |r|·eps·(|y| + |r|) (accept steps whose effect is below it)
+        slack = 4.0 * 2.3e-16 * math.sqrt(2.0 * f) * (abs(y0) + abs(y1) + abs(y2) + 1.0)
+        fn = f
+        for _ls in range(60):
+            n1 = t1 + alpha * D1
+            n2 = t2 + alpha * D2
+            eval_jet(prm, kind, n1, n2, np.int64(2), jet, wk)
+            fn = _fval(y0, y1, y2, jet)
+            if math.isfinite(fn) and fn <= f + 1e-4 * alpha * slope + slack:
+                accepted = True
+                break
+            alpha *= 0.5
+        if not accepted:
+            eval_jet(prm, kind, t1, t2, np.int64(2), jet, wk)
+            if step < 1e-7:
+                return t1, t2, OK
+            return t1, t2, NOT_CONVERGED
+        t1 = n1
+        t2 = n2
+        if c1:
+            t1 = _wrap(t1, lo1, hi1)
+        if c2:
+            t2 = _wrap(t2, lo2, hi2)
+        f = fn
+    return t1, t2, NOT_CONVERGED
+
+
+@njit(cache=True)
+def fill_result(prm, y0, y1, y2, t1, t2, code, jet, res):
+    """Write θ, σ, e_⊥, ξ1, β1, β2, H and the status into ``res`` from the order-2 jet."""
+    r0 = y0 - jet[0, 0]
+    r1 = y1 - jet[0, 1]
+    r2 = y2 - jet[0, 2]
+    cx = jet[1, 1] * jet[2, 2] - jet[1, 2] * jet[2, 1]
+    cy = jet[1, 2] * jet[2, 0] - jet[1, 0] * jet[2, 2]
+    cz = jet[1, 0] * jet[2, 1] - jet[1, 1] * jet[2, 0]
+    cn = math.sqrt(cx * cx + cy * cy + cz * cz)
+    _g1, _g2, G11, G12, G22, H11, H12, H22 = _grad_hess(y0, y1, y2, jet)
+    detG = G11 * G22 - G12 * G12
+    detH = H11 * H22 - H12 * H12
+    if cn > 0.0:
+        nx, ny, nz = cx / cn, cy / cn, cz / cn
+    else:
+        nx, ny, nz = 0.0, 0.0, 0.0
+    res[0] = t1
+    res[1] = t2
+    res[2] = jet[0, 0]
+    res[3] = jet[0, 1]
+    res[4] = jet[0, 2]
+    res[5] = nx
+    res[6] = ny
+    res[7] = nz
+    res[8] = nx * r0 + ny * r1 + nz * r2
+    res[9] = H11
+    res[10] = detH
+    res[11] = H11
+    res[12] = H12
+    res[13] = H12
+    res[14] = H22
+    status = code
+    if status == OK:
+        c1 = prm[4] > 0.5
+        c2 = prm[5] > 0.5
+        if (not c1) and (t1 <= prm[0] or t1 >= prm[1]):
+            status = PINNED
+        elif (not c2) and (t2 <= prm[2] or t2 >= prm[3]):
+            status = PINNED
+        elif not (cn > 0.0 and H11 > EPS_PD * G11 and detH > EPS_PD * detG):
+            status = INFEASIBLE
+    res[15] = status
+    return status
+
+
+@njit(cache=True)
+def _closed_form(prm, kind, y0, y1, y2, th1, th2):
+    """Closed-form closest point of plane, sphere, cylinder. Returns (t1, t2, clamped)."""
+    if kind == PLANE:
+        d0 = y0 - prm[HDR]
+        d1 = y1 - prm[HDR + 1]
+        d2 = y2 - prm[HDR + 2]
+        a = d0 * prm[HDR + 3] + d1 * prm[HDR + 4] + d2 * prm[HDR + 5]
+        b = d0 * prm[HDR + 6] + d1 * prm[HDR + 7] + d2 * prm[HDR + 8]
+        ca = _clip(a, prm[0], prm[1])
+        cb = _clip(b, prm[2], prm[3])
+        return ca, cb, (ca != a) or (cb != b)
+    d0 = y0 - prm[HDR]
+    d1 = y1 - prm[HDR + 1]
+    d2 = y2 - prm[HDR + 2]
+    R = prm[HDR + 3]
+    X = d0 * prm[HDR + 4] + d1 * prm[HDR + 5] + d2 * prm[HDR + 6]
+    Y = d0 * prm[HDR + 7] + d1 * prm[HDR + 8] + d2 * prm[HDR + 9]
+    Z = d0 * prm[HDR + 10] + d1 * prm[HDR + 11] + d2 * prm[HDR + 12]
+    rho = math.hypot(X, Y)
+    if kind == SPHERE:
+        if rho == 0.0 and Z == 0.0:
+            return _wrap(th1, prm[0], prm[1]), th2, False
+        phi = math.atan2(Y, X) if rho > 0.0 else th1
+        lam = math.atan2(Z, rho)
+        return _wrap(phi, prm[0], prm[1]), lam, False
+    # cylinder
+    phi = math.atan2(Y, X) * R if rho > 0.0 else th1
+    h = _clip(Z, prm[2], prm[3])
+    return _wrap(phi, prm[0], prm[1]), h, h != Z
+
+
+@njit(cache=True)
+def project(prm, kind, y, th0, bounds, max_iter, res, jet, wk):
+    """Closest point of ``y`` (3,) from the start ``th0`` (2,) on the box ``bounds`` (4,).
+
+    Plane, sphere and cylinder use their closed forms (``th0`` only resolves degenerate
+    directions); the other kinds run :func:`newton`. Writes ``res`` (RES_SIZE,) and leaves the
+    order-2 jet at θ* in ``jet``. Returns the status code.
+    """
+    y0 = y[0]
+    y1 = y[1]
+    y2 = y[2]
+    if not (math.isfinite(y0) and math.isfinite(y1) and math.isfinite(y2)):
+        res[15] = NONFINITE
+        return NONFINITE
+    if not (math.isfinite(th0[0]) and math.isfinite(th0[1])):
+        res[15] = NONFINITE
+        return NONFINITE
+    if kind == PLANE or kind == SPHERE or kind == CYLINDER:
+        t1, t2, _clamped = _closed_form(prm, kind, y0, y1, y2, th0[0], th0[1])
+        eval_jet(prm, kind, t1, t2, np.int64(2), jet, wk)
+        st = fill_result(prm, y0, y1, y2, t1, t2, np.int64(0), jet, res)  # code OK = 0
+        if kind == SPHERE and res[5] == 0.0 and res[6] == 0.0 and res[7] == 0.0:
+            # pole: σ_φ = 0, but the outward normal (σ − c)/R and ξ1 are still defined
+            R = prm[HDR + 3]
+            d = 0.0
+            for q in range(3):
+                res[5 + q] = (jet[0, q] - prm[HDR + q]) / R
+                d += res[5 + q] * (y[q] - jet[0, q])
+            res[8] = d
+        return st
+    t1, t2, code = newton(
+        prm,
+        kind,
+        y0,
+        y1,
+        y2,
+        th0[0],
+        th0[1],
+        bounds[0],
+        bounds[1],
+        bounds[2],
+        bounds[3],
+        max_iter,
+        jet,
+        wk,
+    )
+    return fill_result(prm, y0, y1, y2, t1, t2, code, jet, res)
+
+
+# ----------------------------------------------------------------------------- SFC coordinates
+@njit(cache=True)
+def coords_core(jet, y, ydot, J, Jdq, eta, dt, out):
+    """SFC coordinates (7)–(13) and J̇̂q̇ from the order-3 jet at θ* (written by the caller).
+
+    ``y`` (3,) TCP position, ``ydot`` (6,) = J q̇, ``J`` (6, n), ``Jdq`` (6,) = J̇ q̇, ``eta`` (2,)
+    the integrator state η_k (returned as is, then advanced in place to η_k + dt·η̇_k).
+    Fills ``out`` from C_POINT on (θ and the status are the caller's).
+
+    Notation: Σ = [σ_1 σ_2], r = y − σ, H = ΣᵀΣ − [σ_ijᵀ r], t1 = σ_1/‖σ_1‖, e_⊥ = σ_1×σ_2/‖·‖,
+    t2 = e_⊥ × t1, Υ = [t1 t2]ᵀ Σ (the matrix of (7)), θ̇ = H⁻¹ Σᵀ ẏ, ∇g = Υ H⁻¹ Σᵀ (8).
+    Second order (terms without ÿ): θ̈₀ = H⁻¹(Σ̇ᵀẏ − Ḣθ̇) with
+    Ḣ_ij = (σ_ikᵀσ_j + σ_iᵀσ_jk − σ_ijkᵀ r) θ̇_k − σ_ijᵀ ṙ, ṙ = ẏ − Σθ̇;
+    η̈₀ = [ṫ1 ṫ2]ᵀ Σθ̇ + [t1 t2]ᵀ(Σ̇θ̇ + Σθ̈₀), ξ̈₀ = ė_⊥ᵀ ẏ.
+    Returns 0 if H is positive definite (with margin EPS_PD), else INFEASIBLE.
+    """
+    yd0 = ydot[0]
+    yd1 = ydot[1]
+    yd2 = ydot[2]
+    r = np.empty(3)
+    s1 = jet[1]
+    s2 = jet[2]
+    for q in range(3):
+        r[q] = y[q] - jet[0, q]
+    # metric, Hessian
+    G11 = s1[0] * s1[0] + s1[1] * s1[1] + s1[2] * s1[2]
+    G12 = s1[0] * s2[0] + s1[1] * s2[1] + s1[2] * s2[2]
+    G22 = s2[0] * s2[0] + s2[1] * s2[1] + s2[2] * s2[2]
+    H11 = G11 - (jet[3, 0] * r[0] + jet[3, 1] * r[1] + jet[3, 2] * r[2])
+    H12 = G12 - (jet[4, 0] * r[0] + jet[4, 1] * r[1] + jet[4, 2] * r[2])
+    H22 = G22 - (jet[6, 0] * r[0] + jet[6, 1] * r[1] + jet[6, 2] * r[2])
+    detH = H11 * H22 - H12 * H12
+    detG = G11 * G22 - G12 * G12
+    status = 0
+    if not (H11 > EPS_PD * G11 and detH > EPS_PD * detG):
+        status = INFEASIBLE
+    if abs(detH) < 1e-300:
+        detH = 1e-300 if detH >= 0.0 else -1e-300
+    i11 = H22 / detH
+    i12 = -H12 / detH
+    i22 = H11 / detH
+    # frame
+    cx = s1[1] * s2[2] - s1[2] * s2[1]
+    cy = s1[2] * s2[0] - s1[0] * s2[2]
+    cz = s1[0] * s2[1] - s1[1] * s2[0]
+    cn = math.sqrt(cx * cx + cy * cy + cz * cz)
+    if cn == 0.0:
+        cn = 1e-300
+        status = INFEASIBLE
+    n0, n1, n2 = cx / cn, cy / cn, cz / cn
+    l1 = math.sqrt(G11)
+    if l1 == 0.0:
+        l1 = 1e-300
+    a0, a1, a2 = s1[0] / l1, s1[1] / l1, s1[2] / l1  # t1
+    b0 = n1 * a2 - n2 * a1  # t2 = n × t1
+    b1 = n2 * a0 - n0 * a2
+    b2 = n0 * a1 - n1 * a0
+    # Υ = [t1 t2]ᵀ Σ
+    U11 = l1
+    U12 = a0 * s2[0] + a1 * s2[1] + a2 * s2[2]
+    U21 = b0 * s1[0] + b1 * s1[1] + b2 * s1[2]  # = 0 up to rounding
+    U22 = b0 * s2[0] + b1 * s2[1] + b2 * s2[2]
+    # M = Υ H⁻¹
+    M11 = U11 * i11 + U12 * i12
+    M12 = U11 * i12 + U12 * i22
+    M21 = U21 * i11 + U22 * i12
+    M22 = U21 * i12 + U22 * i22
+    # E rows: ∇g = M Σᵀ, e_⊥ᵀ
+    E = out[C_E : C_E + 9]
+    for q in range(3):
+        E[q] = M11 * s1[q] + M12 * s2[q]
+        E[3 + q] = M21 * s1[q] + M22 * s2[q]
+    E[6] = n0
+    E[7] = n1
+    E[8] = n2
+    # first order
+    sy1 = s1[0] * yd0 + s1[1] * yd1 + s1[2] * yd2
+    sy2 = s2[0] * yd0 + s2[1] * yd1 + s2[2] * yd2
+    th1 = i11 * sy1 + i12 * sy2
+    th2 = i12 * sy1 + i22 * sy2
+    etad1 = E[0] * yd0 + E[1] * yd1 + E[2] * yd2
+    etad2 = E[3] * yd0 + E[4] * yd1 + E[5] * yd2
+    xid = n0 * yd0 + n1 * yd1 + n2 * yd2
+    # second order: σ̇_i = σ_ik θ̇_k, ṙ, Ḣ
+    sd1 = np.empty(3)
+    sd2 = np.empty(3)
+    rd = np.empty(3)
+    vt = np.empty(3)
+    for q in range(3):
+        sd1[q] = jet[3, q] * th1 + jet[4, q] * th2
+        sd2[q] = jet[5, q] * th1 + jet[6, q] * th2
+        vt[q] = s1[q] * th1 + s2[q] * th2
+        rd[q] = ydot[q] - vt[q]
+    # Σ_k σ_ijk θ̇_k for (i, j) = (0,0), (0,1), (1,1)
+    t000 = 0.0
+    t010 = 0.0
+    t110 = 0.0
+    d11 = 0.0
+    d12 = 0.0
+    d22 = 0.0
+    for q in range(3):
+        w00 = jet[7, q] * th1 + jet[8, q] * th2
+        w01 = jet[9, q] * th1 + jet[10, q] * th2
+        w11 = jet[13, q] * th1 + jet[14, q] * th2
+        t000 += w00 * r[q]
+        t010 += w01 * r[q]
+        t110 += w11 * r[q]
+        d11 += 2.0 * sd1[q] * s1[q] - jet[3, q] * rd[q]
+        d12 += sd1[q] * s2[q] + s1[q] * sd2[q] - jet[4, q] * rd[q]
+        d22 += 2.0 * sd2[q] * s2[q] - jet[6, q] * rd[q]
+    Hd11 = d11 - t000
+    Hd12 = d12 - t010
+    Hd22 = d22 - t110
+    sdy1 = sd1[0] * yd0 + sd1[1] * yd1 + sd1[2] * yd2
+    sdy2 = sd2[0] * yd0 + sd2[1] * yd1 + sd2[2] * yd2
+    q1 = sdy1 - (Hd11 * th1 + Hd12 * th2)
+    q2 = sdy2 - (Hd12 * th1 + Hd22 * th2)
+    thdd1 = i11 * q1 + i12 * q2
+    thdd2 = i12 * q1 + i22 * q2
+    # ṫ1, ė_⊥, ṫ2
+    p1 = a0 * sd1[0] + a1 * sd1[1] + a2 * sd1[2]
+    ta0 = (sd1[0] - a0 * p1) / l1
+    ta1 = (sd1[1] - a1 * p1) / l1
+    ta2 = (sd1[2] - a2 * p1) / l1
+    # ċ = σ̇_1 × σ_2 + σ_1 × σ̇_2
+    ccx = sd1[1] * s2[2] - sd1[2] * s2[1] + s1[1] * sd2[2] - s1[2] * sd2[1]
+    ccy = sd1[2] * s2[0] - sd1[0] * s2[2] + s1[2] * sd2[0] - s1[0] * sd2[2]
+    ccz = sd1[0] * s2[1] - sd1[1] * s2[0] + s1[0] * sd2[1] - s1[1] * sd2[0]
+    pn = n0 * ccx + n1 * ccy + n2 * ccz
+    nd0 = (ccx - n0 * pn) / cn
+    nd1 = (ccy - n1 * pn) / cn
+    nd2 = (ccz - n2 * pn) / cn
+    tb0 = nd1 * a2 - nd2 * a1 + n1 * ta2 - n2 * ta1
+    tb1 = nd2 * a0 - nd0 * a2 + n2 * ta0 - n0 * ta2
+    tb2 = nd0 * a1 - nd1 * a0 + n0 * ta1 - n1 * ta0
+    at0 = sd1[0] * th1 + sd2[0] * th2 + s1[0] * thdd1 + s2[0] * thdd2
+    at1 = sd1[1] * th1 + sd2[1] * th2 + s1[1] * thdd1 + s2[1] * thdd2
+    at2 = sd1[2] * th1 + sd2[2] * th2 + s1[2] * thdd1 + s2[2] * thdd2
+    e1dd = ta0 * vt[0] + ta1 * vt[1] + ta2 * vt[2] + a0 * at0 + a1 * at1 + a2 * at2
+    e2dd = tb0 * vt[0] + tb1 * vt[1] + tb2 * vt[2] + b0 * at0 + b1 * at1 + b2 * at2
+    xidd = nd0 * yd0 + nd1 * yd1 + nd2 * yd2
+    # outputs
+    for q in range(3):
+        out[C_POINT + q] = jet[0, q]
+    F = out[C_FRAME : C_FRAME + 9]  # row-major (3, 3), columns t1, t2, e_⊥
+    F[0] = a0
+    F[3] = a1
+    F[6] = a2
+    F[1] = b0
+    F[4] = b1
+    F[7] = b2
+    F[2] = n0
+    F[5] = n1
+    F[8] = n2
+    out[C_ETA] = eta[0]
+    out[C_ETA + 1] = eta[1]
+    out[C_XI] = n0 * r[0] + n1 * r[1] + n2 * r[2]
+    out[C_YHD] = etad1
+    out[C_YHD + 1] = etad2
+    out[C_YHD + 2] = xid
+    out[C_YHD + 3] = ydot[3]
+    out[C_YHD + 4] = ydot[4]
+    out[C_YHD + 5] = ydot[5]
+    out[C_JDHQ] = e1dd + E[0] * Jdq[0] + E[1] * Jdq[1] + E[2] * Jdq[2]
+    out[C_JDHQ + 1] = e2dd + E[3] * Jdq[0] + E[4] * Jdq[1] + E[5] * Jdq[2]
+    out[C_JDHQ + 2] = xidd + n0 * Jdq[0] + n1 * Jdq[1] + n2 * Jdq[2]
+    out[C_JDHQ + 3] = Jdq[3]
+    out[C_JDHQ + 4] = Jdq[4]
+    out[C_JDHQ + 5] = Jdq[5]
+    out[C_BETA] = H11
+    out[C_BETA + 1] = H11 * H22 - H12 * H12
+    nc = J.shape[1]
+    for i in range(3):
+        for c in range(nc):
+            out[C_JHAT + i * nc + c] = (
+                E[3 * i] * J[0, c] + E[3 * i + 1] * J[1, c] + E[3 * i + 2] * J[2, c]
+            )
+    for i in range(3, 6):
+        for c in range(nc):
+            out[C_JHAT + i * nc + c] = J[i, c]
+    # explicit Euler (7): η_{k+1} = η_k + dt·η̇_k
+    eta[0] += dt * etad1
+    eta[1] += dt * etad2
+    return status
+
+
+@njit(cache=True)
+def coords_step(prm, kind, p, ydot, J, Jdq, state, dt, out):
+    """Warm projection from ``state[0:2]`` (θ*_{k-1}) + :func:`coords_core` in one call.
+
+    ``state`` (4,) = [θ1, θ2, η1, η2], updated in place (θ*_k, η_{k+1}). Returns the status
+    (OK, INFEASIBLE, PINNED, NOT_CONVERGED, NONFINITE); on NOT_CONVERGED / NONFINITE nothing
+    but ``out[C_STATUS]`` is written and ``state`` is unchanged.
+    """
+    jet = np.empty((15, 3))
+    wk = np.empty(WK_SIZE)
+    res = np.empty(RES_SIZE)
+    for q in range(6):
+        if not (math.isfinite(ydot[q]) and math.isfinite(Jdq[q])):
+            out[C_STATUS] = NONFINITE
+            return NONFINITE
+        for c in range(J.shape[1]):
+            if not math.isfinite(J[q, c]):
+                out[C_STATUS] = NONFINITE
+                return NONFINITE
+    code = project(prm, kind, p, state[0:2], prm[0:4], np.int64(MAX_ITER), res, jet, wk)
+    if code == NOT_CONVERGED or code == NONFINITE:
+        out[C_STATUS] = code
+        return code
+    t1 = res[0]
+    t2 = res[1]
+    eval_jet(prm, kind, t1, t2, np.int64(3), jet, wk)
+    st = coords_core(jet, p, ydot, J, Jdq, state[2:4], dt, out)
+    if code == OK and st != 0:
+        code = st
+    out[C_THETA] = t1
+    out[C_THETA + 1] = t2
+    out[C_STATUS] = code
+    state[0] = t1
+    state[1] = t2
+    return code
