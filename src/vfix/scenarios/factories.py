@@ -48,11 +48,8 @@ def _geometry_types() -> dict[str, Any]:
         "revolution": g.RevolutionSurface,
         "bspline": g.BSplineSurface,
     }
-    paper = getattr(g.GraphSurface, "paper_paraboloid", None) or getattr(
-        g.Paraboloid, "paper", None
-    )
-    if paper is not None:
-        types["paper_paraboloid"] = paper
+    # the paper's (36): Paraboloid.paper() is the compiled parametrization (fastest projection)
+    types["paper_paraboloid"] = g.Paraboloid.paper
     return types
 
 
