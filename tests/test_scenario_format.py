@@ -94,3 +94,8 @@ def test_the_five_paper_scenarios_are_builtin():
     for n in ("paper-sec4", "paper-ex1", "paper-ex2", "paper-ex3", "paper-ex4"):
         assert n in names
         assert load_scenario(n).data["experiment"] == n.split("-")[1]
+
+
+def test_seed_override_replaces_the_files_seed():
+    built = load_scenario("paper-ex1").build(seed=7)
+    assert built.seed == 7

@@ -78,17 +78,25 @@ def build_robot(t: Table, scenario_file: Path) -> tuple[Any, dict[str, Any]]:
     model = t.str("model", "builtin", choices=("builtin", "urdf", "mjcf"))
     tcp = t.str("tcp_frame", "tcp")
     sensor = t.str("sensor_frame", None)
+    friction_scale = t.float("friction_scale", 1.0, min=0.0)
     try:
         if model == "builtin":
             robot = Robot.builtin()
+            if friction_scale != 1.0:
+                robot = Robot.builtin(friction=robot.friction.scaled(friction_scale))
         else:
             file = Path(t.str("file"))
             if not file.is_absolute():
                 file = (scenario_file.parent / file).resolve()
-            if model == "urdf":
-                robot = Robot.from_urdf(file, tcp_frame=tcp, sensor_frame=sensor)
-            else:
-                robot = Robot.from_mjcf(file, tcp_frame=tcp, sensor_frame=sensor)
+            load = Robot.from_urdf if model == "urdf" else Robot.from_mjcf
+            robot = load(file, tcp_frame=tcp, sensor_frame=sensor)
+            if friction_scale != 1.0:
+                robot = load(
+                    file,
+                    tcp_frame=tcp,
+                    sensor_frame=sensor,
+                    friction=robot.friction.scaled(friction_scale),
+                )
         payload = t.float("model_payload_mass", 0.0, min=0.0)
         if payload > 0.0:
             robot = robot.with_payload(payload, com=t.vector("model_payload_com", 3, np.zeros(3)))
@@ -137,7 +145,9 @@ def build_plant(t: Table, robot: Any, command_mode: str, seed: int) -> Any:
     if getattr(robot, "sensor_frame", None):
         extra["sensor_frame"] = robot.sensor_frame
     config = construct(PlantConfig, t, skip=("sensor",), extra=extra)
-    return MujocoPlant(robot.description_path, config, sensor=sensor)
+    # from_robot: limits and friction not set in [plant] come from the robot model's file
+    # (and its friction_scale), so plant and controller model agree on them by default
+    return MujocoPlant.from_robot(robot, config, sensor=sensor)
 
 
 class ManifoldWaypoints(Trajectory):

@@ -141,7 +141,9 @@ def _build(sc: Scenario, seed_override: int | None) -> BuiltScenario:
     kind = top.str("kind", "guidance", choices=KINDS)
     top.str("experiment", None)
     duration = top.float("duration", min=0.0, strict_min=True)
-    seed = top.int("seed", 0, min=0) if seed_override is None else int(seed_override)
+    seed = top.int("seed", 0, min=0)
+    if seed_override is not None:
+        seed = int(seed_override)
     analysis = top.raw("analysis", {})
     if not isinstance(analysis, dict):
         raise top.error("analysis", f"must be a table, got {analysis!r}", analysis)
