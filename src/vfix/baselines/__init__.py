@@ -1,1 +1,27 @@
-"""vfix.baselines."""
+"""Baseline virtual-fixture methods of the paper's Sec. I taxonomy, behind the same Controller
+protocol as the PFC/SFC laws (velocity command), and the side-by-side comparison.
+
+* :class:`ProximitySpringFixture` — (i) a spring–damper on the constraint distance on top of a
+  Cartesian admittance (soft only);
+* :class:`QPFixture` — (iv) constrained joint-velocity optimization, one QP per sample
+  (needs ``pip install 'vfix[qp]'``);
+* :class:`ReferenceDirectionFixture` — (v) the operator force projected onto the manifold's
+  tangent as velocity reference, with a proportional pull towards it;
+* :func:`compare` — the scenario's PFC/SFC fixture against every applicable baseline.
+
+See ``docs/baselines.md``.
+"""
+
+from vfix._lazy import lazy_exports
+
+__getattr__, __all__ = lazy_exports(
+    __name__,
+    {
+        "ProximitySpringFixture": ".proximity_spring",
+        "QPConstraints": ".qp_fixture",
+        "QPFixture": ".qp_fixture",
+        "ReferenceDirectionFixture": ".reference_direction",
+        "compare": ".compare",
+        "run_comparison": ".compare",
+    },
+)
