@@ -1,0 +1,136 @@
+"""numba kernels of the simulated plant's substep loop (tiny arrays: no numpy overhead)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["check_state", "sensor_from_world", "servo_substep", "servo_torque", "torque_apply"]
+
+
+@njit(cache=True)
+def torque_apply(
+    command: np.ndarray,
+    tau_max: np.ndarray,
+    tau_op: np.ndarray,
+    tau_out: np.ndarray,
+    qfrc_out: np.ndarray,
+) -> None:  # pragma: no cover - compiled
+    """τ = clip(command, ±τ_max); qfrc = τ + τ_op (operator generalized force)."""
+    for i in range(command.shape[0]):
+        u = command[i]
+        if u > tau_max[i]:
+            u = tau_max[i]
+        elif u < -tau_max[i]:
+            u = -tau_max[i]
+        tau_out[i] = u
+        qfrc_out[i] = u + tau_op[i]
+
+
+@njit(cache=True)
+def servo_substep(
+    qvel: np.ndarray,
+    qvel_ref: np.ndarray,
+    integ: np.ndarray,
+    kv: np.ndarray,
+    ki: np.ndarray,
+    feedforward: np.ndarray,
+    use_ff: bool,
+    tau_max: np.ndarray,
+    h: float,
+    viscous: np.ndarray,
+    tau_op: np.ndarray,
+    held: np.ndarray,
+    saturated: np.ndarray,
+    damping_out: np.ndarray,
+    qfrc_out: np.ndarray,
+) -> None:  # pragma: no cover - compiled
+    """Set up one substep of the PI joint-velocity servo (before ``mj_step2``).
+
+    τ = ff + k_v (q̇_ref − q̇) + k_i z. Unsaturated joints get the explicit part
+    ff + k_v q̇_ref + k_i z as applied force and −k_v q̇ as extra joint damping, which MuJoCo's
+    implicit integrators treat implicitly (unconditionally stable velocity feedback). A joint whose
+    estimate at the current q̇ exceeds ±τ_max gets the clipped torque explicitly (no extra
+    damping). z += (q̇_ref − q̇) h before use, except in saturation when it would wind up further
+    (conditional-integration anti-windup). A damping change is compensated in the applied
+    force, because qfrc_passive of the substep still holds the old damping. ``held`` receives
+    the explicit part (or the clipped torque), ``saturated`` 1.0/0.0 per joint.
+    """
+    for i in range(qvel.shape[0]):
+        damping_old = damping_out[i]
+        e = qvel_ref[i] - qvel[i]
+        z = integ[i] + e * h  # integrate first (symplectic-Euler-like: less phase lag)
+        u = kv[i] * qvel_ref[i] + ki[i] * z
+        if use_ff:
+            u += feedforward[i]
+        est = u - kv[i] * qvel[i]
+        if est > tau_max[i]:
+            held[i] = tau_max[i]
+            saturated[i] = 1.0
+            damping_out[i] = viscous[i]
+            if e < 0.0:
+                integ[i] = z
+        elif est < -tau_max[i]:
+            held[i] = -tau_max[i]
+            saturated[i] = 1.0
+            damping_out[i] = viscous[i]
+            if e > 0.0:
+                integ[i] = z
+        else:
+            held[i] = u
+            saturated[i] = 0.0
+            damping_out[i] = viscous[i] + kv[i]
+            integ[i] = z
+        # qfrc_passive of this substep was computed (mj_step1) with the old damping: correct
+        qfrc_out[i] = held[i] + tau_op[i] - (damping_out[i] - damping_old) * qvel[i]
+
+
+@njit(cache=True)
+def servo_torque(
+    qvel_new: np.ndarray,
+    kv: np.ndarray,
+    held: np.ndarray,
+    saturated: np.ndarray,
+    tau_sum: np.ndarray,
+) -> None:  # pragma: no cover - compiled
+    """After ``mj_step2``: add the servo torque of the substep, held − k_v q̇_{k+1}, to tau_sum."""
+    for i in range(qvel_new.shape[0]):
+        if saturated[i] > 0.0:
+            tau_sum[i] += held[i]
+        else:
+            tau_sum[i] += held[i] - kv[i] * qvel_new[i]
+
+
+@njit(cache=True)
+def check_state(
+    qpos: np.ndarray, qvel: np.ndarray, dq_max: np.ndarray
+) -> float:  # pragma: no cover
+    """Return −1 if qpos/qvel hold NaN/inf, else max_i |q̇_i| / q̇_max,i (0 if no limits)."""
+    ratio = 0.0
+    for i in range(qpos.shape[0]):
+        if not (math.isfinite(qpos[i]) and math.isfinite(qvel[i])):
+            return -1.0
+        r = abs(qvel[i]) / dq_max[i]
+        if r > ratio:
+            ratio = r
+    return ratio
+
+
+@njit(cache=True)
+def sensor_from_world(
+    w: np.ndarray, p_tcp: np.ndarray, p_s: np.ndarray, R_s: np.ndarray, out: np.ndarray
+) -> None:  # pragma: no cover - compiled
+    """out = [R_sᵀ f; R_sᵀ (m + (p_tcp − p_s) × f)], R_s given row-major flat (9,) or (3, 3)."""
+    fx, fy, fz = w[0], w[1], w[2]
+    rx = p_tcp[0] - p_s[0]
+    ry = p_tcp[1] - p_s[1]
+    rz = p_tcp[2] - p_s[2]
+    mx = w[3] + ry * fz - rz * fy
+    my = w[4] + rz * fx - rx * fz
+    mz = w[5] + rx * fy - ry * fx
+    R = R_s.reshape(3, 3)
+    for j in range(3):
+        out[j] = R[0, j] * fx + R[1, j] * fy + R[2, j] * fz
+        out[3 + j] = R[0, j] * mx + R[1, j] * my + R[2, j] * mz
