@@ -14,7 +14,7 @@ from typing import Any
 def lazy_exports(package: str, table: dict[str, str]) -> tuple[Callable[[str], Any], list[str]]:
     """Return ``(__getattr__, __all__)`` for a package exporting ``name -> module`` lazily."""
 
-    def __getattr__(name: str) -> Any:
+    def __getattr__(name: str) -> Any:  # noqa: N807 - PEP 562 module hook
         try:
             module = table[name]
         except KeyError:

@@ -1,4 +1,6 @@
-"""Validators that return clean float64 arrays and name the offending value (pytransform3d style)."""
+"""Validators that return clean float64 arrays and name the offending value.
+
+Modelled on pytransform3d's ``check_*`` functions."""
 
 from __future__ import annotations
 
@@ -8,7 +10,7 @@ import numpy as np
 
 from vfix.errors import ConfigurationError
 
-__all__ = ["as_vector", "as_array", "as_positive", "as_nonnegative", "as_finite_float"]
+__all__ = ["as_array", "as_finite_float", "as_nonnegative", "as_positive", "as_vector"]
 
 
 def as_array(
@@ -22,11 +24,11 @@ def as_array(
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
         raise error(f"{name} must be numeric, got {value!r}", name=name, value=value) from exc
-    if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape)):
+    if arr.ndim != len(shape) or any(
+        s is not None and s != a for s, a in zip(shape, arr.shape, strict=True)
+    ):
         want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
-        raise error(
-            f"{name} must have shape {want}, got shape {arr.shape}", name=name, value=value
-        )
+        raise error(f"{name} must have shape {want}, got shape {arr.shape}", name=name, value=value)
     if not np.all(np.isfinite(arr)):
         raise error(f"{name} must be finite, got {arr!r}", name=name, value=value)
     return arr

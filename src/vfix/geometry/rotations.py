@@ -30,11 +30,11 @@ from vfix.errors import SingularityError
 __all__ = [
     "GIMBAL_TOL",
     "angular_acceleration_from_euler_zyx",
+    "angular_velocity_from_euler_rates",
     "euler_rate_matrix_zyx",
     "euler_rate_matrix_zyx_dot",
     "euler_rate_matrix_zyx_inv",
     "euler_rates_from_angular_velocity",
-    "angular_velocity_from_euler_rates",
     "euler_zyx_from_matrix",
     "matrix_from_euler_zyx",
     "relative_rotation",
@@ -124,9 +124,7 @@ def euler_rate_matrix_zyx_inv(euler_zyx: np.ndarray, min_cos: float = 1e-6) -> n
             "orientation laws (25)-(27)/(32)-(33), which stay regular there",
             value=float(euler_zyx[1]),
         )
-    return np.array(
-        [[cf * st / ct, sf * st / ct, 1.0], [-sf, cf, 0.0], [cf / ct, sf / ct, 0.0]]
-    )
+    return np.array([[cf * st / ct, sf * st / ct, 1.0], [-sf, cf, 0.0], [cf / ct, sf / ct, 0.0]])
 
 
 def euler_rate_matrix_zyx_dot(euler_zyx: np.ndarray, euler_zyx_dot: np.ndarray) -> np.ndarray:
@@ -161,9 +159,10 @@ def angular_acceleration_from_euler_zyx(
     euler_zyx: np.ndarray, euler_zyx_dot: np.ndarray, euler_zyx_ddot: np.ndarray
 ) -> np.ndarray:
     """ω̇ = T φ̈_e + Ṫ φ̇_e. Returns (3,) in [rad/s²], world frame."""
-    return euler_rate_matrix_zyx(euler_zyx) @ euler_zyx_ddot + euler_rate_matrix_zyx_dot(
-        euler_zyx, euler_zyx_dot
-    ) @ euler_zyx_dot
+    return (
+        euler_rate_matrix_zyx(euler_zyx) @ euler_zyx_ddot
+        + euler_rate_matrix_zyx_dot(euler_zyx, euler_zyx_dot) @ euler_zyx_dot
+    )
 
 
 def relative_rotation(R_a: np.ndarray, R_b: np.ndarray) -> np.ndarray:
