@@ -44,7 +44,7 @@ from vfix.robot.builtin import (
 )
 from vfix.robot.friction import DEFAULT_V_SMOOTH, JointFriction
 
-__all__ = ["Robot", "RobotState"]
+__all__ = ["Robot", "RobotKinematics", "RobotState"]
 
 logger = logging.getLogger(__name__)
 
@@ -53,6 +53,27 @@ _NQ = 6
 _BIG = 1e300  # Pinocchio's stand-in for "no limit" is +-max(double)
 _SHAPE = (_NQ,)
 _F64 = np.dtype(np.float64)
+
+# Layout of the packed state buffer written by :func:`_state_into` (RobotState fields are views).
+OUT_P = 0  # p (3)
+OUT_R = 3  # R (9), row-major
+OUT_EULER = 12  # euler_zyx (3)
+OUT_JDQ = 15  # J̇_g q̇ (6)
+OUT_D = 21  # D (36), row-major
+OUT_N = 57  # n (6)
+OUT_BAD = 63  # 1.0 if q or q̇ is not finite
+OUT_J = 64  # J_g (36), row-major
+OUT_YDOT = 100  # J_g q̇ (6)
+OUT_SIZE = 106
+
+# Layout of ``Robot._params`` (see :meth:`Robot._set_fast_buffers`).
+_PAR_VISCOUS = 0  # (6)
+_PAR_COULOMB = 6  # (6)
+_PAR_INV_VS = 12
+_PAR_GIMBAL = 13
+_PAR_T_PL = 14  # TCP placement in its parent joint: translation (3)
+_PAR_R_PL = 17  # rotation (9), row-major
+_PAR_SUPPORT = 26  # (6) 1.0 if the dof moves the TCP (serial chain: all), else 0.0
 
 
 class RobotState(NamedTuple):
@@ -77,45 +98,122 @@ class RobotState(NamedTuple):
     n: np.ndarray
 
 
-@njit(cache=True)
-def _finish_state(H, Mt, nle, acc, q, dq, params):  # pragma: no cover - compiled by numba
-    """Pack one RobotState into a (64,) buffer.
+class RobotKinematics(NamedTuple):
+    """The kinematic part of :class:`RobotState`, from :meth:`Robot.compute_kinematics`.
 
-    Layout: p [0:3], R [3:12] (row-major), euler_zyx [12:15], Jdot_qdot [15:21], D [21:57]
-    (row-major, symmetrized from the upper triangle of Pinocchio's M, i.e. the lower triangle of
-    ``Mt`` = Mᵀ), n [57:63] = nle + τ_f(q̇), and [63] = 1.0 if q or q̇ is not finite.
-    ``params`` = [viscous (6), coulomb (6), 1 / v_smooth, gimbal_tol].
+    Attributes:
+        p: TCP position in the world frame, (3,) [m].
+        R: TCP orientation (TCP axes in world coordinates), (3, 3).
+        euler_zyx: ZYX Euler angles [φ, ϑ, ψ] of ``R``, (3,) [rad].
+        J: geometric Jacobian J_g (48), (6, 6): rows [ṗ; ω] in the world frame.
     """
-    out = np.empty(64)
+
+    p: np.ndarray
+    R: np.ndarray
+    euler_zyx: np.ndarray
+    J: np.ndarray
+
+
+@njit(cache=True)
+def _state_into(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, params, full, out):  # pragma: no cover
+    """Finish one Pinocchio pass from persistent views of its ``Data`` into ``out`` (OUT_SIZE,).
+
+    ``Ri``, ``ti``: placement of the TCP's parent joint (``data.oMi[j]``); ``Jw``: the joint
+    Jacobians ``data.J`` (WORLD frame, spatial velocity at the world origin); ``v6``, ``a6``:
+    ``data.v[j]``, ``data.a[j]`` (parent-joint frame, ``a`` at q̈ = 0 after computeAllTerms).
+    Same formulas as Pinocchio's ``getFrameJacobian`` / ``getFrameClassicalAcceleration``
+    (LOCAL_WORLD_ALIGNED) with ``oMf = oMi · placement``: J_lin = J_w,lin − p × J_w,ang on the
+    TCP's support, 0 elsewhere; J̇q̇ = [R_i (a + α × t_pl) + ω × v_tcp; R_i α].
+    Always writes p, R, euler_zyx, J, J q̇ and the finiteness flag; with ``full`` also J̇q̇, D
+    (symmetrized from the upper triangle of M, i.e. the lower triangle of ``Mt`` = Mᵀ) and
+    n = nle + τ_f(q̇). ``params`` as in :meth:`Robot._set_fast_buffers`.
+    """
+    # oMf = oMi * placement
     for i in range(3):
-        out[i] = H[i, 3]
+        out[OUT_P + i] = (
+            Ri[i, 0] * params[_PAR_T_PL]
+            + Ri[i, 1] * params[_PAR_T_PL + 1]
+            + Ri[i, 2] * params[_PAR_T_PL + 2]
+        ) + ti[i]
         for j in range(3):
-            out[3 + 3 * i + j] = H[i, j]
+            out[OUT_R + 3 * i + j] = (
+                Ri[i, 0] * params[_PAR_R_PL + j]
+                + Ri[i, 1] * params[_PAR_R_PL + 3 + j]
+                + Ri[i, 2] * params[_PAR_R_PL + 6 + j]
+            )
     # ZYX angles, same formulas as vfix.geometry.rotations.euler_zyx_from_matrix (tested).
-    r00, r10, r20 = out[3], out[6], out[9]
+    r00, r10, r20 = out[OUT_R], out[OUT_R + 3], out[OUT_R + 6]
     c_theta = math.hypot(r00, r10)
-    out[13] = math.atan2(-r20, c_theta)
-    if c_theta < params[13]:
-        out[12] = math.atan2(-out[4], out[7])
-        out[14] = 0.0
+    out[OUT_EULER + 1] = math.atan2(-r20, c_theta)
+    if c_theta < params[_PAR_GIMBAL]:
+        out[OUT_EULER] = math.atan2(-out[OUT_R + 1], out[OUT_R + 4])
+        out[OUT_EULER + 2] = 0.0
     else:
-        out[12] = math.atan2(r10, r00)
-        out[14] = math.atan2(out[10], out[11])
-    bad = 0.0
-    inv_vs = params[12]
+        out[OUT_EULER] = math.atan2(r10, r00)
+        out[OUT_EULER + 2] = math.atan2(out[OUT_R + 7], out[OUT_R + 8])
+    # frame Jacobian (LOCAL_WORLD_ALIGNED) and ẏ = J q̇
+    p0, p1, p2 = out[OUT_P], out[OUT_P + 1], out[OUT_P + 2]
+    nv = Jw.shape[1]
     for i in range(6):
-        out[15 + i] = acc[i]
-        out[21 + 7 * i] = Mt[i, i]
+        out[OUT_YDOT + i] = 0.0
+    for j in range(nv):
+        if params[_PAR_SUPPORT + j] > 0.5:
+            w0, w1, w2 = Jw[3, j], Jw[4, j], Jw[5, j]
+            col = (
+                Jw[0, j] - (p1 * w2 - p2 * w1),
+                Jw[1, j] - (p2 * w0 - p0 * w2),
+                Jw[2, j] - (p0 * w1 - p1 * w0),
+                w0,
+                w1,
+                w2,
+            )
+        else:
+            col = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        for i in range(6):
+            out[OUT_J + 6 * i + j] = col[i]
+            out[OUT_YDOT + i] += col[i] * dq[j]
+    bad = 0.0
+    for i in range(6):
+        if not (math.isfinite(q[i]) and math.isfinite(dq[i])):
+            bad = 1.0
+    out[OUT_BAD] = bad
+    if not full:
+        return
+    # classical acceleration of the TCP at q̈ = 0 (LOCAL_WORLD_ALIGNED)
+    t0, t1, t2 = params[_PAR_T_PL], params[_PAR_T_PL + 1], params[_PAR_T_PL + 2]
+    vl0 = v6[0] + (v6[4] * t2 - v6[5] * t1)
+    vl1 = v6[1] + (v6[5] * t0 - v6[3] * t2)
+    vl2 = v6[2] + (v6[3] * t1 - v6[4] * t0)
+    al0 = a6[0] + (a6[4] * t2 - a6[5] * t1)
+    al1 = a6[1] + (a6[5] * t0 - a6[3] * t2)
+    al2 = a6[2] + (a6[3] * t1 - a6[4] * t0)
+    vlin = (
+        Ri[0, 0] * vl0 + Ri[0, 1] * vl1 + Ri[0, 2] * vl2,
+        Ri[1, 0] * vl0 + Ri[1, 1] * vl1 + Ri[1, 2] * vl2,
+        Ri[2, 0] * vl0 + Ri[2, 1] * vl1 + Ri[2, 2] * vl2,
+    )
+    vang = (
+        Ri[0, 0] * v6[3] + Ri[0, 1] * v6[4] + Ri[0, 2] * v6[5],
+        Ri[1, 0] * v6[3] + Ri[1, 1] * v6[4] + Ri[1, 2] * v6[5],
+        Ri[2, 0] * v6[3] + Ri[2, 1] * v6[4] + Ri[2, 2] * v6[5],
+    )
+    for i in range(3):
+        out[OUT_JDQ + i] = Ri[i, 0] * al0 + Ri[i, 1] * al1 + Ri[i, 2] * al2
+        out[OUT_JDQ + 3 + i] = Ri[i, 0] * a6[3] + Ri[i, 1] * a6[4] + Ri[i, 2] * a6[5]
+    out[OUT_JDQ] += vang[1] * vlin[2] - vang[2] * vlin[1]
+    out[OUT_JDQ + 1] += vang[2] * vlin[0] - vang[0] * vlin[2]
+    out[OUT_JDQ + 2] += vang[0] * vlin[1] - vang[1] * vlin[0]
+    inv_vs = params[_PAR_INV_VS]
+    for i in range(6):
+        out[OUT_D + 7 * i] = Mt[i, i]
         for j in range(i + 1, 6):
             v = Mt[j, i]
-            out[21 + 6 * i + j] = v
-            out[21 + 6 * j + i] = v
+            out[OUT_D + 6 * i + j] = v
+            out[OUT_D + 6 * j + i] = v
         v = dq[i]
-        out[57 + i] = nle[i] + params[i] * v + params[6 + i] * math.tanh(v * inv_vs)
-        if not (math.isfinite(q[i]) and math.isfinite(v)):
-            bad = 1.0
-    out[63] = bad
-    return out
+        out[OUT_N + i] = (
+            nle[i] + params[_PAR_VISCOUS + i] * v + params[_PAR_COULOMB + i] * math.tanh(v * inv_vs)
+        )
 
 
 @njit(cache=True)
@@ -133,7 +231,7 @@ def _symmetric_from_upper(Mt):  # pragma: no cover - compiled by numba
 
 @njit(cache=True)
 def _add_friction(tau, dq, params, sign):  # pragma: no cover - compiled by numba
-    """tau += sign · τ_f(q̇) in place; ``params`` as in :func:`_finish_state`."""
+    """tau += sign · τ_f(q̇) in place; ``params`` as in :meth:`Robot._set_fast_buffers`."""
     inv_vs = params[12]
     for i in range(6):
         v = dq[i]
@@ -445,19 +543,40 @@ class Robot:
         return self._tcp_id if frame is None else self._resolve_frame(frame)
 
     def _set_fast_buffers(self) -> None:
-        d = self._data
-        pin.computeAllTerms(self._model, d, self._zeros, self._zeros)
-        # Persistent numpy views of Data buffers that computeAllTerms overwrites in place.
+        m, d = self._model, self._data
+        pin.computeAllTerms(m, d, self._zeros, self._zeros)
+        # Persistent numpy views of Data buffers that the algorithms overwrite in place (the
+        # vectors of Data are sized once by createData, so the views stay valid).
         self._Mt_view = d.M.T  # C-contiguous view (Eigen is column-major)
         self._nle_view = d.nle
         if not (self._Mt_view.flags.c_contiguous and self._nle_view.flags.c_contiguous):
             raise RuntimeError("unexpected memory layout of pinocchio Data.M / Data.nle")
+        frame = m.frames[self._tcp_id]
+        joint = frame.parentJoint
+        support = np.zeros(_NQ)
+        for i in m.supports[joint]:
+            if i > 0:
+                jm = m.joints[i]
+                support[jm.idx_v : jm.idx_v + jm.nv] = 1.0
         self._params = np.concatenate(
             (
                 self.friction.viscous,
                 self.friction.coulomb,
                 [1.0 / self.friction.v_smooth, GIMBAL_TOL],
+                np.asarray(frame.placement.translation, dtype=np.float64),
+                np.asarray(frame.placement.rotation, dtype=np.float64).ravel(),  # row-major
+                support,
             )
+        )
+        # views for _state_into: oMi of the TCP's parent joint, joint Jacobians, v and a
+        self._views = (
+            d.oMi[joint].rotation,
+            d.oMi[joint].translation,
+            d.J,
+            self._Mt_view,
+            self._nle_view,
+            d.v[joint].vector,
+            d.a[joint].vector,
         )
 
     def _q(self, q: Any, name: str = "q") -> np.ndarray:
@@ -626,45 +745,82 @@ class Robot:
         """All terms of one control step in one pass (the hot path).
 
         One ``pin.computeAllTerms`` (kinematics, joint Jacobians, CRBA, RNEA at q̈ = 0; the
-        latter leaves the zero-acceleration spatial accelerations in ``data.a``), then the TCP
-        placement, frame Jacobian and classical acceleration, then one compiled kernel that
-        symmetrizes D, adds friction to n and extracts the Euler angles.
+        latter leaves the zero-acceleration spatial accelerations in ``data.a``), then one
+        compiled kernel that reads Pinocchio's buffers in place: TCP placement, frame Jacobian
+        and classical acceleration (Pinocchio's formulas), the symmetrized D, n with friction
+        and the Euler angles.
 
         Args:
             q: joint positions (6,) [rad].
             dq: joint velocities (6,) [rad/s].
 
         Returns:
-            :class:`RobotState` ``(p, R, euler_zyx, J, Jdot_qdot, D, n)``, all fresh arrays.
+            :class:`RobotState` ``(p, R, euler_zyx, J, Jdot_qdot, D, n)``, fresh arrays (views
+            of one new buffer per call).
+        """
+        out = np.empty(OUT_SIZE)
+        self._pass_into(q, dq, out, True)
+        return RobotState(
+            out[OUT_P : OUT_P + 3],
+            out[OUT_R : OUT_R + 9].reshape(3, 3),
+            out[OUT_EULER : OUT_EULER + 3],
+            out[OUT_J : OUT_J + 36].reshape(6, 6),
+            out[OUT_JDQ : OUT_JDQ + 6],
+            out[OUT_D : OUT_D + 36].reshape(6, 6),
+            out[OUT_N : OUT_N + 6],
+        )
+
+    def compute_kinematics(self, q: Any) -> RobotKinematics:
+        """TCP pose and geometric Jacobian only (what the kinematic laws (29)/(43) need).
+
+        One ``pin.computeJointJacobians`` (forward kinematics and joint Jacobians; no CRBA, no
+        RNEA), then the same kernel as :meth:`compute`: the values are those of
+        :meth:`compute` (identical floating-point operations).
+
+        Args:
+            q: joint positions (6,) [rad].
+
+        Returns:
+            :class:`RobotKinematics` ``(p, R, euler_zyx, J)``, fresh arrays.
+        """
+        out = np.empty(OUT_SIZE)
+        self._pass_into(q, self._zeros, out, False)
+        return RobotKinematics(
+            out[OUT_P : OUT_P + 3],
+            out[OUT_R : OUT_R + 9].reshape(3, 3),
+            out[OUT_EULER : OUT_EULER + 3],
+            out[OUT_J : OUT_J + 36].reshape(6, 6),
+        )
+
+    def _pass_into(self, q: Any, dq: Any, out: np.ndarray, full: bool) -> None:
+        """One Pinocchio pass into ``out`` (OUT_SIZE,) laid out as the ``OUT_*`` offsets.
+
+        ``full``: ``computeAllTerms`` and every field; otherwise ``computeJointJacobians`` and
+        only p, R, euler_zyx, J and J q̇ (the other fields keep their old contents). Internal
+        hot-path entry (the controllers call it with a persistent buffer).
+
+        Raises:
+            ConfigurationError: q or dq not (6,) or not finite.
         """
         if not (
             q.__class__ is np.ndarray
             and dq.__class__ is np.ndarray
             and q.shape == _SHAPE
             and dq.shape == _SHAPE
-            and q.dtype is _F64
-            and dq.dtype is _F64
+            and q.dtype == _F64
+            and dq.dtype == _F64
         ):
             q = as_vector(q, "q", _NQ)
             dq = as_vector(dq, "dq", _NQ)
-        m, d, fid = self._model, self._data, self._tcp_id
-        pin.computeAllTerms(m, d, q, dq)
-        H = pin.updateFramePlacement(m, d, fid).homogeneous
-        J = pin.getFrameJacobian(m, d, fid, _LWA)
-        acc = pin.getFrameClassicalAcceleration(m, d, fid, _LWA)
-        out = _finish_state(H, self._Mt_view, self._nle_view, acc.vector, q, dq, self._params)
-        if out[63]:
+        if full:
+            pin.computeAllTerms(self._model, self._data, q, dq)
+        else:
+            pin.computeJointJacobians(self._model, self._data, q)
+        Ri, ti, Jw, Mt, nle, v6, a6 = self._views
+        _state_into(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, self._params, full, out)
+        if out[OUT_BAD]:
             as_vector(q, "q", _NQ)  # raises with the offending value
             as_vector(dq, "dq", _NQ)
-        return RobotState(
-            out[0:3],
-            out[3:12].reshape(3, 3),
-            out[12:15],
-            J,
-            out[15:21],
-            out[21:57].reshape(6, 6),
-            out[57:63],
-        )
 
     # ------------------------------------------------------------------ wrenches
     def _sensor_and_tcp(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
