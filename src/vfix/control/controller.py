@@ -47,6 +47,7 @@ from numba import njit
 
 from vfix._validate import as_positive, as_vector
 from vfix.control.gains import DynamicGains, Impedance, ImpedanceParams, KinematicGains
+from vfix.control.manifold_state import ManifoldState
 from vfix.control.references import Deviation, OrientationReference, ZeroDeviation, as_deviation
 from vfix.errors import ConfigurationError, SingularityError
 from vfix.geometry.rotations import (
@@ -95,6 +96,25 @@ TEL_SIZE = 63
 
 _F64 = np.dtype(np.float64)
 _SHAPE6 = (6,)
+_new_tuple = tuple.__new__
+
+# One float64 workspace per manifold controller (the law kernel reads everything from it):
+W_P = 0  # (7, 6) law parameters (P_* rows)
+W_TEL = W_P + 42  # (TEL_SIZE) telemetry, the command at TEL_CMD
+W_DT = W_TEL + TEL_SIZE  # sample time [s]
+W_JA = W_DT + 1  # (6, 6) J_a (analytic-Jacobian laws)
+W_JDQA = W_JA + 36  # (6) J̇_a q̇
+W_YDOTA = W_JDQA + 6  # (6) J_a q̇
+W_ROBOT = W_YDOTA + 6  # robot buffer, vfix.robot.robot.OUT_* layout (OUT_SIZE)
+W_ROBOT_SIZE = 106  # >= OUT_SIZE (checked in _fast_path)
+W_COORDS = W_ROBOT + W_ROBOT_SIZE  # coordinates buffer (path ck.PC_* or surface kern.C_*)
+W_COORDS_SIZE = 41 + 36  # >= both layouts for n = 6 (checked in _fast_path)
+W_SIZE = W_COORDS + W_COORDS_SIZE
+# int64 layout vector of nb_law_step_ws: flags and absolute offsets into the workspace
+L_DYNAMIC, L_EULER, L_K = 0, 1, 2
+L_JHAT, L_JDHQ, L_ETA, L_XI, L_YHD, L_E = 3, 4, 5, 6, 7, 8  # coordinates fields
+L_J, L_D, L_N, L_EUL, L_R = 9, 10, 11, 12, 13  # robot fields
+L_SIZE = 14
 
 STATUS_OK = 0
 STATUS_JHAT_SINGULAR = 1
@@ -406,6 +426,28 @@ def nb_analytic_terms(
 
 
 @njit(cache=True)
+def nb_analytic_terms_ydot(
+    J_g: np.ndarray,
+    jdq_g: np.ndarray,
+    dq: np.ndarray,
+    euler: np.ndarray,
+    J_a: np.ndarray,
+    jdq_a: np.ndarray,
+    ydot_a: np.ndarray,
+) -> bool:
+    """:func:`nb_analytic_terms` plus ẏ = J_a q̇ into ``ydot_a`` (6,); False if singular."""
+    if not nb_analytic_terms(J_g, jdq_g, dq, euler, J_a, jdq_a):
+        return False
+    n = J_a.shape[1]
+    for i in range(6):
+        s = 0.0
+        for j in range(n):
+            s += J_a[i, j] * dq[j]
+        ydot_a[i] = s
+    return True
+
+
+@njit(cache=True)
 def nb_row(
     i: int,
     yi: float,
@@ -707,6 +749,57 @@ def nb_law_step(
     return STATUS_OK
 
 
+@njit(cache=True)
+def nb_law_step_ws(
+    ws: np.ndarray, lay: np.ndarray, ori: np.ndarray, wrench: np.ndarray, S: np.ndarray
+) -> int:
+    """:func:`nb_law_step` on views of one workspace (``W_*`` layout, offsets in ``lay``).
+
+    Five arguments instead of nineteen: the dispatch cost of a numba call grows with the
+    number of arguments, and this is the hot path of every manifold controller.
+    """
+    k = lay[L_K]
+    o = lay[L_JHAT]
+    J_hat = ws[o : o + 36].reshape((6, 6))
+    jdhq = ws[lay[L_JDHQ] : lay[L_JDHQ] + 6]
+    eta = ws[lay[L_ETA] : lay[L_ETA] + k]
+    xi = ws[lay[L_XI] : lay[L_XI] + 3 - k]
+    ydh = ws[lay[L_YHD] : lay[L_YHD] + 6]
+    o = lay[L_E]
+    E = ws[o : o + 9].reshape((3, 3))
+    o = lay[L_J]
+    J_g = ws[o : o + 36].reshape((6, 6))
+    o = lay[L_D]
+    D = ws[o : o + 36].reshape((6, 6))
+    nle = ws[lay[L_N] : lay[L_N] + 6]
+    eul = ws[lay[L_EUL] : lay[L_EUL] + 3]
+    o = lay[L_R]
+    R_e = ws[o : o + 9].reshape((3, 3))
+    P = ws[W_P : W_P + 42].reshape((7, 6))
+    tel = ws[W_TEL : W_TEL + TEL_SIZE]
+    return nb_law_step(
+        lay[L_DYNAMIC] != 0,
+        lay[L_EULER] != 0,
+        J_hat,
+        jdhq,
+        J_g,
+        D,
+        nle,
+        eta,
+        xi,
+        eul,
+        ydh,
+        E,
+        R_e,
+        ori,
+        wrench,
+        P,
+        S,
+        ws[W_DT],
+        tel,
+    )
+
+
 # ======================================================================== Python classes ===
 
 
@@ -857,10 +950,11 @@ class ManifoldController:
         deviation: Deviation | float | np.ndarray | None,
         orientation_reference: Any,
     ) -> None:
+        self._ws = np.zeros(W_SIZE)  # see W_*; the law kernel reads it
         self.robot = robot
         self.manifold = manifold
         self.coordinates = coordinates
-        self.dt = as_positive(dt, "dt")
+        self.dt = dt
         k = int(getattr(manifold, "k", 0))
         if k not in (1, 2):
             raise ConfigurationError(
@@ -895,22 +989,38 @@ class ManifoldController:
 
         self.mode_names: tuple[str, ...] = (self.name,)
         self.state = ReferenceState(k)
-        self._P = np.zeros((7, 6))
+        self._P = self._ws[W_P : W_P + 42].reshape(7, 6)
         self._nonlinear_rows: list[tuple[int, ImpedanceParams]] = []
         self._fill_impedance()
         self._fill_gains()
 
-        self._tel = np.zeros(TEL_SIZE)
+        self._tel = self._ws[W_TEL : W_TEL + TEL_SIZE]
         self._cmd = self._tel[TEL_CMD : TEL_CMD + 6]
-        self._J_a = np.zeros((6, 6))
-        self._jdq_a = np.zeros(6)
+        self._J_a = self._ws[W_JA : W_JA + 36].reshape(6, 6)
+        self._jdq_a = self._ws[W_JDQA : W_JDQA + 6]
+        self._ydot_a = self._ws[W_YDOTA : W_YDOTA + 6]
         self._ms: Any = None
         self._rs: Any = None
         self._primed: tuple[float, np.ndarray, np.ndarray] | None = None
         self._last_wrench: Any = None
         self._is_reset = False
+        self._running = False  # reset done and its primed sample consumed
+        self._fast = self._fast_path()
+        # identities that mark a sample measured into the workspace (law: nb_law_step_ws)
+        self._fast_rs = None if self._fast is None else self._fast[5]
+        self._fast_jhat = None if self._fast is None else self._fast[11][7]
 
     # ------------------------------------------------------------------ configuration
+    @property
+    def dt(self) -> float:
+        """Sample time T_s > 0 [s] (reference integration)."""
+        return self._dt
+
+    @dt.setter
+    def dt(self, value: float) -> None:
+        self._dt = as_positive(value, "dt")
+        self._ws[W_DT] = self._dt
+
     def _fill_impedance(self) -> None:
         P, k = self._P, self.k
         self._nonlinear_rows = []
@@ -955,6 +1065,94 @@ class ManifoldController:
         ydot = J @ dq
         ms = self.coordinates.update(rs.p, ydot, J, jdq)
         return rs, ms
+
+    def _fast_path(self) -> tuple[Any, ...] | None:
+        """Views of the allocation-free sample, or None if robot/coordinates are not ours.
+
+        Used when the robot is a :class:`vfix.robot.Robot` and the coordinates are a
+        ``PathCoordinates``/``SurfaceCoordinates`` (exact types: wrappers and proxies take the
+        general path through ``robot.compute`` and ``coordinates.update``). One sample then is
+        ``Robot._pass_into`` into the workspace's robot block (kinematic laws: joint Jacobians
+        only, no D, n, J̇q̇ — the coordinates get J̇q̇ = 0, their J̇̂q̇ is not used by
+        (29)/(43)), ``coordinates._update_into`` into its coordinates block and
+        :func:`nb_law_step_ws` on the workspace: the same arithmetic as the general path.
+        """
+        from vfix.control import path_coordinates as pcm
+        from vfix.control import surface_coordinates as scm
+        from vfix.robot import robot as rob
+
+        robot, coords = self.robot, self.coordinates
+        if type(robot) is not rob.Robot or rob.OUT_SIZE > W_ROBOT_SIZE:
+            return None
+        ws = self._ws
+        cbuf = ws[W_COORDS : W_COORDS + W_COORDS_SIZE]
+        if type(coords) is pcm.PathCoordinates:
+            ck = pcm.ck
+            size = ck.PC_SIZE0 + 36
+            views = pcm._views(cbuf[:size], 6)
+            offs = (ck.PC_JHAT, ck.PC_JDHQ, ck.PC_ETA, ck.PC_XI, ck.PC_YHD, ck.PC_E)
+        elif type(coords) is scm.SurfaceCoordinates:
+            kern = scm.kern
+            size = kern.C_JHAT + 36
+            views = scm._views(cbuf[:size], 6)
+            offs = (kern.C_JHAT, kern.C_JDHQ, kern.C_ETA, kern.C_XI, kern.C_YHD, kern.C_E)
+        else:
+            return None
+        if size > W_COORDS_SIZE:
+            return None
+        rbuf = ws[W_ROBOT : W_ROBOT + rob.OUT_SIZE]
+        rs = rob.RobotState(
+            rbuf[rob.OUT_P : rob.OUT_P + 3],
+            rbuf[rob.OUT_R : rob.OUT_R + 9].reshape(3, 3),
+            rbuf[rob.OUT_EULER : rob.OUT_EULER + 3],
+            rbuf[rob.OUT_J : rob.OUT_J + 36].reshape(6, 6),
+            rbuf[rob.OUT_JDQ : rob.OUT_JDQ + 6],
+            rbuf[rob.OUT_D : rob.OUT_D + 36].reshape(6, 6),
+            rbuf[rob.OUT_N : rob.OUT_N + 6],
+        )
+        if self.euler_mode:
+            ydot, J, jdq = self._ydot_a, self._J_a, self._jdq_a
+        else:
+            ydot, J, jdq = rbuf[rob.OUT_YDOT : rob.OUT_YDOT + 6], rs.J, rs.Jdot_qdot
+        lay = np.zeros(L_SIZE, dtype=np.int64)
+        lay[L_DYNAMIC] = int(self.dynamic)
+        lay[L_EULER] = int(self.euler_mode)
+        lay[L_K] = self.k
+        lay[L_JHAT : L_E + 1] = [W_COORDS + o for o in offs]
+        lay[L_J : L_R + 1] = [
+            W_ROBOT + o for o in (rob.OUT_J, rob.OUT_D, rob.OUT_N, rob.OUT_EULER, rob.OUT_R)
+        ]
+        return (
+            robot,
+            coords,
+            robot._pass_into,
+            rbuf,
+            self.dynamic,
+            rs,
+            coords._update_into,
+            ydot,
+            J,
+            jdq,
+            cbuf[:size],
+            views,
+            lay,
+        )
+
+    def _measure_fast(self, fast: tuple[Any, ...], q: Any, dq: Any) -> tuple[Any, Any]:
+        """:meth:`_measure` into the workspace (see :meth:`_fast_path`); same values."""
+        _r, _c, pass_into, rbuf, full, rs, update_into, ydot, J, jdq, cbuf, views, _l = fast
+        dq = pass_into(q, dq, rbuf, full)
+        if self.euler_mode and not nb_analytic_terms_ydot(
+            rs.J, rs.Jdot_qdot, dq, rs.euler_zyx, J, jdq, ydot
+        ):
+            raise SingularityError(
+                f"analytic Jacobian J_a (50) is singular at the tool's ZYX angle "
+                f"theta = {float(rs.euler_zyx[1])!r} rad (|cos theta| < {_MIN_COS:g}); use "
+                "orientation_jacobian='geometric'",
+                value=float(rs.euler_zyx[1]),
+            )
+        feasible = update_into(rs.p, ydot, J, jdq, cbuf)
+        return rs, _new_tuple(ManifoldState, (*views, feasible))
 
     # ------------------------------------------------------------------ reset / handover
     def reset(
@@ -1019,6 +1217,7 @@ class ManifoldController:
         self._tel[:] = 0.0
         self._primed = (t, q.copy(), dq.copy())
         self._is_reset = True
+        self._running = False
         logger.debug("%s reset at t=%g: eta=%s xi=%s", self.name, t, ms.eta, ms.xi)
 
     def _init_soft_orientation(
@@ -1098,26 +1297,17 @@ class ManifoldController:
         Raises:
             SingularityError: Ĵ, E or the relative orientation is singular.
         """
-        primed = self._primed
-        if primed is None:
-            if not self._is_reset:
-                raise ConfigurationError(
-                    f"{type(self).__name__}.step called before reset(q, dq, t)", name="reset"
-                )
-            if self.euler_mode:
-                rs, J, jdq = self._robot_terms(q, dq)
-            else:
-                rs = self.robot.compute(q, dq)
-                J, jdq = rs.J, rs.Jdot_qdot
-            ms = self.coordinates.update(rs.p, J @ dq, J, jdq)
+        fast = self._fast
+        if (
+            self._running
+            and fast is not None
+            and fast[0] is self.robot
+            and fast[1] is self.coordinates
+        ):
+            rs, ms = self._measure_fast(fast, q, dq)
             self._rs, self._ms = rs, ms
-        elif primed[0] == t and np.array_equal(primed[1], q) and np.array_equal(primed[2], dq):
-            rs, ms = self._rs, self._ms  # same sample as reset: do not integrate η twice
-            self._primed = None
         else:
-            rs, ms = self._measure(q, dq)
-            self._rs, self._ms = rs, ms
-            self._primed = None
+            rs, ms = self._measure_general(q, dq, t)
         S = self.state.buffer
         if not self._static_deviation:
             k = self.k
@@ -1137,31 +1327,64 @@ class ManifoldController:
                 name="wrench",
                 value=wrench,
             )
-        status = nb_law_step(
-            self.dynamic,
-            self.euler_mode,
-            ms.J_hat,
-            ms.Jdot_hat_qdot,
-            rs.J,
-            rs.D,
-            rs.n,
-            ms.eta,
-            ms.xi,
-            rs.euler_zyx,
-            ms.y_hat_dot,
-            ms.E,
-            rs.R,
-            self.orientation_ref.packed,
-            wrench,
-            self._P,
-            S,
-            self.dt,
-            self._tel,
-        )
+        if rs is self._fast_rs and ms.J_hat is self._fast_jhat:
+            status = nb_law_step_ws(self._ws, fast[12], self.orientation_ref.packed, wrench, S)
+        else:
+            status = nb_law_step(
+                self.dynamic,
+                self.euler_mode,
+                ms.J_hat,
+                ms.Jdot_hat_qdot,
+                rs.J,
+                rs.D,
+                rs.n,
+                ms.eta,
+                ms.xi,
+                rs.euler_zyx,
+                ms.y_hat_dot,
+                ms.E,
+                rs.R,
+                self.orientation_ref.packed,
+                wrench,
+                self._P,
+                S,
+                self.dt,
+                self._tel,
+            )
         if status != STATUS_OK:
             self._last_wrench = wrench
             self._raise_status(status, ms)
         return self._cmd.copy()
+
+    def _measure_general(self, q: Any, dq: Any, t: float) -> tuple[Any, Any]:
+        """Robot terms and coordinates of the first sample after :meth:`reset` (which may be
+        the reset's own sample) or through ``robot.compute``/``coordinates.update``."""
+        primed = self._primed
+        if primed is None:
+            if not self._is_reset:
+                raise ConfigurationError(
+                    f"{type(self).__name__}.step called before reset(q, dq, t)", name="reset"
+                )
+            fast = self._fast
+            if fast is not None and fast[0] is self.robot and fast[1] is self.coordinates:
+                rs, ms = self._measure_fast(fast, q, dq)
+            elif self.euler_mode:
+                rs, J, jdq = self._robot_terms(q, dq)
+                ms = self.coordinates.update(rs.p, J @ dq, J, jdq)
+            else:
+                rs = self.robot.compute(q, dq)
+                J, jdq = rs.J, rs.Jdot_qdot
+                ms = self.coordinates.update(rs.p, J @ dq, J, jdq)
+            self._rs, self._ms = rs, ms
+        elif primed[0] == t and np.array_equal(primed[1], q) and np.array_equal(primed[2], dq):
+            rs, ms = self._rs, self._ms  # same sample as reset: do not integrate η twice
+            self._primed = None
+        else:
+            rs, ms = self._measure(q, dq)
+            self._rs, self._ms = rs, ms
+            self._primed = None
+        self._running = self._primed is None
+        return rs, ms
 
     def _raise_status(self, status: int, ms: Any) -> None:
         if status == STATUS_BAD_WRENCH:

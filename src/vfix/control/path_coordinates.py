@@ -43,10 +43,10 @@ __all__ = ["PathCoordinates"]
 
 logger = logging.getLogger(__name__)
 
-_BAD_INPUT = {1: "ydot", 2: "Jdot_qdot", 3: "J"}
-
+_BAD_INPUT = {ck.ERR_YDOT: "ydot", ck.ERR_JDQ: "Jdot_qdot", ck.ERR_J: "J"}
 
 _F64 = np.dtype(np.float64)
+_new_tuple = tuple.__new__
 
 
 def _vec(x: Any, n: int, name: str) -> np.ndarray:
@@ -62,6 +62,22 @@ def _jac(J: Any) -> np.ndarray:
         if J.flags.c_contiguous:
             return J
     return np.ascontiguousarray(as_array(J, "J", (6, None)))
+
+
+def _views(out: np.ndarray, n: int) -> tuple[np.ndarray, ...]:
+    """The array fields of a :class:`ManifoldState` as views of ``out`` (ck.PC_* layout)."""
+    return (
+        out[ck.PC_THETA : ck.PC_THETA + 1],
+        out[ck.PC_POINT : ck.PC_POINT + 3],
+        out[ck.PC_FRAME : ck.PC_FRAME + 9].reshape(3, 3),
+        out[ck.PC_ETA : ck.PC_ETA + 1],
+        out[ck.PC_XI : ck.PC_XI + 2],
+        out[ck.PC_YHD : ck.PC_YHD + 6],
+        out[ck.PC_E : ck.PC_E + 9].reshape(3, 3),
+        out[ck.PC_JHAT : ck.PC_JHAT + 6 * n].reshape(6, n),
+        out[ck.PC_JDHQ : ck.PC_JDHQ + 6],
+        out[ck.PC_BETA : ck.PC_BETA + 1],
+    )
 
 
 class PathCoordinates:
@@ -99,6 +115,9 @@ class PathCoordinates:
         self._lo = float(curve.domain[0, 0])
         self._period = curve.period
         self._fused = isinstance(curve, KernelCurve)
+        # the whole state in one vector (the kernel updates it in place), see ck.ST_*
+        self._st = np.zeros(ck.ST_SIZE)
+        self._n = 6
         self.reset()
 
     # ------------------------------------------------------------------ state handling
@@ -110,13 +129,20 @@ class PathCoordinates:
                 the lap: θ* is unwrapped to the value nearest theta0). None: global search.
             eta0: η at the next update (the offset is chosen so). None: η = arc length s(θ*).
         """
-        self._seed = None if theta0 is None else self._finite(theta0, "theta0")
-        self._pending_eta = None if eta0 is None else self._finite(eta0, "eta0")
-        self._offset = 0.0
-        self._theta: float | None = None
-        self._theta_dot = 0.0
-        self._arc: float | None = None
-        self._state: ManifoldState | None = None
+        seed = None if theta0 is None else self._finite(theta0, "theta0")
+        pending = None if eta0 is None else self._finite(eta0, "eta0")
+        st = self._st
+        st[:] = 0.0
+        st[ck.ST_DT] = self.dt
+        st[ck.ST_PREDICT] = 1.0 if self.predict else 0.0
+        if seed is not None:
+            st[ck.ST_SEED] = seed
+            st[ck.ST_HAS_SEED] = 1.0
+        if pending is not None:
+            st[ck.ST_PENDING_ETA] = pending
+            st[ck.ST_HAS_PENDING] = 1.0
+        self._last: np.ndarray | None = None  # out buffer of the last update
+        self._state: ManifoldState | None = None  # ManifoldState of it (built lazily)
 
     def set_eta(self, eta: float) -> None:
         """Set the current η to ``eta`` [m] (hand-over at controller switches).
@@ -125,10 +151,12 @@ class PathCoordinates:
         update, η at the next update will equal ``eta``.
         """
         value = self._finite(eta, "eta")
-        if self._arc is None:
-            self._pending_eta = value
+        st = self._st
+        if st[ck.ST_HAS_THETA] == 0.0:
+            st[ck.ST_PENDING_ETA] = value
+            st[ck.ST_HAS_PENDING] = 1.0
         else:
-            self._offset = value - self._arc
+            st[ck.ST_OFFSET] = value - st[ck.ST_ARC]
 
     @staticmethod
     def _finite(x: Any, name: str) -> float:
@@ -143,23 +171,31 @@ class PathCoordinates:
     @property
     def theta(self) -> float | None:
         """θ* of the last update (unwrapped on closed curves), None before the first."""
-        return self._theta
+        st = self._st
+        return float(st[ck.ST_THETA]) if st[ck.ST_HAS_THETA] != 0.0 else None
 
     @property
     def eta(self) -> float | None:
         """η of the last update [m], None before the first."""
-        return None if self._state is None else float(self._state.eta[0])
+        return None if self._last is None else float(self._last[ck.PC_ETA])
 
     @property
     def laps(self) -> int:
         """Completed laps of a closed curve, floor((θ* − θ_min)/period); 0 if open."""
-        if not self._closed or self._theta is None:
+        theta = self.theta
+        if not self._closed or theta is None:
             return 0
-        return math.floor((self._theta - self._lo) / self._period)
+        return math.floor((theta - self._lo) / self._period)
 
     @property
     def state(self) -> ManifoldState | None:
         """The last :class:`ManifoldState`, None before the first update."""
+        if self._state is None and self._last is not None:
+            # after an internal (controller) update: a snapshot, independent of later updates
+            out = self._last.copy()
+            self._state = _new_tuple(
+                ManifoldState, (*_views(out, self._n), bool(out[ck.PC_FEASIBLE] != 0.0))
+            )
         return self._state
 
     # ------------------------------------------------------------------ the transformation
@@ -185,63 +221,105 @@ class PathCoordinates:
         v = _vec(ydot, 6, "ydot")
         a = _vec(Jdot_qdot, 6, "Jdot_qdot")
         Jm = _jac(J)
-        if self._theta is not None:
-            theta0: float | None = self._theta
-            if self.predict:
-                theta0 = self._theta + self._theta_dot * self.dt
-        else:
-            theta0 = self._seed
-        ref = self._theta if self._theta is not None else self._seed
-        if self._fused:
-            point = np.empty(3)
-            frame = np.empty((3, 3))
-            xi = np.empty(2)
-            E = np.empty((3, 3))
-            yhd = np.empty(6)
-            jdh = np.empty(6)
-            Jh = np.empty((6, Jm.shape[1]))
-            c = self.curve
-            theta, status, arc, h, th_d, sp2, code = ck.k_path_update(
-                c._meta, c._data, y, 0.0 if theta0 is None else theta0, theta0 is not None,
-                0.0 if ref is None else ref, ref is not None, v, a, Jm,
-                point, frame, xi, E, yhd, jdh, Jh,
-            )  # fmt: skip
-        else:
-            theta, status, d, F, _xi, _dist, _h = self.curve._project_jet(y, theta0)
-            if self._closed and ref is not None and status != ck.STATUS_NONFINITE:
-                theta += round((ref - theta) / self._period) * self._period
-            arc = self.curve._arc(theta) if status != ck.STATUS_NONFINITE else 0.0
-            E, yhd, jdh, Jh, xi, h, th_d, code = ck.path_coordinates(d, F, y, v, a, Jm)
-            sp2 = float(d[1] @ d[1])
-            point, frame = d[0], F[0]
-        if status == ck.STATUS_NONFINITE:
-            raise ConfigurationError(f"p must be finite, got {p!r}", name="p", value=p)
-        if code:
-            name = _BAD_INPUT[code]
-            raise ConfigurationError(f"{name} must be finite", name=name)
-        hmin = ck.H_TOL * sp2
-        feasible = status == ck.STATUS_OK and h > hmin
-        hs = h if abs(h) >= hmin else math.copysign(hmin, h)
-        beta = sp2 / hs
-        if self._pending_eta is not None:
-            self._offset = self._pending_eta - arc
-            self._pending_eta = None
-        self._arc = arc
-        self._theta = theta
-        self._theta_dot = th_d if feasible else 0.0
-        state = ManifoldState(
-            np.array([theta]), point, frame, np.array([arc + self._offset]), xi, yhd, E, Jh,
-            jdh, np.array([beta]), feasible,
-        )  # fmt: skip
+        n = Jm.shape[1]
+        out = np.empty(ck.PC_SIZE0 + 6 * n)
+        feasible = self._update_into(y, v, Jm, a, out, p)
+        state = _new_tuple(ManifoldState, (*_views(out, n), feasible))
         self._state = state
-        if not feasible and self.strict:
-            raise OutsideFeasibleRegion(
-                f"p = {y.tolist()} is outside the feasible neighbourhood of {self.curve!r}: "
-                f"beta = {beta:.6g}, denominator h = {h:.6g}, status = {status} "
-                "(0 ok, 1 endpoint minimum, 2 not converged, 3 on the axis/degenerate)",
-                beta=beta,
-            )
         return state
+
+    def _update_into(
+        self,
+        y: np.ndarray,
+        v: np.ndarray,
+        J: np.ndarray,
+        a: np.ndarray,
+        out: np.ndarray,
+        p: Any = None,
+    ) -> bool:
+        """One update into ``out`` (``ck.PC_SIZE0 + 6 n``,), no ManifoldState (the hot path).
+
+        Inputs must be C-contiguous float64 arrays of the right shapes (``update`` checks them;
+        the controllers pass their own buffers). Returns ``feasible``. ``p`` is the caller's
+        position (for messages).
+
+        Raises:
+            ConfigurationError: non-finite inputs (nothing is modified then).
+            OutsideFeasibleRegion: only with ``strict=True``, when not feasible (the state is
+                updated; :attr:`state` shows the infeasible sample).
+        """
+        if self._fused:
+            c = self.curve
+            err = ck.k_path_step(c._meta, c._data, self._st, y, v, a, J, out)
+            if err:
+                self._raise_input(err, y if p is None else p)
+        else:
+            self._update_python(y, v, J, a, out, y if p is None else p)
+        self._last = out
+        self._n = J.shape[1]
+        self._state = None
+        feasible = out[ck.PC_FEASIBLE] != 0.0
+        if not feasible and self.strict:
+            self._raise_infeasible(y)
+        return bool(feasible)
+
+    def _update_python(
+        self, y: np.ndarray, v: np.ndarray, J: np.ndarray, a: np.ndarray, out: np.ndarray, p: Any
+    ) -> None:
+        """:meth:`_update_into` for a curve without compiled kernels (Python projection)."""
+        if not np.all(np.isfinite(y)):
+            self._raise_input(ck.ERR_P, p)
+        err = ck.input_code(v, a, J)
+        if err:
+            self._raise_input(err, p)
+        st = self._st
+        if st[ck.ST_HAS_THETA] != 0.0:
+            ref: float | None = float(st[ck.ST_THETA])
+            theta0: float | None = ref
+            if self.predict:
+                theta0 = float(st[ck.ST_THETA]) + float(st[ck.ST_THETA_DOT]) * self.dt
+        else:
+            ref = float(st[ck.ST_SEED]) if st[ck.ST_HAS_SEED] != 0.0 else None
+            theta0 = ref
+        theta, status, d, F, _xi, _dist, _h = self.curve._project_jet(y, theta0)
+        if self._closed and ref is not None:
+            theta += round((ref - theta) / self._period) * self._period
+        arc = self.curve._arc(theta)
+        n = J.shape[1]
+        h, th_d, _code = ck.path_coordinates_into(
+            d,
+            F,
+            y,
+            v,
+            a,
+            J,
+            out[ck.PC_E : ck.PC_E + 9].reshape(3, 3),
+            out[ck.PC_YHD : ck.PC_YHD + 6],
+            out[ck.PC_JDHQ : ck.PC_JDHQ + 6],
+            out[ck.PC_JHAT : ck.PC_JHAT + 6 * n].reshape(6, n),
+            out[ck.PC_XI : ck.PC_XI + 2],
+        )
+        sp2 = float(d[1] @ d[1])
+        out[ck.PC_POINT : ck.PC_POINT + 3] = d[0]
+        out[ck.PC_FRAME : ck.PC_FRAME + 9] = F[0].ravel()
+        ck.finish_step(st, theta, status, arc, h, th_d, sp2, out)
+
+    def _raise_input(self, err: int, p: Any) -> None:
+        if err == ck.ERR_P:
+            raise ConfigurationError(f"p must be finite, got {p!r}", name="p", value=p)
+        name = _BAD_INPUT[err]
+        raise ConfigurationError(f"{name} must be finite", name=name)
+
+    def _raise_infeasible(self, y: np.ndarray) -> None:
+        out = self._last
+        beta = float(out[ck.PC_BETA])
+        raise OutsideFeasibleRegion(
+            f"p = {y.tolist()} is outside the feasible neighbourhood of {self.curve!r}: "
+            f"beta = {beta:.6g}, denominator h = {float(out[ck.PC_H]):.6g}, status = "
+            f"{int(out[ck.PC_STATUS])} (0 ok, 1 endpoint minimum, 2 not converged, 3 on the "
+            "axis/degenerate)",
+            beta=beta,
+        )
 
     def __repr__(self) -> str:
         return f"PathCoordinates({self.curve!r}, dt={self.dt})"

@@ -72,6 +72,22 @@ def _as_f64(a: Any, name: str, shape: tuple[int, ...] | None) -> np.ndarray:
     return a
 
 
+def _views(out: np.ndarray, n: int) -> tuple[np.ndarray, ...]:
+    """The array fields of a :class:`ManifoldState` as views of ``out`` (kern.C_* layout)."""
+    return (
+        out[kern.C_THETA : kern.C_THETA + 2],
+        out[kern.C_POINT : kern.C_POINT + 3],
+        out[kern.C_FRAME : kern.C_FRAME + 9].reshape(3, 3),
+        out[kern.C_ETA : kern.C_ETA + 2],
+        out[kern.C_XI : kern.C_XI + 1],
+        out[kern.C_YHD : kern.C_YHD + 6],
+        out[kern.C_E : kern.C_E + 9].reshape(3, 3),
+        out[kern.C_JHAT : kern.C_JHAT + 6 * n].reshape(6, n),
+        out[kern.C_JDHQ : kern.C_JDHQ + 6],
+        out[kern.C_BETA : kern.C_BETA + 2],
+    )
+
+
 class SurfaceCoordinates:
     """Stateful SFC coordinate transformation (12)–(14) for one surface.
 
@@ -162,26 +178,40 @@ class SurfaceCoordinates:
                     f"J must have shape (6, n), got shape {J.shape}", name="J", value=J
                 )
         out = np.empty(kern.C_JHAT + 6 * J.shape[1])
-        if self._kernel:
-            if not self._warm:
-                self._cold(p)
+        feasible = self._update_into(p, ydot, J, Jdq, out)
+        return _new_tuple(ManifoldState, (*_views(out, J.shape[1]), feasible))
+
+    def _update_into(
+        self, p: np.ndarray, ydot: np.ndarray, J: np.ndarray, Jdq: np.ndarray, out: np.ndarray
+    ) -> bool:
+        """One update into ``out`` (``kern.C_JHAT + 6 n``,), no ManifoldState (the hot path).
+
+        Inputs must be C-contiguous float64 arrays of the right shapes (:meth:`update` checks
+        them; the controllers pass their own buffers). Returns ``feasible`` (status kern.OK).
+
+        Raises:
+            ConfigurationError: non-finite inputs.
+            ProjectionError: the closest-point problem could not be solved.
+        """
+        if not self._kernel:
+            return self._update_python(p, ydot, J, Jdq, out) == kern.OK
+        surface = self.surface
+        if not self._warm:
+            self._cold(p)
+        code = kern.coords_step(
+            surface._prm, surface._kind, p, ydot, J, Jdq, self._state, self.dt, out
+        )
+        if code == kern.NOT_CONVERGED:
+            logger.debug("warm projection failed at p = %s; global search", p)
+            self._cold(p)
             code = kern.coords_step(
-                self.surface._prm, self.surface._kind, p, ydot, J, Jdq, self._state, self.dt, out
+                surface._prm, surface._kind, p, ydot, J, Jdq, self._state, self.dt, out
             )
-            if code == kern.NOT_CONVERGED:
-                logger.debug("warm projection failed at p = %s; global search", p)
-                self._cold(p)
-                code = kern.coords_step(
-                    self.surface._prm, self.surface._kind, p, ydot, J, Jdq, self._state,
-                    self.dt, out,
-                )  # fmt: skip
-            if code == kern.NONFINITE:
-                self._raise_nonfinite(p, ydot, Jdq, J)
-            if code == kern.NOT_CONVERGED:
-                raise ProjectionError(f"closest point on {self.surface!r} not found for p = {p}")
-        else:
-            code = self._update_python(p, ydot, J, Jdq, out)
-        return self._state_from(out, J.shape[1], code)
+        if code == kern.NONFINITE:
+            self._raise_nonfinite(p, ydot, Jdq, J)
+        if code == kern.NOT_CONVERGED:
+            raise ProjectionError(f"closest point on {surface!r} not found for p = {p}")
+        return code == kern.OK
 
     def _cold(self, p: np.ndarray) -> None:
         if not np.all(np.isfinite(p)):
@@ -229,25 +259,6 @@ class SurfaceCoordinates:
             f"the warm start theta = {self._state[0:2].tolist()} is not finite",
             name="theta0",
             value=self._state[0:2],
-        )
-
-    @staticmethod
-    def _state_from(out: np.ndarray, n: int, code: int) -> ManifoldState:
-        return _new_tuple(
-            ManifoldState,
-            (
-                out[kern.C_THETA : kern.C_THETA + 2],
-                out[kern.C_POINT : kern.C_POINT + 3],
-                out[kern.C_FRAME : kern.C_FRAME + 9].reshape(3, 3),
-                out[kern.C_ETA : kern.C_ETA + 2],
-                out[kern.C_XI : kern.C_XI + 1],
-                out[kern.C_YHD : kern.C_YHD + 6],
-                out[kern.C_E : kern.C_E + 9].reshape(3, 3),
-                out[kern.C_JHAT : kern.C_JHAT + 6 * n].reshape(6, n),
-                out[kern.C_JDHQ : kern.C_JDHQ + 6],
-                out[kern.C_BETA : kern.C_BETA + 2],
-                code == kern.OK,
-            ),
         )
 
     def __repr__(self) -> str:

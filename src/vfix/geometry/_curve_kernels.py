@@ -603,12 +603,10 @@ def project(kind, par, knots, coef, samp_t, samp_p, closed, lo, hi, maxstep, y, 
 
 # ----------------------------------------------------------------------------- path coordinates
 @njit(cache=True)
-def path_coordinates_into(d, F, y, ydot, jdq, J, E, yhd, jdh, Jh, xi):
-    """PFC coordinate transformation (37)-(38) and its time derivative, into the outputs.
+def input_code(ydot, jdq, J):
+    """0 if ydot (6,), jdq (6,), J (6, n) are finite, else 1 (ydot), 2 (jdq) or 3 (J).
 
-    E (3,3) = E_p, yhd (6,) = L_p ẏ, jdh (6,) = L̇_p ẏ + L_p J̇q̇, Jh (6,n) = L_p J, xi (2,).
-    Returns (h, theta_dot, code) with code 0 = ok, 1 = non-finite ydot, 2 = non-finite
-    Jdot_qdot, 3 = non-finite J.
+    Per index the last non-finite entry of ydot/jdq decides (as the original loop did).
     """
     n = J.shape[1]
     code = 0
@@ -622,6 +620,19 @@ def path_coordinates_into(d, F, y, ydot, jdq, J, E, yhd, jdh, Jh, xi):
             for j in range(n):
                 if not math.isfinite(J[i, j]):
                     code = 3
+    return code
+
+
+@njit(cache=True)
+def path_coordinates_into(d, F, y, ydot, jdq, J, E, yhd, jdh, Jh, xi):
+    """PFC coordinate transformation (37)-(38) and its time derivative, into the outputs.
+
+    E (3,3) = E_p, yhd (6,) = L_p ẏ, jdh (6,) = L̇_p ẏ + L_p J̇q̇, Jh (6,n) = L_p J, xi (2,).
+    Returns (h, theta_dot, code) with code 0 = ok, 1 = non-finite ydot, 2 = non-finite
+    Jdot_qdot, 3 = non-finite J.
+    """
+    n = J.shape[1]
+    code = input_code(ydot, jdq, J)
     s1 = d[1]
     s2 = d[2]
     s3 = d[3]
@@ -859,3 +870,124 @@ def k_path_update(
         for j in range(3):
             frame[c, j] = F[0, c, j]
     return theta, status, arc, h, th_d, sp2, code
+
+
+# ----------------------------------------------------------------------------- stateful step
+# PathCoordinates keeps its state in one float64 vector ``st`` and writes one sample into one
+# float64 vector ``out`` (the ManifoldState fields are views of it).
+ST_THETA = 0  # θ* of the last update (unwrapped)
+ST_THETA_DOT = 1  # θ̇* of the last update (0 if infeasible)
+ST_OFFSET = 2  # η = arc length + offset
+ST_ARC = 3  # arc length at the last update
+ST_HAS_THETA = 4  # 1.0 after the first update since reset
+ST_SEED = 5  # θ seed of the next update (reset(theta0))
+ST_HAS_SEED = 6
+ST_PENDING_ETA = 7  # η wanted at the next update (reset(eta0) / set_eta before an update)
+ST_HAS_PENDING = 8
+ST_DT = 9  # sample time (warm-start prediction)
+ST_PREDICT = 10  # 1.0: predict the warm start with θ̇*·dt
+ST_SIZE = 11
+
+PC_THETA = 0  # (1)
+PC_POINT = 1  # (3)
+PC_FRAME = 4  # (9) row-major (3, 3), columns e_∥, e_⊥, e_⋔
+PC_ETA = 13  # (1)
+PC_XI = 14  # (2)
+PC_YHD = 16  # (6)
+PC_E = 22  # (9) row-major
+PC_JDHQ = 31  # (6)
+PC_BETA = 37  # (1)
+PC_FEASIBLE = 38  # 1.0 / 0.0
+PC_H = 39  # denominator h
+PC_STATUS = 40  # projection status
+PC_JHAT = 41  # (6, n) row-major
+PC_SIZE0 = 41  # out has PC_SIZE0 + 6 n entries
+
+ERR_NONE = 0
+ERR_YDOT = 1
+ERR_JDQ = 2
+ERR_J = 3
+ERR_P = 4
+
+
+@njit(cache=True)
+def finish_step(st, theta, status, arc, h, th_d, sp2, out):
+    """Feasibility, β, the η offset and the state update of one step (shared by all curves)."""
+    hmin = H_TOL * sp2
+    feasible = status == STATUS_OK and h > hmin
+    hs = h
+    if abs(h) < hmin:
+        hs = math.copysign(hmin, h)
+    beta = sp2 / hs
+    if st[ST_HAS_PENDING] != 0.0:
+        st[ST_OFFSET] = st[ST_PENDING_ETA] - arc
+        st[ST_HAS_PENDING] = 0.0
+    st[ST_ARC] = arc
+    st[ST_THETA] = theta
+    st[ST_HAS_THETA] = 1.0
+    st[ST_THETA_DOT] = th_d if feasible else 0.0
+    out[PC_THETA] = theta
+    out[PC_ETA] = arc + st[ST_OFFSET]
+    out[PC_BETA] = beta
+    out[PC_FEASIBLE] = 1.0 if feasible else 0.0
+    out[PC_H] = h
+    out[PC_STATUS] = status
+    return feasible
+
+
+@njit(cache=True)
+def k_path_step(meta, data, st, y, ydot, jdq, J, out):
+    """One PathCoordinates update of a built-in curve: warm start from ``st``, projection,
+    unwrapping, arc length, (37)-(38), feasibility and the state update, into ``out``.
+
+    Returns an ERR_* code; on an error neither ``st`` nor ``out`` is modified.
+    """
+    if not (math.isfinite(y[0]) and math.isfinite(y[1]) and math.isfinite(y[2])):
+        return ERR_P
+    code = input_code(ydot, jdq, J)
+    if code != 0:
+        return code
+    kind, closed, lo, hi, total, maxstep, par, knots, coef, fgrid, fcoef, cum, sa, sb = unpack(
+        meta, data
+    )
+    if st[ST_HAS_THETA] != 0.0:
+        warm = True
+        ref = st[ST_THETA]
+        theta0 = ref
+        if st[ST_PREDICT] != 0.0:
+            theta0 = ref + st[ST_THETA_DOT] * st[ST_DT]
+    else:
+        warm = st[ST_HAS_SEED] != 0.0
+        theta0 = st[ST_SEED] if warm else 0.0
+        ref = theta0
+    theta, status, d = project(
+        kind, par, knots, coef, sa, sb, closed, lo, hi, maxstep, y, theta0, warm
+    )
+    F = np.empty((3, 3, 3))
+    frame_into(kind, par, fgrid, fcoef, closed, lo, hi, theta, d, F)
+    if closed and warm:
+        p = hi - lo
+        theta += math.floor((ref - theta) / p + 0.5) * p
+    arc = arc_length(kind, par, knots, coef, fgrid, cum, closed, lo, hi, total, theta)
+    n = J.shape[1]
+    h, th_d, _code = path_coordinates_into(
+        d,
+        F,
+        y,
+        ydot,
+        jdq,
+        J,
+        out[PC_E : PC_E + 9].reshape((3, 3)),
+        out[PC_YHD : PC_YHD + 6],
+        out[PC_JDHQ : PC_JDHQ + 6],
+        out[PC_JHAT : PC_JHAT + 6 * n].reshape((6, n)),
+        out[PC_XI : PC_XI + 2],
+    )
+    sp2 = 0.0
+    for c in range(3):
+        sp2 += d[1, c] * d[1, c]
+        out[PC_POINT + c] = d[0, c]
+        for j in range(3):
+            out[PC_FRAME + 3 * c + j] = F[0, c, j]
+    finish_step(st, theta, status, arc, h, th_d, sp2, out)
+    return ERR_NONE

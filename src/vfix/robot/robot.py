@@ -115,18 +115,14 @@ class RobotKinematics(NamedTuple):
 
 
 @njit(cache=True)
-def _state_into(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, params, full, out):  # pragma: no cover
-    """Finish one Pinocchio pass from persistent views of its ``Data`` into ``out`` (OUT_SIZE,).
+def _kinematics_into(Ri, ti, Jw, q, dq, params, out):  # pragma: no cover - compiled by numba
+    """p, R, euler_zyx, J_g, J_g q̇ and the finiteness flag into ``out`` (OUT_SIZE,).
 
-    ``Ri``, ``ti``: placement of the TCP's parent joint (``data.oMi[j]``); ``Jw``: the joint
-    Jacobians ``data.J`` (WORLD frame, spatial velocity at the world origin); ``v6``, ``a6``:
-    ``data.v[j]``, ``data.a[j]`` (parent-joint frame, ``a`` at q̈ = 0 after computeAllTerms).
-    Same formulas as Pinocchio's ``getFrameJacobian`` / ``getFrameClassicalAcceleration``
+    Reads persistent views of Pinocchio's ``Data``: ``Ri``, ``ti`` the placement of the TCP's
+    parent joint (``data.oMi[j]``), ``Jw`` the joint Jacobians ``data.J`` (WORLD frame: spatial
+    velocity at the world origin). Same formulas as Pinocchio's ``getFrameJacobian``
     (LOCAL_WORLD_ALIGNED) with ``oMf = oMi · placement``: J_lin = J_w,lin − p × J_w,ang on the
-    TCP's support, 0 elsewhere; J̇q̇ = [R_i (a + α × t_pl) + ω × v_tcp; R_i α].
-    Always writes p, R, euler_zyx, J, J q̇ and the finiteness flag; with ``full`` also J̇q̇, D
-    (symmetrized from the upper triangle of M, i.e. the lower triangle of ``Mt`` = Mᵀ) and
-    n = nle + τ_f(q̇). ``params`` as in :meth:`Robot._set_fast_buffers`.
+    TCP's support, 0 elsewhere. ``params`` as in :meth:`Robot._set_fast_buffers`.
     """
     # oMf = oMi * placement
     for i in range(3):
@@ -177,8 +173,19 @@ def _state_into(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, params, full, out):  # pragm
         if not (math.isfinite(q[i]) and math.isfinite(dq[i])):
             bad = 1.0
     out[OUT_BAD] = bad
-    if not full:
-        return
+
+
+@njit(cache=True)
+def _state_into(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, params, out):  # pragma: no cover
+    """All of :class:`RobotState` into ``out`` (OUT_SIZE,) after ``computeAllTerms``.
+
+    :func:`_kinematics_into`, then from ``v6``, ``a6`` = ``data.v[j]``, ``data.a[j]`` (parent
+    joint frame; ``a`` at q̈ = 0) the classical TCP acceleration as Pinocchio's
+    ``getFrameClassicalAcceleration`` (LOCAL_WORLD_ALIGNED):
+    J̇q̇ = [R_i (a + α × t_pl) + ω × v_tcp; R_i α]; D symmetrized from the upper triangle of M
+    (the lower triangle of ``Mt`` = Mᵀ); n = nle + τ_f(q̇).
+    """
+    _kinematics_into(Ri, ti, Jw, q, dq, params, out)
     # classical acceleration of the TCP at q̈ = 0 (LOCAL_WORLD_ALIGNED)
     t0, t1, t2 = params[_PAR_T_PL], params[_PAR_T_PL + 1], params[_PAR_T_PL + 2]
     vl0 = v6[0] + (v6[4] * t2 - v6[5] * t1)
@@ -792,12 +799,13 @@ class Robot:
             out[OUT_J : OUT_J + 36].reshape(6, 6),
         )
 
-    def _pass_into(self, q: Any, dq: Any, out: np.ndarray, full: bool) -> None:
+    def _pass_into(self, q: Any, dq: Any, out: np.ndarray, full: bool) -> np.ndarray:
         """One Pinocchio pass into ``out`` (OUT_SIZE,) laid out as the ``OUT_*`` offsets.
 
-        ``full``: ``computeAllTerms`` and every field; otherwise ``computeJointJacobians`` and
-        only p, R, euler_zyx, J and J q̇ (the other fields keep their old contents). Internal
-        hot-path entry (the controllers call it with a persistent buffer).
+        ``full``: ``computeAllTerms`` and every field (:func:`_state_into`); otherwise
+        ``computeJointJacobians`` and only p, R, euler_zyx, J and J q̇ (:func:`_kinematics_into`;
+        the other fields keep their old contents). Internal hot-path entry: the controllers
+        call it with a persistent buffer. Returns ``dq`` as a validated float64 array.
 
         Raises:
             ConfigurationError: q or dq not (6,) or not finite.
@@ -812,15 +820,17 @@ class Robot:
         ):
             q = as_vector(q, "q", _NQ)
             dq = as_vector(dq, "dq", _NQ)
+        Ri, ti, Jw, Mt, nle, v6, a6 = self._views
         if full:
             pin.computeAllTerms(self._model, self._data, q, dq)
+            _state_into(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, self._params, out)
         else:
             pin.computeJointJacobians(self._model, self._data, q)
-        Ri, ti, Jw, Mt, nle, v6, a6 = self._views
-        _state_into(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, self._params, full, out)
+            _kinematics_into(Ri, ti, Jw, q, dq, self._params, out)
         if out[OUT_BAD]:
             as_vector(q, "q", _NQ)  # raises with the offending value
             as_vector(dq, "dq", _NQ)
+        return dq
 
     # ------------------------------------------------------------------ wrenches
     def _sensor_and_tcp(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
