@@ -1,11 +1,23 @@
 """Benchmark: one control sample of every law (median / p99 in µs), next to its parts.
 
-Run: ``/work/venv/bin/python bench/bench_control.py [--samples N]``
+Run: ``/work/venv/bin/python bench/bench_control.py [--samples N] [--rounds R]``
 
 Each law is reset on its manifold and then stepped along a slow joint-space wiggle (so the
-warm-started projections do real work) with a constant operator wrench. ``step`` includes
-``robot.compute`` and ``coordinates.update``; those are also timed alone, and the difference is
-the cost of the law itself (references, position/orientation law, feedback, one numba kernel).
+warm-started projections do real work) with a constant operator wrench. ``step`` includes the
+robot pass and the coordinate update. The parts are timed on the same samples:
+
+* ``robot``: the robot pass the law's hot path makes (``Robot._pass_into``: the full
+  ``computeAllTerms`` pass for the dynamic laws and the admittance law, the joint-Jacobian pass
+  for the kinematic laws), into the same kind of persistent buffer;
+* ``coords``: the coordinates' internal update (``_update_into``) on the law's own inputs;
+* ``law+glue`` = step − robot − coords: references, position/orientation law, feedback, the
+  law kernel and the Python around the calls.
+
+The machine's speed drifts (other jobs, frequency scaling), so all rows are measured
+interleaved: ``R`` rounds, each timing every row for N/R samples. Medians and p99 are over all
+samples; ``best`` is the lowest per-round median (the figure of a quiet machine). The reference
+rows at the top are the public ``Robot.compute`` / ``compute_kinematics`` and the raw Pinocchio
+calls they stand on ("floor"), measured in the same rounds.
 """
 
 from __future__ import annotations
@@ -17,6 +29,7 @@ import time
 from collections.abc import Callable
 
 import numpy as np
+import pinocchio as pin
 
 from vfix.control import (
     AdmittanceController,
@@ -27,31 +40,62 @@ from vfix.control import (
 )
 from vfix.geometry import Circle, Paraboloid
 from vfix.robot import Robot
+from vfix.robot.robot import OUT_SIZE
 
 SIG = np.array([0.0, math.pi / 4, math.pi - 0.1])
 DT = 1e-3
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+WARMUP = 200
 
 
-def _timeit(fn: Callable[[int], object], n: int) -> tuple[float, float]:
-    for i in range(200):  # warm-up (numba dispatch, caches)
-        fn(i)
+def _time_block(fn: Callable[[int], object], start: int, n: int) -> np.ndarray:
     ts = np.empty(n)
+    clock = time.perf_counter_ns
     gc.disable()
     try:
-        for i in range(n):
-            t0 = time.perf_counter_ns()
+        for j in range(n):
+            i = start + j
+            t0 = clock()
             fn(i)
-            ts[i] = time.perf_counter_ns() - t0
+            ts[j] = clock() - t0
     finally:
         gc.enable()
-    return float(np.median(ts)) / 1e3, float(np.percentile(ts, 99)) / 1e3
+    return ts / 1e3
+
+
+class Row:
+    """One timed callable with its samples of all rounds."""
+
+    def __init__(self, name: str, fn: Callable[[int], object]) -> None:
+        self.name = name
+        self.fn = fn
+        self.samples: list[np.ndarray] = []
+
+    def run(self, start: int, n: int) -> None:
+        self.samples.append(_time_block(self.fn, start, n))
+
+    @property
+    def all(self) -> np.ndarray:
+        return np.concatenate(self.samples)
+
+    def median(self) -> float:
+        return float(np.median(self.all))
+
+    def p99(self) -> float:
+        return float(np.percentile(self.all, 99))
+
+    def best(self) -> float:
+        return float(min(np.median(s) for s in self.samples))
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--samples", type=int, default=5000)
+    parser.add_argument("--samples", type=int, default=6000, help="samples per row")
+    parser.add_argument("--rounds", type=int, default=12, help="interleaved rounds")
     args = parser.parse_args()
-    n = args.samples
+    rounds = max(1, args.rounds)
+    per = max(1, args.samples // rounds)
+    total = per * rounds
 
     robot = Robot.builtin()
     surface = Paraboloid.paper()
@@ -61,52 +105,105 @@ def main() -> None:
     w = np.array([3.0, -2.0, 5.0, 0.1, -0.2, 0.05])
     wiggle = 0.002 * np.array([1.0, -0.7, 0.5, 0.3, -0.4, 0.6])
 
-    def state(q0: np.ndarray, i: int) -> tuple[np.ndarray, np.ndarray]:
-        s = 2 * math.pi * 0.5 * i * DT
-        return q0 + wiggle * math.sin(s), wiggle * math.pi * math.cos(s)
+    def trajectory(q0: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        out = []
+        for i in range(WARMUP + total + 1):
+            s = 2 * math.pi * 0.5 * i * DT
+            out.append((q0 + wiggle * math.sin(s), wiggle * math.pi * math.cos(s)))
+        return out
 
+    traj_s, traj_p = trajectory(q_s), trajectory(q_p)
+
+    # ---- reference rows: public Robot calls and the raw Pinocchio floor
+    model, data = robot.model, robot.model.createData()
+    fid = model.getFrameId(robot.tcp_frame)
+
+    def floor_full(i: int, st: list = traj_p) -> None:
+        q, dq = st[i]
+        pin.computeAllTerms(model, data, q, dq)
+        pin.updateFramePlacement(model, data, fid)
+        pin.getFrameJacobian(model, data, fid, LWA)
+        pin.getFrameClassicalAcceleration(model, data, fid, LWA)
+
+    def floor_kin(i: int, st: list = traj_p) -> None:
+        pin.computeJointJacobians(model, data, st[i][0])
+        pin.updateFramePlacement(model, data, fid)
+        pin.getFrameJacobian(model, data, fid, LWA)
+
+    refs = [
+        Row("Pinocchio floor, full pass", floor_full),
+        Row("Pinocchio floor, kinematics", floor_kin),
+        Row("Robot.compute", lambda i, st=traj_p: robot.compute(*st[i])),
+        Row("Robot.compute_kinematics", lambda i, st=traj_p: robot.compute_kinematics(st[i][0])),
+    ]
+
+    # ---- the laws, each with its parts
     cases = [
-        ("dynamic SFC (soft/soft)", DynamicSFC(robot, surface), q_s),
-        ("kinematic SFC (hard/hard)", KinematicSFC(robot, surface), q_s),
-        ("dynamic PFC (soft/soft)", DynamicPFC(robot, circle), q_p),
-        ("kinematic PFC (hard/hard)", KinematicPFC(robot, circle), q_p),
+        ("dynamic SFC (soft/soft)", DynamicSFC(robot, surface), traj_s),
+        ("kinematic SFC (hard/hard)", KinematicSFC(robot, surface), traj_s),
+        ("dynamic PFC (soft/soft)", DynamicPFC(robot, circle), traj_p),
+        ("kinematic PFC (hard/hard)", KinematicPFC(robot, circle), traj_p),
         (
             "kinematic PFC, analytic J_a",
             KinematicPFC(robot, circle, orientation_jacobian="analytic"),
-            q_p,
+            traj_p,
         ),
-        ("admittance", AdmittanceController(robot), q_p),
+        ("admittance", AdmittanceController(robot), traj_p),
     ]
-    rows: list[tuple[str, float, float, float, float, float]] = []
-    for name, ctl, q0 in cases:
-        q, dq = state(q0, 0)
-        ctl.reset(q, dq, 0.0)
-        states = [state(q0, i) for i in range(n + 200)]
-        step_med, step_p99 = _timeit(
-            lambda i, c=ctl, st=states: c.step(st[i][0], st[i][1], w, i * DT), n
-        )
-        comp_med, _ = _timeit(lambda i, st=states: robot.compute(st[i][0], st[i][1]), n)
+    laws: list[tuple[Row, Row, Row | None]] = []
+    for name, ctl, traj in cases:
+        ctl.reset(*traj[0], 0.0)
+        step = Row(name, lambda i, c=ctl, st=traj: c.step(st[i][0], st[i][1], w, i * DT))
+        full = bool(getattr(ctl, "dynamic", True))
+        buf = np.empty(OUT_SIZE)
+        rob = Row("robot", lambda i, b=buf, f=full, st=traj: robot._pass_into(*st[i], b, f))
         coords = getattr(ctl, "coordinates", None)
-        if coords is not None:
-            pre = []
-            for qq, dd in states:
-                rs = robot.compute(qq, dd)
-                pre.append((rs.p, rs.J @ dd, rs.J, rs.Jdot_qdot))
-            upd_med, _ = _timeit(lambda i, c=coords, pr=pre: c.update(*pr[i]), n)
-        else:
-            upd_med = 0.0
-        rows.append((name, step_med, step_p99, comp_med, upd_med, step_med - comp_med - upd_med))
+        crow = None
+        if coords is not None and ctl._fast is not None:
+            # the law's own inputs, recorded once (a copy of the coordinates keeps the law's
+            # warm start untouched)
+            import copy
 
-    print(f"one control sample, {n} samples each (µs; p99/median in the last column)")
+            cc = copy.deepcopy(coords)
+            ins = []
+            for qq, dd in traj:
+                rs = robot.compute(qq, dd)
+                ins.append((rs.p.copy(), rs.J @ dd, rs.J.copy(), rs.Jdot_qdot.copy()))
+            cbuf = np.zeros(256)  # >= the coordinates' output size (41 + 6 n)
+            crow = Row(
+                "coords", lambda i, c=cc, a=ins, b=cbuf: c._update_into(*a[i], b)
+            )  # fmt: skip
+        laws.append((step, rob, crow))
+
+    rows = refs + [r for trio in laws for r in trio if r is not None]
+    for r in rows:  # warm-up: numba dispatch, caches
+        _time_block(r.fn, 0, WARMUP)
+    for k in range(rounds):
+        for r in rows:
+            r.run(WARMUP + k * per, per)
+
+    print(
+        f"one control sample: {total} samples per row in {rounds} interleaved rounds (µs; "
+        "best = lowest round median)"
+    )
     hdr = (
-        f"{'law':30s} {'step med':>9s} {'step p99':>9s} {'compute':>8s} {'update':>8s} "
-        f"{'law only':>9s} {'p99/med':>8s}"
+        f"{'row':30s} {'median':>7s} {'p99':>7s} {'p99/med':>8s} {'best':>6s} "
+        f"{'robot':>6s} {'coords':>7s} {'law+glue':>9s}"
     )
     print(hdr)
     print("-" * len(hdr))
-    for name, med, p99, comp, upd, own in rows:
+    for r in refs:
         print(
-            f"{name:30s} {med:9.1f} {p99:9.1f} {comp:8.1f} {upd:8.1f} {own:9.1f} {p99 / med:8.2f}"
+            f"{r.name:30s} {r.median():7.1f} {r.p99():7.1f} {r.p99() / r.median():8.2f} "
+            f"{r.best():6.1f}"
+        )
+    print("-" * len(hdr))
+    for step, rob, crow in laws:
+        med, p99 = step.median(), step.p99()
+        c_med = crow.median() if crow is not None else 0.0
+        print(
+            f"{step.name:30s} {med:7.1f} {p99:7.1f} {p99 / med:8.2f} {step.best():6.1f} "
+            f"{rob.median():6.1f} {c_med:7.1f} {med - rob.median() - c_med:9.1f}"
         )
 
 

@@ -443,3 +443,16 @@ def test_sensor_wrench_conversion_passes_a_faulty_nan_reading_through(robot: Rob
     assert not np.all(np.isfinite(out))
     with pytest.raises(ConfigurationError, match="w_sensor"):
         robot.wrench_sensor_to_world_tcp(np.array(robot.q_home), np.zeros(5))
+
+
+def test_compute_kinematics_equals_the_kinematic_part_of_compute(robot: Robot) -> None:
+    rng = np.random.default_rng(11)
+    for _ in range(50):
+        q = rng.uniform(robot.q_min, robot.q_max)
+        full = robot.compute(q, rng.normal(size=6))
+        kin = robot.compute_kinematics(q)
+        assert np.allclose(kin.p, full.p, atol=1e-14)
+        assert np.allclose(kin.R, full.R, atol=1e-14)
+        assert np.allclose(kin.euler_zyx, full.euler_zyx, atol=1e-14)
+        assert np.allclose(kin.J, full.J, atol=1e-14)
+        assert np.allclose(kin.J, robot.jacobian(q), atol=1e-12)

@@ -33,7 +33,15 @@ For a non-constant σ_r the rates use θ̇* = Υ⁻¹ η̇ (exact by (7)) and, i
 θ̈* = Υ⁻¹(v_η − Υ̇ θ̇*) with the tangential input v_η (exact because η̈ = v_η after (17)); the
 kinematic law uses η̇ = v_η (exact after (29)). See :mod:`vfix.control.references`.
 
-The numerics of one sample run in a single numba kernel (one call, few allocations).
+Hot path. The numerics of the law run in one numba kernel. With a :class:`vfix.robot.Robot` and
+the built-in ``PathCoordinates``/``SurfaceCoordinates`` a sample allocates nothing but the
+returned command: ``Robot._pass_into`` (the kinematic laws only need p, R, J_g: joint Jacobians
+instead of ``computeAllTerms``), ``coordinates._update_into`` and :func:`nb_law_step_ws` all
+work on one persistent workspace per controller (``W_*`` layout), and numba calls get few
+arguments (their dispatch cost grows with the number of arguments). Other robots or
+coordinates (proxies, wrappers) go through ``robot.compute`` and ``coordinates.update``. The
+values are the same, except that on the hot path of a kinematic law the coordinates get
+J̇q̇ = 0: only their J̇̂q̇ changes, which (29)/(43) do not use.
 """
 
 from __future__ import annotations
@@ -447,7 +455,7 @@ def nb_analytic_terms_ydot(
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def nb_row(
     i: int,
     yi: float,
@@ -1005,10 +1013,11 @@ class ManifoldController:
         self._last_wrench: Any = None
         self._is_reset = False
         self._running = False  # reset done and its primed sample consumed
+        self._plain = False  # no Python-side references per sample (set by reset)
         self._fast = self._fast_path()
-        # identities that mark a sample measured into the workspace (law: nb_law_step_ws)
+        self._hot = None  # self._fast once running (the hot path of step)
+        # marks a sample measured into the workspace (its law kernel: nb_law_step_ws)
         self._fast_rs = None if self._fast is None else self._fast[5]
-        self._fast_jhat = None if self._fast is None else self._fast[11][7]
 
     # ------------------------------------------------------------------ configuration
     @property
@@ -1074,8 +1083,13 @@ class ManifoldController:
         general path through ``robot.compute`` and ``coordinates.update``). One sample then is
         ``Robot._pass_into`` into the workspace's robot block (kinematic laws: joint Jacobians
         only, no D, n, J̇q̇ — the coordinates get J̇q̇ = 0, their J̇̂q̇ is not used by
-        (29)/(43)), ``coordinates._update_into`` into its coordinates block and
+        (29)/(43)), ``coordinates._update_ws`` from that block into the coordinates block and
         :func:`nb_law_step_ws` on the workspace: the same arithmetic as the general path.
+
+        Returns:
+            ``(robot, coordinates, robot._pass_into, robot block, full pass?, RobotState of
+            views, coordinates._update_ws, its offsets, its arrays (p, ẏ, J, J̇q̇, out),
+            ManifoldState of views with feasible=True, the same with False, law layout)``.
         """
         from vfix.control import path_coordinates as pcm
         from vfix.control import surface_coordinates as scm
@@ -1087,15 +1101,15 @@ class ManifoldController:
         ws = self._ws
         cbuf = ws[W_COORDS : W_COORDS + W_COORDS_SIZE]
         if type(coords) is pcm.PathCoordinates:
-            ck = pcm.ck
-            size = ck.PC_SIZE0 + 36
+            km = pcm.ck
+            size = km.PC_SIZE0 + 36
             views = pcm._views(cbuf[:size], 6)
-            offs = (ck.PC_JHAT, ck.PC_JDHQ, ck.PC_ETA, ck.PC_XI, ck.PC_YHD, ck.PC_E)
+            offs = (km.PC_JHAT, km.PC_JDHQ, km.PC_ETA, km.PC_XI, km.PC_YHD, km.PC_E)
         elif type(coords) is scm.SurfaceCoordinates:
-            kern = scm.kern
-            size = kern.C_JHAT + 36
+            km = scm.kern
+            size = km.C_JHAT + 36
             views = scm._views(cbuf[:size], 6)
-            offs = (kern.C_JHAT, kern.C_JDHQ, kern.C_ETA, kern.C_XI, kern.C_YHD, kern.C_E)
+            offs = (km.C_JHAT, km.C_JDHQ, km.C_ETA, km.C_XI, km.C_YHD, km.C_E)
         else:
             return None
         if size > W_COORDS_SIZE:
@@ -1122,6 +1136,16 @@ class ManifoldController:
         lay[L_J : L_R + 1] = [
             W_ROBOT + o for o in (rob.OUT_J, rob.OUT_D, rob.OUT_N, rob.OUT_EULER, rob.OUT_R)
         ]
+        io = np.zeros(km.IO_SIZE, dtype=np.int64)  # offsets of the coordinates' inputs/output
+        io[km.IO_P] = W_ROBOT + rob.OUT_P
+        if self.euler_mode:
+            io[km.IO_YDOT], io[km.IO_JDQ], io[km.IO_J] = W_YDOTA, W_JDQA, W_JA
+        else:
+            io[km.IO_YDOT] = W_ROBOT + rob.OUT_YDOT
+            io[km.IO_JDQ] = W_ROBOT + rob.OUT_JDQ
+            io[km.IO_J] = W_ROBOT + rob.OUT_J
+        io[km.IO_N] = 6
+        io[km.IO_OUT] = W_COORDS
         return (
             robot,
             coords,
@@ -1129,30 +1153,32 @@ class ManifoldController:
             rbuf,
             self.dynamic,
             rs,
-            coords._update_into,
-            ydot,
-            J,
-            jdq,
-            cbuf[:size],
-            views,
+            coords._update_ws,
+            io,
+            (rs.p, ydot, J, jdq, cbuf[:size]),
+            _new_tuple(ManifoldState, (*views, True)),
+            _new_tuple(ManifoldState, (*views, False)),
             lay,
         )
 
     def _measure_fast(self, fast: tuple[Any, ...], q: Any, dq: Any) -> tuple[Any, Any]:
         """:meth:`_measure` into the workspace (see :meth:`_fast_path`); same values."""
-        _r, _c, pass_into, rbuf, full, rs, update_into, ydot, J, jdq, cbuf, views, _l = fast
+        _r, _c, pass_into, rbuf, full, rs, update_ws, io, arrays, ms_ok, ms_bad, _l = fast
         dq = pass_into(q, dq, rbuf, full)
-        if self.euler_mode and not nb_analytic_terms_ydot(
-            rs.J, rs.Jdot_qdot, dq, rs.euler_zyx, J, jdq, ydot
-        ):
+        if self.euler_mode:
+            self._analytic_terms_fast(rs, dq, arrays)
+        return rs, (ms_ok if update_ws(self._ws, io, arrays) else ms_bad)
+
+    def _analytic_terms_fast(self, rs: Any, dq: np.ndarray, arrays: tuple[np.ndarray, ...]) -> None:
+        """J_a, J̇_a q̇ and J_a q̇ into the workspace (``arrays`` = (p, ẏ_a, J_a, J̇_a q̇, out))."""
+        _p, ydot_a, J_a, jdq_a, _out = arrays
+        if not nb_analytic_terms_ydot(rs.J, rs.Jdot_qdot, dq, rs.euler_zyx, J_a, jdq_a, ydot_a):
             raise SingularityError(
                 f"analytic Jacobian J_a (50) is singular at the tool's ZYX angle "
                 f"theta = {float(rs.euler_zyx[1])!r} rad (|cos theta| < {_MIN_COS:g}); use "
                 "orientation_jacobian='geometric'",
                 value=float(rs.euler_zyx[1]),
             )
-        feasible = update_into(rs.p, ydot, J, jdq, cbuf)
-        return rs, _new_tuple(ManifoldState, (*views, feasible))
 
     # ------------------------------------------------------------------ reset / handover
     def reset(
@@ -1218,6 +1244,10 @@ class ManifoldController:
         self._primed = (t, q.copy(), dq.copy())
         self._is_reset = True
         self._running = False
+        self._hot = None
+        self._plain = (
+            self._static_deviation and not self._nonlinear_rows and self._constant_orientation
+        )
         logger.debug("%s reset at t=%g: eta=%s xi=%s", self.name, t, ms.eta, ms.xi)
 
     def _init_soft_orientation(
@@ -1297,18 +1327,61 @@ class ManifoldController:
         Raises:
             SingularityError: Ĵ, E or the relative orientation is singular.
         """
-        fast = self._fast
-        if (
-            self._running
-            and fast is not None
-            and fast[0] is self.robot
-            and fast[1] is self.coordinates
-        ):
-            rs, ms = self._measure_fast(fast, q, dq)
+        hot = self._hot
+        if hot is not None and hot[0] is self.robot and hot[1] is self.coordinates:
+            # the hot path (see _fast_path): _measure_fast inlined
+            _r, _c, pass_into, rbuf, full, rs, update_ws, io, arrays, ms_ok, ms_bad, lay = hot
+            dq = pass_into(q, dq, rbuf, full)
+            if self.euler_mode:
+                self._analytic_terms_fast(rs, dq, arrays)
+            ms = ms_ok if update_ws(self._ws, io, arrays) else ms_bad
             self._rs, self._ms = rs, ms
+            S = self.state.buffer
+            if not self._plain:
+                self._update_references(S, ms, t)
+            if wrench.__class__ is not np.ndarray or wrench.dtype is not _F64:
+                wrench = self._as_wrench(wrench)
+            elif wrench.shape != _SHAPE6:
+                wrench = self._as_wrench(wrench)
+            status = nb_law_step_ws(self._ws, lay, self.orientation_ref.packed, wrench, S)
         else:
             rs, ms = self._measure_general(q, dq, t)
-        S = self.state.buffer
+            S = self.state.buffer
+            self._update_references(S, ms, t)
+            wrench = self._as_wrench(wrench)
+            if rs is self._fast_rs:  # measured into the workspace
+                status = nb_law_step_ws(
+                    self._ws, self._fast[11], self.orientation_ref.packed, wrench, S
+                )
+            else:
+                status = nb_law_step(
+                    self.dynamic,
+                    self.euler_mode,
+                    ms.J_hat,
+                    ms.Jdot_hat_qdot,
+                    rs.J,
+                    rs.D,
+                    rs.n,
+                    ms.eta,
+                    ms.xi,
+                    rs.euler_zyx,
+                    ms.y_hat_dot,
+                    ms.E,
+                    rs.R,
+                    self.orientation_ref.packed,
+                    wrench,
+                    self._P,
+                    S,
+                    self.dt,
+                    self._tel,
+                )
+        if status != STATUS_OK:
+            self._last_wrench = wrench
+            self._raise_status(status, ms)
+        return self._cmd.copy()
+
+    def _update_references(self, S: np.ndarray, ms: Any, t: float) -> None:
+        """The Python-side references of one sample: Δσ(t), nonlinear stiffnesses, σ_r(θ*)."""
         if not self._static_deviation:
             k = self.k
             dev = self.deviation(t)
@@ -1319,6 +1392,9 @@ class ManifoldController:
             self._P[P_K, i] = par.stiffness(float(S[S_XP, i] - S[S_XD, i]))
         if not self._constant_orientation:
             self.orientation_ref.terms(ms.theta, ms.y_hat_dot[: self.k])
+
+    @staticmethod
+    def _as_wrench(wrench: Any) -> np.ndarray:
         if wrench.__class__ is not np.ndarray or wrench.dtype is not _F64:
             wrench = np.asarray(wrench, dtype=np.float64)
         if wrench.shape != _SHAPE6:
@@ -1327,34 +1403,7 @@ class ManifoldController:
                 name="wrench",
                 value=wrench,
             )
-        if rs is self._fast_rs and ms.J_hat is self._fast_jhat:
-            status = nb_law_step_ws(self._ws, fast[12], self.orientation_ref.packed, wrench, S)
-        else:
-            status = nb_law_step(
-                self.dynamic,
-                self.euler_mode,
-                ms.J_hat,
-                ms.Jdot_hat_qdot,
-                rs.J,
-                rs.D,
-                rs.n,
-                ms.eta,
-                ms.xi,
-                rs.euler_zyx,
-                ms.y_hat_dot,
-                ms.E,
-                rs.R,
-                self.orientation_ref.packed,
-                wrench,
-                self._P,
-                S,
-                self.dt,
-                self._tel,
-            )
-        if status != STATUS_OK:
-            self._last_wrench = wrench
-            self._raise_status(status, ms)
-        return self._cmd.copy()
+        return wrench
 
     def _measure_general(self, q: Any, dq: Any, t: float) -> tuple[Any, Any]:
         """Robot terms and coordinates of the first sample after :meth:`reset` (which may be
@@ -1384,6 +1433,7 @@ class ManifoldController:
             self._rs, self._ms = rs, ms
             self._primed = None
         self._running = self._primed is None
+        self._hot = self._fast if self._running else None
         return rs, ms
 
     def _raise_status(self, status: int, ms: Any) -> None:

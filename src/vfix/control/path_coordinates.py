@@ -251,22 +251,47 @@ class PathCoordinates:
         if self._fused:
             c = self.curve
             err = ck.k_path_step(c._meta, c._data, self._st, y, v, a, J, out)
-            if err:
+            if err and err != ck.ERR_INFEASIBLE:
                 self._raise_input(err, y if p is None else p)
         else:
-            self._update_python(y, v, J, a, out, y if p is None else p)
+            err = self._update_python(y, v, J, a, out, y if p is None else p)
         self._last = out
         self._n = J.shape[1]
         self._state = None
-        feasible = out[ck.PC_FEASIBLE] != 0.0
-        if not feasible and self.strict:
-            self._raise_infeasible(y)
-        return bool(feasible)
+        if err:  # ERR_INFEASIBLE
+            if self.strict:
+                self._raise_infeasible(y)
+            return False
+        return True
+
+    def _update_ws(self, ws: np.ndarray, io: np.ndarray, arrays: tuple[np.ndarray, ...]) -> bool:
+        """:meth:`_update_into` with inputs and output in one workspace (the controllers).
+
+        ``io`` (int64, ``ck.IO_*``) holds the offsets of p, ẏ, J̇q̇, J, out in ``ws`` and n;
+        ``arrays`` = (p, ẏ, J, J̇q̇, out), the same data as views (for curves without compiled
+        kernels and for messages).
+        """
+        if not self._fused:
+            return self._update_into(*arrays)
+        c = self.curve
+        err = ck.k_path_step_ws(c._meta, c._data, self._st, ws, io)
+        if err and err != ck.ERR_INFEASIBLE:
+            self._raise_input(err, arrays[0])
+        self._last = arrays[4]
+        self._n = int(io[ck.IO_N])
+        self._state = None
+        if err:  # ERR_INFEASIBLE
+            if self.strict:
+                self._raise_infeasible(arrays[0])
+            return False
+        return True
 
     def _update_python(
         self, y: np.ndarray, v: np.ndarray, J: np.ndarray, a: np.ndarray, out: np.ndarray, p: Any
-    ) -> None:
-        """:meth:`_update_into` for a curve without compiled kernels (Python projection)."""
+    ) -> int:
+        """:meth:`_update_into` for a curve without compiled kernels (Python projection).
+
+        Returns ck.ERR_NONE (feasible) or ck.ERR_INFEASIBLE; raises on non-finite inputs."""
         if not np.all(np.isfinite(y)):
             self._raise_input(ck.ERR_P, p)
         err = ck.input_code(v, a, J)
@@ -302,7 +327,11 @@ class PathCoordinates:
         sp2 = float(d[1] @ d[1])
         out[ck.PC_POINT : ck.PC_POINT + 3] = d[0]
         out[ck.PC_FRAME : ck.PC_FRAME + 9] = F[0].ravel()
-        ck.finish_step(st, theta, status, arc, h, th_d, sp2, out)
+        return (
+            ck.ERR_NONE
+            if ck.finish_step(st, theta, status, arc, h, th_d, sp2, out)
+            else (ck.ERR_INFEASIBLE)
+        )
 
     def _raise_input(self, err: int, p: Any) -> None:
         if err == ck.ERR_P:

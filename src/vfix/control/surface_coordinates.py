@@ -213,6 +213,30 @@ class SurfaceCoordinates:
             raise ProjectionError(f"closest point on {surface!r} not found for p = {p}")
         return code == kern.OK
 
+    def _update_ws(self, ws: np.ndarray, io: np.ndarray, arrays: tuple[np.ndarray, ...]) -> bool:
+        """:meth:`_update_into` with inputs and output in one workspace (the controllers).
+
+        ``io`` (int64, ``kern.IO_*``) holds the offsets of p, ẏ, J̇q̇, J, out in ``ws`` and n;
+        ``arrays`` = (p, ẏ, J, J̇q̇, out), the same data as views (for the cold start, surfaces
+        without compiled kernels and messages).
+        """
+        if not (self._kernel and self._warm):
+            return self._update_into(*arrays)
+        surface = self.surface
+        code = kern.coords_step_ws(surface._prm, surface._kind, self._state, self.dt, ws, io)
+        if code == kern.OK:
+            return True
+        p, ydot, J, Jdq, _out = arrays
+        if code == kern.NOT_CONVERGED:
+            logger.debug("warm projection failed at p = %s; global search", p)
+            self._cold(p)
+            code = kern.coords_step_ws(surface._prm, surface._kind, self._state, self.dt, ws, io)
+        if code == kern.NONFINITE:
+            self._raise_nonfinite(p, ydot, Jdq, J)
+        if code == kern.NOT_CONVERGED:
+            raise ProjectionError(f"closest point on {surface!r} not found for p = {p}")
+        return code == kern.OK
+
     def _cold(self, p: np.ndarray) -> None:
         if not np.all(np.isfinite(p)):
             raise ConfigurationError(f"p must be finite, got {p.tolist()}", name="p", value=p)

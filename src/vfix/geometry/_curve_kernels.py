@@ -49,7 +49,7 @@ GL_W = np.ascontiguousarray(_GL_W)
 
 
 # ----------------------------------------------------------------------------- small helpers
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
@@ -254,7 +254,7 @@ def rmf_frame(d, fgrid, fcoef, closed, lo, hi, theta):
     return F
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def frame_into(kind, par, fgrid, fcoef, closed, lo, hi, theta, d, F):
     """Frame jet [F, F', F''] at θ for a built-in curve (d = derivatives at θ)."""
     if kind == KIND_LINE:
@@ -397,7 +397,7 @@ def cumulative_arc_length(kind, par, knots, coef, closed, lo, hi, grid):
     return cum
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def arc_length(kind, par, knots, coef, fgrid, cum, closed, lo, hi, total, theta):
     """Arc length from lo to θ (closed curves: unwrapped, whole laps add ``total``)."""
     base = 0.0
@@ -422,7 +422,7 @@ def _copy43(src, dst):
             dst[i, c] = src[i, c]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _f_g_h(d, y):
     rr = 0.0
     g = 0.0
@@ -551,7 +551,7 @@ def cold_start(kind, par, knots, coef, samp_t, samp_p, closed, lo, hi, y, maxste
     return best_t, best_s
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def project(kind, par, knots, coef, samp_t, samp_p, closed, lo, hi, maxstep, y, theta0, warm):
     """Closest point: returns (θ*, status, d (4, 3) at θ*)."""
     d = np.empty((4, 3))
@@ -602,7 +602,7 @@ def project(kind, par, knots, coef, samp_t, samp_p, closed, lo, hi, maxstep, y, 
 
 
 # ----------------------------------------------------------------------------- path coordinates
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def input_code(ydot, jdq, J):
     """0 if ydot (6,), jdq (6,), J (6, n) are finite, else 1 (ydot), 2 (jdq) or 3 (J).
 
@@ -623,7 +623,7 @@ def input_code(ydot, jdq, J):
     return code
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def path_coordinates_into(d, F, y, ydot, jdq, J, E, yhd, jdh, Jh, xi):
     """PFC coordinate transformation (37)-(38) and its time derivative, into the outputs.
 
@@ -752,7 +752,7 @@ def pack(kind, closed, lo, hi, total, maxstep, par, knots, coef, fgrid, fcoef, c
     return meta, np.ascontiguousarray(np.concatenate(parts))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def unpack(meta, data):
     kind = meta[0]
     closed = meta[1] != 0
@@ -903,14 +903,15 @@ PC_STATUS = 40  # projection status
 PC_JHAT = 41  # (6, n) row-major
 PC_SIZE0 = 41  # out has PC_SIZE0 + 6 n entries
 
-ERR_NONE = 0
+ERR_NONE = 0  # feasible sample
 ERR_YDOT = 1
 ERR_JDQ = 2
 ERR_J = 3
 ERR_P = 4
+ERR_INFEASIBLE = 5  # not an error: the sample is valid but outside the feasible region
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def finish_step(st, theta, status, arc, h, th_d, sp2, out):
     """Feasibility, β, the η offset and the state update of one step (shared by all curves)."""
     hmin = H_TOL * sp2
@@ -935,12 +936,14 @@ def finish_step(st, theta, status, arc, h, th_d, sp2, out):
     return feasible
 
 
-@njit(cache=True)
-def k_path_step(meta, data, st, y, ydot, jdq, J, out):
+@njit(cache=True, inline="always")
+def _path_step(meta, data, st, y, ydot, jdq, J, out):
     """One PathCoordinates update of a built-in curve: warm start from ``st``, projection,
     unwrapping, arc length, (37)-(38), feasibility and the state update, into ``out``.
 
-    Returns an ERR_* code; on an error neither ``st`` nor ``out`` is modified.
+    Returns ERR_NONE (feasible) or ERR_INFEASIBLE (valid sample, not feasible), or an input
+    error code (ERR_P, ERR_YDOT, ERR_JDQ, ERR_J), in which case neither ``st`` nor ``out`` is
+    modified.
     """
     if not (math.isfinite(y[0]) and math.isfinite(y[1]) and math.isfinite(y[2])):
         return ERR_P
@@ -989,5 +992,42 @@ def k_path_step(meta, data, st, y, ydot, jdq, J, out):
         out[PC_POINT + c] = d[0, c]
         for j in range(3):
             out[PC_FRAME + 3 * c + j] = F[0, c, j]
-    finish_step(st, theta, status, arc, h, th_d, sp2, out)
-    return ERR_NONE
+    if finish_step(st, theta, status, arc, h, th_d, sp2, out):
+        return ERR_NONE
+    return ERR_INFEASIBLE
+
+
+@njit(cache=True)
+def k_path_step(meta, data, st, y, ydot, jdq, J, out):
+    """Array interface of the stateful step (see :func:`_path_step`)."""
+    return _path_step(meta, data, st, y, ydot, jdq, J, out)
+
+
+# offsets of the inputs/outputs of k_path_step_ws in the caller's workspace
+IO_P = 0  # p (3)
+IO_YDOT = 1  # ẏ (6)
+IO_JDQ = 2  # J̇q̇ (6)
+IO_J = 3  # J (6, n), row-major
+IO_N = 4  # n (the number of columns of J)
+IO_OUT = 5  # out (PC_SIZE0 + 6 n)
+IO_SIZE = 6
+
+
+@njit(cache=True)
+def k_path_step_ws(meta, data, st, ws, io):
+    """:func:`k_path_step` on views of one float64 workspace (offsets ``io``, IO_* layout).
+
+    Five arguments instead of eight: a numba call costs ~0.1 µs per argument.
+    """
+    n = io[IO_N]
+    o = io[IO_J]
+    return _path_step(
+        meta,
+        data,
+        st,
+        ws[io[IO_P] : io[IO_P] + 3],
+        ws[io[IO_YDOT] : io[IO_YDOT] + 6],
+        ws[io[IO_JDQ] : io[IO_JDQ] + 6],
+        ws[o : o + 6 * n].reshape((6, n)),
+        ws[io[IO_OUT] : io[IO_OUT] + PC_SIZE0 + 6 * n],
+    )

@@ -972,8 +972,8 @@ def coords_core(jet, y, ydot, J, Jdq, eta, dt, out):
     return status
 
 
-@njit(cache=True)
-def coords_step(prm, kind, p, ydot, J, Jdq, state, dt, out):
+@njit(cache=True, inline="always")
+def _coords_step(prm, kind, p, ydot, J, Jdq, state, dt, out):
     """Warm projection from ``state[0:2]`` (θ*_{k-1}) + :func:`coords_core` in one call.
 
     ``state`` (4,) = [θ1, θ2, η1, η2], updated in place (θ*_k, η_{k+1}). Returns the status
@@ -1007,3 +1007,40 @@ def coords_step(prm, kind, p, ydot, J, Jdq, state, dt, out):
     state[0] = t1
     state[1] = t2
     return code
+
+
+@njit(cache=True)
+def coords_step(prm, kind, p, ydot, J, Jdq, state, dt, out):
+    """Warm projection + :func:`coords_core` in one call (see :func:`_coords_step`)."""
+    return _coords_step(prm, kind, p, ydot, J, Jdq, state, dt, out)
+
+
+# offsets of the inputs/outputs of coords_step_ws in the caller's workspace
+IO_P = 0  # p (3)
+IO_YDOT = 1  # ẏ (6)
+IO_JDQ = 2  # J̇q̇ (6)
+IO_J = 3  # J (6, n), row-major
+IO_N = 4  # n (the number of columns of J)
+IO_OUT = 5  # out (C_JHAT + 6 n)
+IO_SIZE = 6
+
+
+@njit(cache=True)
+def coords_step_ws(prm, kind, state, dt, ws, io):
+    """:func:`coords_step` on views of one float64 workspace (offsets ``io``, IO_* layout).
+
+    Six arguments instead of nine: a numba call costs ~0.1 µs per argument.
+    """
+    n = io[IO_N]
+    o = io[IO_J]
+    return _coords_step(
+        prm,
+        kind,
+        ws[io[IO_P] : io[IO_P] + 3],
+        ws[io[IO_YDOT] : io[IO_YDOT] + 6],
+        ws[o : o + 6 * n].reshape((6, n)),
+        ws[io[IO_JDQ] : io[IO_JDQ] + 6],
+        state,
+        dt,
+        ws[io[IO_OUT] : io[IO_OUT] + C_JHAT + 6 * n],
+    )

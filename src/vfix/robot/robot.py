@@ -114,6 +114,68 @@ class RobotKinematics(NamedTuple):
     J: np.ndarray
 
 
+@njit(cache=True, inline="always")
+def _euler_into(out, gimbal_tol):  # pragma: no cover - compiled by numba
+    """ZYX angles of R = out[OUT_R:OUT_R+9] (row-major) into out[OUT_EULER:OUT_EULER+3].
+
+    Same formulas, branch and gimbal-lock rule as
+    :func:`vfix.geometry.rotations.euler_zyx_from_matrix` (tested).
+    """
+    r00, r10, r20 = out[OUT_R], out[OUT_R + 3], out[OUT_R + 6]
+    c_theta = math.hypot(r00, r10)
+    out[OUT_EULER + 1] = math.atan2(-r20, c_theta)
+    if c_theta < gimbal_tol:
+        out[OUT_EULER] = math.atan2(-out[OUT_R + 1], out[OUT_R + 4])
+        out[OUT_EULER + 2] = 0.0
+    else:
+        out[OUT_EULER] = math.atan2(r10, r00)
+        out[OUT_EULER + 2] = math.atan2(out[OUT_R + 7], out[OUT_R + 8])
+
+
+@njit(cache=True, inline="always")
+def _dynamics_into(Mt, nle, dq, params, out):  # pragma: no cover - compiled by numba
+    """D (symmetrized from the lower triangle of ``Mt`` = Mᵀ, i.e. the upper triangle of
+    Pinocchio's M) and n = nle + τ_f(q̇) into out[OUT_D:...], out[OUT_N:...]."""
+    inv_vs = params[_PAR_INV_VS]
+    for i in range(6):
+        out[OUT_D + 7 * i] = Mt[i, i]
+        for j in range(i + 1, 6):
+            v = Mt[j, i]
+            out[OUT_D + 6 * i + j] = v
+            out[OUT_D + 6 * j + i] = v
+        v = dq[i]
+        out[OUT_N + i] = (
+            nle[i] + params[_PAR_VISCOUS + i] * v + params[_PAR_COULOMB + i] * math.tanh(v * inv_vs)
+        )
+
+
+@njit(cache=True)
+def _finish_state(H, Mt, nle, acc, q, dq, params):  # pragma: no cover - compiled by numba
+    """Pack one RobotState into a (64,) buffer from Pinocchio outputs given as arrays.
+
+    Layout (the first 64 entries of the ``OUT_*`` layout): p [0:3], R [3:12] (row-major),
+    euler_zyx [12:15], Jdot_qdot [15:21], D [21:57] (row-major, symmetrized from the upper
+    triangle of Pinocchio's M, i.e. the lower triangle of ``Mt`` = Mᵀ), n [57:63] = nle +
+    τ_f(q̇), and [63] = 1.0 if q or q̇ is not finite. ``H`` (4, 4) is the TCP placement, ``acc``
+    (6,) the classical TCP acceleration; ``params`` as in :meth:`Robot._set_fast_buffers`
+    (only the friction entries and the gimbal tolerance are read).
+    """
+    out = np.empty(OUT_J)
+    for i in range(3):
+        out[OUT_P + i] = H[i, 3]
+        for j in range(3):
+            out[OUT_R + 3 * i + j] = H[i, j]
+    _euler_into(out, params[_PAR_GIMBAL])
+    bad = 0.0
+    for i in range(6):
+        out[OUT_JDQ + i] = acc[i]
+        if not (math.isfinite(q[i]) and math.isfinite(dq[i])):
+            bad = 1.0
+    _dynamics_into(Mt, nle, dq, params, out)
+    out[OUT_BAD] = bad
+    return out
+
+
 @njit(cache=True)
 def _kinematics_into(Ri, ti, Jw, q, dq, params, out):  # pragma: no cover - compiled by numba
     """p, R, euler_zyx, J_g, J_g q̇ and the finiteness flag into ``out`` (OUT_SIZE,).
@@ -122,7 +184,8 @@ def _kinematics_into(Ri, ti, Jw, q, dq, params, out):  # pragma: no cover - comp
     parent joint (``data.oMi[j]``), ``Jw`` the joint Jacobians ``data.J`` (WORLD frame: spatial
     velocity at the world origin). Same formulas as Pinocchio's ``getFrameJacobian``
     (LOCAL_WORLD_ALIGNED) with ``oMf = oMi · placement``: J_lin = J_w,lin − p × J_w,ang on the
-    TCP's support, 0 elsewhere. ``params`` as in :meth:`Robot._set_fast_buffers`.
+    TCP's support, 0 elsewhere. ``params`` as in :meth:`Robot._set_fast_buffers`. Returns True
+    if q or q̇ is not finite.
     """
     # oMf = oMi * placement
     for i in range(3):
@@ -137,16 +200,7 @@ def _kinematics_into(Ri, ti, Jw, q, dq, params, out):  # pragma: no cover - comp
                 + Ri[i, 1] * params[_PAR_R_PL + 3 + j]
                 + Ri[i, 2] * params[_PAR_R_PL + 6 + j]
             )
-    # ZYX angles, same formulas as vfix.geometry.rotations.euler_zyx_from_matrix (tested).
-    r00, r10, r20 = out[OUT_R], out[OUT_R + 3], out[OUT_R + 6]
-    c_theta = math.hypot(r00, r10)
-    out[OUT_EULER + 1] = math.atan2(-r20, c_theta)
-    if c_theta < params[_PAR_GIMBAL]:
-        out[OUT_EULER] = math.atan2(-out[OUT_R + 1], out[OUT_R + 4])
-        out[OUT_EULER + 2] = 0.0
-    else:
-        out[OUT_EULER] = math.atan2(r10, r00)
-        out[OUT_EULER + 2] = math.atan2(out[OUT_R + 7], out[OUT_R + 8])
+    _euler_into(out, params[_PAR_GIMBAL])
     # frame Jacobian (LOCAL_WORLD_ALIGNED) and ẏ = J q̇
     p0, p1, p2 = out[OUT_P], out[OUT_P + 1], out[OUT_P + 2]
     nv = Jw.shape[1]
@@ -173,6 +227,7 @@ def _kinematics_into(Ri, ti, Jw, q, dq, params, out):  # pragma: no cover - comp
         if not (math.isfinite(q[i]) and math.isfinite(dq[i])):
             bad = 1.0
     out[OUT_BAD] = bad
+    return bad != 0.0
 
 
 @njit(cache=True)
@@ -183,9 +238,10 @@ def _state_into(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, params, out):  # pragma: no 
     joint frame; ``a`` at q̈ = 0) the classical TCP acceleration as Pinocchio's
     ``getFrameClassicalAcceleration`` (LOCAL_WORLD_ALIGNED):
     J̇q̇ = [R_i (a + α × t_pl) + ω × v_tcp; R_i α]; D symmetrized from the upper triangle of M
-    (the lower triangle of ``Mt`` = Mᵀ); n = nle + τ_f(q̇).
+    (the lower triangle of ``Mt`` = Mᵀ); n = nle + τ_f(q̇). Returns True if q or q̇ is not
+    finite.
     """
-    _kinematics_into(Ri, ti, Jw, q, dq, params, out)
+    bad = _kinematics_into(Ri, ti, Jw, q, dq, params, out)
     # classical acceleration of the TCP at q̈ = 0 (LOCAL_WORLD_ALIGNED)
     t0, t1, t2 = params[_PAR_T_PL], params[_PAR_T_PL + 1], params[_PAR_T_PL + 2]
     vl0 = v6[0] + (v6[4] * t2 - v6[5] * t1)
@@ -210,17 +266,8 @@ def _state_into(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, params, out):  # pragma: no 
     out[OUT_JDQ] += vang[1] * vlin[2] - vang[2] * vlin[1]
     out[OUT_JDQ + 1] += vang[2] * vlin[0] - vang[0] * vlin[2]
     out[OUT_JDQ + 2] += vang[0] * vlin[1] - vang[1] * vlin[0]
-    inv_vs = params[_PAR_INV_VS]
-    for i in range(6):
-        out[OUT_D + 7 * i] = Mt[i, i]
-        for j in range(i + 1, 6):
-            v = Mt[j, i]
-            out[OUT_D + 6 * i + j] = v
-            out[OUT_D + 6 * j + i] = v
-        v = dq[i]
-        out[OUT_N + i] = (
-            nle[i] + params[_PAR_VISCOUS + i] * v + params[_PAR_COULOMB + i] * math.tanh(v * inv_vs)
-        )
+    _dynamics_into(Mt, nle, dq, params, out)
+    return bad
 
 
 @njit(cache=True)
@@ -585,6 +632,7 @@ class Robot:
             d.v[joint].vector,
             d.a[joint].vector,
         )
+        self._fast = (m, d, *self._views, self._params)  # everything _pass_into needs
 
     def _q(self, q: Any, name: str = "q") -> np.ndarray:
         """Fast check of a (6,) float64 vector; falls back to the full validator."""
@@ -813,21 +861,21 @@ class Robot:
         if not (
             q.__class__ is np.ndarray
             and dq.__class__ is np.ndarray
+            and q.dtype is _F64
+            and dq.dtype is _F64
             and q.shape == _SHAPE
             and dq.shape == _SHAPE
-            and q.dtype == _F64
-            and dq.dtype == _F64
         ):
             q = as_vector(q, "q", _NQ)
             dq = as_vector(dq, "dq", _NQ)
-        Ri, ti, Jw, Mt, nle, v6, a6 = self._views
+        m, d, Ri, ti, Jw, Mt, nle, v6, a6, params = self._fast
         if full:
-            pin.computeAllTerms(self._model, self._data, q, dq)
-            _state_into(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, self._params, out)
+            pin.computeAllTerms(m, d, q, dq)
+            bad = _state_into(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, params, out)
         else:
-            pin.computeJointJacobians(self._model, self._data, q)
-            _kinematics_into(Ri, ti, Jw, q, dq, self._params, out)
-        if out[OUT_BAD]:
+            pin.computeJointJacobians(m, d, q)
+            bad = _kinematics_into(Ri, ti, Jw, q, dq, params, out)
+        if bad:
             as_vector(q, "q", _NQ)  # raises with the offending value
             as_vector(dq, "dq", _NQ)
         return dq
