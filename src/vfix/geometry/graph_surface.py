@@ -21,6 +21,7 @@ from vfix.geometry.surface import (
     _as_vec3,
     _clamp,
     _direction,
+    _safeguarded_step,
     as_domain,
     as_theta,
     escape_saddle,
@@ -286,33 +287,22 @@ class GraphSurface(Surface):
                 detH = H11 * H22 - H12 * H12
                 detG = G11 * G22 - G12 * G12
                 if H11 > EPS_PD * G11 and detH > EPS_PD * detG:
-                    D1 = -(H22 * g1 - H12 * g2) / detH
-                    D2 = -(H11 * g2 - H12 * g1) / detH
+                    d1 = -(H22 * g1 - H12 * g2) / detH
+                    d2 = -(H11 * g2 - H12 * g1) / detH
                     is_newton = True
                 else:
-                    D1 = -(G22 * g1 - G12 * g2) / detG
-                    D2 = -(G11 * g2 - G12 * g1) / detG
+                    d1 = -(G22 * g1 - G12 * g2) / detG
+                    d2 = -(G11 * g2 - G12 * g1) / detG
                     is_newton = False
             else:
                 d1, d2, is_newton = _direction(
                     g1, g2, G11, G12, G22, H11, H12, H22, t1, t2, lo1, hi1, lo2, hi2,
                     False, False,
                 )  # fmt: skip
-                n1 = t1 + d1
-                n2 = t2 + d2
-                m1 = _clamp(n1, lo1, hi1, False)
-                m2 = _clamp(n2, lo2, hi2, False)
-                if m1 != n1 or m2 != n2:
-                    is_newton = False
-                D1 = m1 - t1
-                D2 = m2 - t2
-            slope = g1 * D1 + g2 * D2
-            if slope > 0.0:
-                D1 = _clamp(t1 - g1 / G11, lo1, hi1, False) - t1
-                D2 = _clamp(t2 - g2 / G22, lo2, hi2, False) - t2
-                slope = g1 * D1 + g2 * D2
-                is_newton = False
-            step = math.sqrt(max(G11 * D1 * D1 + 2.0 * G12 * D1 * D2 + G22 * D2 * D2, 0.0))
+            # unbounded domain (free): the clamps inside are the identity
+            D1, D2, slope, step, is_newton = _safeguarded_step(
+                g1, g2, G11, G12, G22, t1, t2, d1, d2, is_newton, lo1, hi1, lo2, hi2, False, False
+            )
             if step <= STEP_TOL:
                 moved = None
                 if not is_newton:  # H not positive definite: saddle or maximum?

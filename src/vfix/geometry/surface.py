@@ -277,6 +277,48 @@ def _wrap(t: float, lo: float, hi: float) -> float:
     return lo + (t - lo) % (hi - lo)
 
 
+def _safeguarded_step(
+    g1: float,
+    g2: float,
+    G11: float,
+    G12: float,
+    G22: float,
+    t1: float,
+    t2: float,
+    d1: float,
+    d2: float,
+    is_newton: bool,
+    lo1: float,
+    hi1: float,
+    lo2: float,
+    hi2: float,
+    c1: bool,
+    c2: bool,
+) -> tuple[float, float, float, float, bool]:
+    """Safeguard a proposed step (d1, d2) of the closest-point search (4).
+
+    Clamps the target to the domain (a clamped step is no longer a Newton step), falls back to a
+    scaled gradient step when the result is not a descent direction, and measures the step in
+    the metric G = ΣᵀΣ. Returns ``(D1, D2, slope, step, is_newton)``.
+    """
+    n1 = t1 + d1
+    n2 = t2 + d2
+    m1 = _clamp(n1, lo1, hi1, c1)
+    m2 = _clamp(n2, lo2, hi2, c2)
+    if m1 != n1 or m2 != n2:
+        is_newton = False
+    D1 = m1 - t1
+    D2 = m2 - t2
+    slope = g1 * D1 + g2 * D2
+    if slope > 0.0:
+        D1 = _clamp(t1 - g1 / G11, lo1, hi1, c1) - t1
+        D2 = _clamp(t2 - g2 / G22, lo2, hi2, c2) - t2
+        slope = g1 * D1 + g2 * D2
+        is_newton = False
+    step = math.sqrt(max(G11 * D1 * D1 + 2.0 * G12 * D1 * D2 + G22 * D2 * D2, 0.0))
+    return D1, D2, slope, step, is_newton
+
+
 def newton_py(
     ev: EvalFn,
     y0: float,
@@ -306,21 +348,9 @@ def newton_py(
         d1, d2, is_newton = _direction(
             g1, g2, G11, G12, G22, H11, H12, H22, t1, t2, lo1, hi1, lo2, hi2, c1, c2
         )
-        n1 = t1 + d1
-        n2 = t2 + d2
-        m1 = _clamp(n1, lo1, hi1, c1)
-        m2 = _clamp(n2, lo2, hi2, c2)
-        if m1 != n1 or m2 != n2:
-            is_newton = False
-        D1 = m1 - t1
-        D2 = m2 - t2
-        slope = g1 * D1 + g2 * D2
-        if slope > 0.0:
-            D1 = _clamp(t1 - g1 / G11, lo1, hi1, c1) - t1
-            D2 = _clamp(t2 - g2 / G22, lo2, hi2, c2) - t2
-            slope = g1 * D1 + g2 * D2
-            is_newton = False
-        step = math.sqrt(max(G11 * D1 * D1 + 2.0 * G12 * D1 * D2 + G22 * D2 * D2, 0.0))
+        D1, D2, slope, step, is_newton = _safeguarded_step(
+            g1, g2, G11, G12, G22, t1, t2, d1, d2, is_newton, lo1, hi1, lo2, hi2, c1, c2
+        )
         if step <= STEP_TOL:
             moved = None
             if not is_newton:  # H not positive definite: saddle or maximum?
