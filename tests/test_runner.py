@@ -127,6 +127,45 @@ def test_runner_stacks_telemetry_and_extracts_mode(robot):
     assert ctrl.resets == 1
 
 
+class FlatJointPD(JointPD):
+    """JointPD offering the flat telemetry API and the sensor-frame step (runner fast paths)."""
+
+    def telemetry_spec(self):
+        return (("mode", (), "i"), ("err", (6,), "f"), ("count", (), "i"), ("flag", (), "b"))
+
+    def telemetry_into(self, out):
+        tel = self.telemetry()
+        out[0] = tel["mode"]
+        out[1:7] = tel["err"]
+        out[7] = tel["count"]
+        out[8] = tel["flag"]
+
+    def step_sensor(self, q, dq, wrench_sensor, t):
+        self.last_wrench = self.robot.wrench_sensor_to_world_tcp(q, wrench_sensor)
+        self.sensor_calls = getattr(self, "sensor_calls", 0) + 1
+        return self.step(q, dq, self.last_wrench, t)
+
+
+def test_flat_telemetry_and_sensor_step_give_the_same_log_as_the_dict_path(robot):
+    sensor = ForceTorqueSensor(noise_std_force=0.5, noise_std_torque=0.01, seed=4)
+    hand = HandOperator(400.0, 20.0, np.array([0.95, 0.05, 0.8]), force_noise_std=1.0, seed=2)
+    logs = []
+    for cls in (JointPD, FlatJointPD):
+        plant = MujocoPlant.from_robot(robot, PlantConfig(), sensor=sensor)
+        plant.reset(Q0)
+        ctrl = cls(robot)
+        logs.append(run(plant, ctrl, hand, 0.05, robot=robot))
+    assert ctrl.sensor_calls == 50  # the runner used step_sensor
+    a, b = logs
+    for key in CORE_KEYS:
+        np.testing.assert_array_equal(getattr(a, key), getattr(b, key), err_msg=key)
+    assert a.telemetry.keys() == b.telemetry.keys()
+    for key in a.telemetry:
+        assert a.telemetry[key].dtype == b.telemetry[key].dtype, key
+        np.testing.assert_array_equal(a.telemetry[key], b.telemetry[key], err_msg=key)
+    assert np.max(np.abs(a.wrench_meas)) > 1.0
+
+
 def test_runner_telemetry_off_records_no_telemetry(robot):
     log = run(make_plant(robot), JointPD(robot), None, 0.01, robot=robot, telemetry=False)
     assert log.telemetry == {} and np.all(log.mode == 0)

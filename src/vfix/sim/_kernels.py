@@ -7,7 +7,15 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["check_state", "sensor_from_world", "servo_substep", "servo_torque", "torque_apply"]
+__all__ = [
+    "ROW_SIZE",
+    "check_state",
+    "record_row",
+    "sensor_from_world",
+    "servo_substep",
+    "servo_torque",
+    "torque_apply",
+]
 
 
 @njit(cache=True)
@@ -134,3 +142,44 @@ def sensor_from_world(
     for j in range(3):
         out[j] = R[0, j] * fx + R[1, j] * fy + R[2, j] * fz
         out[3 + j] = R[0, j] * mx + R[1, j] * my + R[2, j] * mz
+
+
+# columns of the runner's per-sample row (see vfix.sim.runner)
+ROW_T, ROW_Q, ROW_DQ, ROW_TRUTH, ROW_WT, ROW_WM, ROW_WS, ROW_CMD = 0, 1, 7, 13, 31, 37, 43, 49
+ROW_SIZE = 55
+
+
+@njit(cache=True)
+def record_row(
+    log: np.ndarray,
+    k: int,
+    t: float,
+    q: np.ndarray,
+    dq: np.ndarray,
+    truth: np.ndarray,
+    w_true: np.ndarray,
+    w_meas: np.ndarray,
+    w_sensor: np.ndarray,
+    cmd: np.ndarray,
+) -> bool:  # pragma: no cover - compiled
+    """Write sample k into row k of the runner's (N, ROW_SIZE) log; False if cmd is non-finite.
+
+    Row layout: t, q (6), q̇ (6), TCP truth (18: p, R row-major, v, ω), operator wrench (6),
+    measured wrench (6), sensor reading (6), command (6).
+    """
+    row = log[k]
+    row[ROW_T] = t
+    for i in range(6):
+        row[ROW_Q + i] = q[i]
+        row[ROW_DQ + i] = dq[i]
+        row[ROW_WT + i] = w_true[i]
+        row[ROW_WM + i] = w_meas[i]
+        row[ROW_WS + i] = w_sensor[i]
+        row[ROW_CMD + i] = cmd[i]
+    for i in range(18):
+        row[ROW_TRUTH + i] = truth[i]
+    ok = True
+    for i in range(6):
+        if not math.isfinite(cmd[i]):
+            ok = False
+    return ok

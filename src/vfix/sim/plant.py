@@ -60,7 +60,7 @@ import numpy as np
 
 from vfix._validate import as_finite_float, as_nonnegative, as_positive, as_vector
 from vfix.errors import ConfigurationError, InvalidRobotModel, SimulationError
-from vfix.sim import _kernels
+from vfix.sim import _kernels, _mjc
 from vfix.sim.sensors import ForceTorqueSensor
 
 __all__ = ["CommandMode", "Measurement", "MujocoPlant", "PlantConfig"]
@@ -294,6 +294,31 @@ class _Frame:
             self.mat = data.xmat[self.id]
 
 
+def _vector_property(offset: int, doc: str) -> property:
+    """A (6,) attribute of MujocoPlant stored in its workspace block at ``offset``."""
+
+    def get(self: MujocoPlant) -> np.ndarray:
+        return self._ws[offset : offset + 6]
+
+    def set_(self: MujocoPlant, value: Any) -> None:
+        name = doc.split(" ", 1)[0]
+        try:
+            v = np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ConfigurationError(
+                f"{name} must be 6 numbers, got {value!r}", name=name, value=value
+            ) from exc
+        if v.shape != (6,) or np.any(np.isnan(v)) or np.any(v < 0.0):
+            raise ConfigurationError(
+                f"{name} must be 6 non-negative numbers (inf: no limit), got {value!r}",
+                name=name,
+                value=value,
+            )
+        self._ws[offset : offset + 6] = v
+
+    return property(get, set_, doc=doc)
+
+
 class MujocoPlant:
     """A 6-DOF arm simulated by MuJoCo, stepped at the control period.
 
@@ -332,6 +357,8 @@ class MujocoPlant:
                 value=config,
             )
         cfg = self.config
+        self._ws = np.zeros(_mjc.W_SIZE)  # see _bind; tau_max etc. are views of it
+        self.compiled = _mjc.available()
         path = Path(description)
         if not path.is_file():
             raise InvalidRobotModel(
@@ -419,8 +446,6 @@ class MujocoPlant:
         self.substeps = cfg.substeps
         self.timestep = h
         self.nq = 6
-        self.servo_kv = np.zeros(6)
-        self.servo_ki = np.zeros(6)
         self.velocity_limit_violations = 0
         self.max_velocity_ratio = 0.0
         self._bind()
@@ -541,20 +566,43 @@ class MujocoPlant:
         self._qfrc_bias = d.qfrc_bias
         self._tcp.bind(d)
         self._sensor_frame.bind(d)
-        self._tau = np.zeros(6)
-        self._tau_sum = np.zeros(6)
-        self._tau_op = np.zeros(6)
-        self._w_op = np.zeros(6)
+        # the per-period state lives in one workspace that the compiled period (vfix.sim._mjc)
+        # reads and writes; the attributes below are views of its blocks
+        ws = self._ws
+
+        def block(offset: int, size: int = 6) -> np.ndarray:
+            return ws[offset : offset + size]
+
+        self._tau_op, self._w_op = block(_mjc.W_TAU_OP), block(_mjc.W_W_OP)
+        self._tau, self._tau_sum = block(_mjc.W_TAU), block(_mjc.W_TAU_SUM)
+        self._qvel_ref, self._integ = block(_mjc.W_QVEL_REF), block(_mjc.W_INTEG)
+        self._held, self._saturated = block(_mjc.W_HELD), block(_mjc.W_SAT)
+        self._twist = block(_mjc.W_TWIST)
+        self._truth_p, self._truth_R = block(_mjc.W_P, 3), block(_mjc.W_R, 9).reshape(3, 3)
+        self._truth_v, self._truth_omega = block(_mjc.W_V, 3), block(_mjc.W_OMEGA, 3)
+        self._truth = block(_mjc.W_P, 18)
         self._w_sensor = np.zeros(6)
-        self._qvel_ref = np.zeros(6)
-        self._integ = np.zeros(6)
-        self._twist = np.zeros(6)
-        self._held = np.zeros(6)
-        self._saturated = np.zeros(6)
         self._dof_damping = self.model.dof_damping
-        self._viscous_active = self.model.dof_damping.copy()
+        self._viscous_active = block(_mjc.W_VISCOUS)
+        self._viscous_active[:] = self.model.dof_damping
         self._warn_badqacc = d.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]
         self._fresh = False
+        self._fn = _mjc.function_table() if self.compiled else None
+        self._ip = np.zeros(_mjc.I_SIZE, dtype=np.int64)
+        self._ip[_mjc.I_VELOCITY] = int(self.command_mode == "velocity")
+        self._ip[_mjc.I_SUBSTEPS] = self.substeps
+        self._ip[_mjc.I_FEEDFORWARD] = int(bool(self.config.servo_feedforward))
+        self._ip[_mjc.I_BODY] = self._tcp.body
+        self._ip[_mjc.I_OBJTYPE] = int(self._tcp.vel_objtype)
+        self._ip[_mjc.I_OBJID] = self._tcp.id
+        self._ip[_mjc.I_FRESH] = 1  # step() requires reset(), which leaves mj_step1 done
+
+    tau_max = _vector_property(_mjc.W_TAU_MAX, "tau_max (6,) [Nm]: joint torque limits.")
+    dq_max = _vector_property(
+        _mjc.W_DQ_MAX, "dq_max (6,) [rad/s]: joint velocity limits (inf: none)."
+    )
+    servo_kv = _vector_property(_mjc.W_KV, "servo_kv (6,) [Nm s/rad]: velocity-servo P gains.")
+    servo_ki = _vector_property(_mjc.W_KI, "servo_ki (6,) [Nm/rad]: velocity-servo I gains.")
 
     # ------------------------------------------------------------------ run-time API
     @property
@@ -602,6 +650,7 @@ class MujocoPlant:
         mujoco.mj_forward(m, d)
         self._fresh = True
         self._k = 0
+        self._maddr, self._daddr = m._address, d._address
         self._tau[:] = 0.0
         self._tau_op[:] = 0.0
         self._w_op[:] = 0.0
@@ -613,6 +662,7 @@ class MujocoPlant:
         self._vel_warned = False
         self.sensor.reset()
         self._compute_servo_gains()
+        self._truth_update()
         self._reset_done = True
 
     def _compute_servo_gains(self) -> None:
@@ -659,11 +709,32 @@ class MujocoPlant:
             raise SimulationError(
                 f"command and wrench_op_world must have shape (6,), got {cmd.shape} and {w.shape}"
             )
-        if _kernels.check_state(cmd, w, _INF6) < 0.0:
-            raise SimulationError(
-                f"non-finite plant input at t={self.t:.6f} s: command={cmd.tolist()}, "
-                f"wrench_op_world={w.tolist()}"
+        fn = self._fn
+        if fn is not None and self.compiled:
+            ratio = _mjc.period(
+                fn,
+                self._maddr,
+                self._daddr,
+                self._ip,
+                self.timestep,
+                cmd,
+                w,
+                self._ws,
+                self._qpos,
+                self._qvel,
+                self._qfrc_applied,
+                self._qfrc_bias,
+                self._dof_damping,
+                self._tcp.pos,
+                self._tcp.mat,
             )
+            if ratio == -2.0:
+                self._raise_bad_input(cmd, w)
+            self._k += 1
+            self._check(ratio)
+            return
+        if _kernels.check_state(cmd, w, _INF6) < 0.0:
+            self._raise_bad_input(cmd, w)
         m, d = self.model, self.data
         if not self._fresh:
             mujoco.mj_step1(m, d)
@@ -714,10 +785,26 @@ class MujocoPlant:
         step1(m, d)
         self._fresh = True
         self._k += 1
-        self._check()
+        self._truth_update()
+        self._check(_kernels.check_state(self._qpos, self._qvel, self.dq_max))
 
-    def _check(self) -> None:
-        ratio = _kernels.check_state(self._qpos, self._qvel, self.dq_max)
+    def _raise_bad_input(self, cmd: np.ndarray, w: np.ndarray) -> None:
+        raise SimulationError(
+            f"non-finite plant input at t={self.t:.6f} s: command={cmd.tolist()}, "
+            f"wrench_op_world={w.tolist()}"
+        )
+
+    def _truth_update(self) -> None:
+        """TCP truth of the current state into the workspace (what the compiled period does)."""
+        tcp = self._tcp
+        mujoco.mj_objectVelocity(self.model, self.data, tcp.vel_objtype, tcp.id, self._twist, 0)
+        self._truth_p[:] = tcp.pos
+        self._truth_R[:] = tcp.mat.reshape(3, 3)
+        self._truth_v[:] = self._twist[3:]
+        self._truth_omega[:] = self._twist[:3]
+
+    def _check(self, ratio: float) -> None:
+        """Act on the state check of a period (−1: diverged; else max |q̇|/q̇_max)."""
         if ratio < 0.0:
             raise SimulationError(
                 f"plant state diverged at t={self.t:.6f} s: q={self._qpos.tolist()}, "
@@ -786,13 +873,20 @@ class MujocoPlant:
         Same values as :meth:`tcp_pose` and :meth:`tcp_velocity` without allocating (the
         runner writes them straight into its log rows).
         """
-        tcp = self._tcp
-        p_out[:] = tcp.pos
-        R_out[:] = tcp.mat.reshape(3, 3)
-        tw = self._twist
-        mujoco.mj_objectVelocity(self.model, self.data, tcp.vel_objtype, tcp.id, tw, 0)
-        v_out[:] = tw[3:]
-        omega_out[:] = tw[:3]
+        p_out[:] = self._truth_p
+        R_out[:] = self._truth_R
+        v_out[:] = self._truth_v
+        omega_out[:] = self._truth_omega
+
+    def truth_vector(self) -> np.ndarray:
+        """The TCP truth of the current state as one read-only view (18,).
+
+        Layout: p (3,) [m], R (9,) row-major, v (3,) [m/s], ω (3,) [rad/s] (world axes), the
+        values of :meth:`truth_into`; valid until the next :meth:`step` or :meth:`reset`.
+        """
+        v = self._truth.view()
+        v.flags.writeable = False
+        return v
 
     def joint_torque(self) -> np.ndarray:
         """Applied actuator torque (6,) [Nm] of the last period (mean over its substeps)."""

@@ -17,6 +17,7 @@ as a real sampled sensor chain has). Row k of the log holds the values of iterat
 from __future__ import annotations
 
 import logging
+import math
 import time
 from collections.abc import Callable
 from typing import Any
@@ -26,9 +27,11 @@ import numpy as np
 from vfix._validate import as_positive
 from vfix.errors import ConfigurationError, SimulationError, VfixError
 from vfix.sim import _kernels
-from vfix.sim.log import CORE_KEYS, SimLog
+from vfix.sim.log import SimLog
 
 __all__ = ["run"]
+
+_F64 = np.dtype(np.float64)
 
 _log = logging.getLogger(__name__)
 
@@ -127,13 +130,10 @@ def run(
             name="controller.command_mode",
             value=mode,
         )
-    logs = {key: np.zeros((n, *shape)) for key, shape in CORE_KEYS.items()}
-    logs["mode"] = np.zeros(n, dtype=np.int64)
+    rows = np.zeros((n, _kernels.ROW_SIZE))
+    L_tau = np.zeros((n, 6))
+    L_mode = np.zeros(n, dtype=np.int64)
     tm = _Telemetry(n)
-    L_t, L_q, L_dq = logs["t"], logs["q"], logs["dq"]
-    L_p, L_R, L_v, L_w = logs["p_tcp"], logs["R_tcp"], logs["v_tcp"], logs["omega_tcp"]
-    L_wt, L_wm, L_ws = logs["wrench_true"], logs["wrench_meas"], logs["wrench_sensor"]
-    L_cmd, L_tau, L_mode = logs["command"], logs["tau"], logs["mode"]
 
     meas0 = plant.measure()
     controller.reset(meas0.q, meas0.dq, meas0.t)
@@ -141,48 +141,56 @@ def run(
         operator.reset()
     op_wrench = operator.wrench if operator is not None else None
     zero6 = np.zeros(6)
+    # the controller converts the sensor reading itself if it can (it has the kinematics of
+    # the sample anyway), else the runner does it with the robot model
+    step_sensor = getattr(controller, "step_sensor", None)
     convert = robot.wrench_sensor_to_world_tcp
     ctrl_step = controller.step
-    ctrl_tm = controller.telemetry if telemetry else None
     measure, plant_step = plant.measure, plant.step
     joint_torque = plant.joint_torque
-    truth = getattr(plant, "truth_into", None) or _truth_fallback(plant)
+    fill_truth, truth = _truth_source(plant)
+    p, R, v, om = truth[0:3], truth[3:12].reshape(3, 3), truth[12:15], truth[15:18]
+    tel = _fast_telemetry(controller, n) if telemetry else None
+    ctrl_tm = controller.telemetry if telemetry and tel is None else None
+    tel_into, tel_rows = (tel[0], tel[1]) if tel is not None else (None, None)
     every = max(1, n // 100)
     asarray, float64 = np.asarray, np.float64
-    check_finite = _kernels.check_state
-    inf6 = np.full(6, np.inf)
+    record = _kernels.record_row
     wall0 = time.perf_counter()
     k = 0
 
     def partial(k_done: int) -> SimLog:
-        return _make_log(logs, tm, k_done, controller, plant, robot, wall0)
+        return _make_log(rows, L_tau, L_mode, tm, tel, k_done, controller, plant, robot, wall0)
 
     try:
         for k in range(n):
             meas = measure()
             t = meas.t
-            w_ctrl = convert(meas.q, meas.wrench_sensor)
-            cmd = asarray(ctrl_step(meas.q, meas.dq, w_ctrl, t), dtype=float64)
-            if cmd.shape != (6,):
-                raise SimulationError(
-                    f"controller returned a command of shape {cmd.shape} at t={t:.6f} s, "
-                    "expected (6,)"
-                )
-            if check_finite(cmd, cmd, inf6) < 0.0:
+            if step_sensor is not None:
+                cmd = step_sensor(meas.q, meas.dq, meas.wrench_sensor, t)
+                w_ctrl = controller.last_wrench
+            else:
+                w_ctrl = convert(meas.q, meas.wrench_sensor)
+                cmd = ctrl_step(meas.q, meas.dq, w_ctrl, t)
+            if cmd.__class__ is not np.ndarray or cmd.dtype is not _F64 or cmd.shape != (6,):
+                cmd = asarray(cmd, dtype=float64)
+                if cmd.shape != (6,):
+                    raise SimulationError(
+                        f"controller returned a command of shape {cmd.shape} at t={t:.6f} s, "
+                        "expected (6,)"
+                    )
+            if fill_truth is not None:
+                fill_truth()
+            w_op = zero6 if op_wrench is None else op_wrench(t, p, R, v, om)
+            if not record(
+                rows, k, t, meas.q, meas.dq, truth, w_op, w_ctrl, meas.wrench_sensor, cmd
+            ):
                 raise SimulationError(
                     f"controller returned a non-finite command at t={t:.6f} s: {cmd.tolist()}"
                 )
-            p, R, v, om = L_p[k], L_R[k], L_v[k], L_w[k]
-            truth(p, R, v, om)
-            w_op = zero6 if op_wrench is None else op_wrench(t, p, R, v, om)
-            L_t[k] = t
-            L_q[k] = meas.q
-            L_dq[k] = meas.dq
-            L_wt[k] = w_op
-            L_wm[k] = w_ctrl
-            L_ws[k] = meas.wrench_sensor
-            L_cmd[k] = cmd
-            if ctrl_tm is not None:
+            if tel_into is not None:
+                tel_into(tel_rows[k])
+            elif ctrl_tm is not None:
                 values = ctrl_tm()
                 if values:
                     if "mode" in values:
@@ -199,19 +207,52 @@ def run(
     return partial(n)
 
 
-def _truth_fallback(plant: Any) -> Callable[..., None]:
-    """``truth_into`` for plants that only offer ``tcp_pose`` / ``tcp_velocity``."""
+def _truth_source(plant: Any) -> tuple[Callable[[], None] | None, np.ndarray]:
+    """The plant's TCP truth as an (18,) vector [p, R row-major, v, ω] and how to refresh it.
 
-    def truth(p: np.ndarray, R: np.ndarray, v: np.ndarray, om: np.ndarray) -> None:
+    A plant with ``truth_vector()`` keeps that view current itself (no refresh: None); others
+    are queried through ``truth_into`` or ``tcp_pose`` / ``tcp_velocity`` into a buffer.
+    """
+    vector = getattr(plant, "truth_vector", None)
+    if vector is not None:
+        return None, vector()
+    buf = np.zeros(18)
+    p, R, v, om = buf[0:3], buf[3:12].reshape(3, 3), buf[12:15], buf[15:18]
+    into = getattr(plant, "truth_into", None)
+    if into is not None:
+        return (lambda: into(p, R, v, om)), buf
+
+    def fill() -> None:
         p[:], R[:] = plant.tcp_pose()
         v[:], om[:] = plant.tcp_velocity()
 
-    return truth
+    return fill, buf
+
+
+def _fast_telemetry(controller: Any, n: int) -> tuple[Any, np.ndarray, tuple] | None:
+    """(``telemetry_into``, (n, m) rows, spec) if the controller offers the flat telemetry API.
+
+    The API (docs/architecture.md): ``telemetry_spec()`` -> ((key, shape, kind), ...) with kind
+    'f', 'i' or 'b', fixed after ``reset``; ``telemetry_into(out)`` writes the last sample's
+    values flattened in spec order into a float64 row.
+    """
+    spec_fn = getattr(controller, "telemetry_spec", None)
+    into = getattr(controller, "telemetry_into", None)
+    if spec_fn is None or into is None:
+        return None
+    spec = tuple(
+        (str(key), tuple(int(x) for x in shape), str(kind)) for key, shape, kind in spec_fn()
+    )
+    width = sum(math.prod(shape) for _key, shape, _kind in spec)
+    return into, np.full((n, width), np.nan), spec
 
 
 def _make_log(
-    logs: dict[str, np.ndarray],
+    rows: np.ndarray,
+    tau: np.ndarray,
+    mode: np.ndarray,
     tm: _Telemetry,
+    tel: tuple[Any, np.ndarray, tuple] | None,
     n: int,
     controller: Any,
     plant: Any,
@@ -233,7 +274,45 @@ def _make_log(
         "velocity_limit_violations": int(getattr(plant, "velocity_limit_violations", 0)),
         "max_velocity_ratio": float(getattr(plant, "max_velocity_ratio", 0.0)),
     }
-    core = {k: v[:n] for k, v in logs.items()}
-    tel = {k: v[:n] for k, v in tm.arrays.items()}
+    r = rows[:n]
+
+    def cols(offset: int, shape: tuple[int, ...]) -> np.ndarray:
+        size = math.prod(shape)
+        return np.ascontiguousarray(r[:, offset : offset + size]).reshape(n, *shape)
+
+    K = _kernels
+    core = {
+        "t": r[:, K.ROW_T].copy(),
+        "q": cols(K.ROW_Q, (6,)),
+        "dq": cols(K.ROW_DQ, (6,)),
+        "p_tcp": cols(K.ROW_TRUTH, (3,)),
+        "R_tcp": cols(K.ROW_TRUTH + 3, (3, 3)),
+        "v_tcp": cols(K.ROW_TRUTH + 12, (3,)),
+        "omega_tcp": cols(K.ROW_TRUTH + 15, (3,)),
+        "wrench_true": cols(K.ROW_WT, (6,)),
+        "wrench_meas": cols(K.ROW_WM, (6,)),
+        "wrench_sensor": cols(K.ROW_WS, (6,)),
+        "command": cols(K.ROW_CMD, (6,)),
+        "tau": tau[:n].copy(),
+        "mode": mode[:n].copy(),
+    }
+    telemetry = {k: v[:n] for k, v in tm.arrays.items()}
+    if tel is not None:
+        _into, tel_rows, spec = tel
+        offset = 0
+        for key, shape, kind in spec:
+            size = math.prod(shape)
+            block = tel_rows[:n, offset : offset + size].reshape(n, *shape)
+            offset += size
+            if kind == "b":
+                values = block != 0.0
+            elif kind == "i":
+                values = block.astype(np.int64)
+            else:
+                values = block.copy()
+            if key == "mode":
+                core["mode"] = values.reshape(n).astype(np.int64)
+            else:
+                telemetry[key] = values
     _log.debug("run finished: %d samples in %.3f s wall", n, wall)
-    return SimLog(**core, mode_names=names, telemetry=tel, meta=meta)
+    return SimLog(**core, mode_names=names, telemetry=telemetry, meta=meta)
