@@ -15,7 +15,8 @@ Run:  /work/venv/bin/python bench/run_all.py [--samples N] [--script-timeout S] 
      ``daqp.solve`` call alone), all along the same slow joint wiggle;
    * the forbidden-region controller step for M = 1, 3, 10, 50, 200 patches (tiles of a floor),
      in free motion 0.15 m above it and in contact (kinematic SFC on one tile);
-   * ``vfix run`` throughput: simulated seconds per wall second of a 10 s run of paper-ex2
+   * ``vfix run`` throughput: simulated seconds per wall second of a 10 s run of each paper
+     scenario (paper-ex2 also as the whole command)
      (the loop alone, and the whole command with building and writing outputs).
 
 2. The ``bench/bench_*.py`` scripts of the other modules, each as a subprocess with a time
@@ -372,29 +373,35 @@ def bench_region(n: int) -> list[Row]:
 def bench_run() -> list[Row]:
     from vfix.cli.main import run_scenario
 
-    with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
-        metrics = run_scenario("paper-ex2", Path(tmp), duration=10.0, figures=False, progress=False)
-        total = time.perf_counter() - t0
-    loop = float(metrics.get("wall_time_s", math.nan))
-    rtf = float(metrics.get("real_time_factor", math.nan))
-    return [
-        {
-            "section": "vfix run",
-            "item": "paper-ex2, 10 s simulated: loop",
-            "median_us": 1e6 * loop / 10000.0,
-            "p99_us": math.nan,
-            "note": f"{rtf:.2f} simulated s per wall s (µs column: per 1 ms sample)",
-        },
-        {
-            "section": "vfix run",
-            "item": "paper-ex2, 10 s simulated: whole command",
-            "median_us": 1e6 * total / 10000.0,
-            "p99_us": math.nan,
-            "note": f"{10.0 / total:.2f} simulated s per wall s incl. build + outputs "
-            f"({total:.1f} s)",
-        },
-    ]
+    rows: list[Row] = []
+    for name in ("paper-ex2", "paper-sec4", "paper-ex1", "paper-ex3", "paper-ex4"):
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            metrics = run_scenario(name, Path(tmp), duration=10.0, figures=False, progress=False)
+            total = time.perf_counter() - t0
+        loop = float(metrics.get("wall_time_s", math.nan))
+        rtf = float(metrics.get("real_time_factor", math.nan))
+        rows.append(
+            {
+                "section": "vfix run",
+                "item": f"{name}, 10 s simulated: loop",
+                "median_us": 1e6 * loop / 10000.0,
+                "p99_us": math.nan,
+                "note": f"{rtf:.2f} simulated s per wall s (µs column: per 1 ms sample)",
+            }
+        )
+        if name == "paper-ex2":
+            rows.append(
+                {
+                    "section": "vfix run",
+                    "item": f"{name}, 10 s simulated: whole command",
+                    "median_us": 1e6 * total / 10000.0,
+                    "p99_us": math.nan,
+                    "note": f"{10.0 / total:.2f} simulated s per wall s incl. build + outputs "
+                    f"({total:.1f} s)",
+                }
+            )
+    return rows
 
 
 # -------------------------------------------------------------------------------- scripts

@@ -13,7 +13,10 @@ Modelling choices (see also ``PlantConfig``):
   dropped; ``implicit`` keeps them at a higher cost). The remaining explicit dynamics (servo
   integral, ω_c/2 ≈ 314 rad/s at the default 100 Hz: ω h ≈ 0.16; constraint time constants
   2 h; the controllers' loops, <= ~100 rad/s) are well resolved at h = 0.5 ms. Two substeps
-  (not 4–5) keep a cheap closed loop above 20× real time; ``substeps`` is configurable.
+  (not 4–5) keep the period cheap (~25 µs, MuJoCo's own cost); ``substeps`` is configurable.
+* One period runs in compiled code (:mod:`vfix.sim._mjc`): the servo arithmetic and MuJoCo's
+  ``mj_applyFT`` / ``mj_step1`` / ``mj_step2`` / ``mj_objectVelocity`` called from one numba
+  kernel instead of ~10 binding calls, bit-identical to the Python-driven period.
 * Command ``"torque"``: τ_d (6,) [Nm] held constant over the period (zero-order hold), clipped
   to ±τ_max and applied as generalized forces. Command ``"velocity"``: q̇_ref (6,) [rad/s]
   tracked by a PI joint-velocity servo evaluated at every substep (like a drive's inner loop):
@@ -334,6 +337,13 @@ class MujocoPlant:
     Raises:
         InvalidRobotModel: not 6 hinge DOFs, or the TCP frame is missing.
 
+    Attributes:
+        compiled: run each period in compiled code (:mod:`vfix.sim._mjc`, default True where
+            libmujoco is found next to the bindings); False drives the same period from Python
+            through the bindings (bit-identical results, ~2x slower; for checks).
+        tau_max, dq_max, servo_kv, servo_ki: (6,) limits and servo gains (assignable; in-place
+            edits take effect at the next period).
+
     Example::
 
         plant = MujocoPlant.builtin(PlantConfig(command_mode="torque"))
@@ -587,7 +597,7 @@ class MujocoPlant:
         self._viscous_active[:] = self.model.dof_damping
         self._warn_badqacc = d.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]
         self._fresh = False
-        self._fn = _mjc.function_table() if self.compiled else None
+        self._fn = _mjc.function_table()
         self._ip = np.zeros(_mjc.I_SIZE, dtype=np.int64)
         self._ip[_mjc.I_VELOCITY] = int(self.command_mode == "velocity")
         self._ip[_mjc.I_SUBSTEPS] = self.substeps
