@@ -166,6 +166,31 @@ def test_flat_telemetry_and_sensor_step_give_the_same_log_as_the_dict_path(robot
     assert np.max(np.abs(a.wrench_meas)) > 1.0
 
 
+class Forwarding:
+    """A wrapper forwarding unknown attributes to its inner law (like a sensorless fixture)."""
+
+    def __init__(self, inner):
+        self.inner = inner
+        self.steps = 0
+
+    def __getattr__(self, name):
+        return getattr(self.inner, name)
+
+    def step(self, q, dq, wrench, t):
+        self.steps += 1
+        return self.inner.step(q, dq, wrench, t)
+
+    def telemetry(self):
+        return {**self.inner.telemetry(), "wrapped": 1.0}
+
+
+def test_runner_uses_a_wrappers_own_step_and_telemetry_not_its_inner_fast_paths(robot):
+    ctrl = Forwarding(FlatJointPD(robot))
+    log = run(make_plant(robot), ctrl, None, 0.02, robot=robot)
+    assert ctrl.steps == 20 and getattr(ctrl.inner, "sensor_calls", 0) == 0
+    assert np.all(log.telemetry["wrapped"] == 1.0)
+
+
 def test_runner_telemetry_off_records_no_telemetry(robot):
     log = run(make_plant(robot), JointPD(robot), None, 0.01, robot=robot, telemetry=False)
     assert log.telemetry == {} and np.all(log.mode == 0)

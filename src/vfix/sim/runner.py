@@ -143,7 +143,7 @@ def run(
     zero6 = np.zeros(6)
     # the controller converts the sensor reading itself if it can (it has the kinematics of
     # the sample anyway), else the runner does it with the robot model
-    step_sensor = getattr(controller, "step_sensor", None)
+    step_sensor = _own_method(controller, "step_sensor")
     convert = robot.wrench_sensor_to_world_tcp
     ctrl_step = controller.step
     measure, plant_step = plant.measure, plant.step
@@ -207,6 +207,18 @@ def run(
     return partial(n)
 
 
+def _own_method(obj: Any, name: str) -> Callable[..., Any] | None:
+    """``obj.name`` bound, if the method is defined by obj's class itself.
+
+    Not through an instance ``__getattr__``: a wrapper that forwards unknown attributes to an
+    inner controller (e.g. a sensorless fixture with an observer) must not have its inner law's
+    fast paths used in place of its own ``step`` / ``telemetry``.
+    """
+    if getattr(type(obj), name, None) is None:
+        return None
+    return getattr(obj, name)
+
+
 def _truth_source(plant: Any) -> tuple[Callable[[], None] | None, np.ndarray]:
     """The plant's TCP truth as an (18,) vector [p, R row-major, v, ω] and how to refresh it.
 
@@ -236,8 +248,8 @@ def _fast_telemetry(controller: Any, n: int) -> tuple[Any, np.ndarray, tuple] | 
     'f', 'i' or 'b', fixed after ``reset``; ``telemetry_into(out)`` writes the last sample's
     values flattened in spec order into a float64 row.
     """
-    spec_fn = getattr(controller, "telemetry_spec", None)
-    into = getattr(controller, "telemetry_into", None)
+    spec_fn = _own_method(controller, "telemetry_spec")
+    into = _own_method(controller, "telemetry_into")
     if spec_fn is None or into is None:
         return None
     spec = tuple(
