@@ -156,6 +156,12 @@ class ManifoldWaypoints(Trajectory):
     The target is σ_t(θ(t)) + offset · e_n(θ(t)), with θ(t) rest-to-rest between the waypoints
     (a :class:`vfix.sim.WaypointTrajectory` in parameter space) and e_n the surface normal or
     the curve's e_⊥; a non-zero ``normal_offset`` [m] makes the hand press along the normal.
+    The velocity is σ_θ θ̇(t) (plus the offset's rate, by a central difference).
+
+    On the built-in (compiled) curves and surfaces without offset the target is compiled
+    (``compiled``, :func:`vfix.sim.trajectory.compiled_manifold_target`): the hand model
+    evaluates it inside its kernel, :meth:`evaluate_flat` in one compiled call, and
+    :meth:`evaluate` returns the same values as arrays.
 
     Args:
         manifold: a vfix.geometry curve or surface.
@@ -179,6 +185,7 @@ class ManifoldWaypoints(Trajectory):
         normalized: bool = False,
     ) -> None:
         from vfix import sim
+        from vfix.sim.trajectory import compiled_manifold_target
 
         th = np.atleast_2d(np.asarray(theta, dtype=float))
         k = int(manifold.k)
@@ -208,11 +215,34 @@ class ManifoldWaypoints(Trajectory):
         self.k = k
         self.offset = float(normal_offset)
         self.duration = self._param.duration
+        overridden = any(
+            getattr(type(self), name) is not getattr(ManifoldWaypoints, name)
+            for name in ("evaluate", "evaluate_flat")
+        )
+        self.compiled = (
+            None if self.offset or overridden else compiled_manifold_target(manifold, self._param)
+        )
+        self._fast = None if self.compiled is None else self.compiled.flat()
 
     def _point(self, t: float) -> np.ndarray:
         return self.evaluate(t)[0]
 
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Return ``(p, v)`` at time t [s]: σ(θ(t)) (+ offset) (3,) [m] and its rate (3,) [m/s]."""
+        if self._fast is not None:
+            f = self._fast(t)
+            return np.array(f[:3]), np.array(f[3:])
+        return self._evaluate_py(t)
+
+    def evaluate_flat(self, t: float) -> tuple[float, float, float, float, float, float]:
+        """``(p_x, p_y, p_z, v_x, v_y, v_z)`` at time t [s] (see :meth:`evaluate`)."""
+        if self._fast is not None:
+            return self._fast(t)
+        p, v = self._evaluate_py(t)
+        return (*p.tolist(), *v.tolist())
+
+    def _evaluate_py(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Generic path through ``manifold.derivatives`` (any geometry, with the offset)."""
         pth, vth = self._param.evaluate(t)
         if self.k == 1:
             th = float(pth[0])
@@ -236,6 +266,7 @@ class ManifoldWaypoints(Trajectory):
         return np.array(p, dtype=float), np.array(v, dtype=float)
 
     def position(self, t: float) -> np.ndarray:
+        """Target position (3,) [m] at time t [s]."""
         return self._point(t)
 
 

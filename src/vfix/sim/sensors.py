@@ -14,6 +14,11 @@ order (per sample at the control period dt): a first-order low-pass (cutoff f_c:
 y_k = y_{k−1} + α (x_k − y_{k−1}), α = 1 − exp(−2π f_c dt), exact sampling of 1/(1 + s/(2π f_c))
 for a step), a constant bias, white Gaussian noise (std per force / torque component), and
 faults.
+
+Performance: one :meth:`ForceTorqueSensor.sample` is one compiled call on a packed state
+buffer (filter, bias, noise, fault windows); the noise is drawn ``NOISE_BLOCK`` samples at a
+time (numpy's generator fills a block with the same stream as per-sample draws, so a seed gives
+the same sequence as drawing 6 values per sample).
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ from collections.abc import Callable, Sequence
 from typing import Any, Literal, NamedTuple
 
 import numpy as np
+from numba import njit
 
 from vfix._validate import as_finite_float, as_nonnegative, as_positive, as_vector
 from vfix.errors import ConfigurationError
@@ -35,8 +41,61 @@ __all__ = [
     "world_wrench_from_sensor",
 ]
 
+_F64 = np.dtype(np.float64)
 FaultKind = Literal["stale", "dropout", "nan"]
 _FAULT_KINDS = ("stale", "dropout", "nan")
+
+NOISE_BLOCK = 256
+"""Noise samples (rows of 6) drawn per call of the generator (the stream does not depend on it)."""
+
+# state buffer: α, filter started, next noise row, noisy, number of faults, then y (6),
+# bias (6), last output (6), faults (n × [kind code, start, stop]), noise block (B × 6,
+# already multiplied by the per-component std)
+_S_ALPHA, _S_STARTED, _S_K, _S_NOISY, _S_NF = 0, 1, 2, 3, 4
+_S_Y, _S_BIAS, _S_LAST, _S_FAULTS = 8, 14, 20, 26
+
+
+@njit(cache=True)
+def _sensor_kernel(st, w, t, out):
+    """One sensor sample into out (6,) (and st's last output); True when the noise block is
+    used up (the caller refills it)."""
+    alpha = st[_S_ALPHA]
+    if st[_S_STARTED] == 0.0 or alpha == 1.0:
+        for i in range(6):
+            st[_S_Y + i] = w[i]
+        st[_S_STARTED] = 1.0
+    else:
+        for i in range(6):
+            y = st[_S_Y + i]
+            st[_S_Y + i] = y + alpha * (w[i] - y)
+    for i in range(6):
+        out[i] = st[_S_Y + i] + st[_S_BIAS + i]
+    nf = int(st[_S_NF])
+    refill = False
+    if st[_S_NOISY] != 0.0:
+        k = int(st[_S_K])
+        if k >= NOISE_BLOCK:  # memory safety only: the caller refills when the block is used up
+            k = 0
+        o = _S_FAULTS + 3 * nf + 6 * k
+        for i in range(6):
+            out[i] = out[i] + st[o + i]
+        st[_S_K] = k + 1
+        refill = k + 1 >= NOISE_BLOCK
+    for j in range(nf):
+        f = _S_FAULTS + 3 * j
+        if st[f + 1] <= t < st[f + 2]:
+            code = st[f]
+            for i in range(6):
+                if code == 0.0:  # stale
+                    out[i] = st[_S_LAST + i]
+                elif code == 1.0:  # dropout
+                    out[i] = 0.0
+                else:
+                    out[i] = np.nan
+            break
+    for i in range(6):
+        st[_S_LAST + i] = out[i]
+    return refill
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -123,12 +182,8 @@ class ForceTorqueSensor:
     ) -> None:
         self.noise_std_force = as_nonnegative(noise_std_force, "noise_std_force")
         self.noise_std_torque = as_nonnegative(noise_std_torque, "noise_std_torque")
-        self.bias = np.zeros(6) if bias is None else as_vector(bias, "bias", 6)
         self.cutoff_hz = None if cutoff_hz is None else as_positive(cutoff_hz, "cutoff_hz")
         self.seed = seed
-        self._faults: list[SensorFault] = []
-        for f in faults:
-            self.inject_fault(f.kind, f.start, f.stop - f.start)
         if fault_hook is not None and not callable(fault_hook):
             raise ConfigurationError(
                 f"fault_hook must be callable or None, got {fault_hook!r}",
@@ -138,8 +193,25 @@ class ForceTorqueSensor:
         self.fault_hook = fault_hook
         self._std = np.array([self.noise_std_force] * 3 + [self.noise_std_torque] * 3)
         self._noisy = bool(self.noise_std_force > 0.0 or self.noise_std_torque > 0.0)
+        self._faults: list[SensorFault] = []
+        self._st = np.zeros(_S_FAULTS)
+        self.bias = np.zeros(6) if bias is None else bias
+        for f in faults:
+            self.inject_fault(f.kind, f.start, f.stop - f.start)
         self.set_dt(dt)
         self.reset()
+
+    @property
+    def bias(self) -> np.ndarray:
+        """Constant offset (6,) [N, Nm] in sensor axes (read-only array; assign to change it)."""
+        return self._bias
+
+    @bias.setter
+    def bias(self, value: Any) -> None:
+        b = as_vector(value, "bias", 6).copy()
+        b.setflags(write=False)
+        self._bias = b
+        self._st[_S_BIAS : _S_BIAS + 6] = b
 
     @property
     def alpha(self) -> float:
@@ -158,6 +230,7 @@ class ForceTorqueSensor:
             self._alpha = 1.0
         else:
             self._alpha = 1.0 - math.exp(-2.0 * math.pi * self.cutoff_hz * self._dt)
+        self._st[_S_ALPHA] = self._alpha
 
     @property
     def faults(self) -> tuple[SensorFault, ...]:
@@ -175,17 +248,52 @@ class ForceTorqueSensor:
         t0 = as_finite_float(start, "start")
         d = as_positive(duration, "duration")
         self._faults.append(SensorFault(kind, t0, t0 + d))
+        self._repack()
 
     def clear_faults(self) -> None:
         """Remove all fault windows."""
         self._faults.clear()
+        self._repack()
+
+    def _repack(self) -> None:
+        """Rebuild the state buffer for the current fault list (keeps filter and noise state)."""
+        old = self._st
+        nf = len(self._faults)
+        n_noise = 6 * NOISE_BLOCK if self._noisy else 0
+        st = np.zeros(_S_FAULTS + 3 * nf + n_noise)
+        st[:_S_FAULTS] = old[:_S_FAULTS]
+        st[_S_NF] = nf
+        for j, f in enumerate(self._faults):
+            st[_S_FAULTS + 3 * j : _S_FAULTS + 3 * j + 3] = (
+                _FAULT_KINDS.index(f.kind), f.start, f.stop
+            )  # fmt: skip
+        o_old = _S_FAULTS + 3 * int(old[_S_NF])
+        if n_noise and old.size == o_old + n_noise:
+            st[_S_FAULTS + 3 * nf :] = old[o_old:]
+        self._st = st
 
     def reset(self) -> None:
         """Restart the noise generator and the filter (the next sample initializes it)."""
         self._rng = np.random.default_rng(self.seed)
-        self._y: np.ndarray | None = None
-        self._last_out = np.zeros(6)
-        self._last_t: float | None = None
+        self._repack()
+        st = self._st
+        st[_S_ALPHA] = self._alpha
+        st[_S_STARTED] = 0.0
+        st[_S_NOISY] = 1.0 if self._noisy else 0.0
+        st[_S_Y : _S_Y + 6] = 0.0
+        st[_S_BIAS : _S_BIAS + 6] = self._bias
+        st[_S_LAST : _S_LAST + 6] = 0.0
+        self._last_t = math.nan
+        if self._noisy:
+            self._refill()
+
+    def _refill(self) -> None:
+        """Next noise block: std · N(0, 1), NOISE_BLOCK rows of 6, in sample order."""
+        st = self._st
+        o = _S_FAULTS + 3 * int(st[_S_NF])
+        z = self._rng.standard_normal((NOISE_BLOCK, 6))
+        st[o:] = (self._std * z).ravel()
+        st[_S_K] = 0.0
 
     def sample(self, t: float, wrench_sensor_true: np.ndarray) -> np.ndarray:
         """One measurement (6,) [N, Nm] in sensor axes at time t [s].
@@ -198,28 +306,22 @@ class ForceTorqueSensor:
             wrench_sensor_true: true transmitted wrench (6,) in sensor axes about its origin
                 (see :func:`sensor_wrench_from_world`).
         """
-        if self._last_t is not None and t == self._last_t:
-            return self._last_out.copy()
-        if self._y is None:
-            self._y = np.array(wrench_sensor_true, dtype=np.float64, copy=True)
-        elif self._alpha == 1.0:
-            self._y = np.array(wrench_sensor_true, dtype=np.float64, copy=True)
-        else:
-            self._y = self._y + self._alpha * (wrench_sensor_true - self._y)
-        out = self._y + self.bias
-        if self._noisy:
-            out = out + self._std * self._rng.standard_normal(6)
-        for fault in self._faults:
-            if fault.start <= t < fault.stop:
-                if fault.kind == "stale":
-                    out = self._last_out.copy()
-                elif fault.kind == "dropout":
-                    out = np.zeros(6)
-                else:
-                    out = np.full(6, np.nan)
-                break
+        if t == self._last_t:
+            return self._st[_S_LAST : _S_LAST + 6].copy()
+        w = wrench_sensor_true
+        if w.__class__ is not np.ndarray or w.dtype is not _F64 or w.shape != (6,):
+            w = np.ascontiguousarray(w, dtype=np.float64)
+            if w.shape != (6,):
+                raise ConfigurationError(
+                    f"wrench_sensor_true must have shape (6,), got {w.shape}",
+                    name="wrench_sensor_true",
+                    value=wrench_sensor_true,
+                )
+        out = np.empty(6)
+        if _sensor_kernel(self._st, w, t, out):
+            self._refill()
         if self.fault_hook is not None:
-            out = np.asarray(self.fault_hook(t, out), dtype=np.float64).reshape(6)
-        self._last_out = out
+            out = np.array(self.fault_hook(t, out), dtype=np.float64).reshape(6)
+            self._st[_S_LAST : _S_LAST + 6] = out
         self._last_t = t
-        return out.copy()
+        return out

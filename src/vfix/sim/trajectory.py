@@ -12,28 +12,43 @@ Speed profiles (rest-to-rest over a segment of length L and duration T, τ = t/T
 
 :class:`CircleTrajectory` also offers ``"trapezoid"``: cruise at a given speed with smooth
 (cosine) acceleration and deceleration ramps.
+
+Hot path: :meth:`Trajectory.evaluate_flat` returns the same values as :meth:`Trajectory.evaluate`
+as six plain floats (no arrays); the built-in trajectories compute it with ``math`` on floats.
+A trajectory may also describe itself to compiled code by a :class:`CompiledTarget`
+(``Trajectory.compiled``): :class:`vfix.sim.operator.HandOperator` then evaluates the target
+inside its own kernel (one compiled call per control sample). :class:`WaypointTrajectory` does,
+and :func:`compiled_manifold_target` builds the spec of a hand moving through waypoints in the
+parameters of a built-in curve or surface (``vfix.scenarios``' ``ManifoldWaypoints``).
 """
 
 from __future__ import annotations
 
 import bisect
+import functools
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
-from typing import Any, Literal
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
+from numba import njit
 
 from vfix._validate import as_array, as_finite_float, as_nonnegative, as_positive, as_vector
 from vfix.errors import ConfigurationError
+from vfix.geometry import _curve_kernels as ck
+from vfix.geometry import _surface_kernels as sk
 
 __all__ = [
     "CircleTrajectory",
+    "CompiledTarget",
     "ConstantTarget",
     "FunctionTrajectory",
     "Profile",
     "Trajectory",
     "WaypointTrajectory",
+    "compiled_manifold_target",
+    "flat_evaluator",
 ]
 
 Profile = Literal["minimum_jerk", "linear"]
@@ -55,6 +70,28 @@ def _profile_sv(profile: str, tau: float) -> tuple[float, float]:
     return s, ds
 
 
+def _overrides_evaluation(cls: type, base: type) -> bool:
+    """True if ``cls`` redefines ``evaluate`` or ``evaluate_flat`` of ``base`` (then a compiled
+    description of ``base`` would not describe it)."""
+    names = ("evaluate", "evaluate_flat")
+    return any(getattr(cls, name) is not getattr(base, name) for name in names)
+
+
+def _defining_class(cls: type, name: str) -> type:
+    return next(c for c in cls.__mro__ if name in c.__dict__)
+
+
+def flat_evaluator(
+    traj: Trajectory,
+) -> Callable[[float], tuple[float, float, float, float, float, float]]:
+    """``traj.evaluate_flat``, unless a subclass redefined ``evaluate`` below the class that
+    defines ``evaluate_flat`` (then the flat values come from its ``evaluate``)."""
+    cls = type(traj)
+    if issubclass(_defining_class(cls, "evaluate_flat"), _defining_class(cls, "evaluate")):
+        return traj.evaluate_flat
+    return functools.partial(Trajectory.evaluate_flat, traj)
+
+
 def _check_profile(profile: str, allowed: Sequence[str] = _PROFILES) -> str:
     if profile not in allowed:
         raise ConfigurationError(
@@ -73,10 +110,26 @@ class Trajectory(ABC):
     """
 
     duration: float = math.inf
+    compiled: CompiledTarget | None = None
+    """The trajectory as compiled code sees it (None: only through :meth:`evaluate_flat`). Set
+    by the built-in trajectories only when ``evaluate``/``evaluate_flat`` are not overridden by
+    a subclass."""
 
     @abstractmethod
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Return ``(p, v)``: target position (3,) [m] and velocity (3,) [m/s] at time t [s]."""
+
+    def evaluate_flat(self, t: float) -> tuple[float, float, float, float, float, float]:
+        """``(p_x, p_y, p_z, v_x, v_y, v_z)`` at time t [s]: :meth:`evaluate` as plain floats.
+
+        The hot path of :class:`vfix.sim.operator.HandOperator` (one call per control sample).
+        The default converts :meth:`evaluate`; the built-in trajectories compute it directly
+        (same values, bit for bit).
+        """
+        p, v = self.evaluate(t)
+        px, py, pz = np.asarray(p, dtype=np.float64).reshape(3).tolist()
+        vx, vy, vz = np.asarray(v, dtype=np.float64).reshape(3).tolist()
+        return px, py, pz, vx, vy, vz
 
     def position(self, t: float) -> np.ndarray:
         """Target position p(t), (3,) [m]."""
@@ -99,10 +152,15 @@ class ConstantTarget(Trajectory):
     def __init__(self, point: Any) -> None:
         self._p = as_vector(point, "point", 3)
         self._zero = np.zeros(3)
+        self._flat = (*self._p.tolist(), 0.0, 0.0, 0.0)
 
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Return ``(point, 0)``."""
         return self._p.copy(), self._zero.copy()
+
+    def evaluate_flat(self, t: float) -> tuple[float, float, float, float, float, float]:
+        """``(*point, 0, 0, 0)``."""
+        return self._flat
 
 
 class WaypointTrajectory(Trajectory):
@@ -187,22 +245,49 @@ class WaypointTrajectory(Trajectory):
         self.times = self.start_time + np.concatenate(([0.0], np.cumsum(durs)))
         self.duration = float(self.times[-1])
         self._times = self.times.tolist()
-        self._starts = [pts[i] for i in range(n_seg)]
-        self._deltas = [pts[i + 1] - pts[i] for i in range(n_seg)]
-        self._zero = np.zeros(3)
+        deltas = pts[1:] - pts[:-1]
+        self._starts = [tuple(pts[i].tolist()) for i in range(n_seg)]
+        self._deltas = [tuple(deltas[i].tolist()) for i in range(n_seg)]
+        self._first = (*pts[0].tolist(), 0.0, 0.0, 0.0)
+        self._last = (*pts[-1].tolist(), 0.0, 0.0, 0.0)
+        self._linear = self.profile == "linear"
+        # packed for the compiled manifold targets: n_seg, linear, times, points, deltas
+        self._packed = np.concatenate(
+            ([n_seg, 1.0 if self._linear else 0.0], self.times, pts.ravel(), deltas.ravel())
+        )
+        if not _overrides_evaluation(type(self), WaypointTrajectory):
+            self.compiled = CompiledTarget(TARGET_WAYPOINTS, (self._packed,))
 
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Return ``(p, v)`` at time t [s]: (3,) [m], (3,) [m/s]."""
+        f = WaypointTrajectory.evaluate_flat(self, t)
+        return np.array(f[:3]), np.array(f[3:])
+
+    def evaluate_flat(self, t: float) -> tuple[float, float, float, float, float, float]:
+        """``(p_x, p_y, p_z, v_x, v_y, v_z)`` at time t [s] (see :meth:`evaluate`)."""
         times = self._times
         if t <= times[0]:
-            return self.points[0].copy(), self._zero.copy()
+            return self._first
         if t >= times[-1]:
-            return self.points[-1].copy(), self._zero.copy()
+            return self._last
         i = bisect.bisect_right(times, t) - 1
         T = times[i + 1] - times[i]
-        s, ds = _profile_sv(self.profile, (t - times[i]) / T)
-        d = self._deltas[i]
-        return self._starts[i] + s * d, (ds / T) * d
+        tau = (t - times[i]) / T
+        # _profile_sv inlined (τ is in (0, 1) here up to rounding)
+        if tau <= 0.0:
+            s = ds = 0.0
+        elif tau >= 1.0:
+            s, ds = 1.0, 0.0
+        elif self._linear:
+            s, ds = tau, 1.0
+        else:
+            t2 = tau * tau
+            s = t2 * tau * (10.0 - 15.0 * tau + 6.0 * t2)
+            ds = 30.0 * t2 * (1.0 - 2.0 * tau + t2)
+        ax, ay, az = self._starts[i]
+        dx, dy, dz = self._deltas[i]
+        r = ds / T
+        return ax + s * dx, ay + s * dy, az + s * dz, r * dx, r * dy, r * dz
 
 
 class FunctionTrajectory(Trajectory):
@@ -381,6 +466,11 @@ class CircleTrajectory(Trajectory):
 
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Return ``(p, v)`` at time t [s]: (3,) [m], (3,) [m/s]."""
+        f = CircleTrajectory.evaluate_flat(self, t)
+        return np.array(f[:3]), np.array(f[3:])
+
+    def evaluate_flat(self, t: float) -> tuple[float, float, float, float, float, float]:
+        """``(p_x, p_y, p_z, v_x, v_y, v_z)`` at time t [s] (see :meth:`evaluate`)."""
         lam, dlam = self._arc(t)
         phi = self.start_angle + self.angle * lam
         r = self.radius
@@ -389,10 +479,161 @@ class CircleTrajectory(Trajectory):
         cx, cy, cz = self._c
         ux, uy, uz = self._u
         wx, wy, wz = self._w
-        p = np.array((cx + c * ux + s * wx, cy + c * uy + s * wy, cz + c * uz + s * wz))
-        v = np.array((dphi * (c * wx - s * ux), dphi * (c * wy - s * uy), dphi * (c * wz - s * uz)))
-        return p, v
+        return (
+            cx + c * ux + s * wx,
+            cy + c * uy + s * wy,
+            cz + c * uz + s * wz,
+            dphi * (c * wx - s * ux),
+            dphi * (c * wy - s * uy),
+            dphi * (c * wz - s * uz),
+        )
 
     def angle_at(self, t: float) -> float:
         """φ(t) [rad]."""
         return self.start_angle + self.angle * self._arc(t)[0]
+
+
+# ----------------------------------------------------------------------------- compiled targets
+TARGET_WAYPOINTS = 0
+TARGET_CURVE = 1
+TARGET_SURFACE = 2
+
+
+class CompiledTarget(NamedTuple):
+    """A hand target as compiled code evaluates it (:meth:`flat`, the hand model's kernels).
+
+    Attributes:
+        kind: ``TARGET_WAYPOINTS`` (args: ``(tw,)``, the packed waypoint trajectory),
+            ``TARGET_CURVE`` (args: ``(par, knots, coef, tw, kind, closed, lo, hi)``: a
+            built-in curve's kernel arrays and θ(t) in tw's first coordinate) or
+            ``TARGET_SURFACE`` (args: ``(prm, kind, tw)``: a built-in surface, θ(t) in tw's
+            first two coordinates).
+        args: the kernel arguments before t.
+    """
+
+    kind: int
+    args: tuple[Any, ...]
+
+    def flat(self) -> Callable[[float], tuple[float, float, float, float, float, float]]:
+        """The compiled t [s] -> ``(p_x, p_y, p_z, v_x, v_y, v_z)`` [m, m/s]."""
+        fn = {TARGET_WAYPOINTS: _waypoints_target, TARGET_CURVE: _curve_target}.get(
+            self.kind, _surface_target
+        )
+        return functools.partial(fn, *self.args)
+
+
+@njit(cache=True, inline="always")
+def _param_state(tw, t, dim):
+    """θ(t) and θ̇(t) of a packed :class:`WaypointTrajectory` (``_packed``), first ``dim`` axes.
+
+    The same floating-point operations as :meth:`WaypointTrajectory.evaluate_flat`; returns
+    (θ (3,), θ̇ (3,)) as two small arrays.
+    """
+    n = int(tw[0])
+    times = tw[2 : n + 3]
+    a0 = n + 3
+    d0 = a0 + 3 * (n + 1)
+    th = np.zeros(3)
+    dth = np.zeros(3)
+    if t <= times[0]:
+        for c in range(dim):
+            th[c] = tw[a0 + c]
+        return th, dth
+    if t >= times[n]:
+        for c in range(dim):
+            th[c] = tw[a0 + 3 * n + c]
+        return th, dth
+    # bisect_right(times, t) - 1: the last i with times[i] <= t
+    lo = 0
+    hi = n + 1
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if t < times[mid]:
+            hi = mid
+        else:
+            lo = mid + 1
+    i = lo - 1
+    T = times[i + 1] - times[i]
+    tau = (t - times[i]) / T
+    if tau <= 0.0:
+        s = 0.0
+        ds = 0.0
+    elif tau >= 1.0:
+        s = 1.0
+        ds = 0.0
+    elif tw[1] != 0.0:
+        s = tau
+        ds = 1.0
+    else:
+        t2 = tau * tau
+        s = t2 * tau * (10.0 - 15.0 * tau + 6.0 * t2)
+        ds = 30.0 * t2 * (1.0 - 2.0 * tau + t2)
+    r = ds / T
+    for c in range(dim):
+        dc = tw[d0 + 3 * i + c]
+        th[c] = tw[a0 + 3 * i + c] + s * dc
+        dth[c] = r * dc
+    return th, dth
+
+
+@njit(cache=True)
+def _waypoints_target(tw, t):
+    """:meth:`WaypointTrajectory.evaluate_flat` compiled: 6 floats."""
+    p, v = _param_state(tw, t, 3)
+    return p[0], p[1], p[2], v[0], v[1], v[2]
+
+
+@njit(cache=True)
+def _curve_target(par, knots, coef, tw, kind, closed, lo, hi, t):
+    """(σ(θ(t)), σ'(θ(t)) θ̇(t)) as 6 floats for a built-in curve (``_curve_kernels`` arrays)."""
+    th, dth = _param_state(tw, t, 1)
+    d = np.empty((4, 3))
+    ck.derivs_into(kind, par, knots, coef, closed, lo, hi, th[0], d)
+    w = dth[0]
+    return d[0, 0], d[0, 1], d[0, 2], d[1, 0] * w, d[1, 1] * w, d[1, 2] * w
+
+
+@njit(cache=True)
+def _surface_target(prm, kind, tw, t):
+    """(σ(θ(t)), Σ θ̇(t)) as 6 floats for a built-in surface (``_surface_kernels`` data)."""
+    th, dth = _param_state(tw, t, 2)
+    jet = np.empty((15, 3))
+    wk = np.empty(sk.WK_SIZE)
+    sk.eval_jet(prm, kind, th[0], th[1], 3, jet, wk)  # order 3 as Surface.derivatives
+    a = dth[0]
+    b = dth[1]
+    return (
+        jet[0, 0],
+        jet[0, 1],
+        jet[0, 2],
+        a * jet[1, 0] + b * jet[2, 0],
+        a * jet[1, 1] + b * jet[2, 1],
+        a * jet[1, 2] + b * jet[2, 2],
+    )
+
+
+def compiled_manifold_target(manifold: Any, param: WaypointTrajectory) -> CompiledTarget | None:
+    """Compiled hand target σ(θ(t)), σ̇ on a built-in curve or surface, or None.
+
+    θ(t) is ``param`` (a :class:`WaypointTrajectory` whose first k coordinates are the manifold
+    parameters θ); the target is p = σ(θ(t)) [m] and v = σ_θ θ̇(t) [m/s]: for a curve the same
+    floating-point operations as ``curve.derivatives`` and ``param.evaluate`` (bit for bit), for
+    a surface v = θ̇1 σ_θ1 + θ̇2 σ_θ2 summed in this order (numpy's BLAS may round the
+    product differently, within an ulp). Returns None for geometry that is not backed by the
+    compiled kernels (user subclasses written in Python): use ``manifold.derivatives`` then.
+    """
+    from vfix.geometry.curve import KernelCurve
+    from vfix.geometry.surface import Surface
+
+    tw = np.ascontiguousarray(param._packed, dtype=np.float64)
+    if isinstance(manifold, KernelCurve):
+        # the curve's arrays unpacked once here (views into its packed data; unpacking inside
+        # the kernel would cost a few reshapes per call)
+        kind, closed, lo, hi, _t, _m, par, knots, coef, *_ = ck.unpack.py_func(
+            manifold._meta, manifold._data
+        )
+        args = (par, knots, coef, tw, int(kind), bool(closed), float(lo), float(hi))
+        return CompiledTarget(TARGET_CURVE, args)
+    if isinstance(manifold, Surface) and getattr(manifold, "_kind", -1) >= 0:
+        return CompiledTarget(TARGET_SURFACE, (manifold._prm, int(manifold._kind), tw))
+    return None
