@@ -7,11 +7,18 @@ warm-started projections do real work) with a constant operator wrench. ``step``
 robot pass and the coordinate update. The parts are timed on the same samples:
 
 * ``robot``: the robot pass the law's hot path makes (``Robot._pass_into``: the full
-  ``computeAllTerms`` pass for the dynamic laws and the admittance law, the joint-Jacobian pass
-  for the kinematic laws), into the same kind of persistent buffer;
+  ``computeAllTerms`` pass for the dynamic laws, the compiled forward kinematics for the
+  kinematic laws and the admittance law), into the same kind of persistent buffer;
 * ``coords``: the coordinates' internal update (``_update_into``) on the law's own inputs;
 * ``law+glue`` = step − robot − coords: references, position/orientation law, feedback, the
-  law kernel and the Python around the calls.
+  law kernel and the Python around the calls (the fused laws make all of it one kernel call,
+  so the split is indicative only).
+
+Per-sample I/O of the same laws (own rows, same rounds): ``sensor`` = ``step_sensor`` on a twin
+controller (the sensor-frame wrench converted inside the sample) against ``conv+step`` =
+``Robot.wrench_sensor_to_world_tcp`` then ``step`` (the reference row ``wrench conversion`` is
+the conversion alone); ``tel()`` = the ``telemetry()`` dict, ``tel_into`` = ``telemetry_into``
+into a preallocated row.
 
 The machine's speed drifts (other jobs, frequency scaling), so all rows are measured
 interleaved: ``R`` rounds, each timing every row for N/R samples. Medians and p99 are over all
@@ -130,31 +137,53 @@ def main() -> None:
         pin.updateFramePlacement(model, data, fid)
         pin.getFrameJacobian(model, data, fid, LWA)
 
+    w_sensor = robot.wrench_world_tcp_to_sensor(traj_p[0][0], w)
     refs = [
         Row("Pinocchio floor, full pass", floor_full),
         Row("Pinocchio floor, kinematics", floor_kin),
         Row("Robot.compute", lambda i, st=traj_p: robot.compute(*st[i])),
         Row("Robot.compute_kinematics", lambda i, st=traj_p: robot.compute_kinematics(st[i][0])),
+        Row(
+            "wrench conversion",
+            lambda i, st=traj_p: robot.wrench_sensor_to_world_tcp(st[i][0], w_sensor),
+        ),
     ]
 
     # ---- the laws, each with its parts
-    cases = [
-        ("dynamic SFC (soft/soft)", DynamicSFC(robot, surface), traj_s),
-        ("kinematic SFC (hard/hard)", KinematicSFC(robot, surface), traj_s),
-        ("dynamic PFC (soft/soft)", DynamicPFC(robot, circle), traj_p),
-        ("kinematic PFC (hard/hard)", KinematicPFC(robot, circle), traj_p),
+    makers = [
+        ("dynamic SFC (soft/soft)", lambda: DynamicSFC(robot, surface), traj_s),
+        ("kinematic SFC (hard/hard)", lambda: KinematicSFC(robot, surface), traj_s),
+        ("dynamic PFC (soft/soft)", lambda: DynamicPFC(robot, circle), traj_p),
+        ("kinematic PFC (hard/hard)", lambda: KinematicPFC(robot, circle), traj_p),
         (
             "kinematic PFC, analytic J_a",
-            KinematicPFC(robot, circle, orientation_jacobian="analytic"),
+            lambda: KinematicPFC(robot, circle, orientation_jacobian="analytic"),
             traj_p,
         ),
-        ("admittance", AdmittanceController(robot), traj_p),
+        ("admittance", lambda: AdmittanceController(robot), traj_p),
     ]
     laws: list[tuple[Row, Row, Row | None]] = []
-    for name, ctl, traj in cases:
-        ctl.reset(*traj[0], 0.0)
+    io_rows: list[tuple[str, Row, Row, Row, Row]] = []
+    for name, make, traj in makers:
+        ctl, twin, conv = make(), make(), make()
+        for c in (ctl, twin, conv):
+            c.reset(*traj[0], 0.0)
         step = Row(name, lambda i, c=ctl, st=traj: c.step(st[i][0], st[i][1], w, i * DT))
-        full = bool(getattr(ctl, "dynamic", True))
+        sensor = Row(
+            "sensor",
+            lambda i, c=twin, st=traj: c.step_sensor(st[i][0], st[i][1], w_sensor, i * DT),
+        )
+        conv_step = Row(
+            "conv+step",
+            lambda i, c=conv, st=traj: c.step(
+                st[i][0], st[i][1], robot.wrench_sensor_to_world_tcp(st[i][0], w_sensor), i * DT
+            ),
+        )
+        row = np.empty(sum(math.prod(shape) for _k, shape, _c in ctl.telemetry_spec()))
+        tel = Row("tel()", lambda i, c=ctl: c.telemetry())
+        tel_into = Row("tel_into", lambda i, c=ctl, r=row: c.telemetry_into(r))
+        io_rows.append((name, sensor, conv_step, tel, tel_into))
+        full = bool(getattr(ctl, "dynamic", False))  # admittance: kinematic pass
         buf = np.empty(OUT_SIZE)
         rob = Row("robot", lambda i, b=buf, f=full, st=traj: robot._pass_into(*st[i], b, f))
         coords = getattr(ctl, "coordinates", None)
@@ -176,6 +205,7 @@ def main() -> None:
         laws.append((step, rob, crow))
 
     rows = refs + [r for trio in laws for r in trio if r is not None]
+    rows += [r for five in io_rows for r in five[1:]]
     for r in rows:  # warm-up: numba dispatch, caches
         _time_block(r.fn, 0, WARMUP)
     for k in range(rounds):
@@ -205,6 +235,14 @@ def main() -> None:
             f"{step.name:30s} {med:7.1f} {p99:7.1f} {p99 / med:8.2f} {step.best():6.1f} "
             f"{rob.median():6.1f} {c_med:7.1f} {med - rob.median() - c_med:9.1f}"
         )
+    print()
+    print("per-sample I/O (µs, median / p99)")
+    hdr = f"{'row':30s} {'sensor':>13s} {'conv+step':>13s} {'tel()':>13s} {'tel_into':>13s}"
+    print(hdr)
+    print("-" * len(hdr))
+    for name, *cols in io_rows:
+        cells = " ".join(f"{c.median():6.1f}/{c.p99():6.1f}" for c in cols)
+        print(f"{name:30s} {cells}")
 
 
 if __name__ == "__main__":

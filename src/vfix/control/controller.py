@@ -33,15 +33,21 @@ For a non-constant σ_r the rates use θ̇* = Υ⁻¹ η̇ (exact by (7)) and, i
 θ̈* = Υ⁻¹(v_η − Υ̇ θ̇*) with the tangential input v_η (exact because η̈ = v_η after (17)); the
 kinematic law uses η̇ = v_η (exact after (29)). See :mod:`vfix.control.references`.
 
-Hot path. The numerics of the law run in one numba kernel. With a :class:`vfix.robot.Robot` and
-the built-in ``PathCoordinates``/``SurfaceCoordinates`` a sample allocates nothing but the
-returned command: ``Robot._pass_into`` (the kinematic laws only need p, R, J_g: joint Jacobians
-instead of ``computeAllTerms``), ``coordinates._update_into`` and :func:`nb_law_step_ws` all
-work on one persistent workspace per controller (``W_*`` layout), and numba calls get few
-arguments (their dispatch cost grows with the number of arguments). Other robots or
-coordinates (proxies, wrappers) go through ``robot.compute`` and ``coordinates.update``. The
-values are the same, except that on the hot path of a kinematic law the coordinates get
-J̇q̇ = 0: only their J̇̂q̇ changes, which (29)/(43) do not use.
+Hot path. With a :class:`vfix.robot.Robot`, the built-in ``PathCoordinates``/
+``SurfaceCoordinates`` on compiled manifolds and a constant σ_r, one sample after the first is
+one numba call (``nb_sample_*``): the robot kernel (kinematic laws: the robot's compiled forward
+kinematics, no Pinocchio call; dynamic laws: after one ``computeAllTerms``), J_a for the
+analytic-Jacobian laws, the wrench (``step_sensor``: converted from sensor axes with the TCP
+rotation and the constant sensor pose on the TCP's link), the coordinates' kernel and
+:func:`nb_law_step_ws`, all on one persistent workspace per controller (``W_*`` layout: robot
+and coordinates blocks, parameters, reference state, telemetry, wrench). Where that does not
+apply (σ_r(θ*), Python manifolds, ``strict`` path coordinates, other joints) the same stages run
+as separate kernels on the same workspace (the split path, :meth:`ManifoldController._fast_path`);
+other robots or coordinates (proxies, wrappers) go through ``robot.compute`` and
+``coordinates.update``. The values are the same, except that on the hot path of a kinematic law
+the coordinates get J̇q̇ = 0 (only their J̇̂q̇ changes, which (29)/(43) do not use) and the
+compiled kinematics agree with Pinocchio to round-off. ``telemetry_into`` gathers the
+:meth:`~ManifoldController.telemetry` values from the workspace with one precomputed index table.
 """
 
 from __future__ import annotations
@@ -58,10 +64,21 @@ from vfix.control.gains import DynamicGains, Impedance, ImpedanceParams, Kinemat
 from vfix.control.manifold_state import ManifoldState
 from vfix.control.references import Deviation, OrientationReference, ZeroDeviation, as_deviation
 from vfix.errors import ConfigurationError, SingularityError
+from vfix.geometry import _curve_kernels as ck
+from vfix.geometry import _surface_kernels as skern
 from vfix.geometry.rotations import (
     euler_rate_matrix_zyx,
     euler_zyx_from_matrix,
     matrix_from_euler_zyx,
+)
+from vfix.robot.robot import (
+    OUT_EULER,
+    OUT_J,
+    OUT_JDQ,
+    OUT_R,
+    OUT_SIZE,
+    _chain_kinematics_into,
+    _state_into,
 )
 
 __all__ = [
@@ -117,8 +134,14 @@ W_ROBOT = W_YDOTA + 6  # robot buffer, vfix.robot.robot.OUT_* layout (OUT_SIZE)
 W_ROBOT_SIZE = 106  # >= OUT_SIZE (checked in _fast_path)
 W_COORDS = W_ROBOT + W_ROBOT_SIZE  # coordinates buffer (path ck.PC_* or surface kern.C_*)
 W_COORDS_SIZE = 41 + 36  # >= both layouts for n = 6 (checked in _fast_path)
-W_SIZE = W_COORDS + W_COORDS_SIZE
-# int64 layout vector of nb_law_step_ws: flags and absolute offsets into the workspace
+W_S = W_COORDS + W_COORDS_SIZE  # (6, 6) the reference state (ReferenceState.buffer)
+W_WRENCH = W_S + 36  # (6) the wrench [f; m] (world axes, about the TCP) the last sample used
+W_SENSOR = W_WRENCH + 6  # (12) sensor pose in TCP coordinates: R_ts (9, row-major), p_ts (3)
+W_ZERO = W_SENSOR + 12  # constant 0.0 (telemetry gather)
+W_ONE = W_ZERO + 1  # constant 1.0 (telemetry gather)
+W_SIZE = W_ONE + 1
+# int64 layout vector of nb_law_step_ws: flags and absolute offsets into the workspace,
+# followed by the coordinates' IO_* offsets (lay[L_SIZE:], the ``io`` of their kernels)
 L_DYNAMIC, L_EULER, L_K = 0, 1, 2
 L_JHAT, L_JDHQ, L_ETA, L_XI, L_YHD, L_E = 3, 4, 5, 6, 7, 8  # coordinates fields
 L_J, L_D, L_N, L_EUL, L_R = 9, 10, 11, 12, 13  # robot fields
@@ -129,6 +152,12 @@ STATUS_JHAT_SINGULAR = 1
 STATUS_E_SINGULAR = 2
 STATUS_RELATIVE_EULER_SINGULAR = 3
 STATUS_BAD_WRENCH = 4
+# return codes of the fused sample kernels (nb_sample_*): law status + F_INFEASIBLE, or a
+# failure of an earlier stage (>= F_BAD_INPUT; Python then raises or recovers)
+F_INFEASIBLE = 8  # the coordinates are outside the feasible neighbourhood (ms.feasible False)
+F_BAD_INPUT = 16  # q or q̇ not finite
+F_ANALYTIC = 32  # J_a singular (|cos ϑ| < 1e-6)
+F_COORDS = 64  # the coordinates kernel failed (bad input, no warm projection): redo in Python
 
 
 # ============================================================================ numba kernels ===
@@ -808,12 +837,208 @@ def nb_law_step_ws(
     )
 
 
+@njit(cache=True)
+def nb_sensor_wrench(R_t: np.ndarray, sens: np.ndarray, w: np.ndarray, out: np.ndarray) -> None:
+    """Sensor wrench → world axes about the TCP, from the TCP rotation (same link).
+
+    With the constant sensor pose in TCP coordinates ``sens`` = [R_ts (9, row-major), p_ts (3)]
+    (:meth:`vfix.robot.Robot.sensor_to_tcp`): R_s = R_t R_ts, p_s − p_t = R_t p_ts, so
+    f = R_s f_s and m = R_s m_s + (p_s − p_t) × f, as
+    :meth:`~vfix.robot.Robot.wrench_sensor_to_world_tcp`. Writes ``out`` (6,); NaN/inf pass
+    through.
+    """
+    a = (
+        sens[0] * w[0] + sens[1] * w[1] + sens[2] * w[2],
+        sens[3] * w[0] + sens[4] * w[1] + sens[5] * w[2],
+        sens[6] * w[0] + sens[7] * w[1] + sens[8] * w[2],
+    )
+    b = (
+        sens[0] * w[3] + sens[1] * w[4] + sens[2] * w[5],
+        sens[3] * w[3] + sens[4] * w[4] + sens[5] * w[5],
+        sens[6] * w[3] + sens[7] * w[4] + sens[8] * w[5],
+    )
+    R = t_mat(R_t)
+    f = t_mv(R, a)
+    r = t_mv(R, (sens[9], sens[10], sens[11]))
+    m = t_add(t_mv(R, b), t_cross(r, f))
+    for i in range(3):
+        out[i] = f[i]
+        out[3 + i] = m[i]
+
+
+@njit(cache=True)
+def nb_wrench_ws(w: np.ndarray, sensor: bool, ws: np.ndarray) -> None:
+    """The sample's wrench into ``ws[W_WRENCH:+6]``: ``w`` itself, or (``sensor``) ``w`` in
+    sensor axes converted with the TCP rotation of the workspace's robot block."""
+    out = ws[W_WRENCH : W_WRENCH + 6]
+    if sensor:
+        R_t = ws[W_ROBOT + OUT_R : W_ROBOT + OUT_R + 9].reshape((3, 3))
+        nb_sensor_wrench(R_t, ws[W_SENSOR : W_SENSOR + 12], w, out)
+    else:
+        for i in range(6):
+            out[i] = w[i]
+
+
+@njit(cache=True)
+def nb_law_ws(ws: np.ndarray, lay: np.ndarray, ori: np.ndarray, w: np.ndarray, sensor: bool) -> int:
+    """:func:`nb_wrench_ws`, then :func:`nb_law_step_ws` with the workspace's wrench and state."""
+    nb_wrench_ws(w, sensor, ws)
+    return nb_law_step_ws(
+        ws, lay, ori, ws[W_WRENCH : W_WRENCH + 6], ws[W_S : W_S + 36].reshape((6, 6))
+    )
+
+
+@njit(cache=True)
+def _after_robot(dq: np.ndarray, ws: np.ndarray, lay: np.ndarray) -> int:
+    """J_a, J̇_a q̇, J_a q̇ (analytic-Jacobian laws) from the workspace's robot block."""
+    if lay[L_EULER] == 0:
+        return 0
+    o = W_ROBOT
+    ok = nb_analytic_terms_ydot(
+        ws[o + OUT_J : o + OUT_J + 36].reshape((6, 6)),
+        ws[o + OUT_JDQ : o + OUT_JDQ + 6],
+        dq,
+        ws[o + OUT_EULER : o + OUT_EULER + 3],
+        ws[W_JA : W_JA + 36].reshape((6, 6)),
+        ws[W_JDQA : W_JDQA + 6],
+        ws[W_YDOTA : W_YDOTA + 6],
+    )
+    return 0 if ok else F_ANALYTIC
+
+
+@njit(cache=True)
+def _path_and_law(
+    w: np.ndarray,
+    sensor: bool,
+    meta: np.ndarray,
+    data: np.ndarray,
+    st: np.ndarray,
+    ori: np.ndarray,
+    ws: np.ndarray,
+    lay: np.ndarray,
+) -> int:
+    nb_wrench_ws(w, sensor, ws)
+    err = ck.k_path_step_ws(meta, data, st, ws, lay[L_SIZE:])
+    flag = 0
+    if err != ck.ERR_NONE:
+        if err != ck.ERR_INFEASIBLE:
+            return F_COORDS
+        flag = F_INFEASIBLE
+    S = ws[W_S : W_S + 36].reshape((6, 6))
+    return nb_law_step_ws(ws, lay, ori, ws[W_WRENCH : W_WRENCH + 6], S) + flag
+
+
+@njit(cache=True)
+def _surface_and_law(
+    w: np.ndarray,
+    sensor: bool,
+    prm: np.ndarray,
+    kind: int,
+    state: np.ndarray,
+    cdt: float,
+    ori: np.ndarray,
+    ws: np.ndarray,
+    lay: np.ndarray,
+) -> int:
+    nb_wrench_ws(w, sensor, ws)
+    code = skern.coords_step_ws(prm, kind, state, cdt, ws, lay[L_SIZE:])
+    if code == skern.NOT_CONVERGED or code == skern.NONFINITE:
+        return F_COORDS
+    flag = 0 if code == skern.OK else F_INFEASIBLE
+    S = ws[W_S : W_S + 36].reshape((6, 6))
+    return nb_law_step_ws(ws, lay, ori, ws[W_WRENCH : W_WRENCH + 6], S) + flag
+
+
+# One whole sample in one call: robot kernel (kinematic laws: the compiled forward kinematics
+# of Robot._chain; dynamic laws: after computeAllTerms), analytic terms, wrench, coordinates
+# and law. Four variants (kinematic/dynamic × path/surface) so that each takes only the arrays
+# it reads.
+
+
+@njit(cache=True)
+def nb_sample_path_kin(q, dq, w, sensor, chain, params, meta, data, st, ori, ws, lay):  # type: ignore[no-untyped-def]
+    """Kinematic law on a path (compiled forward kinematics). Returns an F_* code."""
+    if _chain_kinematics_into(chain, q, dq, params, ws[W_ROBOT : W_ROBOT + OUT_SIZE]):
+        return F_BAD_INPUT
+    code = _after_robot(dq, ws, lay)
+    if code != 0:
+        return code
+    return _path_and_law(w, sensor, meta, data, st, ori, ws, lay)
+
+
+@njit(cache=True)
+def nb_sample_path_dyn(  # type: ignore[no-untyped-def]
+    q, dq, w, sensor, Ri, ti, Jw, Mt, nle, v6, a6, params, meta, data, st, ori, ws, lay
+):
+    """Dynamic law on a path, after ``computeAllTerms``. Returns an F_* code."""
+    rb = ws[W_ROBOT : W_ROBOT + OUT_SIZE]
+    if _state_into(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, params, rb):
+        return F_BAD_INPUT
+    code = _after_robot(dq, ws, lay)
+    if code != 0:
+        return code
+    return _path_and_law(w, sensor, meta, data, st, ori, ws, lay)
+
+
+@njit(cache=True)
+def nb_sample_surface_kin(  # type: ignore[no-untyped-def]
+    q, dq, w, sensor, chain, params, prm, kind, state, cdt, ori, ws, lay
+):
+    """Kinematic law on a surface (compiled forward kinematics). Returns an F_* code."""
+    if _chain_kinematics_into(chain, q, dq, params, ws[W_ROBOT : W_ROBOT + OUT_SIZE]):
+        return F_BAD_INPUT
+    code = _after_robot(dq, ws, lay)
+    if code != 0:
+        return code
+    return _surface_and_law(w, sensor, prm, kind, state, cdt, ori, ws, lay)
+
+
+@njit(cache=True)
+def nb_sample_surface_dyn(  # type: ignore[no-untyped-def]
+    q, dq, w, sensor, Ri, ti, Jw, Mt, nle, v6, a6, params, prm, kind, state, cdt, ori, ws, lay
+):
+    """Dynamic law on a surface, after ``computeAllTerms``. Returns an F_* code."""
+    rb = ws[W_ROBOT : W_ROBOT + OUT_SIZE]
+    if _state_into(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, params, rb):
+        return F_BAD_INPUT
+    code = _after_robot(dq, ws, lay)
+    if code != 0:
+        return code
+    return _surface_and_law(w, sensor, prm, kind, state, cdt, ori, ws, lay)
+
+
+@njit(cache=True)
+def nb_gather(src: np.ndarray, idx: np.ndarray, out: np.ndarray) -> bool:
+    """``out[i] = src[idx[i]]`` (telemetry rows); False (nothing written) if the sizes differ."""
+    n = idx.shape[0]
+    if out.shape[0] != n:
+        return False
+    for i in range(n):
+        out[i] = src[idx[i]]
+    return True
+
+
+def ws_index(ws: np.ndarray, view: np.ndarray) -> np.ndarray:
+    """Flat indices (C order) into ``ws`` (1-D float64) of the elements of ``view`` of it."""
+    if not np.shares_memory(ws, view):
+        raise ValueError("view is not a view of the workspace")
+    off = view.__array_interface__["data"][0] - ws.__array_interface__["data"][0]
+    base = np.arange(ws.size, dtype=np.int64)
+    idx = np.lib.stride_tricks.as_strided(base[off // 8 :], shape=view.shape, strides=view.strides)
+    return np.ascontiguousarray(idx).ravel()
+
+
 # ======================================================================== Python classes ===
 
 
 @runtime_checkable
 class Controller(Protocol):
     """What :mod:`vfix.sim` needs from a controller.
+
+    The manifold laws and the admittance controller also offer the optional fast I/O
+    ``step_sensor(q, dq, wrench_sensor, t)`` with ``last_wrench``, ``telemetry_spec()`` and
+    ``telemetry_into(out)`` (not part of this protocol: look them up on the controller's class,
+    since wrappers that forward attributes to an inner law would expose the inner's).
 
     Attributes:
         command_mode: ``"torque"`` (``step`` returns τ_d [N m]) or ``"velocity"`` (q̇_ref
@@ -839,14 +1064,28 @@ class ReferenceState:
     φ_pd of (25); analytic-Jacobian laws: the Euler reference y_r^p). Values are the references
     for the *next* sample (see the module docstring for the Euler ordering).
 
+    Args:
+        k: number of tangential coordinates.
+        buffer: the (6, 6) float64 array to use as :attr:`buffer` (a controller passes a view
+            of its workspace; it is zeroed), or None for a new one.
+
     Attributes:
         buffer: (6, 6) rows ``x^p, ẋ^p, x^d, ẋ^d, ẍ^d, ∫e``.
         k: number of tangential coordinates (2 surface, 1 path).
     """
 
-    def __init__(self, k: int) -> None:
+    def __init__(self, k: int, buffer: np.ndarray | None = None) -> None:
         self.k = int(k)
-        self.buffer = np.zeros((6, 6))
+        if buffer is None:
+            buffer = np.zeros((6, 6))
+        elif buffer.shape != (6, 6) or buffer.dtype != np.float64:
+            raise ConfigurationError(
+                f"buffer must be a (6, 6) float64 array, got {buffer.dtype} {buffer.shape}",
+                name="buffer",
+            )
+        else:
+            buffer[:] = 0.0
+        self.buffer = buffer
 
     # tangential
     @property
@@ -996,7 +1235,8 @@ class ManifoldController:
         self._constant_orientation = self.orientation_ref.constant
 
         self.mode_names: tuple[str, ...] = (self.name,)
-        self.state = ReferenceState(k)
+        self.state = ReferenceState(k, self._ws[W_S : W_S + 36].reshape(6, 6))
+        self._ws[W_ONE] = 1.0
         self._P = self._ws[W_P : W_P + 42].reshape(7, 6)
         self._nonlinear_rows: list[tuple[int, ImpedanceParams]] = []
         self._fill_impedance()
@@ -1007,17 +1247,24 @@ class ManifoldController:
         self._J_a = self._ws[W_JA : W_JA + 36].reshape(6, 6)
         self._jdq_a = self._ws[W_JDQA : W_JDQA + 6]
         self._ydot_a = self._ws[W_YDOTA : W_YDOTA + 6]
+        self._wbuf = self._ws[W_WRENCH : W_WRENCH + 6]
+        self._wbuf_ro = self._wbuf.view()
+        self._wbuf_ro.flags.writeable = False
         self._ms: Any = None
         self._rs: Any = None
         self._primed: tuple[float, np.ndarray, np.ndarray] | None = None
-        self._last_wrench: Any = None
         self._is_reset = False
         self._running = False  # reset done and its primed sample consumed
         self._plain = False  # no Python-side references per sample (set by reset)
+        self._sensor_local = self._load_sensor_pose()
         self._fast = self._fast_path()
-        self._hot = None  # self._fast once running (the hot path of step)
+        self._hot = None  # self._fast once running (the split hot path of step)
+        self._fused: tuple[Any, ...] | None = None  # the one-kernel sample (set by reset)
+        self._hot_fused: tuple[Any, ...] | None = None  # self._fused once running
         # marks a sample measured into the workspace (its law kernel: nb_law_step_ws)
         self._fast_rs = None if self._fast is None else self._fast[5]
+        self._tel_spec: tuple[tuple[str, tuple[int, ...], str], ...] | None = None
+        self._tel_tables: tuple[Any, ...] | None = None
 
     # ------------------------------------------------------------------ configuration
     @property
@@ -1128,7 +1375,7 @@ class ManifoldController:
             ydot, J, jdq = self._ydot_a, self._J_a, self._jdq_a
         else:
             ydot, J, jdq = rbuf[rob.OUT_YDOT : rob.OUT_YDOT + 6], rs.J, rs.Jdot_qdot
-        lay = np.zeros(L_SIZE, dtype=np.int64)
+        lay = np.zeros(L_SIZE + km.IO_SIZE, dtype=np.int64)
         lay[L_DYNAMIC] = int(self.dynamic)
         lay[L_EULER] = int(self.euler_mode)
         lay[L_K] = self.k
@@ -1136,7 +1383,7 @@ class ManifoldController:
         lay[L_J : L_R + 1] = [
             W_ROBOT + o for o in (rob.OUT_J, rob.OUT_D, rob.OUT_N, rob.OUT_EULER, rob.OUT_R)
         ]
-        io = np.zeros(km.IO_SIZE, dtype=np.int64)  # offsets of the coordinates' inputs/output
+        io = lay[L_SIZE:]  # offsets of the coordinates' inputs/output (their IO_* layout)
         io[km.IO_P] = W_ROBOT + rob.OUT_P
         if self.euler_mode:
             io[km.IO_YDOT], io[km.IO_JDQ], io[km.IO_J] = W_YDOTA, W_JDQA, W_JA
@@ -1179,6 +1426,80 @@ class ManifoldController:
                 "orientation_jacobian='geometric'",
                 value=float(rs.euler_zyx[1]),
             )
+
+    def _load_sensor_pose(self) -> bool:
+        """R_ts, p_ts into the workspace if the sensor frame is fixed to the TCP's link."""
+        robot = self.robot
+        if getattr(robot, "sensor_frame", None) is None or not hasattr(robot, "sensor_to_tcp"):
+            return False
+        pose = robot.sensor_to_tcp()
+        if pose is None:
+            return False
+        R_ts, p_ts = pose
+        self._ws[W_SENSOR : W_SENSOR + 9] = np.asarray(R_ts, dtype=np.float64).ravel()
+        self._ws[W_SENSOR + 9 : W_SENSOR + 12] = np.asarray(p_ts, dtype=np.float64)
+        return True
+
+    def _fused_path(self) -> tuple[Any, ...] | None:
+        """The one-kernel sample (``nb_sample_*``), or None where the split path must run.
+
+        Needs :meth:`_fast_path`, a constant σ_r (no Python between the coordinates and the
+        law), for the kinematic laws the robot's compiled forward kinematics, and compiled
+        coordinates: a ``PathCoordinates`` on a compiled curve (not
+        ``strict``: that raises between the coordinates and the law) or a
+        ``SurfaceCoordinates`` on a compiled surface (per sample it also needs a warm
+        projection; a lost one is redone in Python). The kernel then does
+        ``Robot._pass_into``'s kernel, the analytic terms, the wrench, the coordinates'
+        ``_update_ws`` kernel and :func:`nb_law_step_ws` on the workspace: the same
+        arithmetic as the split path. Built at :meth:`reset` (it snapshots the coordinates'
+        arrays and the surface coordinates' dt).
+
+        Returns:
+            ``(robot, coordinates, kernel, pinocchio pass (dynamic laws), model, data, full?, the
+            kernel's arguments after (q, q̇, w, sensor), ManifoldState of views with
+            feasible=True, the same with False, the path coordinates' output block (None for
+            a surface), RobotState of views)``.
+        """
+        from vfix.control import path_coordinates as pcm
+
+        fast = self._fast
+        if fast is None or not self._constant_orientation:
+            return None
+        robot, coords = self.robot, self.coordinates
+        kit = robot._hot_kit(self.dynamic)
+        if kit is None:  # joints the compiled forward kinematics does not cover
+            return None
+        pin_pass, m, d, views = kit
+        ori, ws, lay = self.orientation_ref.packed, self._ws, fast[11]
+        cbuf = None
+        if type(coords) is pcm.PathCoordinates:
+            if not coords._fused or coords.strict:
+                return None
+            c = coords.curve
+            kernel = nb_sample_path_dyn if self.dynamic else nb_sample_path_kin
+            cargs: tuple[Any, ...] = (c._meta, c._data, coords._st)
+            cbuf = fast[8][4]
+        else:  # SurfaceCoordinates (checked by _fast_path)
+            if not coords._kernel:
+                return None
+            srf = coords.surface
+            kernel = nb_sample_surface_dyn if self.dynamic else nb_sample_surface_kin
+            cargs = (srf._prm, int(srf._kind), coords._state, float(coords.dt))
+        static = (*views, *cargs, ori, ws, lay)
+        return (
+            robot,
+            coords,
+            kernel,
+            pin_pass,
+            m,
+            d,
+            self.dynamic,
+            static,
+            fast[9],
+            fast[10],
+            cbuf,
+            fast[5],
+        )
 
     # ------------------------------------------------------------------ reset / handover
     def reset(
@@ -1241,10 +1562,15 @@ class ManifoldController:
         if self.orientation == "soft":
             self._init_soft_orientation(rs, ms, sigma, S_r[:, :k] @ ms.y_hat_dot[:k])
         self._tel[:] = 0.0
+        self._wbuf[:] = 0.0
         self._primed = (t, q.copy(), dq.copy())
         self._is_reset = True
         self._running = False
         self._hot = None
+        self._hot_fused = None
+        self._fused = self._fused_path()
+        self._tel_spec = None
+        self._tel_tables = None
         self._plain = (
             self._static_deviation and not self._nonlinear_rows and self._constant_orientation
         )
@@ -1325,11 +1651,93 @@ class ManifoldController:
             t: time [s] (for Δσ(t)).
 
         Raises:
+            ConfigurationError: before :meth:`reset`; q, q̇ or the wrench not finite or not (6,).
             SingularityError: Ĵ, E or the relative orientation is singular.
         """
+        return self._sample(q, dq, wrench, t, False)
+
+    def step_sensor(
+        self, q: np.ndarray, dq: np.ndarray, wrench_sensor: np.ndarray, t: float
+    ) -> np.ndarray:
+        """:meth:`step` with the wrench as the force/torque sensor reads it.
+
+        The same as ``step(q, dq, robot.wrench_sensor_to_world_tcp(q, wrench_sensor), t)``
+        (f = R_s f_s, m = R_s m_s + (p_s − p_tcp) × f), but the conversion uses the TCP pose
+        the sample computes anyway and the constant sensor pose on the TCP's link
+        (:meth:`vfix.robot.Robot.sensor_to_tcp`); if the two frames are on different joints,
+        it is the general conversion. A non-finite reading fails as in :meth:`step`.
+
+        Args:
+            q: joint positions (6,) [rad].
+            dq: joint velocities (6,) [rad/s].
+            wrench_sensor: [f_s (3,) N; m_s (3,) N m] in sensor axes, about the sensor origin.
+            t: time [s].
+
+        Returns:
+            The command (6,): τ_d [N m] or q̇_ref [rad/s]. :attr:`last_wrench` holds the
+            converted wrench.
+
+        Raises:
+            ConfigurationError: as :meth:`step`; the robot has no sensor frame.
+            SingularityError: as :meth:`step`.
+        """
+        if self._sensor_local:
+            return self._sample(q, dq, wrench_sensor, t, True)
+        return self._sample(
+            q, dq, self.robot.wrench_sensor_to_world_tcp(q, wrench_sensor), t, False
+        )
+
+    @property
+    def last_wrench(self) -> np.ndarray:
+        """The wrench [f; m] (6,) [N; N m], world axes about the TCP, that the last sample used.
+
+        A read-only view, updated in place by every sample (copy it to keep it); zeros after
+        :meth:`reset`.
+        """
+        return self._wbuf_ro
+
+    def _sample(self, q: Any, dq: Any, w: Any, t: float, sensor: bool) -> np.ndarray:
+        """One sample; ``w`` in world axes about the TCP, or in sensor axes (``sensor``)."""
+        fz = self._hot_fused
+        if fz is not None and fz[0] is self.robot and fz[1] is self.coordinates:
+            _r, coords, kernel, pin_pass, m, d, full, static, ms_ok, ms_bad, cbuf, rs = fz
+            if cbuf is not None or coords._warm:  # path, or a warm surface projection
+                # the whole sample in one kernel (dynamic laws: after computeAllTerms)
+                if not (
+                    q.__class__ is np.ndarray
+                    and dq.__class__ is np.ndarray
+                    and q.dtype is _F64
+                    and dq.dtype is _F64
+                    and q.shape == _SHAPE6
+                    and dq.shape == _SHAPE6
+                ):
+                    q = as_vector(q, "q", 6)
+                    dq = as_vector(dq, "dq", 6)
+                if w.__class__ is not np.ndarray or w.dtype is not _F64 or w.shape != _SHAPE6:
+                    w = self._as_wrench(w, "wrench_sensor" if sensor else "wrench")
+                if not self._plain:
+                    self._update_references(self.state.buffer, None, t)
+                if full:
+                    pin_pass(m, d, q, dq)
+                code = kernel(q, dq, w, sensor, *static)
+                if cbuf is not None:  # PathCoordinates._update_ws bookkeeping
+                    coords._last = cbuf
+                    coords._state = None
+                self._rs = rs
+                if code == 0:
+                    self._ms = ms_ok
+                    return self._cmd.copy()
+                if code >= F_BAD_INPUT:
+                    code = self._fused_recover(code, q, dq)
+                ms = ms_bad if code & F_INFEASIBLE else ms_ok
+                self._ms = ms
+                status = code & 7
+                if status != STATUS_OK:
+                    self._raise_status(status, ms)
+                return self._cmd.copy()
         hot = self._hot
         if hot is not None and hot[0] is self.robot and hot[1] is self.coordinates:
-            # the hot path (see _fast_path): _measure_fast inlined
+            # the split hot path (see _fast_path): _measure_fast inlined
             _r, _c, pass_into, rbuf, full, rs, update_ws, io, arrays, ms_ok, ms_bad, lay = hot
             dq = pass_into(q, dq, rbuf, full)
             if self.euler_mode:
@@ -1339,21 +1747,21 @@ class ManifoldController:
             S = self.state.buffer
             if not self._plain:
                 self._update_references(S, ms, t)
-            if wrench.__class__ is not np.ndarray or wrench.dtype is not _F64:
-                wrench = self._as_wrench(wrench)
-            elif wrench.shape != _SHAPE6:
-                wrench = self._as_wrench(wrench)
-            status = nb_law_step_ws(self._ws, lay, self.orientation_ref.packed, wrench, S)
+            if w.__class__ is not np.ndarray or w.dtype is not _F64 or w.shape != _SHAPE6:
+                w = self._as_wrench(w, "wrench_sensor" if sensor else "wrench")
+            status = nb_law_ws(self._ws, lay, self.orientation_ref.packed, w, sensor)
         else:
             rs, ms = self._measure_general(q, dq, t)
             S = self.state.buffer
             self._update_references(S, ms, t)
-            wrench = self._as_wrench(wrench)
+            w = self._as_wrench(w, "wrench_sensor" if sensor else "wrench")
             if rs is self._fast_rs:  # measured into the workspace
-                status = nb_law_step_ws(
-                    self._ws, self._fast[11], self.orientation_ref.packed, wrench, S
-                )
+                status = nb_law_ws(self._ws, self._fast[11], self.orientation_ref.packed, w, sensor)
             else:
+                if sensor:
+                    w = self.robot.wrench_sensor_to_world_tcp(q, w)
+                wb = self._wbuf
+                wb[:] = w
                 status = nb_law_step(
                     self.dynamic,
                     self.euler_mode,
@@ -1369,16 +1777,33 @@ class ManifoldController:
                     ms.E,
                     rs.R,
                     self.orientation_ref.packed,
-                    wrench,
+                    wb,
                     self._P,
                     S,
                     self.dt,
                     self._tel,
                 )
         if status != STATUS_OK:
-            self._last_wrench = wrench
             self._raise_status(status, ms)
         return self._cmd.copy()
+
+    def _fused_recover(self, code: int, q: np.ndarray, dq: np.ndarray) -> int:
+        """Finish a fused sample whose kernel stopped at ``code`` >= F_BAD_INPUT: raise the
+        error of the split path or, for F_COORDS, redo the coordinates in Python (cold start
+        of a lost warm projection, or its error) and run the law. Returns the law's F_* code.
+        """
+        if code == F_BAD_INPUT:
+            as_vector(q, "q", 6)  # raises with the offending value
+            as_vector(dq, "dq", 6)
+            raise ConfigurationError(f"q and dq must be finite, got {q!r}, {dq!r}", name="q")
+        fast = self._fast
+        if code == F_ANALYTIC:
+            self._analytic_terms_fast(fast[5], dq, fast[8])  # raises SingularityError
+        # F_COORDS: robot block, J_a and the wrench are in the workspace
+        ok = fast[6](self._ws, fast[7], fast[8])
+        S = self.state.buffer
+        status = nb_law_step_ws(self._ws, fast[11], self.orientation_ref.packed, self._wbuf, S)
+        return status + (0 if ok else F_INFEASIBLE)
 
     def _update_references(self, S: np.ndarray, ms: Any, t: float) -> None:
         """The Python-side references of one sample: Δσ(t), nonlinear stiffnesses, σ_r(θ*)."""
@@ -1394,13 +1819,13 @@ class ManifoldController:
             self.orientation_ref.terms(ms.theta, ms.y_hat_dot[: self.k])
 
     @staticmethod
-    def _as_wrench(wrench: Any) -> np.ndarray:
+    def _as_wrench(wrench: Any, name: str = "wrench") -> np.ndarray:
         if wrench.__class__ is not np.ndarray or wrench.dtype is not _F64:
             wrench = np.asarray(wrench, dtype=np.float64)
         if wrench.shape != _SHAPE6:
             raise ConfigurationError(
-                f"wrench must have shape (6,) [f; m], got shape {wrench.shape}",
-                name="wrench",
+                f"{name} must have shape (6,) [f; m], got shape {wrench.shape}",
+                name=name,
                 value=wrench,
             )
         return wrench
@@ -1434,13 +1859,14 @@ class ManifoldController:
             self._primed = None
         self._running = self._primed is None
         self._hot = self._fast if self._running else None
+        self._hot_fused = self._fused if self._running else None
         return rs, ms
 
     def _raise_status(self, status: int, ms: Any) -> None:
         if status == STATUS_BAD_WRENCH:
-            w = self._last_wrench
+            w = self._wbuf.copy()
             raise ConfigurationError(
-                f"wrench must be finite, got {np.asarray(w).tolist()}", name="wrench", value=w
+                f"wrench must be finite, got {w.tolist()}", name="wrench", value=w
             )
         if status == STATUS_JHAT_SINGULAR:
             raise SingularityError(
@@ -1475,43 +1901,198 @@ class ManifoldController:
         ``feasible`` bool, ``point`` (3,) σ_t(θ*), ``frame`` (3, 3) the manifold frame at θ*
         (columns: surface (t1, t2, e_⊥), path (e_∥, e_⊥, e_⋔)).
         """
-        tel = self._tel.copy()
-        ms = self._ms
+        return dict(self._telemetry_items(self._tel.copy(), self._ms, True))
+
+    def _telemetry_items(self, tel: np.ndarray, ms: Any, copy: bool) -> list[tuple[str, Any]]:
+        """(key, value) pairs of :meth:`telemetry` in order; ``tel`` the telemetry block (a
+        copy, or the workspace's for the index tables); ``copy``: copy the state's arrays."""
         k = self.k
-        out: dict[str, Any] = {
-            "mode": 0,
-            "eta_ref": tel[TEL_XP : TEL_XP + k],
-            "eta_dot_ref": tel[TEL_VP : TEL_VP + k],
-            "eta_ddot_ref": tel[TEL_AP : TEL_AP + k],
-            "eta_desired": tel[TEL_XD : TEL_XD + k],
-            "xi_ref": tel[TEL_XP + k : TEL_XP + 3],
-            "xi_dot_ref": tel[TEL_VP + k : TEL_VP + 3],
-            "xi_ddot_ref": tel[TEL_AP + k : TEL_AP + 3],
-            "xi_desired": tel[TEL_XD + k : TEL_XD + 3],
-            "tau_manifold": tel[TEL_FORCE : TEL_FORCE + 3],
-            "mu": tel[TEL_FORCE + 3 : TEL_FORCE + 6],
-            "phi_pd": tel[TEL_XP + 3 : TEL_XP + 6],
-            "phi_pd_dot": tel[TEL_VP + 3 : TEL_VP + 6],
-            "phi_ed": tel[TEL_PHI_ED : TEL_PHI_ED + 3],
-            "phi_ep": tel[TEL_PHI_EP : TEL_PHI_EP + 3],
-            "omega_d": tel[TEL_OMEGA_D : TEL_OMEGA_D + 3],
-            "v": tel[TEL_V : TEL_V + 6],
-            "error": tel[TEL_E : TEL_E + 6],
-            "command": self._cmd.copy(),
-        }
-        if ms is not None:
-            out.update(
-                theta=np.array(ms.theta, dtype=float, ndmin=1),
-                eta=np.array(ms.eta, dtype=float),
-                eta_dot=np.array(ms.y_hat_dot[:k], dtype=float),
-                xi=np.array(ms.xi, dtype=float),
-                xi_dot=np.array(ms.y_hat_dot[k:3], dtype=float),
-                beta=np.array(ms.beta, dtype=float),
-                feasible=bool(ms.feasible),
-                point=np.array(ms.point, dtype=float),
-                frame=np.array(ms.frame, dtype=float),
+        items: list[tuple[str, Any]] = [
+            ("mode", 0),
+            ("eta_ref", tel[TEL_XP : TEL_XP + k]),
+            ("eta_dot_ref", tel[TEL_VP : TEL_VP + k]),
+            ("eta_ddot_ref", tel[TEL_AP : TEL_AP + k]),
+            ("eta_desired", tel[TEL_XD : TEL_XD + k]),
+            ("xi_ref", tel[TEL_XP + k : TEL_XP + 3]),
+            ("xi_dot_ref", tel[TEL_VP + k : TEL_VP + 3]),
+            ("xi_ddot_ref", tel[TEL_AP + k : TEL_AP + 3]),
+            ("xi_desired", tel[TEL_XD + k : TEL_XD + 3]),
+            ("tau_manifold", tel[TEL_FORCE : TEL_FORCE + 3]),
+            ("mu", tel[TEL_FORCE + 3 : TEL_FORCE + 6]),
+            ("phi_pd", tel[TEL_XP + 3 : TEL_XP + 6]),
+            ("phi_pd_dot", tel[TEL_VP + 3 : TEL_VP + 6]),
+            ("phi_ed", tel[TEL_PHI_ED : TEL_PHI_ED + 3]),
+            ("phi_ep", tel[TEL_PHI_EP : TEL_PHI_EP + 3]),
+            ("omega_d", tel[TEL_OMEGA_D : TEL_OMEGA_D + 3]),
+            ("v", tel[TEL_V : TEL_V + 6]),
+            ("error", tel[TEL_E : TEL_E + 6]),
+            ("command", tel[TEL_CMD : TEL_CMD + 6]),
+        ]
+        if ms is None:
+            return items
+        if not copy:
+            ydh = ms.y_hat_dot
+            items += [
+                ("theta", ms.theta),
+                ("eta", ms.eta),
+                ("eta_dot", ydh[:k]),
+                ("xi", ms.xi),
+                ("xi_dot", ydh[k:3]),
+                ("beta", ms.beta),
+                ("feasible", bool(ms.feasible)),
+                ("point", ms.point),
+                ("frame", ms.frame),
+            ]
+            return items
+        ydh = np.array(ms.y_hat_dot, dtype=float)
+        items += [
+            ("theta", np.array(ms.theta, dtype=float, ndmin=1)),
+            ("eta", np.array(ms.eta, dtype=float)),
+            ("eta_dot", ydh[:k]),
+            ("xi", np.array(ms.xi, dtype=float)),
+            ("xi_dot", ydh[k:3]),
+            ("beta", np.array(ms.beta, dtype=float)),
+            ("feasible", bool(ms.feasible)),
+            ("point", np.array(ms.point, dtype=float)),
+            ("frame", np.array(ms.frame, dtype=float)),
+        ]
+        return items
+
+    def telemetry_spec(self) -> tuple[tuple[str, tuple[int, ...], str], ...]:
+        """The layout of :meth:`telemetry_into`: ``(key, shape, kind)`` per :meth:`telemetry`
+        key, in order; kind ``'f'`` float, ``'i'`` int (``mode``), ``'b'`` bool
+        (``feasible``). Fixed from :meth:`reset` to the next reset.
+
+        Raises:
+            ConfigurationError: before :meth:`reset`.
+        """
+        spec = self._tel_spec
+        if spec is None:
+            spec = self._build_telemetry_spec()
+        return spec
+
+    def _build_telemetry_spec(self) -> tuple[tuple[str, tuple[int, ...], str], ...]:
+        if not self._is_reset:
+            raise ConfigurationError(
+                f"{type(self).__name__}.telemetry_spec called before reset(q, dq, t)",
+                name="reset",
             )
-        return out
+        spec = telemetry_spec_of(self.telemetry())
+        self._tel_spec = spec
+        self._tel_tables = self._telemetry_tables(spec)
+        return spec
+
+    def _telemetry_tables(self, spec: tuple[tuple[str, tuple[int, ...], str], ...]) -> tuple:
+        """``(ms_ok, idx_ok, ms_bad, idx_bad)``: gather indices into the workspace for the
+        samples measured into it (feasible or not); ``(None,) * 4`` without a fast path."""
+        fast = self._fast
+        if fast is None:
+            return (None, None, None, None)
+        out: list[Any] = []
+        for ms in (fast[9], fast[10]):
+            items = self._telemetry_items(self._tel, ms, False)
+            idx = workspace_index_table(self._ws, items, spec)
+            out += [ms, idx]
+        return tuple(out)
+
+    def telemetry_into(self, out: np.ndarray) -> None:
+        """Write the last sample's :meth:`telemetry` values into ``out``, flattened (C order)
+        in :meth:`telemetry_spec` order (ints and bools as 0/1 floats).
+
+        On the hot path one compiled gather from the workspace (about a microsecond);
+        otherwise (the first sample after :meth:`reset`, other robots or coordinates) it is
+        filled from :meth:`telemetry`.
+
+        Args:
+            out: float64 (N,) with N = Σ prod(shape) over the spec (e.g. one row of a log).
+
+        Raises:
+            ConfigurationError: before :meth:`reset`, or ``out`` not a float64 (N,) array.
+        """
+        tables = self._tel_tables
+        if tables is None:
+            self.telemetry_spec()
+            tables = self._tel_tables
+        ms = self._ms
+        if ms is tables[0]:
+            idx = tables[1]
+        elif ms is tables[2]:
+            idx = tables[3]
+        else:
+            idx = None
+        if idx is not None and out.__class__ is np.ndarray and out.dtype is _F64:
+            if out.ndim == 1 and nb_gather(self._ws, idx, out):
+                return
+        fill_telemetry_row(self.telemetry(), self.telemetry_spec(), out)
+
+
+def telemetry_spec_of(tel: dict[str, Any]) -> tuple[tuple[str, tuple[int, ...], str], ...]:
+    """``(key, shape, kind)`` of a telemetry dict (kind 'b' bool, 'i' int, 'f' float)."""
+    spec = []
+    for key, val in tel.items():
+        if isinstance(val, bool | np.bool_):
+            kind = "b"
+        elif isinstance(val, int | np.integer):
+            kind = "i"
+        else:
+            arr = np.asarray(val)
+            kind = "b" if arr.dtype == bool else "i" if arr.dtype.kind in "iu" else "f"
+        spec.append((key, tuple(int(n) for n in np.shape(val)), kind))
+    return tuple(spec)
+
+
+def telemetry_size(spec: tuple[tuple[str, tuple[int, ...], str], ...]) -> int:
+    """N = Σ prod(shape): the length of a telemetry row of ``spec``."""
+    return sum(math.prod(shape) for _key, shape, _kind in spec)
+
+
+def fill_telemetry_row(
+    tel: dict[str, Any], spec: tuple[tuple[str, tuple[int, ...], str], ...], out: Any
+) -> None:
+    """The general ``telemetry_into``: ``tel`` (a telemetry dict of ``spec``) into ``out``."""
+    n = telemetry_size(spec)
+    if not (isinstance(out, np.ndarray) and out.dtype == np.float64 and out.shape == (n,)):
+        raise ConfigurationError(
+            f"out must be a float64 array of shape ({n},), got "
+            f"{getattr(out, 'dtype', type(out).__name__)} {np.shape(out)}",
+            name="out",
+        )
+    i = 0
+    for key, shape, _kind in spec:
+        size = math.prod(shape)
+        val = np.asarray(tel[key], dtype=np.float64)
+        if val.shape != shape:
+            raise ConfigurationError(
+                f"telemetry key {key!r} has shape {val.shape}, the spec {shape} (the spec "
+                "is fixed from reset to reset)",
+                name=key,
+            )
+        out[i : i + size] = val.ravel()
+        i += size
+
+
+def workspace_index_table(
+    ws: np.ndarray,
+    items: list[tuple[str, Any]],
+    spec: tuple[tuple[str, tuple[int, ...], str], ...],
+    zero: int = W_ZERO,
+    one: int = W_ONE,
+) -> np.ndarray:
+    """Gather indices into ``ws`` for telemetry ``items`` (views of ``ws``; ints/bools 0 or 1
+    map to the slots ``zero``/``one`` holding those constants), checked against ``spec``."""
+    if [key for key, _v in items] != [key for key, _s, _k in spec]:
+        raise RuntimeError("telemetry items and spec disagree (keys)")  # a bug, not misuse
+    parts = []
+    for (key, val), (_k, shape, _kind) in zip(items, spec, strict=True):
+        if isinstance(val, np.ndarray):
+            if val.shape != shape:
+                raise RuntimeError(f"telemetry item {key!r}: shape {val.shape} != {shape}")
+            parts.append(ws_index(ws, val))
+        else:
+            if val not in (0, 1) or shape != ():
+                raise RuntimeError(f"telemetry item {key!r}: no constant slot for {val!r}")
+            parts.append(np.array([one if val else zero], dtype=np.int64))
+    return np.concatenate(parts)
 
 
 class DynamicManifoldController(ManifoldController):

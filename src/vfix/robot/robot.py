@@ -75,6 +75,20 @@ _PAR_T_PL = 14  # TCP placement in its parent joint: translation (3)
 _PAR_R_PL = 17  # rotation (9), row-major
 _PAR_SUPPORT = 26  # (6) 1.0 if the dof moves the TCP (serial chain: all), else 0.0
 
+# Layout of ``Robot._chain`` (compiled forward kinematics, see :meth:`Robot._build_chain`):
+# a header, one record per joint (model order), then scratch space for the kernel's results.
+CH_N = 0  # number of joints
+CH_TCP = 1  # index (0-based) of the TCP's parent joint
+CH_HDR = 2
+CH_TYPE = 0  # 0 revolute, 1 prismatic (about/along the unit axis u of the joint frame)
+CH_PARENT = 1  # index of the parent joint, −1 for the universe
+CH_IQ = 2  # index of the joint's coordinate in q (= its column in J)
+CH_AXIS = 3  # u (3)
+CH_PL_R = 6  # joint placement in its parent: rotation (9, row-major)
+CH_PL_T = 15  # translation (3)
+CH_STRIDE = 18
+CH_REVOLUTE, CH_PRISMATIC = 0.0, 1.0
+
 
 class RobotState(NamedTuple):
     """Everything one control step needs, from :meth:`Robot.compute` (one Pinocchio pass).
@@ -231,6 +245,119 @@ def _kinematics_into(Ri, ti, Jw, q, dq, params, out):  # pragma: no cover - comp
 
 
 @njit(cache=True)
+def _chain_fk(chain, q):  # pragma: no cover - compiled by numba
+    """Joint placements and joint Jacobians (WORLD frame) of a chain of 1-DOF joints.
+
+    The same quantities as Pinocchio's ``computeJointJacobians`` (``data.oMi``, ``data.J``):
+    oMi = oMλ(i) · placement_i · exp(q_i S_i); revolute: J_i = [t_i × a_i; a_i], prismatic:
+    J_i = [a_i; 0] with the world axis a_i = R_i u_i. Writes them into the scratch part of
+    ``chain`` and returns views ``(R (n, 3, 3), t (n, 3), J (6, n))``.
+    """
+    n = int(chain[CH_N])
+    o_R = CH_HDR + CH_STRIDE * n
+    o_t = o_R + 9 * n
+    o_J = o_t + 3 * n
+    oR = chain[o_R : o_R + 9 * n].reshape((n, 3, 3))
+    ot = chain[o_t : o_t + 3 * n].reshape((n, 3))
+    Jw = chain[o_J : o_J + 6 * n].reshape((6, n))
+    for j in range(n):
+        o = CH_HDR + CH_STRIDE * j
+        u0, u1, u2 = chain[o + CH_AXIS], chain[o + CH_AXIS + 1], chain[o + CH_AXIS + 2]
+        x = q[int(chain[o + CH_IQ])]
+        P = chain[o + CH_PL_R : o + CH_PL_R + 9]
+        pt0, pt1, pt2 = chain[o + CH_PL_T], chain[o + CH_PL_T + 1], chain[o + CH_PL_T + 2]
+        revolute = chain[o + CH_TYPE] == CH_REVOLUTE
+        # local placement liMi = placement · joint transform
+        if revolute:
+            c, sn = math.cos(x), math.sin(x)
+            k = 1.0 - c
+            d0 = 1.0 if u0 * u0 == 1.0 else c + k * u0 * u0
+            d1 = 1.0 if u1 * u1 == 1.0 else c + k * u1 * u1
+            d2 = 1.0 if u2 * u2 == 1.0 else c + k * u2 * u2
+            Rj = (
+                d0,
+                k * u0 * u1 - sn * u2,
+                k * u0 * u2 + sn * u1,
+                k * u0 * u1 + sn * u2,
+                d1,
+                k * u1 * u2 - sn * u0,
+                k * u0 * u2 - sn * u1,
+                k * u1 * u2 + sn * u0,
+                d2,
+            )
+            lR = (
+                P[0] * Rj[0] + P[1] * Rj[3] + P[2] * Rj[6],
+                P[0] * Rj[1] + P[1] * Rj[4] + P[2] * Rj[7],
+                P[0] * Rj[2] + P[1] * Rj[5] + P[2] * Rj[8],
+                P[3] * Rj[0] + P[4] * Rj[3] + P[5] * Rj[6],
+                P[3] * Rj[1] + P[4] * Rj[4] + P[5] * Rj[7],
+                P[3] * Rj[2] + P[4] * Rj[5] + P[5] * Rj[8],
+                P[6] * Rj[0] + P[7] * Rj[3] + P[8] * Rj[6],
+                P[6] * Rj[1] + P[7] * Rj[4] + P[8] * Rj[7],
+                P[6] * Rj[2] + P[7] * Rj[5] + P[8] * Rj[8],
+            )
+            lt = (pt0, pt1, pt2)
+        else:
+            lR = (P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8])
+            lt = (
+                pt0 + (P[0] * u0 + P[1] * u1 + P[2] * u2) * x,
+                pt1 + (P[3] * u0 + P[4] * u1 + P[5] * u2) * x,
+                pt2 + (P[6] * u0 + P[7] * u1 + P[8] * u2) * x,
+            )
+        par = int(chain[o + CH_PARENT])
+        if par < 0:
+            for a in range(3):
+                ot[j, a] = lt[a]
+                for b in range(3):
+                    oR[j, a, b] = lR[3 * a + b]
+        else:
+            for a in range(3):
+                ot[j, a] = (
+                    ot[par, a]
+                    + oR[par, a, 0] * lt[0]
+                    + oR[par, a, 1] * lt[1]
+                    + oR[par, a, 2] * lt[2]
+                )
+                for b in range(3):
+                    oR[j, a, b] = (
+                        oR[par, a, 0] * lR[b]
+                        + oR[par, a, 1] * lR[3 + b]
+                        + oR[par, a, 2] * lR[6 + b]
+                    )
+        # world axis and the joint's Jacobian column (spatial velocity at the world origin)
+        a0 = oR[j, 0, 0] * u0 + oR[j, 0, 1] * u1 + oR[j, 0, 2] * u2
+        a1 = oR[j, 1, 0] * u0 + oR[j, 1, 1] * u1 + oR[j, 1, 2] * u2
+        a2 = oR[j, 2, 0] * u0 + oR[j, 2, 1] * u1 + oR[j, 2, 2] * u2
+        col = int(chain[o + CH_IQ])
+        if revolute:
+            t0, t1, t2 = ot[j, 0], ot[j, 1], ot[j, 2]
+            Jw[0, col] = t1 * a2 - t2 * a1
+            Jw[1, col] = t2 * a0 - t0 * a2
+            Jw[2, col] = t0 * a1 - t1 * a0
+            Jw[3, col] = a0
+            Jw[4, col] = a1
+            Jw[5, col] = a2
+        else:
+            Jw[0, col] = a0
+            Jw[1, col] = a1
+            Jw[2, col] = a2
+            Jw[3, col] = 0.0
+            Jw[4, col] = 0.0
+            Jw[5, col] = 0.0
+    return oR, ot, Jw
+
+
+@njit(cache=True)
+def _chain_kinematics_into(chain, q, dq, params, out):  # pragma: no cover - compiled by numba
+    """:func:`_kinematics_into` on :func:`_chain_fk` instead of ``computeJointJacobians``:
+    p, R, euler_zyx, J_g, J_g q̇ and the finiteness flag into ``out``, no Pinocchio call.
+    Returns True if q or q̇ is not finite."""
+    oR, ot, Jw = _chain_fk(chain, q)
+    j = int(chain[CH_TCP])
+    return _kinematics_into(oR[j], ot[j], Jw, q, dq, params, out)
+
+
+@njit(cache=True)
 def _state_into(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, params, out):  # pragma: no cover
     """All of :class:`RobotState` into ``out`` (OUT_SIZE,) after ``computeAllTerms``.
 
@@ -297,7 +424,9 @@ def _add_friction(tau, dq, params, sign):  # pragma: no cover - compiled by numb
 def _wrench_transform(Hs, Ht, w, to_tcp):  # pragma: no cover - compiled by numba
     """Sensor wrench (sensor axes, about the sensor origin) <-> world wrench about the TCP.
 
-    to_tcp: f = R_s f_s, m = R_s m_s + (p_s − p_t) × f. Otherwise the inverse.
+    to_tcp: f = R_s f_s, m = R_s m_s + (p_s − p_t) × f. Otherwise the inverse. ``Hs``, ``Ht``:
+    the frames' homogeneous placements (the reference formula; the methods use
+    :func:`_wrench_fk`, which reads the joint placements directly).
     """
     out = np.empty(6)
     rx = Hs[0, 3] - Ht[0, 3]
@@ -319,6 +448,67 @@ def _wrench_transform(Hs, Ht, w, to_tcp):  # pragma: no cover - compiled by numb
         for i in range(3):
             out[i] = Hs[0, i] * f0 + Hs[1, i] * f1 + Hs[2, i] * f2
             out[3 + i] = Hs[0, i] * m0 + Hs[1, i] * m1 + Hs[2, i] * m2
+    return out
+
+
+@njit(cache=True)
+def _wrench_fk(Rs_i, ts_i, Rt_i, tt_i, pl, w, to_tcp):  # pragma: no cover - compiled by numba
+    """:func:`_wrench_transform` from the placements of the frames' parent joints.
+
+    ``Rs_i``, ``ts_i`` (``Rt_i``, ``tt_i``): ``data.oMi`` of the sensor's (TCP's) parent joint
+    after ``forwardKinematics``; ``pl`` (24,): the sensor frame's placement in its joint
+    (rotation row-major (9), translation (3)), then the TCP frame's. Same formulas as
+    ``updateFramePlacement`` (oMf = oMi · placement) and :func:`_wrench_transform`.
+    """
+    # p_s − p_t = (Rs_i t_pl,s + ts_i) − (Rt_i t_pl,t + tt_i)
+    rx = (Rs_i[0, 0] * pl[9] + Rs_i[0, 1] * pl[10] + Rs_i[0, 2] * pl[11] + ts_i[0]) - (
+        Rt_i[0, 0] * pl[21] + Rt_i[0, 1] * pl[22] + Rt_i[0, 2] * pl[23] + tt_i[0]
+    )
+    ry = (Rs_i[1, 0] * pl[9] + Rs_i[1, 1] * pl[10] + Rs_i[1, 2] * pl[11] + ts_i[1]) - (
+        Rt_i[1, 0] * pl[21] + Rt_i[1, 1] * pl[22] + Rt_i[1, 2] * pl[23] + tt_i[1]
+    )
+    rz = (Rs_i[2, 0] * pl[9] + Rs_i[2, 1] * pl[10] + Rs_i[2, 2] * pl[11] + ts_i[2]) - (
+        Rt_i[2, 0] * pl[21] + Rt_i[2, 1] * pl[22] + Rt_i[2, 2] * pl[23] + tt_i[2]
+    )
+    out = np.empty(6)
+    if to_tcp:
+        # f = Rs_i (R_pl f_s), m = Rs_i (R_pl m_s) + r × f
+        a = (
+            pl[0] * w[0] + pl[1] * w[1] + pl[2] * w[2],
+            pl[3] * w[0] + pl[4] * w[1] + pl[5] * w[2],
+            pl[6] * w[0] + pl[7] * w[1] + pl[8] * w[2],
+        )
+        b = (
+            pl[0] * w[3] + pl[1] * w[4] + pl[2] * w[5],
+            pl[3] * w[3] + pl[4] * w[4] + pl[5] * w[5],
+            pl[6] * w[3] + pl[7] * w[4] + pl[8] * w[5],
+        )
+        for i in range(3):
+            out[i] = Rs_i[i, 0] * a[0] + Rs_i[i, 1] * a[1] + Rs_i[i, 2] * a[2]
+            out[3 + i] = Rs_i[i, 0] * b[0] + Rs_i[i, 1] * b[1] + Rs_i[i, 2] * b[2]
+        out[3] += ry * out[2] - rz * out[1]
+        out[4] += rz * out[0] - rx * out[2]
+        out[5] += rx * out[1] - ry * out[0]
+    else:
+        f0, f1, f2 = w[0], w[1], w[2]
+        # moment about the sensor origin in world axes: m_t − (p_s − p_t) × f
+        m0 = w[3] - (ry * f2 - rz * f1)
+        m1 = w[4] - (rz * f0 - rx * f2)
+        m2 = w[5] - (rx * f1 - ry * f0)
+        # f_s = R_plᵀ Rs_iᵀ f, m_s = R_plᵀ Rs_iᵀ m
+        a = (
+            Rs_i[0, 0] * f0 + Rs_i[1, 0] * f1 + Rs_i[2, 0] * f2,
+            Rs_i[0, 1] * f0 + Rs_i[1, 1] * f1 + Rs_i[2, 1] * f2,
+            Rs_i[0, 2] * f0 + Rs_i[1, 2] * f1 + Rs_i[2, 2] * f2,
+        )
+        b = (
+            Rs_i[0, 0] * m0 + Rs_i[1, 0] * m1 + Rs_i[2, 0] * m2,
+            Rs_i[0, 1] * m0 + Rs_i[1, 1] * m1 + Rs_i[2, 1] * m2,
+            Rs_i[0, 2] * m0 + Rs_i[1, 2] * m1 + Rs_i[2, 2] * m2,
+        )
+        for i in range(3):
+            out[i] = pl[i] * a[0] + pl[3 + i] * a[1] + pl[6 + i] * a[2]
+            out[3 + i] = pl[i] * b[0] + pl[3 + i] * b[1] + pl[6 + i] * b[2]
     return out
 
 
@@ -633,6 +823,93 @@ class Robot:
             d.a[joint].vector,
         )
         self._fast = (m, d, *self._views, self._params)  # everything _pass_into needs
+        self._chain = self._build_chain()
+        # sensor wrench transforms: oMi views of both frames' parent joints and placements
+        self._wrench_fast: tuple[Any, ...] | None = None
+        self._sensor_tcp: tuple[np.ndarray, np.ndarray] | None = None
+        if self._sensor_id is not None:
+            sframe = m.frames[self._sensor_id]
+            sjoint = sframe.parentJoint
+            pl = np.concatenate(
+                (
+                    np.asarray(sframe.placement.rotation, dtype=np.float64).ravel(),
+                    np.asarray(sframe.placement.translation, dtype=np.float64),
+                    np.asarray(frame.placement.rotation, dtype=np.float64).ravel(),
+                    np.asarray(frame.placement.translation, dtype=np.float64),
+                )
+            )
+            self._wrench_fast = (
+                m,
+                d,
+                d.oMi[sjoint].rotation,
+                d.oMi[sjoint].translation,
+                d.oMi[joint].rotation,
+                d.oMi[joint].translation,
+                pl,
+            )
+            if sjoint == joint:
+                H_ts = frame.placement.inverse() * sframe.placement
+                self._sensor_tcp = (
+                    _readonly(H_ts.rotation),
+                    _readonly(H_ts.translation),
+                )
+
+    def _build_chain(self) -> np.ndarray | None:
+        """The joint table of :func:`_chain_fk` (``CH_*`` layout), or None if a joint is not
+        a plain revolute or prismatic joint (then the kinematic pass stays on Pinocchio).
+
+        Each joint's motion subspace S = [v; ω] (Pinocchio's, at q = 0) gives its type and
+        unit axis u; its transform is checked against exp(q u) at a few q, and the table's
+        placements and Jacobians against ``computeJointJacobians`` at random postures.
+        """
+        m = self._model
+        n = m.njoints - 1
+        chain = np.zeros(CH_HDR + CH_STRIDE * n + (9 + 3 + 6) * n)
+        chain[CH_N] = n
+        chain[CH_TCP] = m.frames[self._tcp_id].parentJoint - 1
+        qz = np.zeros(m.nq)
+        for i in range(1, m.njoints):
+            jm = m.joints[i]
+            jd = jm.createData()
+            jm.calc(jd, qz)
+            S = np.asarray(jd.S, dtype=np.float64).reshape(6)
+            lin, ang = S[:3], S[3:]
+            if np.all(lin == 0.0) and abs(np.linalg.norm(ang) - 1.0) < 1e-12:
+                kind, u = CH_REVOLUTE, ang
+            elif np.all(ang == 0.0) and abs(np.linalg.norm(lin) - 1.0) < 1e-12:
+                kind, u = CH_PRISMATIC, lin
+            else:
+                return None
+            for x in (0.3, -1.2, 2.5):
+                qx = qz.copy()
+                qx[jm.idx_q] = x
+                jm.calc(jd, qx)
+                M = pin.exp6(pin.Motion(np.concatenate((lin, ang)) * x))
+                if not np.allclose(jd.M.homogeneous, M.homogeneous, rtol=0.0, atol=1e-12):
+                    return None
+            o = CH_HDR + CH_STRIDE * (i - 1)
+            pl = m.jointPlacements[i]
+            chain[o + CH_TYPE] = kind
+            chain[o + CH_PARENT] = m.parents[i] - 1
+            chain[o + CH_IQ] = jm.idx_v
+            chain[o + CH_AXIS : o + CH_AXIS + 3] = u
+            chain[o + CH_PL_R : o + CH_PL_R + 9] = np.asarray(pl.rotation).ravel()
+            chain[o + CH_PL_T : o + CH_PL_T + 3] = np.asarray(pl.translation)
+        d = m.createData()
+        rng = np.random.default_rng(0)
+        for _ in range(3):
+            q = rng.uniform(-2.0, 2.0, m.nq)
+            pin.computeJointJacobians(m, d, q)
+            oR, ot, Jw = _chain_fk(chain, q)
+            for i in range(1, m.njoints):
+                if not (
+                    np.allclose(oR[i - 1], d.oMi[i].rotation, rtol=0.0, atol=1e-12)
+                    and np.allclose(ot[i - 1], d.oMi[i].translation, rtol=0.0, atol=1e-12)
+                ):
+                    return None
+            if not np.allclose(Jw, d.J, rtol=0.0, atol=1e-12):
+                return None
+        return chain
 
     def _q(self, q: Any, name: str = "q") -> np.ndarray:
         """Fast check of a (6,) float64 vector; falls back to the full validator."""
@@ -828,9 +1105,10 @@ class Robot:
     def compute_kinematics(self, q: Any) -> RobotKinematics:
         """TCP pose and geometric Jacobian only (what the kinematic laws (29)/(43) need).
 
-        One ``pin.computeJointJacobians`` (forward kinematics and joint Jacobians; no CRBA, no
-        RNEA), then the same kernel as :meth:`compute`: the values are those of
-        :meth:`compute` (identical floating-point operations).
+        Forward kinematics and joint Jacobians in one compiled kernel (:func:`_chain_fk`, the
+        formulas of Pinocchio's ``computeJointJacobians``; for joints other than plain
+        revolute/prismatic ones that call itself), then the same kernel as :meth:`compute`:
+        the values are those of :meth:`compute` to round-off (~1e-15).
 
         Args:
             q: joint positions (6,) [rad].
@@ -847,12 +1125,31 @@ class Robot:
             out[OUT_J : OUT_J + 36].reshape(6, 6),
         )
 
+    def _hot_kit(self, full: bool) -> tuple[Any, Any, Any, tuple[np.ndarray, ...]] | None:
+        """What a controller needs to make :meth:`_pass_into` itself inside one kernel.
+
+        Returns:
+            ``full``: ``(computeAllTerms, model, data, (Ri, ti, Jw, Mt, nle, v6, a6,
+            params))``: call ``computeAllTerms(model, data, q, dq)``, then
+            :func:`_state_into` with these persistent views of this robot's Pinocchio
+            ``Data`` (valid for its lifetime). Otherwise ``(None, None, None, (chain,
+            params))`` for :func:`_chain_kinematics_into` (no Pinocchio call), or None if
+            the joints are not all plain revolute/prismatic joints.
+        """
+        m, d, Ri, ti, Jw, Mt, nle, v6, a6, params = self._fast
+        if full:
+            return pin.computeAllTerms, m, d, (Ri, ti, Jw, Mt, nle, v6, a6, params)
+        if self._chain is None:
+            return None
+        return None, None, None, (self._chain, params)
+
     def _pass_into(self, q: Any, dq: Any, out: np.ndarray, full: bool) -> np.ndarray:
         """One Pinocchio pass into ``out`` (OUT_SIZE,) laid out as the ``OUT_*`` offsets.
 
-        ``full``: ``computeAllTerms`` and every field (:func:`_state_into`); otherwise
-        ``computeJointJacobians`` and only p, R, euler_zyx, J and J q̇ (:func:`_kinematics_into`;
-        the other fields keep their old contents). Internal hot-path entry: the controllers
+        ``full``: ``computeAllTerms`` and every field (:func:`_state_into`); otherwise only
+        p, R, euler_zyx, J and J q̇ (:func:`_chain_kinematics_into`, or
+        ``computeJointJacobians`` and :func:`_kinematics_into`; the other fields keep their
+        old contents). Internal hot-path entry: the controllers
         call it with a persistent buffer. Returns ``dq`` as a validated float64 array.
 
         Raises:
@@ -872,6 +1169,8 @@ class Robot:
         if full:
             pin.computeAllTerms(m, d, q, dq)
             bad = _state_into(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, params, out)
+        elif self._chain is not None:
+            bad = _chain_kinematics_into(self._chain, q, dq, params, out)
         else:
             pin.computeJointJacobians(m, d, q)
             bad = _kinematics_into(Ri, ti, Jw, q, dq, params, out)
@@ -881,25 +1180,48 @@ class Robot:
         return dq
 
     # ------------------------------------------------------------------ wrenches
-    def _sensor_and_tcp(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _no_sensor_error(self) -> ConfigurationError:
+        return ConfigurationError(
+            f"{self.description_path}: this Robot has no sensor_frame; pass "
+            "sensor_frame=... when loading it to transform sensor wrenches",
+            name="sensor_frame",
+            value=None,
+        )
+
+    def _wrench_args(self, q: Any, w: Any, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """Validated (q, w) and ``forwardKinematics(q)`` for :func:`_wrench_fk`."""
+        q = self._q(q)
+        if not (w.__class__ is np.ndarray and w.dtype is _F64 and w.shape == _SHAPE):
+            w_in = w
+            w = np.asarray(w_in, dtype=np.float64)
+            if w.shape != _SHAPE:
+                w = self._q(w_in, name)
+        if self._wrench_fast is None:
+            raise self._no_sensor_error()
+        pin.forwardKinematics(self._model, self._data, q)
+        return q, w
+
+    def sensor_to_tcp(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The constant pose of the sensor frame in TCP coordinates, if there is one.
+
+        Returns:
+            ``(R_ts (3, 3), p_ts (3,) [m])`` (read-only): the sensor axes and origin in TCP
+            axes, H_ts = H_tcp⁻¹ H_sensor, so that R_s = R_tcp R_ts and p_s − p_tcp =
+            R_tcp p_ts at every q. None if the two frames hang on different joints (their
+            relative pose then depends on q; use :meth:`wrench_sensor_to_world_tcp`).
+
+        Raises:
+            ConfigurationError: if the robot has no sensor frame.
+        """
         if self._sensor_id is None:
-            raise ConfigurationError(
-                f"{self.description_path}: this Robot has no sensor_frame; pass "
-                "sensor_frame=... when loading it to transform sensor wrenches",
-                name="sensor_frame",
-                value=None,
-            )
-        m, d = self._model, self._data
-        pin.forwardKinematics(m, d, q)
-        Hs = pin.updateFramePlacement(m, d, self._sensor_id).homogeneous
-        Ht = pin.updateFramePlacement(m, d, self._tcp_id).homogeneous
-        return Hs, Ht
+            raise self._no_sensor_error()
+        return self._sensor_tcp
 
     def wrench_sensor_to_world_tcp(self, q: Any, w_sensor: Any) -> np.ndarray:
         """Map a sensor wrench to world axes about the TCP point.
 
         f = R_s f_s, m = R_s m_s + (p_s − p_tcp) × f, so that J_sensorᵀ [f; R_s m_s] =
-        J_tcpᵀ [f; m] (virtual work).
+        J_tcpᵀ [f; m] (virtual work). One ``forwardKinematics`` and one compiled kernel.
 
         Args:
             q: joint positions (6,) [rad].
@@ -913,12 +1235,9 @@ class Robot:
         Raises:
             ConfigurationError: if the robot has no sensor frame or on a bad shape.
         """
-        q = self._q(q)
-        w = np.asarray(w_sensor, dtype=np.float64)
-        if w.shape != _SHAPE:
-            w = self._q(w_sensor, "w_sensor")
-        Hs, Ht = self._sensor_and_tcp(q)
-        return _wrench_transform(Hs, Ht, w, True)
+        q, w = self._wrench_args(q, w_sensor, "w_sensor")
+        _m, _d, Rs, ts, Rt, tt, pl = self._wrench_fast
+        return _wrench_fk(Rs, ts, Rt, tt, pl, w, True)
 
     def wrench_world_tcp_to_sensor(self, q: Any, w_world_tcp: Any) -> np.ndarray:
         """Inverse of :meth:`wrench_sensor_to_world_tcp`: what the sensor reads, (6,) [N; Nm].
@@ -927,10 +1246,10 @@ class Robot:
             q: joint positions (6,) [rad].
             w_world_tcp: [f; m] (6,) in world axes, moment about the TCP point.
         """
-        q = self._q(q)
         w = self._q(w_world_tcp, "w_world_tcp")
-        Hs, Ht = self._sensor_and_tcp(q)
-        return _wrench_transform(Hs, Ht, w, False)
+        q, w = self._wrench_args(q, w, "w_world_tcp")
+        _m, _d, Rs, ts, Rt, tt, pl = self._wrench_fast
+        return _wrench_fk(Rs, ts, Rt, tt, pl, w, False)
 
     # ------------------------------------------------------------------ variants
     def with_payload(
