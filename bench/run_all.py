@@ -371,23 +371,42 @@ def bench_region(n: int) -> list[Row]:
 
 # ------------------------------------------------------------------------------- vfix run
 def bench_run() -> list[Row]:
+    """``vfix run`` of every paper scenario (10 s): the loop, cold and warm, and the command.
+
+    The first run of a scenario in a process pays the one-time loading of its compiled kernels
+    from numba's on-disk cache (~0.1-0.3 s, on the first calls); the second run of the same
+    scenario in the same process shows the steady per-sample cost.
+    """
     from vfix.cli.main import run_scenario
 
     rows: list[Row] = []
     for name in ("paper-ex2", "paper-sec4", "paper-ex1", "paper-ex3", "paper-ex4"):
-        with tempfile.TemporaryDirectory() as tmp:
-            t0 = time.perf_counter()
-            metrics = run_scenario(name, Path(tmp), duration=10.0, figures=False, progress=False)
-            total = time.perf_counter() - t0
-        loop = float(metrics.get("wall_time_s", math.nan))
-        rtf = float(metrics.get("real_time_factor", math.nan))
+        loops = []
+        for _ in range(2):
+            with tempfile.TemporaryDirectory() as tmp:
+                t0 = time.perf_counter()
+                metrics = run_scenario(
+                    name, Path(tmp), duration=10.0, figures=False, progress=False
+                )
+                total = time.perf_counter() - t0
+            loops.append((float(metrics.get("wall_time_s", math.nan)), total))
+        (cold, total), (warm, _) = loops
         rows.append(
             {
                 "section": "vfix run",
-                "item": f"{name}, 10 s simulated: loop",
-                "median_us": 1e6 * loop / 10000.0,
+                "item": f"{name}, 10 s simulated: loop, warm",
+                "median_us": 1e6 * warm / 10000.0,
                 "p99_us": math.nan,
-                "note": f"{rtf:.2f} simulated s per wall s (µs column: per 1 ms sample)",
+                "note": f"{10.0 / warm:.2f} simulated s per wall s (µs column: per 1 ms sample)",
+            }
+        )
+        rows.append(
+            {
+                "section": "vfix run",
+                "item": f"{name}, 10 s simulated: loop, cold",
+                "median_us": 1e6 * cold / 10000.0,
+                "p99_us": math.nan,
+                "note": f"{10.0 / cold:.2f} simulated s per wall s, incl. loading the kernels",
             }
         )
         if name == "paper-ex2":

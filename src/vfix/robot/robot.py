@@ -252,6 +252,12 @@ def _chain_fk(chain, q):  # pragma: no cover - compiled by numba
     oMi = oMλ(i) · placement_i · exp(q_i S_i); revolute: J_i = [t_i × a_i; a_i], prismatic:
     J_i = [a_i; 0] with the world axis a_i = R_i u_i. Writes them into the scratch part of
     ``chain`` and returns views ``(R (n, 3, 3), t (n, 3), J (6, n))``.
+
+    Why hand-written: the kinematic laws need only these (no D, n), and through the bindings a
+    Pinocchio pass plus reading its results costs more than the arithmetic itself (~3 µs vs
+    <1 µs for six joints). The model stays Pinocchio's: the table is read from the Pinocchio
+    model and checked against ``computeJointJacobians`` when it is built; any other joint
+    type keeps the kinematic pass on Pinocchio.
     """
     n = int(chain[CH_N])
     o_R = CH_HDR + CH_STRIDE * n
