@@ -31,7 +31,7 @@ def drive(plant: MujocoPlant, robot: Robot, n: int, seed: int) -> dict[str, np.n
     """n periods of a seeded command/wrench sequence; returns the per-period records."""
     rng = np.random.default_rng(seed)
     plant.reset(Q0)
-    keys = ("q", "dq", "tau", "truth", "integ", "sat")
+    keys = ("q", "dq", "tau", "truth", "integ", "sat", "sensor")
     rec: dict[str, list[np.ndarray]] = {k: [] for k in keys}
     for k in range(n):
         t = k * plant.dt
@@ -47,6 +47,10 @@ def drive(plant: MujocoPlant, robot: Robot, n: int, seed: int) -> dict[str, np.n
         rec["truth"].append(plant.truth_vector().copy())
         rec["integ"].append(plant._integ.copy())
         rec["sat"].append(plant._saturated.copy())
+        # the ideal sensor reads the transmitted wrench the period computed for the new pose
+        reading = plant.measure().wrench_sensor
+        np.testing.assert_allclose(reading, plant.true_sensor_wrench(), rtol=0, atol=1e-12)
+        rec["sensor"].append(reading)
     return {k: np.array(v) for k, v in rec.items()}
 
 

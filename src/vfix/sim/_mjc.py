@@ -31,6 +31,8 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
+from vfix.sim._kernels import sensor_from_world
+
 __all__ = ["FN_SIZE", "available", "function_table", "period"]
 
 _log = logging.getLogger(__name__)
@@ -63,7 +65,8 @@ W_P = 84  # TCP position (3,)
 W_R = 87  # TCP orientation, row-major (9,)
 W_V = 96  # TCP linear velocity (3,)
 W_OMEGA = 99  # TCP angular velocity (3,)
-W_SIZE = 102
+W_WS = 102  # the operator wrench as the sensor sees it at the new pose (sensor axes)
+W_SIZE = 108
 
 _table: np.ndarray | None = None
 _tried = False
@@ -186,13 +189,16 @@ def period(
     dof_damping: np.ndarray,
     tcp_pos: np.ndarray,
     tcp_mat: np.ndarray,
+    sensor_pos: np.ndarray,
+    sensor_mat: np.ndarray,
 ) -> float:  # pragma: no cover - compiled
     """Advance one control period; returns the state check (−1: non-finite, else max |q̇|/q̇_max).
 
     ``ip`` holds the I_* integers, ``ws`` the plant's W_* workspace; MuJoCo arrays are the
     bindings' views of ``mjData``/``mjModel``. Afterwards ``ws`` holds the applied torque
-    (W_TAU, mean over the substeps) and the TCP truth (W_P, W_R, W_V, W_OMEGA) of the new state,
-    and ``mj_step1`` of the new state has run (the next period starts with ``mj_step2``).
+    (W_TAU, mean over the substeps), the TCP truth (W_P, W_R, W_V, W_OMEGA) of the new state and
+    the transmitted sensor wrench (W_WS, :func:`vfix.sim._kernels.sensor_from_world`), and
+    ``mj_step1`` of the new state has run (the next period starts with ``mj_step2``).
     """
     for i in range(6):
         if not (math.isfinite(cmd[i]) and math.isfinite(w[i])):
@@ -286,6 +292,7 @@ def period(
         ws[W_OMEGA + j] = tw[j]
     for j in range(9):
         ws[W_R + j] = tcp_mat[j]
+    sensor_from_world(w_op, tcp_pos, sensor_pos, sensor_mat, ws[W_WS : W_WS + 6])
     # == _kernels.check_state
     dq_max = ws[W_DQ_MAX : W_DQ_MAX + 6]
     ratio = 0.0

@@ -591,7 +591,7 @@ class MujocoPlant:
         self._truth_p, self._truth_R = block(_mjc.W_P, 3), block(_mjc.W_R, 9).reshape(3, 3)
         self._truth_v, self._truth_omega = block(_mjc.W_V, 3), block(_mjc.W_OMEGA, 3)
         self._truth = block(_mjc.W_P, 18)
-        self._w_sensor = np.zeros(6)
+        self._w_sensor = block(_mjc.W_WS)
         self._dof_damping = self.model.dof_damping
         self._viscous_active = block(_mjc.W_VISCOUS)
         self._viscous_active[:] = self.model.dof_damping
@@ -737,6 +737,8 @@ class MujocoPlant:
                 self._dof_damping,
                 self._tcp.pos,
                 self._tcp.mat,
+                self._sensor_frame.pos,
+                self._sensor_frame.mat,
             )
             if ratio == -2.0:
                 self._raise_bad_input(cmd, w)
@@ -812,6 +814,8 @@ class MujocoPlant:
         self._truth_R[:] = tcp.mat.reshape(3, 3)
         self._truth_v[:] = self._twist[3:]
         self._truth_omega[:] = self._twist[:3]
+        sf = self._sensor_frame
+        _kernels.sensor_from_world(self._w_op, tcp.pos, sf.pos, sf.mat, self._w_sensor)
 
     def _check(self, ratio: float) -> None:
         """Act on the state check of a period (−1: diverged; else max |q̇|/q̇_max)."""
@@ -852,9 +856,8 @@ class MujocoPlant:
         (:func:`vfix.sim.sensors.sensor_wrench_from_world` at the current pose), passed through
         the sensor model.
         """
-        sf = self._sensor_frame
-        _kernels.sensor_from_world(self._w_op, self._tcp.pos, sf.pos, sf.mat, self._w_sensor)
-        t = self.t
+        t = self._k * self.dt  # == self.t
+        # the transmitted wrench at the current pose was computed by the last period (or reset)
         return Measurement(
             t, self._qpos.copy(), self._qvel.copy(), self.sensor.sample(t, self._w_sensor)
         )
