@@ -12,10 +12,10 @@ same shared library the bindings load. The calls are made by tiny numba intrinsi
 integer address to a C function pointer: the addresses are run-time arguments, so the kernel is
 cacheable (numba cannot cache code that captures ctypes function objects).
 
-The arithmetic is that of :mod:`vfix.sim._kernels` (same operations in the same order), so the
-compiled period is bit-for-bit the Python-driven one; ``tests/test_plant_compiled.py`` checks it.
-:func:`available` tells whether the C entry points were found (else the plant falls back to the
-Python-driven period).
+The arithmetic is that of :mod:`vfix.sim._kernels` (the same njit functions, called from the
+kernel instead of from Python), so the compiled period is bit-for-bit the Python-driven one
+(``tests/test_plant_compiled.py`` checks it). :func:`available` tells whether the C entry
+points were found (else the plant falls back to the Python-driven period).
 """
 
 from __future__ import annotations
@@ -31,7 +31,13 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
-from vfix.sim._kernels import sensor_from_world
+from vfix.sim._kernels import (
+    check_state,
+    sensor_from_world,
+    servo_substep,
+    servo_torque,
+    torque_apply,
+)
 
 __all__ = ["FN_SIZE", "available", "function_table", "period"]
 
@@ -218,14 +224,7 @@ def period(
     tau = ws[W_TAU : W_TAU + 6]
     tau_max = ws[W_TAU_MAX : W_TAU_MAX + 6]
     if ip[I_VELOCITY] == 0:
-        for i in range(6):
-            u = cmd[i]
-            if u > tau_max[i]:
-                u = tau_max[i]
-            elif u < -tau_max[i]:
-                u = -tau_max[i]
-            tau[i] = u
-            qfrc_applied[i] = u + tau_op[i]
+        torque_apply(cmd, tau_max, tau_op, tau, qfrc_applied)
         _call_md(fn[FN_STEP2], ma, da)
         for _ in range(n - 1):
             _call_md(fn[FN_STEP1], ma, da)
@@ -246,40 +245,12 @@ def period(
         for s in range(n):
             if s > 0:
                 _call_md(fn[FN_STEP1], ma, da)
-            # == _kernels.servo_substep
-            for i in range(6):
-                damping_old = dof_damping[i]
-                e = qvel_ref[i] - qvel[i]
-                z = integ[i] + e * h
-                u = kv[i] * qvel_ref[i] + ki[i] * z
-                if use_ff:
-                    u += qfrc_bias[i]
-                est = u - kv[i] * qvel[i]
-                if est > tau_max[i]:
-                    held[i] = tau_max[i]
-                    sat[i] = 1.0
-                    dof_damping[i] = viscous[i]
-                    if e < 0.0:
-                        integ[i] = z
-                elif est < -tau_max[i]:
-                    held[i] = -tau_max[i]
-                    sat[i] = 1.0
-                    dof_damping[i] = viscous[i]
-                    if e > 0.0:
-                        integ[i] = z
-                else:
-                    held[i] = u
-                    sat[i] = 0.0
-                    dof_damping[i] = viscous[i] + kv[i]
-                    integ[i] = z
-                qfrc_applied[i] = held[i] + tau_op[i] - (dof_damping[i] - damping_old) * qvel[i]
+            servo_substep(
+                qvel, qvel_ref, integ, kv, ki, qfrc_bias, use_ff, tau_max, h, viscous, tau_op,
+                held, sat, dof_damping, qfrc_applied,
+            )  # fmt: skip
             _call_md(fn[FN_STEP2], ma, da)
-            # == _kernels.servo_torque
-            for i in range(6):
-                if sat[i] > 0.0:
-                    tau_sum[i] += held[i]
-                else:
-                    tau_sum[i] += held[i] - kv[i] * qvel[i]
+            servo_torque(qvel, kv, held, sat, tau_sum)
         for i in range(6):
             tau[i] = tau_sum[i] / n
     _call_md(fn[FN_STEP1], ma, da)
@@ -293,13 +264,4 @@ def period(
     for j in range(9):
         ws[W_R + j] = tcp_mat[j]
     sensor_from_world(w_op, tcp_pos, sensor_pos, sensor_mat, ws[W_WS : W_WS + 6])
-    # == _kernels.check_state
-    dq_max = ws[W_DQ_MAX : W_DQ_MAX + 6]
-    ratio = 0.0
-    for i in range(6):
-        if not (math.isfinite(qpos[i]) and math.isfinite(qvel[i])):
-            return -1.0
-        r = abs(qvel[i]) / dq_max[i]
-        if r > ratio:
-            ratio = r
-    return ratio
+    return check_state(qpos, qvel, ws[W_DQ_MAX : W_DQ_MAX + 6])
