@@ -13,6 +13,8 @@ from typing import Any
 import numpy as np
 import pytest
 
+# the closed loops of the state-machine tests (pytest puts tests/ on sys.path)
+from test_forbidden_region import CORNER, DT, SIGMA_R, _corner_push_operator
 from vfix.control.controller import fill_telemetry_row
 from vfix.errors import ConfigurationError
 from vfix.fixtures.forbidden_region import ForbiddenRegionController
@@ -21,11 +23,6 @@ from vfix.fixtures.region import ForbiddenRegion, Patch, Translation
 from vfix.geometry import BSplineSurface, Paraboloid, Sphere
 from vfix.robot import Robot
 from vfix.sim.operator import CompositeOperator, HandOperator, ScriptedPush
-from vfix.sim.trajectory import WaypointTrajectory
-
-SIGMA_R = np.array([0.0, math.pi / 4.0, math.pi - 0.1])
-CORNER = np.array([0.95, -0.05, 0.85])
-DT = 1e-3
 
 
 @pytest.fixture(scope="module")
@@ -44,22 +41,10 @@ class ProxyRobot:
 
 
 def _corner_operator() -> CompositeOperator:
-    """A hand dragging the tool around the box corner with 70 N pushes into a face, an edge
-    and the vertex."""
-    route = [[0.06, 0.06, 0.06], [-0.03, 0.06, 0.06], [-0.03, 0.06, -0.03], [-0.03, -0.03, -0.03]]
-    hand = HandOperator(
-        250.0, 15.0, WaypointTrajectory(CORNER + np.array(route), durations=0.6), max_force=30.0
-    )
-    d = np.array([-1.0, -1.0, -1.0]) / math.sqrt(3.0)
-    return CompositeOperator(
-        [
-            hand,
-            ScriptedPush(0.45, 0.5, [-1.0, 0.0, 0.0], 70.0, ramp=0.1),
-            ScriptedPush(1.05, 0.5, [-1.0, 0.0, -1.0], 70.0, ramp=0.1),
-            ScriptedPush(1.7, 0.6, d, 70.0, ramp=0.1),
-            ScriptedPush(2.3, 0.3, [1.0, 1.0, 1.0], 60.0, ramp=0.05),  # pull off: release
-        ]
-    )
+    """test_forbidden_region's corner pushes (a face, an edge, the vertex), then a pull off
+    the corner (a release)."""
+    pushes = _corner_push_operator().operators
+    return CompositeOperator([*pushes, ScriptedPush(2.3, 0.3, [1.0, 1.0, 1.0], 60.0, ramp=0.05)])
 
 
 def _lockstep(robot: Robot, region: ForbiddenRegion, operator: Any, start: Any, duration: float):

@@ -2046,6 +2046,19 @@ def telemetry_size(spec: tuple[tuple[str, tuple[int, ...], str], ...]) -> int:
     return sum(math.prod(shape) for _key, shape, _kind in spec)
 
 
+def telemetry_offsets(
+    spec: tuple[tuple[str, tuple[int, ...], str], ...],
+) -> dict[str, tuple[int, int]]:
+    """``{key: (offset, size)}`` of each key's values in a telemetry row of ``spec``."""
+    offs: dict[str, tuple[int, int]] = {}
+    i = 0
+    for key, shape, _kind in spec:
+        n = math.prod(shape)
+        offs[key] = (i, n)
+        i += n
+    return offs
+
+
 def fill_telemetry_row(
     tel: dict[str, Any], spec: tuple[tuple[str, tuple[int, ...], str], ...], out: Any
 ) -> None:
