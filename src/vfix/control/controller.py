@@ -133,19 +133,45 @@ W_YDOTA = W_JDQA + 6  # (6) J_a q̇
 W_ROBOT = W_YDOTA + 6  # robot buffer, vfix.robot.robot.OUT_* layout (OUT_SIZE)
 W_ROBOT_SIZE = 106  # >= OUT_SIZE (checked in _fast_path)
 W_COORDS = W_ROBOT + W_ROBOT_SIZE  # coordinates buffer (path ck.PC_* or surface kern.C_*)
-W_COORDS_SIZE = 41 + 36  # >= both layouts for n = 6 (checked in _fast_path)
+W_COORDS_SIZE = 49 + 36  # >= both layouts for n = 6 (checked in _fast_path)
 W_S = W_COORDS + W_COORDS_SIZE  # (6, 6) the reference state (ReferenceState.buffer)
 W_WRENCH = W_S + 36  # (6) the wrench [f; m] (world axes, about the TCP) the last sample used
 W_SENSOR = W_WRENCH + 6  # (12) sensor pose in TCP coordinates: R_ts (9, row-major), p_ts (3)
 W_ZERO = W_SENSOR + 12  # constant 0.0 (telemetry gather)
 W_ONE = W_ZERO + 1  # constant 1.0 (telemetry gather)
-W_SIZE = W_ONE + 1
+W_END = W_ONE + 1  # (E_SIZE) ends of the domain and pull-in (E_* layout)
+
+# The E_* block: behaviour at the domain boundary (ends of an open path, edges of a bounded
+# surface) and the rate-limited pull-in of hard transversal rows (nb_ends_rows).
+END_NONE, END_STOP, END_RELEASE, END_SPRING = 0, 1, 2, 3
+END_MODES = {"none": END_NONE, "stop": END_STOP, "release": END_RELEASE, "spring": END_SPRING}
+E_MODE = 0  # END_* code
+E_RATE = 1  # λ_e [1/s]: stop: the reference approaches the end at most at λ_e·(distance)
+E_AMAX = 2  # a_e [m/s²]: stop: the largest deceleration of the reference
+E_VMAX = 3  # v_e [m/s]: stop: the largest speed of the reference back into the domain
+E_K = 4  # spring: end stiffness [N/m]
+E_D = 5  # spring: end damping [N s/m]
+E_LO = 6  # (2) distances of the TCP to the lower ends/edges [m] (< 0 beyond), per η row
+E_HI = 8  # (2) distances to the upper ends/edges [m]
+E_DMAP = 10  # (2, 2) row-major: η increments -> edge coordinates (1 for a path)
+E_STATE = 14  # 0 inside, 1 the end law acts (stop limits / spring compressed), 2 released
+E_HYST = 15  # release: re-capture when the TCP is this far inside again [m]
+E_PULL_V = 16  # pull-in speed limit [m/s] (0: no pull-in)
+E_PULL_RATE = 17  # λ_p [1/s]: pull-in x^p − x^d decays at λ_p below the speed limit
+E_PULL_A = 18  # pull-in acceleration limit [m/s²]
+E_PULL_ON = 19  # 1.0 while a pull-in offset is non-zero
+E_OFF = 20  # (3) pull-in offset o = x^p − x^d of the translational rows [m] (transversal)
+E_OFFD = 23  # (3) its rate ȯ [m/s]
+E_RELEASED = 26  # 1.0 while released (the ``mode`` telemetry of a release fixture)
+E_SIZE = 27
+W_SIZE = W_END + E_SIZE
 # int64 layout vector of nb_law_step_ws: flags and absolute offsets into the workspace,
 # followed by the coordinates' IO_* offsets (lay[L_SIZE:], the ``io`` of their kernels)
 L_DYNAMIC, L_EULER, L_K = 0, 1, 2
 L_JHAT, L_JDHQ, L_ETA, L_XI, L_YHD, L_E = 3, 4, 5, 6, 7, 8  # coordinates fields
 L_J, L_D, L_N, L_EUL, L_R = 9, 10, 11, 12, 13  # robot fields
-L_SIZE = 14
+L_MARGIN, L_DMAP = 14, 15  # coordinates' edge margins and map (-1: none / constant)
+L_SIZE = 16
 
 STATUS_OK = 0
 STATUS_JHAT_SINGULAR = 1
@@ -485,6 +511,15 @@ def nb_analytic_terms_ydot(
 
 
 @njit(cache=True, inline="always")
+def nb_impedance_accel(i: int, tau: float, wrap: bool, P: np.ndarray, S: np.ndarray) -> float:
+    """ẍ^p of a soft row from the impedance (23)/(42): ẍ^d + (τ − d ė^pd − k e^pd)/m."""
+    epd = S[S_XP, i] - S[S_XD, i]
+    if wrap:
+        epd = nb_wrap(epd)
+    return S[S_AD, i] + (tau - P[P_D, i] * (S[S_VP, i] - S[S_VD, i]) - P[P_K, i] * epd) / P[P_M, i]
+
+
+@njit(cache=True, inline="always")
 def nb_row(
     i: int,
     yi: float,
@@ -497,20 +532,36 @@ def nb_row(
     dt: float,
     v: np.ndarray,
     tel: np.ndarray,
+    how: int = 0,
+    a_in: float = 0.0,
+    x_off: float = 0.0,
+    v_off: float = 0.0,
 ) -> None:
-    """One row of the reference + position law: impedance (23)/(42), then (19)/(41) or (31)/(45)."""
-    hard = P[P_HARD, i] > 0.5
-    if hard:
-        S[S_XP, i] = S[S_XD, i]
-        S[S_VP, i] = S[S_VD, i]
-        a_p = S[S_AD, i]
+    """One row of the reference + position law: impedance (23)/(42), then (19)/(41) or (31)/(45).
+
+    ``how`` 0: the row's own reference (hard: x^p = x^d, soft: the impedance); 1: a soft row
+    whose ẍ^p = ``a_in`` is given (end stops, released rows); 2: a hard row offset from its
+    external reference by (``x_off``, ``v_off``, ``a_in``) (rate-limited pull-in).
+    """
+    if how == 1:
+        hard = False
+    elif how == 2:
+        hard = True
     else:
-        epd = S[S_XP, i] - S[S_XD, i]
-        if wrap:
-            epd = nb_wrap(epd)
-        a_p = (
-            S[S_AD, i] + (tau - P[P_D, i] * (S[S_VP, i] - S[S_VD, i]) - P[P_K, i] * epd) / P[P_M, i]
-        )
+        hard = P[P_HARD, i] > 0.5
+    if hard:
+        if how == 2:
+            S[S_XP, i] = S[S_XD, i] + x_off
+            S[S_VP, i] = S[S_VD, i] + v_off
+            a_p = S[S_AD, i] + a_in
+        else:
+            S[S_XP, i] = S[S_XD, i]
+            S[S_VP, i] = S[S_VD, i]
+            a_p = S[S_AD, i]
+    elif how == 1:
+        a_p = a_in
+    else:
+        a_p = nb_impedance_accel(i, tau, wrap, P, S)
     e = yi - S[S_XP, i]
     if wrap:
         e = nb_wrap(e)
@@ -529,6 +580,194 @@ def nb_row(
     if not hard:
         S[S_XP, i] += dt * S[S_VP, i]
         S[S_VP, i] += dt * a_p
+
+
+@njit(cache=True, inline="always")
+def nb_end_speed(d: float, rate: float, a_max: float, v_max: float) -> float:
+    """Largest speed [m/s] of the reference toward an end at distance ``d`` [m] (stop mode).
+
+    ``b(d) = (a/λ)(√(1 + 2λ²d/a) − 1)`` for d ≥ 0: ≈ λd near the end (an exponential
+    approach at rate λ, so the end is never crossed), ≈ √(2ad) far from it, and the
+    deceleration along it, b b' = a(1 − 1/√(1 + 2λ²d/a)), never exceeds ``a_max``. Beyond the
+    end (d < 0) the reference returns at λ|d|, at most ``v_max``.
+    """
+    if d >= 0.0:
+        return (a_max / rate) * (math.sqrt(1.0 + 2.0 * rate * rate * d / a_max) - 1.0)
+    return max(rate * d, -v_max)
+
+
+@njit(cache=True)
+def nb_ends_rows(
+    k: int,
+    eta: np.ndarray,
+    xi: np.ndarray,
+    ydh: np.ndarray,
+    tau_t: tuple,
+    dynamic: bool,
+    P: np.ndarray,
+    S: np.ndarray,
+    dt: float,
+    v: np.ndarray,
+    tel: np.ndarray,
+    end: np.ndarray,
+) -> None:
+    """The translational rows of :func:`nb_law_step` with the domain-boundary law and pull-in.
+
+    Tangential rows (k): the impedance (23a)/(42a) gives ẍ^p; then, with w = D (x^p − η) the
+    reference's position relative to the TCP in edge coordinates (``E_DMAP`` D; 1 for a path)
+    and the TCP's distances ``lo``, ``hi`` to the ends:
+
+    * stop: the reference velocity in edge coordinates is limited to
+      −b(lo + w) ≤ D ẋ^p ≤ b(hi − w) (:func:`nb_end_speed`) at the next sample, i.e. ẍ^p is
+      lowered just enough. x^p then never passes the end and the position law (19)/(41),
+      (31)/(45) pulls the TCP to x^p with its own linear error dynamics: the stop is stable by
+      construction. The limit is continuous in x^p, so ẋ^p is continuous (no velocity jolt).
+    * spring: beyond an end the reference feels −k_e p − d_e ṗ (p the compression in edge
+      coordinates), mapped by Dᵀ into the impedance (a soft end).
+    * release: once the TCP is beyond an end the transversal rows become free (soft, k = 0,
+      the tangential m and d), with ξ^p, ξ̇^p taken over from the measurement (bumpless);
+      they are re-captured, through the pull-in, when the TCP is ``E_HYST`` inside again.
+
+    Hard transversal rows with a pull-in offset o = x^p − x^d (``E_OFF``, set when a hard
+    fixture starts off its manifold): ȯ follows −λ_p o limited to ``E_PULL_V`` in norm, with
+    |ö| ≤ ``E_PULL_A``, until o = 0 (then x^p = x^d exactly as without pull-in).
+    """
+    mode = int(end[E_MODE])
+    dm = end[E_DMAP : E_DMAP + 4]
+    at = np.zeros(2)
+    for i in range(k):
+        at[i] = nb_impedance_accel(i, tau_t[i], False, P, S)
+    released = end[E_STATE] == 2.0
+    active = False
+    if mode == END_STOP or mode == END_SPRING:
+        w = np.zeros(2)
+        u = np.zeros(2)
+        stop = mode == END_STOP
+        for j in range(k):
+            for i in range(k):
+                if stop:
+                    w[j] += dm[2 * j + i] * (S[S_XP, i] + dt * S[S_VP, i] - eta[i])
+                    u[j] += dm[2 * j + i] * (S[S_VP, i] + dt * at[i])
+                else:
+                    w[j] += dm[2 * j + i] * (S[S_XP, i] - eta[i])
+                    u[j] += dm[2 * j + i] * S[S_VP, i]
+        if stop:
+            changed = False
+            for j in range(k):
+                lo = end[E_LO + j]
+                hi = end[E_HI + j]
+                if math.isfinite(hi):
+                    ub = nb_end_speed(hi - w[j], end[E_RATE], end[E_AMAX], end[E_VMAX])
+                    if u[j] > ub:
+                        u[j] = ub
+                        changed = True
+                if math.isfinite(lo):
+                    lb = -nb_end_speed(lo + w[j], end[E_RATE], end[E_AMAX], end[E_VMAX])
+                    if u[j] < lb:
+                        u[j] = lb
+                        changed = True
+            if changed:
+                active = True
+                # D is unit upper triangular: back-substitution gives ẋ^p = D⁻¹ u
+                vn1 = u[1] if k == 2 else 0.0
+                vn0 = u[0] - dm[1] * vn1 if k == 2 else u[0]
+                at[0] = (vn0 - S[S_VP, 0]) / dt
+                if k == 2:
+                    at[1] = (vn1 - S[S_VP, 1]) / dt
+        else:
+            f = np.zeros(2)
+            for j in range(k):
+                pen = w[j] - end[E_HI + j]
+                if pen > 0.0:
+                    f[j] = -end[E_K] * pen - end[E_D] * u[j]
+                    active = True
+                pen = -(end[E_LO + j] + w[j])
+                if pen > 0.0:
+                    f[j] = end[E_K] * pen - end[E_D] * u[j]
+                    active = True
+            if active:
+                for i in range(k):
+                    fi = 0.0
+                    for j in range(k):
+                        fi += dm[2 * j + i] * f[j]
+                    at[i] += fi / P[P_M, i]
+    elif mode == END_RELEASE:
+        beyond = False
+        inside = True
+        for j in range(k):
+            m = min(end[E_LO + j], end[E_HI + j])
+            if m < 0.0:
+                beyond = True
+            if not m > end[E_HYST]:
+                inside = False
+        if not released and beyond:
+            released = True
+            for i in range(k, 3):
+                S[S_XP, i] = xi[i - k]
+                S[S_VP, i] = ydh[i]
+                end[E_OFF + i] = 0.0
+                end[E_OFFD + i] = 0.0
+        elif released and inside:
+            released = False
+            for i in range(k, 3):
+                if P[P_HARD, i] > 0.5 and end[E_PULL_V] > 0.0:
+                    end[E_OFF + i] = S[S_XP, i] - S[S_XD, i]
+                    end[E_OFFD + i] = S[S_VP, i] - S[S_VD, i]
+                    end[E_PULL_ON] = 1.0
+    end[E_STATE] = 2.0 if released else (1.0 if active else 0.0)
+    end[E_RELEASED] = 1.0 if released else 0.0
+    for i in range(k):
+        nb_row(i, eta[i], ydh[i], tau_t[i], dynamic, False, P, S, dt, v, tel, 1, at[i])
+    if released:
+        for i in range(k, 3):
+            a_free = (tau_t[i] - P[P_D, 0] * S[S_VP, i]) / P[P_M, 0]
+            nb_row(i, xi[i - k], ydh[i], tau_t[i], dynamic, False, P, S, dt, v, tel, 1, a_free)
+        return
+    if end[E_PULL_ON] != 0.0:
+        # rate-limited pull-in of the hard rows: ȯ -> sat(−λ_p o), |ö| <= a_p
+        rate = end[E_PULL_RATE]
+        target = np.zeros(3)
+        nt = 0.0
+        for i in range(k, 3):
+            target[i] = -rate * end[E_OFF + i]
+            nt += target[i] * target[i]
+        nt = math.sqrt(nt)
+        if nt > end[E_PULL_V]:
+            for i in range(k, 3):
+                target[i] *= end[E_PULL_V] / nt
+        step = np.zeros(3)
+        ns = 0.0
+        for i in range(k, 3):
+            step[i] = target[i] - end[E_OFFD + i]
+            ns += step[i] * step[i]
+        ns = math.sqrt(ns)
+        amax = end[E_PULL_A] * dt
+        if ns > amax:
+            for i in range(k, 3):
+                step[i] *= amax / ns
+        done = True
+        for i in range(k, 3):
+            o = end[E_OFF + i]
+            od = end[E_OFFD + i]
+            if P[P_HARD, i] > 0.5:
+                nb_row(
+                    i, xi[i - k], ydh[i], tau_t[i], dynamic, False, P, S, dt, v, tel, 2,
+                    step[i] / dt, o, od,
+                )  # fmt: skip
+            else:
+                nb_row(i, xi[i - k], ydh[i], tau_t[i], dynamic, False, P, S, dt, v, tel)
+            end[E_OFF + i] = o + dt * od
+            end[E_OFFD + i] = od + step[i]
+            if abs(end[E_OFF + i]) > 1e-9 or abs(end[E_OFFD + i]) > 1e-7:
+                done = False
+        if done:
+            end[E_PULL_ON] = 0.0
+            for i in range(k, 3):
+                end[E_OFF + i] = 0.0
+                end[E_OFFD + i] = 0.0
+        return
+    for i in range(k, 3):
+        nb_row(i, xi[i - k], ydh[i], tau_t[i], dynamic, False, P, S, dt, v, tel)
 
 
 @njit(cache=True)
@@ -650,11 +889,13 @@ def nb_law_step(
     S: np.ndarray,
     dt: float,
     tel: np.ndarray,
+    end: np.ndarray | None = None,
 ) -> int:
     """One sample of a manifold law (see the module docstring). Returns a STATUS_* code.
 
     ``ori`` (5, 3) packs the orientation reference: row 0 σ_r, rows 1..3 S_r, row 4 c_r.
-    The command is written to ``tel[TEL_CMD:TEL_CMD + 6]``.
+    The command is written to ``tel[TEL_CMD:TEL_CMD + 6]``. ``end`` (E_SIZE,): the
+    domain-boundary law and pull-in (:func:`nb_ends_rows`), None or all off: none.
     """
     k = eta.shape[0]
     for i in range(6):
@@ -667,10 +908,15 @@ def nb_law_step(
     if not ok:
         return STATUS_E_SINGULAR
     v = np.zeros(6)
-    for i in range(3):
-        yi = eta[i] if i < k else xi[i - k]
-        nb_row(i, yi, ydh[i], tau_t[i], dynamic, False, P, S, dt, v, tel)
-        tel[TEL_FORCE + i] = tau_t[i]
+    if end is not None and (end[E_MODE] != 0.0 or end[E_PULL_ON] != 0.0):
+        nb_ends_rows(k, eta, xi, ydh, tau_t, dynamic, P, S, dt, v, tel, end)
+        for i in range(3):
+            tel[TEL_FORCE + i] = tau_t[i]
+    else:
+        for i in range(3):
+            yi = eta[i] if i < k else xi[i - k]
+            nb_row(i, yi, ydh[i], tau_t[i], dynamic, False, P, S, dt, v, tel)
+            tel[TEL_FORCE + i] = tau_t[i]
     # σ_r rates: σ̇_r = S_r η̇ (measured η̇ in the dynamic law, commanded v_η in the kinematic
     # law), σ̈_r = S_r v_η + c_r (dynamic law only).
     sig = t_vec(ori[0])
@@ -814,6 +1060,16 @@ def nb_law_step_ws(
     R_e = ws[o : o + 9].reshape((3, 3))
     P = ws[W_P : W_P + 42].reshape((7, 6))
     tel = ws[W_TEL : W_TEL + TEL_SIZE]
+    end = ws[W_END : W_END + E_SIZE]
+    o = lay[L_MARGIN]
+    if o >= 0:  # the coordinates' distances to the ends: [lo (k), hi (k)]
+        for j in range(k):
+            end[E_LO + j] = ws[o + j]
+            end[E_HI + j] = ws[o + k + j]
+        o = lay[L_DMAP]
+        if o >= 0:
+            for j in range(4):
+                end[E_DMAP + j] = ws[o + j]
     return nb_law_step(
         lay[L_DYNAMIC] != 0,
         lay[L_EULER] != 0,
@@ -834,6 +1090,7 @@ def nb_law_step_ws(
         S,
         ws[W_DT],
         tel,
+        end,
     )
 
 
@@ -1177,6 +1434,14 @@ class ManifoldController:
         orientation_reference: σ_r override: an ``Orientation``, a constant (3,) ZYX triple
             [rad], or None (use ``manifold.orientation``; if that is None too, hold the
             orientation measured at :meth:`reset`).
+        ends: behaviour at the ends of an open path / edges of a bounded surface
+            (:class:`vfix.control.ends.Ends`, a mode ``"stop"``, ``"release"``,
+            ``"spring"``, ``"none"``, or a mapping of Ends fields); None: ``"none"``. Needs
+            vfix's ``PathCoordinates`` / ``SurfaceCoordinates`` (a path's coordinates are
+            switched to ``extend=True``).
+        pull_in: :class:`vfix.control.ends.PullIn` (or True for its defaults, or a mapping):
+            hard transversal rows that start off the manifold pull in at a bounded speed;
+            None: the position loop corrects any offset directly.
     """
 
     command_mode: ClassVar[str] = ""
@@ -1196,6 +1461,8 @@ class ManifoldController:
         orientation_jacobian: OrientationJacobian,
         deviation: Deviation | float | np.ndarray | None,
         orientation_reference: Any,
+        ends: Any = None,
+        pull_in: Any = None,
     ) -> None:
         self._ws = np.zeros(W_SIZE)  # see W_*; the law kernel reads it
         self.robot = robot
@@ -1241,6 +1508,8 @@ class ManifoldController:
         self._nonlinear_rows: list[tuple[int, ImpedanceParams]] = []
         self._fill_impedance()
         self._fill_gains()
+        self._end = self._ws[W_END : W_END + E_SIZE]
+        self._configure_ends(ends, pull_in)
 
         self._tel = self._ws[W_TEL : W_TEL + TEL_SIZE]
         self._cmd = self._tel[TEL_CMD : TEL_CMD + 6]
@@ -1301,6 +1570,71 @@ class ManifoldController:
     def _fill_gains(self) -> None:  # pragma: no cover - overridden
         raise NotImplementedError
 
+    def _configure_ends(self, ends: Any, pull_in: Any) -> None:
+        """The E_* block from :class:`~vfix.control.ends.Ends` and :class:`PullIn`."""
+        from vfix.control.ends import as_ends, as_pull_in
+        from vfix.control.path_coordinates import PathCoordinates
+
+        self.ends = as_ends(ends)
+        self.pull_in = as_pull_in(pull_in)
+        e = self._end
+        e[:] = 0.0
+        e[E_LO : E_LO + 2] = math.inf
+        e[E_HI : E_HI + 2] = math.inf
+        e[E_DMAP : E_DMAP + 4] = (1.0, 0.0, 0.0, 1.0)
+        mode = "none" if self.ends is None else self.ends.mode
+        if self.ends is not None and mode != "none":
+            tan = self.impedance.tangential
+            self.ends.check(self.dt, tan.m, tan.d, 0.0 if tan.nonlinear else tan.stiffness(0.0))
+            e[E_MODE] = END_MODES[mode]
+            e[E_RATE] = self.ends.rate
+            e[E_AMAX] = self.ends.max_deceleration
+            e[E_VMAX] = self.ends.return_speed
+            e[E_K] = self.ends.stiffness
+            e[E_D] = self.ends.damping
+            e[E_HYST] = self.ends.hysteresis
+            if isinstance(self.coordinates, PathCoordinates):
+                self.coordinates.extend = True
+        if self.pull_in is not None:
+            e[E_PULL_V] = self.pull_in.speed
+            e[E_PULL_RATE] = self.pull_in.rate
+            e[E_PULL_A] = self.pull_in.acceleration
+        self._ends_mode = mode
+        if mode == "release":
+            self.mode_names = (self.name, "released")
+        self._released = False
+
+    def _general_margins(self) -> None:
+        """Distances to the ends for the general path (coordinates with ``margins``)."""
+        m = getattr(self.coordinates, "margins", None)
+        if m is None:
+            return
+        m = np.asarray(m, dtype=np.float64).ravel()
+        k = self.k
+        if m.shape == (2 * k,):
+            self._end[E_LO : E_LO + k] = m[:k]
+            self._end[E_HI : E_HI + k] = m[k:]
+
+    def _watch_ends(self, t: float) -> None:
+        """Log the mode changes of a release fixture (called after each sample)."""
+        released = self._end[E_RELEASED] != 0.0
+        if released != self._released:
+            self._released = released
+            k = self.k
+            lo = self._end[E_LO : E_LO + k].tolist()
+            hi = self._end[E_HI : E_HI + k].tolist()
+            if released:
+                logger.warning(
+                    "%s: mode change at t=%.3f s: released (the TCP left the %s through its "
+                    "boundary: distances to the ends %s / %s m); motion beyond is free",
+                    self.name, t, "path" if k == 1 else "surface", lo, hi,
+                )  # fmt: skip
+            else:
+                logger.warning(
+                    "%s: mode change at t=%.3f s: re-captured (%s m / %s m inside); pulling "
+                    "in to the manifold", self.name, t, lo, hi,
+                )  # fmt: skip
+
     # ------------------------------------------------------------------ robot terms
     def _robot_terms(self, q: np.ndarray, dq: np.ndarray) -> tuple[Any, np.ndarray, np.ndarray]:
         """robot.compute plus the Jacobian passed to the coordinates (J_g or J_a)."""
@@ -1352,11 +1686,13 @@ class ManifoldController:
             size = km.PC_SIZE0 + 36
             views = pcm._views(cbuf[:size], 6)
             offs = (km.PC_JHAT, km.PC_JDHQ, km.PC_ETA, km.PC_XI, km.PC_YHD, km.PC_E)
+            margin, dmap = W_COORDS + km.PC_MARGIN, -1
         elif type(coords) is scm.SurfaceCoordinates:
             km = scm.kern
             size = km.C_JHAT + 36
             views = scm._views(cbuf[:size], 6)
             offs = (km.C_JHAT, km.C_JDHQ, km.C_ETA, km.C_XI, km.C_YHD, km.C_E)
+            margin, dmap = W_COORDS + km.C_MARGIN, W_COORDS + km.C_DMAP
         else:
             return None
         if size > W_COORDS_SIZE:
@@ -1383,6 +1719,8 @@ class ManifoldController:
         lay[L_J : L_R + 1] = [
             W_ROBOT + o for o in (rob.OUT_J, rob.OUT_D, rob.OUT_N, rob.OUT_EULER, rob.OUT_R)
         ]
+        lay[L_MARGIN] = margin if self._end[E_MODE] != 0.0 else -1
+        lay[L_DMAP] = dmap if self._end[E_MODE] != 0.0 else -1
         io = lay[L_SIZE:]  # offsets of the coordinates' inputs/output (their IO_* layout)
         io[km.IO_P] = W_ROBOT + rob.OUT_P
         if self.euler_mode:
@@ -1557,6 +1895,7 @@ class ManifoldController:
         else:
             S[S_XP, k:3] = dev.value
             S[S_VP, k:3] = dev.rate
+        self._reset_ends(ms, dev, t)
         self.orientation_ref.reset(rs.R)
         sigma, S_r, _ = self.orientation_ref.terms(ms.theta, ms.y_hat_dot[:k])
         if self.orientation == "soft":
@@ -1575,6 +1914,35 @@ class ManifoldController:
             self._static_deviation and not self._nonlinear_rows and self._constant_orientation
         )
         logger.debug("%s reset at t=%g: eta=%s xi=%s", self.name, t, ms.eta, ms.xi)
+
+    def _reset_ends(self, ms: Any, dev: Any, t: float) -> None:
+        """End state and pull-in offsets at :meth:`reset` (see :mod:`vfix.control.ends`)."""
+        e, k = self._end, self.k
+        e[E_STATE] = 0.0
+        e[E_RELEASED] = 0.0
+        e[E_PULL_ON] = 0.0
+        e[E_OFF : E_OFF + 3] = 0.0
+        e[E_OFFD : E_OFFD + 3] = 0.0
+        self._released = False
+        if self._ends_mode != "none" and self._fast is None:
+            self._general_margins()
+        pin = self.pull_in
+        if pin is None or self.transversal != "hard":
+            return
+        off = np.asarray(ms.xi, dtype=np.float64) - np.asarray(dev.value, dtype=np.float64)
+        dist = float(np.linalg.norm(off))
+        if dist <= pin.tolerance:
+            return
+        e[E_OFF + k : E_OFF + 3] = off
+        e[E_OFFD + k : E_OFFD + 3] = np.asarray(ms.y_hat_dot[k:3]) - np.asarray(dev.rate)
+        e[E_PULL_ON] = 1.0
+        log = logger.warning if dist > pin.warn else logger.info
+        log(
+            "%s: hard fixture started %.2f mm off its %s at t=%.3f s (xi = %s mm): pulling in "
+            "at <= %.3g m/s",
+            self.name, 1e3 * dist, "path" if k == 1 else "surface", t,
+            np.round(1e3 * off, 3).tolist(), pin.speed,
+        )  # fmt: skip
 
     def _init_soft_orientation(
         self, rs: Any, ms: Any, sigma: np.ndarray, sigma_dot: np.ndarray
@@ -1654,7 +2022,10 @@ class ManifoldController:
             ConfigurationError: before :meth:`reset`; q, q̇ or the wrench not finite or not (6,).
             SingularityError: Ĵ, E or the relative orientation is singular.
         """
-        return self._sample(q, dq, wrench, t, False)
+        cmd = self._sample(q, dq, wrench, t, False)
+        if self._ends_mode == "release":
+            self._watch_ends(t)
+        return cmd
 
     def step_sensor(
         self, q: np.ndarray, dq: np.ndarray, wrench_sensor: np.ndarray, t: float
@@ -1682,10 +2053,14 @@ class ManifoldController:
             SingularityError: as :meth:`step`.
         """
         if self._sensor_local:
-            return self._sample(q, dq, wrench_sensor, t, True)
-        return self._sample(
-            q, dq, self.robot.wrench_sensor_to_world_tcp(q, wrench_sensor), t, False
-        )
+            cmd = self._sample(q, dq, wrench_sensor, t, True)
+        else:
+            cmd = self._sample(
+                q, dq, self.robot.wrench_sensor_to_world_tcp(q, wrench_sensor), t, False
+            )
+        if self._ends_mode == "release":
+            self._watch_ends(t)
+        return cmd
 
     @property
     def last_wrench(self) -> np.ndarray:
@@ -1762,6 +2137,8 @@ class ManifoldController:
                     w = self.robot.wrench_sensor_to_world_tcp(q, w)
                 wb = self._wbuf
                 wb[:] = w
+                if self._ends_mode != "none":
+                    self._general_margins()
                 status = nb_law_step(
                     self.dynamic,
                     self.euler_mode,
@@ -1782,6 +2159,7 @@ class ManifoldController:
                     S,
                     self.dt,
                     self._tel,
+                    self._end,
                 )
         if status != STATUS_OK:
             self._raise_status(status, ms)
@@ -1928,6 +2306,19 @@ class ManifoldController:
             ("error", tel[TEL_E : TEL_E + 6]),
             ("command", tel[TEL_CMD : TEL_CMD + 6]),
         ]
+        if self._ends_mode == "release":
+            rel = self._ws[W_END + E_RELEASED : W_END + E_RELEASED + 1].reshape(())
+            items[0] = ("mode", int(rel) if copy else rel)
+        if self._ends_mode != "none" or self.pull_in is not None:
+            e = self._ws[W_END : W_END + E_SIZE]
+            items += [
+                (
+                    "end_state",
+                    e[E_STATE : E_STATE + 1].copy() if copy else e[E_STATE : E_STATE + 1],
+                ),
+                ("end_margin_lo", e[E_LO : E_LO + k].copy() if copy else e[E_LO : E_LO + k]),
+                ("end_margin_hi", e[E_HI : E_HI + k].copy() if copy else e[E_HI : E_HI + k]),
+            ]
         if ms is None:
             return items
         if not copy:

@@ -93,13 +93,25 @@ class PathCoordinates:
             the feasible neighbourhood; by default the state is returned with
             ``feasible=False`` and finite values (h is clamped to ±1e-9‖σ'‖² in E_p).
         predict: predict the warm start with θ̇*·dt.
+        extend: continue an open curve beyond its ends along the end tangents
+            (:func:`vfix.geometry._curve_kernels.extend_into`): η keeps measuring how far the
+            tool went past an end (η < 0 before the start, η > L past the end, plus the η
+            offset) and ξ is the distance from the straight continuation; the samples there
+            are regular (feasible). Used by the end stops of the manifold laws
+            (``ends=``). False: η saturates at the ends (the endpoint is the closest point).
 
     Raises:
         ConfigurationError: curve is not a Curve, dt not > 0.
     """
 
     def __init__(
-        self, curve: Curve, dt: float, *, strict: bool = False, predict: bool = True
+        self,
+        curve: Curve,
+        dt: float,
+        *,
+        strict: bool = False,
+        predict: bool = True,
+        extend: bool = False,
     ) -> None:
         if not isinstance(curve, Curve):
             raise ConfigurationError(
@@ -111,6 +123,7 @@ class PathCoordinates:
         self.dt = as_positive(dt, "dt")
         self.strict = bool(strict)
         self.predict = bool(predict)
+        self._extend = bool(extend)
         self._closed = curve.closed
         self._lo = float(curve.domain[0, 0])
         self._period = curve.period
@@ -135,6 +148,7 @@ class PathCoordinates:
         st[:] = 0.0
         st[ck.ST_DT] = self.dt
         st[ck.ST_PREDICT] = 1.0 if self.predict else 0.0
+        st[ck.ST_EXTEND] = 1.0 if self._extend else 0.0
         if seed is not None:
             st[ck.ST_SEED] = seed
             st[ck.ST_HAS_SEED] = 1.0
@@ -178,6 +192,25 @@ class PathCoordinates:
     def eta(self) -> float | None:
         """η of the last update [m], None before the first."""
         return None if self._last is None else float(self._last[ck.PC_ETA])
+
+    @property
+    def extend(self) -> bool:
+        """True if the open ends are continued along their tangents (see the class docstring)."""
+        return self._extend
+
+    @extend.setter
+    def extend(self, value: bool) -> None:
+        self._extend = bool(value)
+        self._st[ck.ST_EXTEND] = 1.0 if self._extend else 0.0
+
+    @property
+    def margins(self) -> np.ndarray | None:
+        """(2,) distances [m] along the path from the last sample to its start and its end,
+        [η − η(start), η(end) − η] (negative beyond an end with ``extend``; +inf on a closed
+        curve); None before the first update."""
+        if self._last is None:
+            return None
+        return self._last[ck.PC_MARGIN : ck.PC_MARGIN + 2].copy()
 
     @property
     def laps(self) -> int:
@@ -327,6 +360,14 @@ class PathCoordinates:
         sp2 = float(d[1] @ d[1])
         out[ck.PC_POINT : ck.PC_POINT + 3] = d[0]
         out[ck.PC_FRAME : ck.PC_FRAME + 9] = F[0].ravel()
+        F3 = np.ascontiguousarray(F, dtype=np.float64)
+        arc, extended = ck.k_extend(
+            st, self._closed, float(self.curve.length), int(status), d, F3, y, v, a, J, arc, out
+        )
+        if extended:  # the straight continuation beyond the end: regular, θ̇* = 0, β = 1
+            ck.finish_step(st, theta, ck.STATUS_OK, arc, sp2, 0.0, sp2, out)
+            out[ck.PC_STATUS] = status
+            return ck.ERR_NONE
         return (
             ck.ERR_NONE
             if ck.finish_step(st, theta, status, arc, h, th_d, sp2, out)

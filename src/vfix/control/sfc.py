@@ -54,6 +54,9 @@ class DynamicSFC(DynamicManifoldController):
         deviation: Δσ(t) for ξ1 (dim 1), default 0.
         orientation_reference: σ_r override (default ``surface.orientation``).
         coordinates: a prepared ``SurfaceCoordinates`` (default: a new one).
+        ends: behaviour at the domain boundary (:class:`vfix.control.ends.Ends` or a mode
+            string; default None: none).
+        pull_in: rate-limited pull-in of a hard fixture (:class:`vfix.control.ends.PullIn`).
 
     Returns of :meth:`step`: joint torques τ_d (6,) [N m].
     """
@@ -74,6 +77,8 @@ class DynamicSFC(DynamicManifoldController):
         deviation: Any = None,
         orientation_reference: Any = None,
         coordinates: Any = None,
+        ends: Any = None,
+        pull_in: Any = None,
     ) -> None:
         super().__init__(
             robot,
@@ -87,6 +92,8 @@ class DynamicSFC(DynamicManifoldController):
             orientation_jacobian=orientation_jacobian,
             deviation=deviation,
             orientation_reference=orientation_reference,
+            ends=ends,
+            pull_in=pull_in,
         )
 
 
@@ -106,6 +113,9 @@ class KinematicSFC(KinematicManifoldController):
         deviation: Δσ(t) for ξ1 (dim 1), default 0.
         orientation_reference: σ_r override (default ``surface.orientation``).
         coordinates: a prepared ``SurfaceCoordinates`` (default: a new one).
+        ends: behaviour at the domain boundary (:class:`vfix.control.ends.Ends` or a mode
+            string; default None: none).
+        pull_in: rate-limited pull-in of a hard fixture (:class:`vfix.control.ends.PullIn`).
 
     Returns of :meth:`step`: joint velocity reference q̇_ref (6,) [rad/s].
     """
@@ -126,6 +136,8 @@ class KinematicSFC(KinematicManifoldController):
         deviation: Any = None,
         orientation_reference: Any = None,
         coordinates: Any = None,
+        ends: Any = None,
+        pull_in: Any = None,
     ) -> None:
         super().__init__(
             robot,
@@ -139,4 +151,6 @@ class KinematicSFC(KinematicManifoldController):
             orientation_jacobian=orientation_jacobian,
             deviation=deviation,
             orientation_reference=orientation_reference,
+            ends=ends,
+            pull_in=pull_in,
         )

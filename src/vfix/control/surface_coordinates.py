@@ -110,6 +110,9 @@ class SurfaceCoordinates:
         self._state = np.zeros(4)  # θ1, θ2, η1, η2
         self._warm = False
         self._kernel = surface._kind >= 0
+        box = surface._box
+        c1, c2 = surface.closed
+        self._hdr = np.array([*box, 1.0 if c1 else 0.0, 1.0 if c2 else 0.0])
 
     # -- state
     def reset(self, theta0: Any = None, eta0: Any = None) -> None:
@@ -262,6 +265,7 @@ class SurfaceCoordinates:
             )
         eta = self._state[2:4]
         st = kern.coords_core(jet, p, ydot, J, Jdq, eta, self.dt, out)
+        kern.edge_margins(self._hdr, np.asarray(proj.theta, dtype=np.float64), jet, p, out)
         out[kern.C_THETA : kern.C_THETA + 2] = proj.theta
         code = kern.OK if proj.feasible else kern.INFEASIBLE
         if code == kern.OK and st != 0:

@@ -886,7 +886,8 @@ ST_PENDING_ETA = 7  # η wanted at the next update (reset(eta0) / set_eta before
 ST_HAS_PENDING = 8
 ST_DT = 9  # sample time (warm-start prediction)
 ST_PREDICT = 10  # 1.0: predict the warm start with θ̇*·dt
-ST_SIZE = 11
+ST_EXTEND = 11  # 1.0: continue an open curve beyond its ends along the end tangents
+ST_SIZE = 12
 
 PC_THETA = 0  # (1)
 PC_POINT = 1  # (3)
@@ -900,8 +901,9 @@ PC_BETA = 37  # (1)
 PC_FEASIBLE = 38  # 1.0 / 0.0
 PC_H = 39  # denominator h
 PC_STATUS = 40  # projection status
-PC_JHAT = 41  # (6, n) row-major
-PC_SIZE0 = 41  # out has PC_SIZE0 + 6 n entries
+PC_MARGIN = 41  # (2) [η − η(start), η(end) − η] [m] (+inf for a closed curve), see extend_into
+PC_JHAT = 43  # (6, n) row-major
+PC_SIZE0 = 43  # out has PC_SIZE0 + 6 n entries
 
 ERR_NONE = 0  # feasible sample
 ERR_YDOT = 1
@@ -934,6 +936,59 @@ def finish_step(st, theta, status, arc, h, th_d, sp2, out):
     out[PC_H] = h
     out[PC_STATUS] = status
     return feasible
+
+
+@njit(cache=True, inline="always")
+def extend_into(st, closed, total, status, d, F, y, ydot, jdq, J, arc, out):
+    """Ends of an open curve: the margins and, beyond an end, the tangent-line coordinates.
+
+    Beyond an open end the closest point is the endpoint (``status`` STATUS_ENDPOINT) and the
+    arc length saturates, so η alone cannot see how far the tool went. With ``st[ST_EXTEND]``
+    the curve is continued by its end tangent: with r = y − σ(θ_end) and the end frame
+    (e_∥, e_⊥, e_⋔), η = s(θ_end) + e_∥ᵀr, ξ = [e_⊥ᵀr, e_⋔ᵀr], E_p = [e_∥ᵀ; e_⊥ᵀ; e_⋔ᵀ]
+    (θ̇* = 0, β = 1): the exact coordinates of the straight continuation, C¹ with (37)–(38) at
+    the end where r ⊥ e_∥. ``out`` must hold the sample of (37)–(38) at the endpoint; the
+    translational rows of E, ŷ̇, J̇̂q̇, Ĵ and ξ are overwritten.
+
+    Writes ``out[PC_MARGIN:+2]`` = [s_ext − 0, L − s_ext] (s_ext the continued arc length,
+    L = ``total``; +inf for closed curves). Returns ``(arc, extended)`` with the continued arc
+    length.
+    """
+    if closed:
+        out[PC_MARGIN] = math.inf
+        out[PC_MARGIN + 1] = math.inf
+        return arc, False
+    extended = st[ST_EXTEND] != 0.0 and status == STATUS_ENDPOINT
+    if extended:
+        n = J.shape[1]
+        rp = 0.0
+        for c in range(3):
+            rp += F[0, c, 0] * (y[c] - d[0, c])
+        arc = arc + rp
+        for i in range(3):
+            e0 = F[0, 0, i]
+            e1 = F[0, 1, i]
+            e2 = F[0, 2, i]
+            out[PC_E + 3 * i] = e0
+            out[PC_E + 3 * i + 1] = e1
+            out[PC_E + 3 * i + 2] = e2
+            out[PC_YHD + i] = e0 * ydot[0] + e1 * ydot[1] + e2 * ydot[2]
+            out[PC_JDHQ + i] = e0 * jdq[0] + e1 * jdq[1] + e2 * jdq[2]
+            for j in range(n):
+                out[PC_JHAT + i * n + j] = e0 * J[0, j] + e1 * J[1, j] + e2 * J[2, j]
+            if i > 0:
+                out[PC_XI + i - 1] = (
+                    e0 * (y[0] - d[0, 0]) + e1 * (y[1] - d[0, 1]) + e2 * (y[2] - d[0, 2])
+                )
+    out[PC_MARGIN] = arc
+    out[PC_MARGIN + 1] = total - arc
+    return arc, extended
+
+
+@njit(cache=True)
+def k_extend(st, closed, total, status, d, F, y, ydot, jdq, J, arc, out):
+    """Array interface of :func:`extend_into` (curves without compiled kernels)."""
+    return extend_into(st, closed, total, status, d, F, y, ydot, jdq, J, arc, out)
 
 
 @njit(cache=True, inline="always")
@@ -992,6 +1047,11 @@ def _path_step(meta, data, st, y, ydot, jdq, J, out):
         out[PC_POINT + c] = d[0, c]
         for j in range(3):
             out[PC_FRAME + 3 * c + j] = F[0, c, j]
+    arc, extended = extend_into(st, closed, total, status, d, F, y, ydot, jdq, J, arc, out)
+    if extended:  # the straight continuation: regular, θ̇* = 0, β = 1
+        finish_step(st, theta, STATUS_OK, arc, sp2, 0.0, sp2, out)
+        out[PC_STATUS] = status
+        return ERR_NONE
     if finish_step(st, theta, status, arc, h, th_d, sp2, out):
         return ERR_NONE
     return ERR_INFEASIBLE

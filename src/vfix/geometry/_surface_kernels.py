@@ -75,7 +75,9 @@ C_E = 23
 C_JDHQ = 32
 C_BETA = 38
 C_STATUS = 40
-C_JHAT = 41
+C_MARGIN = 41  # (4) distances to the domain edges [lo1, lo2, hi1, hi2] [m] (edge_margins_into)
+C_DMAP = 45  # (4) row-major (2, 2) map of η-increments to the edge coordinates of C_MARGIN
+C_JHAT = 49
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -973,6 +975,66 @@ def coords_core(jet, y, ydot, J, Jdq, eta, dt, out):
 
 
 @njit(cache=True, inline="always")
+def edge_margins_into(hdr, theta, jet, y, out):
+    """Distances of the TCP to the edges of a bounded domain, in the tangential coordinates.
+
+    ``hdr`` = [lo1, hi1, lo2, hi2, closed1, closed2] (the ``prm`` header), ``theta`` (2,) θ*,
+    ``jet`` the jet at θ* (rows σ, σ_θ1, σ_θ2), ``y`` (3,) the TCP. With t1 = σ_θ1/‖σ_θ1‖,
+    t2 = e_⊥ × t1 and Υ = [t1 t2]ᵀ Σ = [[U11, U12], [0, U22]] (the matrix of (7)), the point
+    is continued beyond an edge along the tangent plane: θ_v = θ* + Υ⁻¹ [t1 t2]ᵀ r (r = y − σ;
+    inside the domain [t1 t2]ᵀ r = 0 and θ_v = θ*). Writes ``out[C_MARGIN:+4]`` = [(θ_v1 − lo1)
+    U11, (θ_v2 − lo2) U22, (hi1 − θ_v1) U11, (hi2 − θ_v2) U22] [m] (> 0 inside, < 0 beyond;
+    +inf for a closed or unbounded direction) and ``out[C_DMAP:+4]`` = diag(U11, U22) Υ⁻¹ =
+    [[1, −U12/U22], [0, 1]], which maps an increment of η to the increments of these edge
+    coordinates (exact for an orthogonal parametrization, U12 = 0, to first order otherwise).
+    """
+    s1 = jet[1]
+    s2 = jet[2]
+    l1 = math.sqrt(s1[0] * s1[0] + s1[1] * s1[1] + s1[2] * s1[2])
+    if l1 == 0.0:
+        l1 = 1e-300
+    a0, a1, a2 = s1[0] / l1, s1[1] / l1, s1[2] / l1
+    cx = s1[1] * s2[2] - s1[2] * s2[1]
+    cy = s1[2] * s2[0] - s1[0] * s2[2]
+    cz = s1[0] * s2[1] - s1[1] * s2[0]
+    cn = math.sqrt(cx * cx + cy * cy + cz * cz)
+    if cn == 0.0:
+        cn = 1e-300
+    n0, n1, n2 = cx / cn, cy / cn, cz / cn
+    b0 = n1 * a2 - n2 * a1
+    b1 = n2 * a0 - n0 * a2
+    b2 = n0 * a1 - n1 * a0
+    U12 = a0 * s2[0] + a1 * s2[1] + a2 * s2[2]
+    U22 = b0 * s2[0] + b1 * s2[1] + b2 * s2[2]
+    if U22 == 0.0:
+        U22 = 1e-300
+    r0 = y[0] - jet[0, 0]
+    r1 = y[1] - jet[0, 1]
+    r2 = y[2] - jet[0, 2]
+    rt1 = a0 * r0 + a1 * r1 + a2 * r2
+    rt2 = b0 * r0 + b1 * r1 + b2 * r2
+    d2 = rt2 / U22
+    d1 = (rt1 - U12 * d2) / l1
+    tv = (theta[0] + d1, theta[1] + d2)
+    scale = (l1, U22)
+    for j in range(2):
+        lo = hdr[2 * j]
+        hi = hdr[2 * j + 1]
+        if hdr[4 + j] > 0.5 or not math.isfinite(lo):
+            out[C_MARGIN + j] = math.inf
+        else:
+            out[C_MARGIN + j] = (tv[j] - lo) * scale[j]
+        if hdr[4 + j] > 0.5 or not math.isfinite(hi):
+            out[C_MARGIN + 2 + j] = math.inf
+        else:
+            out[C_MARGIN + 2 + j] = (hi - tv[j]) * scale[j]
+    out[C_DMAP] = 1.0
+    out[C_DMAP + 1] = -U12 / U22
+    out[C_DMAP + 2] = 0.0
+    out[C_DMAP + 3] = 1.0
+
+
+@njit(cache=True, inline="always")
 def _coords_step(prm, kind, p, ydot, J, Jdq, state, dt, out):
     """Warm projection from ``state[0:2]`` (θ*_{k-1}) + :func:`coords_core` in one call.
 
@@ -999,6 +1061,7 @@ def _coords_step(prm, kind, p, ydot, J, Jdq, state, dt, out):
     t2 = res[1]
     eval_jet(prm, kind, t1, t2, np.int64(3), jet, wk)
     st = coords_core(jet, p, ydot, J, Jdq, state[2:4], dt, out)
+    edge_margins_into(prm, res[0:2], jet, p, out)
     if code == OK and st != 0:
         code = st
     out[C_THETA] = t1
@@ -1013,6 +1076,12 @@ def _coords_step(prm, kind, p, ydot, J, Jdq, state, dt, out):
 def coords_step(prm, kind, p, ydot, J, Jdq, state, dt, out):
     """Warm projection + :func:`coords_core` in one call (see :func:`_coords_step`)."""
     return _coords_step(prm, kind, p, ydot, J, Jdq, state, dt, out)
+
+
+@njit(cache=True)
+def edge_margins(hdr, theta, jet, y, out):
+    """Array interface of :func:`edge_margins_into` (surfaces without compiled kernels)."""
+    edge_margins_into(hdr, theta, jet, y, out)
 
 
 # offsets of the inputs/outputs of coords_step_ws in the caller's workspace
