@@ -11,11 +11,23 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "vfix"
 
 # package -> vfix packages it must NOT import
 FORBIDDEN = {
-    "geometry": {"robot", "control", "fixtures", "sim", "scenarios", "report", "cli", "baselines"},
-    "robot": {"control", "fixtures", "sim", "scenarios", "report", "cli", "baselines"},
-    "control": {"fixtures", "sim", "scenarios", "report", "cli", "baselines"},
-    "fixtures": {"sim", "scenarios", "report", "cli", "baselines"},
-    "sim": {"fixtures", "scenarios", "report", "cli", "baselines"},
+    "geometry": {
+        "robot",
+        "control",
+        "fixtures",
+        "sim",
+        "scenarios",
+        "report",
+        "cli",
+        "baselines",
+        "campaign",
+    },
+    "robot": {"control", "fixtures", "sim", "scenarios", "report", "cli", "baselines", "campaign"},
+    "control": {"fixtures", "sim", "scenarios", "report", "cli", "baselines", "campaign"},
+    "fixtures": {"sim", "scenarios", "report", "cli", "baselines", "campaign"},
+    "sim": {"fixtures", "scenarios", "report", "cli", "baselines", "campaign"},
+    "report": {"campaign"},
+    "campaign": {"cli", "baselines"},
 }
 
 

@@ -7,6 +7,7 @@ Examples::
     vfix run my_fixture.toml --seed 3    # a scenario file of your own
     vfix report                          # regenerate docs/reproduction.md from the paper runs
     vfix compare paper-ex2               # PFC/SFC fixture against the baselines
+    vfix campaign paper-ex4 --campaign c.toml --trials 200 --workers 2 --out out/c
 """
 
 from __future__ import annotations
@@ -73,6 +74,45 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("scenario")
     c.add_argument("--out", type=Path, default=None)
     c.add_argument("--seed", type=int, default=None)
+
+    cp = sub.add_parser(
+        "campaign",
+        help="many randomized trials (or a parameter sweep) of one scenario",
+        description=(
+            "Run N randomized trials of a scenario (randomization declared in its [campaign] "
+            "table or in --campaign FILE; docs/campaigns.md) on a local process pool or on Ray. "
+            "Writes DIR/trials.csv, DIR/summary.json, figures and the worst trials as scenario "
+            "files; rerunning the same command resumes."
+        ),
+    )
+    cp.add_argument("scenario", help="built-in scenario name or path to a .toml file")
+    cp.add_argument("--campaign", type=Path, default=None, help="a separate campaign file")
+    cp.add_argument("--trials", type=int, default=None, help="number of trials N")
+    cp.add_argument("--workers", type=int, default=1, help="parallel trials (default 1)")
+    cp.add_argument("--out", type=Path, default=None, help="output directory")
+    cp.add_argument("--backend", choices=("local", "ray"), default="local")
+    cp.add_argument("--address", default=None, help="Ray cluster address (default: local Ray)")
+    cp.add_argument("--seed", type=int, default=None, help="campaign seed")
+    cp.add_argument("--duration", type=float, default=None, help="simulated time per trial [s]")
+    cp.add_argument("--metric", default=None, help="headline figure (a metrics.json key)")
+    cp.add_argument("--worst", type=int, default=None, help="worst trials to write out")
+    cp.add_argument("--format", choices=("csv", "parquet"), default="csv", dest="table_format")
+    cp.add_argument("--no-figures", action="store_true", help="skip figures and the worst rerun")
+    cp.add_argument(
+        "--fail-on-violation",
+        action="store_true",
+        help="exit with status 1 if a trial failed or exceeded the bound",
+    )
+    cp.add_argument("--quiet", action="store_true", help="no progress output")
+
+    rep.add_argument(
+        "--campaign",
+        type=Path,
+        action="append",
+        default=[],
+        dest="campaigns",
+        help="also include this campaign directory's summary (repeatable)",
+    )
     return p
 
 
@@ -160,7 +200,56 @@ def _cmd_report(args: argparse.Namespace) -> int:
     from vfix.report.reproduction import write_report
 
     path = write_report(args.runs, args.output, reuse=args.reuse, seed=args.seed)
+    if args.campaigns:
+        from vfix.campaign import campaign_markdown
+
+        text = path.read_text().rstrip("\n") + "\n\n" + campaign_markdown(args.campaigns)
+        path.write_text(text)
     print(f"wrote {path}")
+    return 0
+
+
+def _cmd_campaign(args: argparse.Namespace) -> int:
+    from vfix.campaign import run_campaign
+    from vfix.cli.progress import CampaignBar
+
+    out = args.out if args.out is not None else Path("out") / f"campaign-{Path(args.scenario).stem}"
+    bar = None if args.quiet else CampaignBar(label=Path(args.scenario).stem)
+    summary = run_campaign(
+        args.scenario,
+        out,
+        trials=args.trials,
+        workers=args.workers,
+        backend=args.backend,
+        address=args.address,
+        seed=args.seed,
+        campaign_file=args.campaign,
+        duration=args.duration,
+        metric=args.metric,
+        worst=args.worst,
+        table_format=args.table_format,
+        figures=not args.no_figures,
+        progress=bar,
+    )
+    if bar is not None:
+        bar.close()
+    run = summary.get("run", {})
+    rows = [
+        ("trials", _fmt(summary["trials"])),
+        ("status counts", _fmt(summary["status_counts"])),
+        ("metric", _fmt(summary["metric"])),
+        ("bound", _fmt(summary["bound"])),
+        ("worst", f"{_fmt(summary['worst'])} (trial {summary['worst_trial']})"),
+        ("p99", _fmt(summary["p99"])),
+        ("failures", _fmt(summary["failures"])),
+        ("violations", _fmt(summary["violations"])),
+        ("trials run now", _fmt(run.get("trials_run"))),
+        ("trials per minute", _fmt(run.get("trials_per_minute"))),
+        ("output", str(out)),
+    ]
+    _print_table(f"vfix campaign {args.scenario}: summary", rows)
+    if args.fail_on_violation and (summary["failures"] or summary["violations"]):
+        return 1
     return 0
 
 
@@ -188,6 +277,8 @@ def main(argv: list[str] | None = None) -> int:
             return _cmd_report(args)
         if args.command == "compare":
             return _cmd_compare(args)
+        if args.command == "campaign":
+            return _cmd_campaign(args)
     except VfixError as exc:
         print(f"vfix: error: {exc}", file=sys.stderr)
         return 2
