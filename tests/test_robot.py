@@ -334,6 +334,14 @@ def test_documented_dh_table_reproduces_flange_sensor_and_tcp_poses(robot: Robot
             assert np.allclose(p, T[:3, 3] + offset * T[:3, 2], atol=1e-12)
 
 
+def test_builtin_dh_table_record_is_the_documented_table() -> None:
+    from vfix.robot import builtin_dh_table
+
+    dh = builtin_dh_table()
+    assert list(zip(dh.offset, dh.d, dh.a, dh.alpha, strict=True)) == DH
+    assert dh.tcp_offset == (0.0, 0.0, 0.145)
+
+
 def test_builtin_names_and_tool_mass_are_stable(robot: Robot) -> None:
     assert robot.joint_names == tuple(f"joint{i}" for i in range(1, 7))
     assert robot.tcp_frame == "tcp" and robot.sensor_frame == "ft_sensor"

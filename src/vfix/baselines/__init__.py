@@ -7,6 +7,9 @@ protocol as the PFC/SFC laws (velocity command), and the side-by-side comparison
   (needs ``pip install 'vfix[qp]'``);
 * :class:`ReferenceDirectionFixture` — (v) the operator force projected onto the manifold's
   tangent as velocity reference, with a proportional pull towards it;
+* :class:`DQRoboticsFixture` — a peer implementation: DQ Robotics' vector-field inequalities
+  with the peer's kinematics, distance Jacobians and quadprog solver (needs
+  ``pip install 'vfix[peers]'``);
 * :func:`compare` — the scenario's PFC/SFC fixture against every applicable baseline.
 
 See ``docs/baselines.md``.
@@ -17,6 +20,7 @@ from vfix._lazy import lazy_exports
 __getattr__, __all__ = lazy_exports(
     __name__,
     {
+        "DQRoboticsFixture": ".dqrobotics_vfi",
         "ProximitySpringFixture": ".proximity_spring",
         "QPConstraints": ".qp_fixture",
         "QPFixture": ".qp_fixture",

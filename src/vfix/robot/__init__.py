@@ -9,6 +9,8 @@ __getattr__, __all__ = lazy_exports(
         "RobotState": ".robot",
         "JointFriction": ".friction",
         "builtin_description_path": ".builtin",
+        "builtin_dh_table": ".builtin",
+        "DHTable": ".builtin",
         "inverse_kinematics": ".ik",
         "IKResult": ".ik",
         "check_reachability": ".reachability",
