@@ -15,6 +15,7 @@ Hierarchy::
     ├── ProjectionError                         the closest-point search did not converge
     ├── IKError                                 inverse kinematics did not converge
     ├── SimulationError                         the plant diverged or was misused
+    ├── OutputError                             a run's output files could not be written
     └── MissingDependency (also ImportError)    an optional extra is not installed
 """
 
@@ -98,6 +99,10 @@ class SimulationError(VfixError):
     """The simulated plant diverged or was used wrongly."""
 
 
+class OutputError(VfixError):
+    """A run's outputs could not be written (disk full, permissions); nothing partial is left."""
+
+
 class MissingDependency(VfixError, ImportError):
     """An optional dependency is missing; the message names the extra to install."""
 
@@ -108,6 +113,7 @@ __all__ = [
     "InvalidGeometry",
     "InvalidRobotModel",
     "MissingDependency",
+    "OutputError",
     "OutsideFeasibleRegion",
     "ProjectionError",
     "ScenarioError",

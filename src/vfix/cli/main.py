@@ -14,12 +14,12 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
-import time
 from pathlib import Path
 
+from vfix.cli.run import run_scenario
 from vfix.errors import VfixError
 
-__all__ = ["main"]
+__all__ = ["main", "run_scenario"]
 
 logger = logging.getLogger(__name__)
 
@@ -43,13 +43,17 @@ def _parser() -> argparse.ArgumentParser:
         ),
     )
     r.add_argument("scenario", help="built-in scenario name or path to a .toml file")
-    r.add_argument("--out", type=Path, default=None, help="output directory (default out/<name>)")
+    # a str, not a Path: Path('') would silently become the current directory
+    r.add_argument("--out", default=None, help="output directory (default out/<name>)")
     r.add_argument("--seed", type=int, default=None, help="random seed (default: the file's)")
     r.add_argument(
         "--duration", type=float, default=None, help="override the simulated duration [s]"
     )
     r.add_argument("--no-figures", action="store_true", help="skip the figures")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument(
+        "--force", action="store_true", help="replace a previous run in --out (atomically)"
+    )
 
     sub.add_parser("scenarios", help="list the built-in scenarios")
 
@@ -101,59 +105,50 @@ def _fmt(value: object) -> str:
     return str(value)
 
 
-def run_scenario(
-    scenario: str,
-    out: Path | None = None,
-    *,
-    seed: int | None = None,
-    duration: float | None = None,
-    figures: bool = True,
-    progress: bool = True,
-) -> dict:
-    """Load, build, simulate and report one scenario; returns the metrics dict."""
-    from vfix.cli.progress import ProgressBar
-    from vfix.report.summary import summarize, write_outputs
-    from vfix.scenarios import load_scenario
-    from vfix.sim import run
-
-    sc = load_scenario(scenario)
-    built = sc.build(seed=seed)
-    if duration is not None:
-        built.duration = float(duration)
-    out = Path(out) if out is not None else Path("out") / sc.name
-    out.mkdir(parents=True, exist_ok=True)
-    bar = ProgressBar(built.duration, label=sc.name) if progress else None
-    wall = time.perf_counter()
-    log = run(
-        built.plant,
-        built.controller,
-        built.operator,
-        built.duration,
-        robot=built.robot,
-        progress=(lambda f: bar(f * built.duration)) if bar else None,
-    )
-    wall = time.perf_counter() - wall
-    if bar:
-        bar.close()
-    metrics = summarize(built, log)
-    metrics["wall_time_s"] = wall
-    metrics["real_time_factor"] = built.duration / wall if wall > 0 else float("inf")
-    write_outputs(built, log, metrics, out, figures=figures)
-    return metrics
-
-
 def _cmd_run(args: argparse.Namespace) -> int:
-    metrics = run_scenario(
-        args.scenario,
-        args.out,
-        seed=args.seed,
-        duration=args.duration,
-        figures=not args.no_figures,
-        progress=not args.quiet,
-    )
+    from vfix.cli.run import exit_code, run_scenario, sigterm_raises
+
+    try:
+        with sigterm_raises():
+            metrics = run_scenario(
+                args.scenario,
+                args.out,
+                seed=args.seed,
+                duration=args.duration,
+                figures=not args.no_figures,
+                progress=not args.quiet,
+                force=args.force,
+            )
+    except (KeyboardInterrupt, VfixError) as exc:
+        _print_abort(exc)
+        return exit_code(exc=exc)
+    except BaseException as exc:
+        from vfix.cli.run import Terminated
+
+        if not isinstance(exc, Terminated):
+            raise
+        _print_abort(exc)
+        return exit_code(exc=exc)
     rows = [(k, _fmt(v)) for k, v in metrics.items() if not isinstance(v, dict | list)]
     _print_table(f"vfix run {args.scenario}: summary", rows)
-    return 0
+    if metrics.get("status") != "ok":
+        print(f"vfix: run FAILED: {metrics.get('reason', '')}", file=sys.stderr)
+    return exit_code(metrics)
+
+
+def _print_abort(exc: BaseException) -> None:
+    if getattr(exc, "log", None) is not None:
+        print(f"vfix: run aborted: {_short(exc)}", file=sys.stderr)
+    else:
+        print(f"vfix: error: {_short(exc)}", file=sys.stderr)
+
+
+def _short(exc: BaseException, limit: int = 400) -> str:
+    """The message of ``exc``, at most ``limit`` characters (the middle elided)."""
+    text = str(exc) or type(exc).__name__
+    if len(text) <= limit:
+        return text
+    return text[: limit - 80] + " [...] " + text[-73:]
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
@@ -189,7 +184,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "compare":
             return _cmd_compare(args)
     except VfixError as exc:
-        print(f"vfix: error: {exc}", file=sys.stderr)
+        print(f"vfix: error: {_short(exc)}", file=sys.stderr)
         return 2
     return 1  # pragma: no cover - argparse enforces a command
 

@@ -206,7 +206,7 @@ def collect_experiment(
 
     logger.info("running %s into %s", name, run_dir)
     try:
-        run_scenario(name, run_dir, seed=seed, figures=True, progress=False)
+        run_scenario(name, run_dir, seed=seed, figures=True, progress=False, force=True)
     except VfixError as exc:
         logger.warning("%s failed: %s", name, exc)
         res.error = f"{type(exc).__name__}: {exc}"

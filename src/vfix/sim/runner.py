@@ -111,7 +111,9 @@ def run(
             plant's.
         SimulationError: a non-finite or mis-shaped command, or a diverged plant. The exception
             carries the log of the samples completed before the failure as ``exc.log`` (also
-            attached to other vfix errors raised by the controller or operator).
+            attached to other vfix errors raised by the controller or operator, and to an
+            interrupt such as ``KeyboardInterrupt``). A numerical failure
+            (``ArithmeticError``, ``LinAlgError``) in the loop is re-raised as this error.
     """
     dur = as_positive(duration, "duration")
     dt = float(plant.dt)
@@ -130,9 +132,18 @@ def run(
             name="controller.command_mode",
             value=mode,
         )
-    rows = np.zeros((n, _kernels.ROW_SIZE))
-    L_tau = np.zeros((n, 6))
-    L_mode = np.zeros(n, dtype=np.int64)
+    try:
+        rows = np.zeros((n, _kernels.ROW_SIZE))
+        L_tau = np.zeros((n, 6))
+        L_mode = np.zeros(n, dtype=np.int64)
+    except MemoryError as exc:
+        gib = n * (_kernels.ROW_SIZE + 7) * 8 / 2**30
+        raise ConfigurationError(
+            f"a log of {n} samples (duration {dur:g} s at dt {dt:g} s) needs {gib:.1f} GiB, "
+            "more than is available: shorten the duration or raise dt",
+            name="duration",
+            value=duration,
+        ) from exc
     tm = _Telemetry(n)
 
     meas0 = plant.measure()
@@ -203,6 +214,21 @@ def run(
                 progress((k + 1) / n)
     except VfixError as exc:
         exc.log = partial(k)  # type: ignore[attr-defined]
+        raise
+    except (ArithmeticError, np.linalg.LinAlgError) as exc:
+        # a numerical failure inside the controller, operator or plant (division by zero,
+        # overflow, a singular solve) is a failed simulation, reported as a vfix error
+        err = SimulationError(
+            f"numerical failure at sample {k} (t={k * dt:.6f} s): {type(exc).__name__}: {exc}"
+        )
+        err.log = partial(k)  # type: ignore[attr-defined]
+        raise err from exc
+    except BaseException as exc:
+        # KeyboardInterrupt, SystemExit (SIGTERM handlers), bugs: keep the samples done so far
+        try:
+            exc.log = partial(k)  # type: ignore[attr-defined]
+        except Exception:  # pragma: no cover - exceptions without attributes
+            pass
         raise
     return partial(n)
 
