@@ -74,6 +74,76 @@ def test_box_corner_signed_distance_is_the_smallest_coordinate_in_the_corner_fra
         assert isinstance(e.curve, Line)
 
 
+def test_box_corner_set_penetration_is_the_distance_to_the_feasible_octant():
+    """Feasible: all corner-frame coordinates >= 0, so the distance to the set is the norm of
+    the negative coordinates: a at a face, a√2 at an edge, a√3 at the corner (per face: a)."""
+    rng = np.random.default_rng(5)
+    R = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    c = np.array([0.9, 0.1, 0.8])
+    reg = ForbiddenRegion.box_corner(c, R)
+    a = 3e-5
+    for local, expected in (
+        ([-a, -a, -a], a * math.sqrt(3.0)),
+        ([-a, -a, 0.02], a * math.sqrt(2.0)),
+        ([-a, -2 * a, 0.0], a * math.sqrt(5.0)),
+        ([0.01, -a, 0.03], a),
+        ([0.01, 0.02, 0.03], 0.0),
+    ):
+        p = c + np.array(local) @ R
+        assert reg.penetration_depth(p) == pytest.approx(expected, rel=1e-9, abs=1e-15)
+    local = rng.uniform(-1e-3, 1e-2, size=(200, 3))
+    pts = c + local @ R
+    expected = np.linalg.norm(np.minimum(local, 0.0), axis=1)
+    depth = reg.penetration_depths(pts)
+    assert np.allclose(depth, expected, rtol=1e-9, atol=1e-15)
+    assert np.all(depth >= np.maximum(-reg.signed_distances(pts), 0.0) - 1e-15)
+
+
+def test_example4_set_penetration_at_the_wall_floor_edge_is_the_distance_to_the_edge_circle():
+    reg = ForbiddenRegion.example4()
+    for dr, dz, expected in (
+        (3e-5, 4e-5, 5e-5),  # outside the wall and below the floor: nearest is the circle
+        (3e-5, -0.01, 3e-5),  # outside the wall only
+        (-0.01, 4e-5, 4e-5),  # below the floor only
+    ):
+        ang = 0.7
+        r = 0.2 + dr
+        p = np.array([0.9 + r * math.cos(ang), r * math.sin(ang), 0.7 - dz])
+        assert reg.penetration_depth(p) == pytest.approx(expected, rel=1e-6)
+
+
+def test_example4_set_penetration_agrees_with_a_constrained_nearest_point_search():
+    """Independent check: min ‖x − p‖ over the feasible set (SLSQP on the patches' signed
+    distances), at points that penetrate the floor and the dome near their edge circle."""
+    from scipy.optimize import minimize
+
+    reg = ForbiddenRegion.example4()
+    rng = np.random.default_rng(7)
+    ratios = []
+    for _ in range(12):
+        ang = rng.uniform(0.0, 2.0 * math.pi)
+        r = 0.076 - rng.uniform(0.0, 5e-5)  # just inside the dome's base circle
+        p = np.array([0.95 + r * math.cos(ang), r * math.sin(ang), 0.7 - rng.uniform(0, 5e-5)])
+        depth = reg.penetration_depth(p)
+        assert depth > 0.0
+        h = 1e-4  # search in units of 0.1 mm: x = p + h u
+
+        def feasible(u, k, p=p, h=h):
+            return reg.patches[k].signed_distance(p + h * u) / h
+
+        cons = [{"type": "ineq", "fun": feasible, "args": (k,)} for k in range(3)]
+        u0 = np.array([math.cos(ang), math.sin(ang), 1.0]) * 2.0
+        res = minimize(
+            lambda u: float(u @ u), u0, constraints=cons, method="SLSQP",
+            options={"ftol": 1e-12, "maxiter": 200},
+        )  # fmt: skip
+        assert res.success
+        assert depth == pytest.approx(h * float(np.linalg.norm(res.x)), rel=1e-4)
+        ratios.append(depth / -reg.signed_distance(p))
+    assert min(ratios) >= 1.0 - 1e-12
+    assert sum(r > 1.05 for r in ratios) >= 6  # most are deeper as a set than per face
+
+
 def test_region_rejects_duplicate_names_and_bad_edges():
     p = Plane([0, 0, 0], [0, 0, 1])
     with pytest.raises(ConfigurationError, match="unique"):

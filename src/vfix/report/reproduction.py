@@ -60,7 +60,9 @@ _OTHER_METRICS: tuple[tuple[str, str, float, str], ...] = (
     ("deviation_rms", "RMS distance from the nominal manifold (plant)", 1e3, "mm"),
     ("xi_tracking_error_max", "max |ξ − ξ^p| (plant ξ vs reference)", 1e3, "mm"),
     ("xi_tracking_error_rms", "RMS |ξ − ξ^p|", 1e3, "mm"),
-    ("penetration_max", "max penetration of the forbidden region (plant)", 1e3, "mm"),
+    ("penetration_max", "max penetration depth into the forbidden region as a set (plant)", 1e3,
+     "mm"),
+    ("penetration_face_max", "max penetration of the deepest single face (plant)", 1e3, "mm"),
     ("time_in_forbidden", "time inside the forbidden region", 1.0, "s"),
     ("region_unbounded_time", "time outside every patch's domain (not measured)", 1.0, "s"),
     ("eta_error_max", "max ‖η − η^p‖ (telemetry)", 1e3, "mm"),
@@ -333,8 +335,9 @@ def _experiment_section(res: ExperimentResult) -> list[str]:
         out += [
             "Path segments (from the scenario's `analysis.segments`):",
             "",
-            "| segment | t0 [s] | t1 [s] | dominant state | max penetration [mm] |",
-            "|---|---|---|---|---|",
+            "| segment | t0 [s] | t1 [s] | dominant state | max penetration, set [mm] "
+            "| deepest face [mm] |",
+            "|---|---|---|---|---|---|",
         ]
         for s in segs:
             pen = format_value(s.get("penetration_max"), 1e3)
@@ -345,6 +348,7 @@ def _experiment_section(res: ExperimentResult) -> list[str]:
                     format_value(s.get("t1")),
                     s.get("dominant_state", "n/a"),
                     pen,
+                    format_value(s.get("penetration_face_max"), 1e3),
                 )
             )
         out.append("")

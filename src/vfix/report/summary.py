@@ -53,6 +53,7 @@ __all__ = [
     "mode_statistics",
     "parse_segments",
     "plant_effects",
+    "region_depths",
     "region_distances",
     "relative_euler_series",
     "sinusoid_tracking_error",
@@ -600,6 +601,24 @@ def region_distances(region: Any, points: Any, times: Any = None) -> np.ndarray:
     return np.array([float(region.signed_distance(q)) for q in p])
 
 
+def region_depths(region: Any, points: Any, times: Any, signed: Any) -> np.ndarray:
+    """Set penetration depth [m] of points (the logged TRUE TCP positions) into a forbidden
+    region: ``region.penetration_depths`` (the distance to the feasible region as a set,
+    :meth:`vfix.fixtures.ForbiddenRegion.penetration_depth`) if the region has it, else the
+    per-face depth max(0, −d) of the signed distances ``signed`` (N,); 0 where no patch bounds
+    a point.
+
+    Returns:
+        (N,) [m], >= 0.
+    """
+    d = np.asarray(signed, dtype=np.float64).reshape(-1)
+    if hasattr(region, "penetration_depths"):
+        p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        t = np.zeros(len(p)) if times is None else np.asarray(times, dtype=np.float64)
+        return np.asarray(region.penetration_depths(p, t, signed=d), dtype=np.float64)
+    return np.where(np.isfinite(d), np.maximum(-d, 0.0), 0.0)
+
+
 class _CachedDistance:
     """A signed-distance callable answering precomputed samples (one pass over the log)."""
 
@@ -639,9 +658,11 @@ def summarize(built: Any, log: Any) -> dict[str, Any]:
     p = np.asarray(log.p_tcp, dtype=np.float64)
 
     cached = None
+    depth = None
     if region is not None and hasattr(region, "signed_distance"):
         d = region_distances(region, p, log.t)
         cached = _CachedDistance(region.signed_distance, p, d)
+        depth = region_depths(region, p, log.t, d)
         # +inf: no patch bounds the point (e.g. the tool escaped beyond every patch's domain);
         # the penetration there is not measured, so the count is reported separately
         unbounded = int(np.count_nonzero(np.isposinf(d)))
@@ -655,6 +676,10 @@ def summarize(built: Any, log: Any) -> dict[str, Any]:
     }
     out.update(_metrics.compute_metrics(log, manifold, signed_distance=cached))
     if cached is not None:
+        # the headline penetration is the depth into the region as a set; the per-face depth
+        # −min d (the deepest single face) is kept next to it
+        out["penetration_face_max"] = out.get("penetration_max")
+        out["penetration_max"] = float(np.max(depth)) if depth.size else math.nan
         out["region_unbounded_samples"] = unbounded
         out["region_unbounded_time"] = unbounded * float(log.dt)
     f = np.asarray(log.wrench_true, dtype=np.float64)[:, :3]
@@ -677,7 +702,7 @@ def summarize(built: Any, log: Any) -> dict[str, Any]:
     elif experiment == "ex3" and series is not None:
         _ex3(headline, targets, built, log, series, analysis)
     elif experiment == "ex4":
-        _ex4(headline, targets, built, log, cached, analysis)
+        _ex4(headline, targets, built, log, cached, depth, analysis)
     elif experiment is not None and experiment not in EXPERIMENTS:
         logger.warning("unknown experiment %r: only generic metrics", experiment)
     out["headline"] = headline
@@ -828,25 +853,30 @@ def _ex3(h: dict, tg: dict, built: Any, log: Any, s: ManifoldSeries, analysis: d
     )  # fmt: skip
 
 
-def _ex4(h: dict, tg: dict, built: Any, log: Any, cached: Any, analysis: dict) -> None:
+def _ex4(h: dict, tg: dict, built: Any, log: Any, cached: Any, depth: Any, analysis: dict) -> None:
     stats = mode_statistics(log)
     h["time_in_state"] = stats["time_in_mode"]
     h["switches"] = stats["switches"]
     h["state_sequence"] = stats["sequence"]
     t = np.asarray(log.t, dtype=np.float64)
-    pen = math.nan
+    pen = pen_face = math.nan
     d = None
     if cached is not None:
         d = cached.values
-        pen = max(0.0, -float(np.min(d))) if d.size else math.nan
+        pen_face = max(0.0, -float(np.min(d))) if d.size else math.nan
+        pen = float(np.max(depth)) if d.size else math.nan
         mode = np.asarray(log.mode).astype(int)
         names = stats["names"]
-        by_mode = {}
+        by_mode, by_mode_face = {}, {}
         for m in np.unique(mode):
-            sel = d[mode == m]
-            by_mode[names[m] if m < len(names) else f"mode{m}"] = max(0.0, -float(np.min(sel)))
+            sel = mode == m
+            name = names[m] if m < len(names) else f"mode{m}"
+            by_mode[name] = float(np.max(depth[sel]))
+            by_mode_face[name] = max(0.0, -float(np.min(d[sel])))
         h["penetration_by_state"] = by_mode
+        h["penetration_face_by_state"] = by_mode_face
     h["penetration_max"] = pen
+    h["penetration_face_max"] = pen_face
     unbounded = float(np.count_nonzero(np.isposinf(d))) * float(log.dt) if d is not None else 0.0
     h["unbounded_time"] = unbounded
     segs = []
@@ -859,11 +889,12 @@ def _ex4(h: dict, tg: dict, built: Any, log: Any, cached: Any, analysis: dict) -
             m = int(vals[np.argmax(counts)])
             entry["dominant_state"] = stats["names"][m] if m < len(stats["names"]) else f"mode{m}"
         if d is not None and np.any(sel):
-            entry["penetration_max"] = max(0.0, -float(np.min(d[sel])))
+            entry["penetration_max"] = float(np.max(depth[sel]))
+            entry["penetration_face_max"] = max(0.0, -float(np.min(d[sel])))
         segs.append(entry)
     h["segments"] = segs
     tg["ex4_penetration_max"] = target_entry(
-        "max penetration of the forbidden region (plant truth)", pen, 5e-5,
+        "max penetration depth into the forbidden region as a set (plant truth)", pen, 5e-5,
         paper=2e-4, paper_text="< 0.2 mm", unit="mm", scale=1e3,
     )  # fmt: skip
     tg["ex4_unbounded_time"] = target_entry(
