@@ -35,12 +35,17 @@ def test_ex1_soft_path_deviation_follows_the_normal_force_over_k():
     slope = m["headline"]["xi3_vs_tau_pitchfork_over_k"]["slope"]
     r = m["headline"]["xi3_vs_tau_pitchfork_over_k"]["r"]
     assert 0.9 <= slope <= 1.1 and r >= 0.95
+    # both directions are reported, failures included (issue 10)
+    assert {"ex1_xi1_slope", "ex1_xi1_correlation"} <= set(m["targets"])
 
 
 def test_ex2_hard_path_keeps_plant_deviation_below_0p1mm_under_a_60N_push():
     m = _run("paper-ex2")
     assert m["headline"]["normal_force_peak_push"] >= 50.0
     assert m["headline"]["xi_max"] <= 0.1e-3
+    # the honest figure (issue 10): distance from the spline itself, its open ends included
+    assert m["headline"]["distance_max"] <= 0.05e-3
+    assert _target(m, "ex2_distance_max") <= 0.05e-3
 
 
 def test_ex3_dynamic_path_tracks_the_20mm_0p5Hz_reference_within_0p1mm_rms():

@@ -183,7 +183,9 @@ def test_ex1_xi3_regresses_on_tau_over_k_with_slope_one_for_a_static_spring():
     assert fit["slope"] == pytest.approx(1.0, abs=1e-9)
     assert fit["r"] == pytest.approx(1.0, abs=1e-9)
     assert out["targets"]["ex1_xi3_slope"]["met"] is True
-    assert "ex1_xi1_slope" not in out["targets"]  # no radial force: no slope target for ξ1
+    # both directions are reported (issue 10): no radial force -> the ξ1 fit fails and says why
+    assert out["targets"]["ex1_xi1_slope"]["met"] is False
+    assert "spans only 0.0 N" in out["targets"]["ex1_xi1_slope"]["note"]
     assert out["headline"]["xi_max_push"] == pytest.approx(40.0 / k, rel=1e-6)
 
 
@@ -330,3 +332,22 @@ def test_write_outputs_writes_log_metrics_and_lists_figures(tmp_path):
     )
     assert all(f.is_file() and f.stat().st_size > 0 for f in files)
     assert SimLog.load(tmp_path).p_tcp.shape == (300, 3)
+
+
+def test_the_distance_headline_sees_a_tool_beyond_the_end_of_a_path_and_the_edge_of_a_patch():
+    # issue 10: ξ of a point beyond an open end / a patch edge is ~0 (it measures the distance
+    # from the continued manifold); the headline distance is to the manifold itself
+    from vfix.geometry import Line
+
+    line = Line([0.8, 0.0, 0.9], [0.9, 0.0, 0.9])
+    p = np.array([[0.85, 0.0, 0.9], [0.93, 0.0, 0.9], [0.95, 0.0, 0.9]])  # 50 mm beyond the end
+    out = summarize(make_built(line, experiment="ex2"), make_log(p))
+    assert out["headline"]["distance_max"] == pytest.approx(0.05, abs=1e-12)
+    assert out["headline"]["xi_max"] == pytest.approx(0.0, abs=1e-12)
+    assert out["deviation_max"] == pytest.approx(0.05, abs=1e-12)
+    assert out["targets"]["ex2_distance_max"]["met"] is False
+    assert "open end" in out["targets"]["ex2_distance_max"]["note"]
+    patch = Plane([0.8, 0.0, 0.9], [0.0, 0.0, 1.0], bounds=[[-0.1, 0.1], [-0.1, 0.1]])
+    q = np.array([[0.8, 0.0, 0.9], [0.93, 0.0, 0.903]])  # 30 mm beyond the θ1 edge, 3 mm up
+    out = summarize(make_built(patch), make_log(q))
+    assert out["deviation_max"] == pytest.approx(math.hypot(0.03, 0.003), abs=1e-12)

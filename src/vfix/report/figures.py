@@ -307,6 +307,29 @@ def _orientation_panels(
     return phi_ed, phi_pd, mu, note
 
 
+def _end_stops(log: Any, manifold: Any, s: ManifoldSeries, eta: np.ndarray | None) -> list[float]:
+    """η of the two ends of an open path in the controller's η (empty otherwise): from the
+    telemetry ``end_margin_lo/hi`` (η ∓ margin) when logged, else from the plant's θ* (η =
+    arc length + offset)."""
+    if getattr(manifold, "k", None) != 1 or bool(getattr(manifold, "closed", True)) or eta is None:
+        return []
+    lo, hi = _as2d(log.get("end_margin_lo")), _as2d(log.get("end_margin_hi"))
+    e = eta[s.index, 0]
+    if lo is not None and hi is not None and np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)):
+        return [float(np.median(e - lo[s.index, 0])), float(np.median(e + hi[s.index, 0]))]
+    if not hasattr(manifold, "arc_length"):
+        return []
+    arc = np.array(
+        [manifold.arc_length(float(x)) if np.isfinite(x) else np.nan for x in s.theta[:, 0]]
+    )
+    off = e - arc
+    off = off[np.isfinite(off)]
+    if off.size == 0:
+        return []
+    o = float(np.median(off))
+    return [o, o + float(manifold.length)]
+
+
 def _states_figure(
     log: Any,
     manifold: Any,
@@ -334,10 +357,18 @@ def _states_figure(
     elif k == 1 and hasattr(manifold, "arc_length"):
         arc = [manifold.arc_length(float(x)) if np.isfinite(x) else np.nan for x in s.theta[:, 0]]
         a.plot(t, arc, color="C0", label="arc length of θ* (plant)")
+    stops = _end_stops(log, manifold, s, eta)
+    for j, y in enumerate(stops):
+        a.axhline(
+            y, color="k", ls=":", lw=1.0, label="end stops (η of the ends)" if j == 0 else None
+        )
     a.set_ylabel("η [m]")
-    a.set_title("(a) tangential states", fontsize=9)
+    a.set_title(
+        "(a) tangential states" + (" and the path's end stops" if stops else ""), fontsize=9
+    )
 
     xi_ref = _as2d(log.get("xi_ref"))
+    b.plot(t, 1e3 * s.distance, color="k", lw=0.9, label="distance from the manifold (plant)")
     for i in range(s.xi.shape[1]):
         b.plot(t, 1e3 * s.xi[:, i], color=f"C{i}", label=x_names[i] + " (plant)")
         if xi_ref is not None and i < xi_ref.shape[1]:
@@ -350,8 +381,8 @@ def _states_figure(
                 transform=b.transAxes, fontsize=8, va="bottom",
                 bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "0.7"},
             )  # fmt: skip
-    b.set_ylabel("ξ [mm]")
-    b.set_title("(b) transversal states", fontsize=9)
+    b.set_ylabel("ξ, distance [mm]")
+    b.set_title("(b) transversal states and distance from the manifold (ends included)", fontsize=9)
 
     for i in range(3):
         c.plot(t, s.force[:, i], color=f"C{i}", label=f_names[i])

@@ -68,6 +68,11 @@ def transversal_deviation(
 ) -> dict[str, Any]:
     """Distance of the true TCP from a curve or surface, via its closest point.
 
+    The distance is ‖p − σ(θ*)‖ with θ* the closest point over the whole bounded manifold
+    (the geometry's projection clamps θ to the domain): beyond an open end of a path or an
+    edge of a surface patch it is the distance to the end point / the edge, not the
+    transversal ξ (which only measures the distance from the continued manifold).
+
     Args:
         log: a :class:`vfix.sim.log.SimLog` (uses ``t``, ``p_tcp``).
         manifold: a vfix.geometry Curve (``k = 1``) or Surface (``k = 2``).
@@ -76,7 +81,7 @@ def transversal_deviation(
         return_series: also return ``"t"`` and ``"deviation"`` arrays (not JSON-friendly).
 
     Returns:
-        ``deviation_max``, ``deviation_rms`` [m] (unsigned distance), and for a surface also
+        ``deviation_max``, ``deviation_rms`` [m] (the distance above), and for a surface also
         ``xi_min``, ``xi_max`` (signed ξ1 along e_⊥) [m]; ``infeasible_samples`` counts samples
         whose projection reported ``feasible = False``.
     """
@@ -101,7 +106,7 @@ def transversal_deviation(
             signed[j] = float(proj.xi[0])
         else:
             signed[j] = float(proj.distance)
-            dev[j] = abs(signed[j])
+            dev[j] = float(np.linalg.norm(p[i] - np.asarray(proj.point)))
         if not bool(proj.feasible):
             infeasible += 1
     out: dict[str, Any] = _stats(dev, "deviation")

@@ -318,9 +318,10 @@ def _experiment_section(res: ExperimentResult) -> list[str]:
         out.append("")
         for e in targets.values():
             if not e.get("met"):
+                why = f" Why: {e['note']}." if e.get("note") else ""
                 out.append(
                     f"**Target not met** — {e.get('label', '')}: measured {_ours(e)}, "
-                    f"target {format_target(e)} (paper: {_paper(e)})."
+                    f"target {format_target(e)} (paper: {_paper(e)}).{why}"
                 )
                 out.append("")
     else:

@@ -77,7 +77,8 @@ DEFAULT_MOVING_SPEED = 0.01
 """TCP speed [m/s] above which the robot counts as moving (sec4's force-to-move metric)."""
 
 MIN_FIT_RANGE = 10.0
-"""Smallest range [N] of a transversal force for which ξ-vs-τ/k gets a slope target (ex1)."""
+"""Range [N] of a transversal force below which a failed ξ-vs-τ/k fit (ex1) is explained by
+the small force range in the target's note (both directions always get targets)."""
 
 
 # ================================================================ manifold series (plant)
@@ -94,6 +95,9 @@ class ManifoldSeries(NamedTuple):
         force_tangential: (n,) norm of the true force's tangential part ‖f − f_normal‖ [N].
         euler_ref: (n, 3) σ_r(θ*) [rad] (NaN if the manifold has no orientation).
         feasible: (n,) bool, the projection reported a feasible point.
+        distance: (n,) plant-truth distance ‖p − σ(θ*)‖ [m] of the TCP from the manifold
+            itself: θ* is the closest point over the bounded domain, so beyond an open end
+            or a patch edge this is the distance to the end / the edge (ξ is not).
     """
 
     t: np.ndarray
@@ -104,6 +108,7 @@ class ManifoldSeries(NamedTuple):
     force_tangential: np.ndarray
     euler_ref: np.ndarray
     feasible: np.ndarray
+    distance: np.ndarray
 
 
 def _window_indices(t: np.ndarray, t_start: float, t_end: float | None, stride: int) -> np.ndarray:
@@ -156,6 +161,7 @@ def manifold_series(
     force = np.full((n, 3), np.nan)
     f_tan = np.full(n, np.nan)
     feasible = np.zeros(n, dtype=bool)
+    dist = np.full(n, np.nan)
     warm: Any = None
     for j, i in enumerate(idx):
         try:
@@ -168,6 +174,7 @@ def manifold_series(
         fi = f[i]
         theta[j] = proj.theta
         feasible[j] = bool(proj.feasible)
+        dist[j] = math.sqrt(float(np.sum((p[i] - np.asarray(proj.point)) ** 2)))
         if k == 1:
             F = proj.frame
             xi[j] = proj.xi
@@ -187,7 +194,7 @@ def manifold_series(
             force[j] = (float(b1 @ fi), float(b2 @ fi), fn)
             f_tan[j] = math.sqrt(max(float(fi @ fi) - fn * fn, 0.0))
     euler_ref = _orientation_series(manifold, theta)
-    return ManifoldSeries(t_all[idx], idx, theta, xi, force, f_tan, euler_ref, feasible)
+    return ManifoldSeries(t_all[idx], idx, theta, xi, force, f_tan, euler_ref, feasible, dist)
 
 
 def _orientation_series(manifold: Any, theta: np.ndarray) -> np.ndarray:
@@ -447,6 +454,7 @@ def target_entry(
     paper_text: str = "",
     unit: str = "",
     scale: float = 1.0,
+    note: str = "",
 ) -> dict[str, Any]:
     """One entry of ``metrics["targets"]``: our value, the paper's, our target and whether met.
 
@@ -458,6 +466,7 @@ def target_entry(
         paper: the paper's value (SI) if it gives a number.
         paper_text: how the paper states it (e.g. ``"< 0.4 mm"``).
         unit: display unit; scale: factor SI -> display unit (e.g. 1000 for mm).
+        note: why a target is missed, when that is known (printed with the miss).
 
     Raises:
         ConfigurationError: unknown relation or a malformed interval.
@@ -490,6 +499,7 @@ def target_entry(
         "unit": unit,
         "scale": float(scale),
         "met": bool(met),
+        "note": "" if met else str(note),
     }
 
 
@@ -725,7 +735,21 @@ def _guidance_generic(out: dict[str, Any], built: Any, log: Any, s: ManifoldSeri
             out["orientation_error_max"] = out["orientation_deviation_max"]
 
 
+def _distance_headline(h: dict, s: ManifoldSeries) -> tuple[float, float]:
+    """The headline figure of a guidance run: the plant-truth distance of the TCP from the
+    manifold itself (closest point over the bounded manifold, ends and edges included), next
+    to the largest transversal |ξ| (which does not see a tool beyond an end). Returns
+    ``(distance_max, xi_max)``."""
+    d_max, d_rms = _stats(s.distance)
+    xi_max = _stats(_norm_rows(s.xi))[0]
+    h["distance_max"] = d_max
+    h["distance_rms"] = d_rms
+    h["xi_max"] = xi_max
+    return d_max, xi_max
+
+
 def _sec4(h: dict, tg: dict, built: Any, log: Any, s: ManifoldSeries, analysis: dict) -> None:
+    _distance_headline(h, s)
     v_min = float(analysis.get("moving_speed", DEFAULT_MOVING_SPEED))
     speed = _norm_rows(np.asarray(log.v_tcp, dtype=np.float64)[s.index])
     moving = speed > v_min
@@ -753,35 +777,42 @@ def _sec4(h: dict, tg: dict, built: Any, log: Any, s: ManifoldSeries, analysis: 
 def _ex1(h: dict, tg: dict, built: Any, log: Any, s: ManifoldSeries, analysis: dict) -> None:
     """Example 1: ξ1, ξ3 against τ_⊥/k_⊥, τ_⋔/k_⊥ (the static normal impedance k ξ^p = τ).
 
-    The slope/correlation targets are set for the direction with the larger force range (the
-    deliberate push) and for the other one only if its force range is at least
-    :data:`MIN_FIT_RANGE`.
+    Both directions get slope/correlation targets, failures included; a failed fit says why
+    when the data show it (a force range below :data:`MIN_FIT_RANGE`, or a deviation larger
+    than the force explains: the motion, not the operator's force, moved the tool).
     """
     k_n = _normal_stiffness(built.controller)
     h["k_normal"] = k_n
-    fits = []
     for i, (xname, fname) in enumerate((("xi1", "tau_perp"), ("xi3", "tau_pitchfork"))):
         fit = linear_fit(s.force[:, 1 + i] / k_n, s.xi[:, i])
         h[f"{xname}_vs_{fname}_over_k"] = fit
         rng = fit["x_range"] * k_n if math.isfinite(fit["x_range"]) else 0.0
-        fits.append((rng, xname, fname, fit))
-    main = max(range(2), key=lambda j: fits[j][0])
-    for j, (rng, xname, fname, fit) in enumerate(fits):
-        if j != main and rng < MIN_FIT_RANGE:
-            continue
+        dev = _stats(s.xi[:, i])[0]
+        expl = _stats(s.force[:, 1 + i] / k_n)[0]
+        h[f"{xname}_max"] = dev
+        h[f"{fname}_over_k_max"] = expl
+        note = ""
+        if rng < MIN_FIT_RANGE:
+            note = f"the {fname} force spans only {rng:.1f} N (< {MIN_FIT_RANGE:g} N)"
+        if dev > 1.5 * expl:
+            note += ("; " if note else "") + (
+                f"|{xname}| reaches {1e3 * dev:.2f} mm while |{fname}|/k_perp <= "
+                f"{1e3 * expl:.2f} mm: the deviation comes from the motion (the dynamic law's "
+                "tracking error under joint friction while moving), not from the force"
+            )
         tg[f"ex1_{xname}_slope"] = target_entry(
             f"slope of {xname} against {fname}/k_perp (plant truth)", fit["slope"],
-            (0.9, 1.1), relation="in", paper_text="ξ follows τ (qualitative, Fig. 9)",
+            (0.9, 1.1), relation="in", paper_text="ξ follows τ (qualitative, Fig. 9)", note=note,
         )  # fmt: skip
         tg[f"ex1_{xname}_correlation"] = target_entry(
             f"correlation of {xname} with {fname}/k_perp", fit["r"], 0.95,
-            relation=">=", paper_text="ξ follows τ (qualitative, Fig. 9)",
+            relation=">=", paper_text="ξ follows τ (qualitative, Fig. 9)", note=note,
         )  # fmt: skip
     normal_force = _norm_rows(s.force[:, 1:])
     mask = _push_mask(s.t, normal_force, _push_windows(built, analysis))
     xi_norm = _norm_rows(s.xi)
+    _distance_headline(h, s)
     h["xi_max_push"] = _stats(xi_norm[mask])[0]
-    h["xi_max"] = _stats(xi_norm)[0]
     h["push_duration"] = float(np.count_nonzero(mask)) * float(log.dt)
     h["normal_force_peak"] = _stats(normal_force)[0]
     ref = _as2d(log.get("xi_ref"))
@@ -793,9 +824,8 @@ def _ex2(h: dict, tg: dict, built: Any, log: Any, s: ManifoldSeries, analysis: d
     xi_norm = _norm_rows(s.xi)
     normal_force = _norm_rows(s.force[:, 1:])
     mask = _push_mask(s.t, normal_force, _push_windows(built, analysis))
-    xi_max = _stats(xi_norm)[0]
+    d_max, xi_max = _distance_headline(h, s)
     xi_push = _stats(xi_norm[mask])[0]
-    h["xi_max"] = xi_max
     h["xi_rms"] = _stats(xi_norm)[1]
     h["xi_max_push"] = xi_push
     h["push_duration"] = float(np.count_nonzero(mask)) * float(log.dt)
@@ -803,6 +833,12 @@ def _ex2(h: dict, tg: dict, built: Any, log: Any, s: ManifoldSeries, analysis: d
     if np.any(np.isfinite(s.euler_ref)):
         _, ang = relative_euler_series(s.euler_ref, np.asarray(log.R_tcp)[s.index])
         h["orientation_error_max"] = _stats(ang)[0]
+    beyond = d_max > 1.5 * xi_max
+    tg["ex2_distance_max"] = target_entry(
+        "max distance of the TCP from the spline itself, ends included (plant truth)", d_max,
+        5e-5, paper=4e-4, paper_text="< 0.4 mm (ξ)", unit="mm", scale=1e3,
+        note="the tool left the path through an open end (distance > |ξ|)" if beyond else "",
+    )  # fmt: skip
     tg["ex2_xi_max"] = target_entry(
         "max |ξ| over the whole run (plant truth)", xi_max, 1e-4,
         paper=4e-4, paper_text="< 0.4 mm", unit="mm", scale=1e3,
@@ -843,6 +879,13 @@ def _ex3(h: dict, tg: dict, built: Any, log: Any, s: ManifoldSeries, analysis: d
     h["xi1_error_rms"] = rms
     h["xi1_error_max"] = mx
     h["xi3_max"] = _stats(s.xi[:, 1])[0]
+    d = s.distance
+    h["distance_nominal_max"] = _stats(d)[0]  # from the circle at rest (it oscillates by Δσ)
+    if ref is not None:
+        # distance from the displaced circle: |ξ − Δσ| in both transversal directions
+        err = np.column_stack([s.xi[:, 0] - ref, s.xi[:, 1]])
+        h["distance_max"] = _stats(_norm_rows(err))[0]
+        h["distance_rms"] = _stats(_norm_rows(err))[1]
     tg["ex3_xi1_error_rms"] = target_entry(
         "RMS of ξ1 − ξ1^p (plant truth)", rms, 1e-4,
         paper_text="follows without noticeable error", unit="mm", scale=1e3,
