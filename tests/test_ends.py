@@ -123,10 +123,13 @@ def test_bounded_surface_pushed_out_over_an_edge_stops_at_the_edge(robot, law, d
 def test_release_lets_the_tool_go_beyond_the_end_and_logs_the_mode_change(robot, caplog):
     h, p_end, out = _helix_end("end")
     th = float(h.closest_point(p_end - 0.015 * out).theta)
+    side = h.closest_point(p_end).frame[:, 1]  # e_⊥ at the end
+    push = out + 0.5 * side  # along the path and sideways
     with caplog.at_level(logging.WARNING, logger="vfix.control.controller"):
-        log = _simulate(robot, h, "kinematic", h.point_at(th), out, ends="release", duration=0.8)
+        log = _simulate(robot, h, "kinematic", h.point_at(th), push, ends="release", duration=0.8)
     past = (log.p_tcp - p_end) @ out
-    assert past.max() >= 20e-3  # free beyond the end
+    assert past.max() >= 20e-3  # free beyond the end ...
+    assert ((log.p_tcp - p_end) @ side).max() >= 10e-3  # ... also across the continued path
     assert "released" in log.mode_names
     rel = np.asarray(log.mode) == log.mode_names.index("released")
     assert rel.any() and past[np.argmax(rel)] >= -1e-3  # released at the end, not before
