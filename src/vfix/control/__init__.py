@@ -13,6 +13,7 @@ __getattr__, __all__ = lazy_exports(
         # gains and impedance parameters
         "AdmittanceGains": ".gains",
         "DynamicGains": ".gains",
+        "FrictionCompensation": ".gains",
         "Impedance": ".gains",
         "ImpedanceParams": ".gains",
         "KinematicGains": ".gains",

@@ -60,7 +60,13 @@ import numpy as np
 from numba import njit
 
 from vfix._validate import as_positive, as_vector
-from vfix.control.gains import DynamicGains, Impedance, ImpedanceParams, KinematicGains
+from vfix.control.gains import (
+    DynamicGains,
+    FrictionCompensation,
+    Impedance,
+    ImpedanceParams,
+    KinematicGains,
+)
 from vfix.control.manifold_state import ManifoldState
 from vfix.control.references import Deviation, OrientationReference, ZeroDeviation, as_deviation
 from vfix.errors import ConfigurationError, SingularityError
@@ -139,13 +145,34 @@ W_WRENCH = W_S + 36  # (6) the wrench [f; m] (world axes, about the TCP) the las
 W_SENSOR = W_WRENCH + 6  # (12) sensor pose in TCP coordinates: R_ts (9, row-major), p_ts (3)
 W_ZERO = W_SENSOR + 12  # constant 0.0 (telemetry gather)
 W_ONE = W_ZERO + 1  # constant 1.0 (telemetry gather)
-W_SIZE = W_ONE + 1
+W_FC = W_ONE + 1  # (FC_SIZE) friction compensation of the dynamic laws (FC_* layout)
+W_SIZE = W_FC + 101
 # int64 layout vector of nb_law_step_ws: flags and absolute offsets into the workspace,
 # followed by the coordinates' IO_* offsets (lay[L_SIZE:], the ``io`` of their kernels)
 L_DYNAMIC, L_EULER, L_K = 0, 1, 2
 L_JHAT, L_JDHQ, L_ETA, L_XI, L_YHD, L_E = 3, 4, 5, 6, 7, 8  # coordinates fields
 L_J, L_D, L_N, L_EUL, L_R = 9, 10, 11, 12, 13  # robot fields
 L_SIZE = 14
+
+# Friction compensation block (dynamic laws; nb_torque_stage): parameters, then state.
+FC_ALPHA = 0  # observer step 1 − exp(−K_O dt) (0: no observer)
+FC_MODE = 1  # feedforward: FF_REFERENCE, FF_MEASURED or FF_NONE
+FC_INV_VS_MODEL = 2  # 1 / v_s of the model's friction inside n (0: the model has none)
+FC_INV_VS_FF = 3  # 1 / v_s of the reference feedforward
+FC_PRIMED = 4  # 1.0 once the observer has a previous sample
+FC_VISC = 5  # (6) model viscous coefficients [N m s/rad]
+FC_COUL = 11  # (6) model Coulomb torques [N m]
+FC_TAU_MAX = 17  # (6) drive torque limits [N m] (inf: none)
+FC_LIMIT = 23  # (6) bound on |d̂| [N m]
+FC_DQ_PREV = 29  # (6) q̇ of the previous sample
+FC_N_PREV = 35  # (6) n_rb of the previous sample
+FC_U_PREV = 41  # (6) sat(τ_d) + J_gᵀ f_op − τ_ff of the previous sample
+FC_D_PREV = 47  # (36) D of the previous sample (row-major)
+FC_DHAT = 83  # (6) disturbance estimate d̂ [N m]
+FC_FF = 89  # (6) friction feedforward τ_ff [N m]
+FC_QDR = 95  # (6) reference joint velocity q̇_r [rad/s]
+FC_SIZE = 101
+FF_REFERENCE, FF_MEASURED, FF_NONE = 0, 1, 2
 
 STATUS_OK = 0
 STATUS_JHAT_SINGULAR = 1
@@ -838,6 +865,115 @@ def nb_law_step_ws(
 
 
 @njit(cache=True)
+def nb_torque_stage(
+    J_hat: np.ndarray,
+    J_g: np.ndarray,
+    D: np.ndarray,
+    nle: np.ndarray,
+    wrench: np.ndarray,
+    dq: np.ndarray,
+    euler_mode: bool,
+    fc: np.ndarray,
+    dt: float,
+    tel: np.ndarray,
+) -> None:
+    """Friction handling of the dynamic laws on the torque ``tel[TEL_CMD:]`` of (17)/(39).
+
+    With τ_f(q̇) the model's friction inside n (``nle``), n_rb = n − τ_f(q̇) and the command
+    of :func:`nb_law_step` τ = n − J_gᵀ f + D x, the new command is
+    ``τ_d = τ − τ_f(q̇) + τ_ff + d̂`` (docs/equations.md, "Friction"): τ_ff the feedforward
+    (``FC_MODE``: the model's friction at q̇_r = Ĵ⁻¹ ŷ̇^p, at q̇, or none) and d̂ the
+    generalized-momentum disturbance estimate. Over the period [t_{k−1}, t_k] the plant obeys
+    ∫ D q̈ = ∫ (τ_d + J_gᵀ f − n_rb − τ_f,plant); with D̄ = (D_{k−1} + D_k)/2 the momentum
+    balance gives the unexplained torque
+    ``d_k = u_{k−1} − (n_rb,k−1 + n_rb,k)/2 − D̄ (q̇_k − q̇_{k−1})/dt``,
+    u = sat(τ_d) + J_gᵀ f − τ_ff (the measured operator torque is part of the model), and
+    ``d̂_k = d̂_{k−1} + α (d_k − d̂_{k−1})``, α = 1 − exp(−K_O dt), |d̂_i| <= limit_i.
+    Writes the new command, the state and ``fc[FC_FF]``, ``fc[FC_DHAT]``, ``fc[FC_QDR]``.
+    """
+    inv_vs = fc[FC_INV_VS_MODEL]
+    mode = int(fc[FC_MODE])
+    nrb = np.empty(6)
+    for i in range(6):
+        f_m = 0.0
+        if inv_vs > 0.0:
+            f_m = fc[FC_VISC + i] * dq[i] + fc[FC_COUL + i] * math.tanh(dq[i] * inv_vs)
+        nrb[i] = nle[i] - f_m
+        fc[FC_FF + i] = f_m if mode == FF_MEASURED else 0.0
+        fc[FC_QDR + i] = 0.0
+    if mode == FF_REFERENCE and inv_vs > 0.0:
+        # ŷ̇^p: translational rows and (Euler mode) the Euler-rate rows as used by the law;
+        # geometric orientation: ω_p = ω_d + R_d T(φ_pd) φ̇_pd
+        yr = np.empty(6)
+        for i in range(6):
+            yr[i] = tel[TEL_VP + i]
+        if not euler_mode:
+            R_d = t_rot(t_vec(tel, TEL_XD + 3))
+            w_pd = t_mv(R_d, t_mv(t_T(t_vec(tel, TEL_XP + 3)), t_vec(tel, TEL_VP + 3)))
+            for i in range(3):
+                yr[3 + i] = tel[TEL_OMEGA_D + i] + w_pd[i]
+        qr = np.empty(6)
+        if nb_solve(J_hat, yr, qr):
+            inv_ff = fc[FC_INV_VS_FF]
+            for i in range(6):
+                fc[FC_QDR + i] = qr[i]
+                fc[FC_FF + i] = fc[FC_VISC + i] * qr[i] + fc[FC_COUL + i] * math.tanh(
+                    qr[i] * inv_ff
+                )
+    alpha = fc[FC_ALPHA]
+    if alpha > 0.0:
+        if fc[FC_PRIMED] > 0.5:
+            inv_dt = 1.0 / dt
+            for i in range(6):
+                acc = 0.0
+                for j in range(6):
+                    acc += (fc[FC_D_PREV + 6 * i + j] + D[i, j]) * (dq[j] - fc[FC_DQ_PREV + j])
+                d = fc[FC_U_PREV + i] - 0.5 * (fc[FC_N_PREV + i] + nrb[i]) - 0.5 * acc * inv_dt
+                dh = fc[FC_DHAT + i] + alpha * (d - fc[FC_DHAT + i])
+                lim = fc[FC_LIMIT + i]
+                fc[FC_DHAT + i] = min(max(dh, -lim), lim)
+        for i in range(6):
+            fc[FC_DQ_PREV + i] = dq[i]
+            fc[FC_N_PREV + i] = nrb[i]
+            for j in range(6):
+                fc[FC_D_PREV + 6 * i + j] = D[i, j]
+        fc[FC_PRIMED] = 1.0
+    n = J_g.shape[1]
+    for i in range(n):
+        jtw = 0.0
+        for j in range(6):
+            jtw += J_g[j, i] * wrench[j]
+        f_m = nle[i] - nrb[i]
+        tau = tel[TEL_CMD + i] - f_m + fc[FC_FF + i] + fc[FC_DHAT + i]
+        tel[TEL_CMD + i] = tau
+        tm = fc[FC_TAU_MAX + i]
+        fc[FC_U_PREV + i] = min(max(tau, -tm), tm) + jtw - fc[FC_FF + i]
+
+
+@njit(cache=True)
+def nb_torque_stage_ws(ws: np.ndarray, lay: np.ndarray, dq: np.ndarray) -> None:
+    """:func:`nb_torque_stage` on the workspace (``W_*`` layout, offsets in ``lay``)."""
+    o = lay[L_JHAT]
+    J_hat = ws[o : o + 36].reshape((6, 6))
+    o = lay[L_J]
+    J_g = ws[o : o + 36].reshape((6, 6))
+    o = lay[L_D]
+    D = ws[o : o + 36].reshape((6, 6))
+    nb_torque_stage(
+        J_hat,
+        J_g,
+        D,
+        ws[lay[L_N] : lay[L_N] + 6],
+        ws[W_WRENCH : W_WRENCH + 6],
+        dq,
+        lay[L_EULER] != 0,
+        ws[W_FC : W_FC + FC_SIZE],
+        ws[W_DT],
+        ws[W_TEL : W_TEL + TEL_SIZE],
+    )
+
+
+@njit(cache=True)
 def nb_sensor_wrench(R_t: np.ndarray, sens: np.ndarray, w: np.ndarray, out: np.ndarray) -> None:
     """Sensor wrench → world axes about the TCP, from the TCP rotation (same link).
 
@@ -977,7 +1113,10 @@ def nb_sample_path_dyn(  # type: ignore[no-untyped-def]
     code = _after_robot(dq, ws, lay)
     if code != 0:
         return code
-    return _path_and_law(w, sensor, meta, data, st, ori, ws, lay)
+    code = _path_and_law(w, sensor, meta, data, st, ori, ws, lay)
+    if code & 7 == STATUS_OK and code < F_BAD_INPUT:
+        nb_torque_stage_ws(ws, lay, dq)
+    return code
 
 
 @njit(cache=True)
@@ -1004,7 +1143,10 @@ def nb_sample_surface_dyn(  # type: ignore[no-untyped-def]
     code = _after_robot(dq, ws, lay)
     if code != 0:
         return code
-    return _surface_and_law(w, sensor, prm, kind, state, cdt, ori, ws, lay)
+    code = _surface_and_law(w, sensor, prm, kind, state, cdt, ori, ws, lay)
+    if code & 7 == STATUS_OK and code < F_BAD_INPUT:
+        nb_torque_stage_ws(ws, lay, dq)
+    return code
 
 
 @njit(cache=True)
@@ -1248,6 +1390,7 @@ class ManifoldController:
         self._jdq_a = self._ws[W_JDQA : W_JDQA + 6]
         self._ydot_a = self._ws[W_YDOTA : W_YDOTA + 6]
         self._wbuf = self._ws[W_WRENCH : W_WRENCH + 6]
+        self._fc = self._ws[W_FC : W_FC + FC_SIZE]
         self._wbuf_ro = self._wbuf.view()
         self._wbuf_ro.flags.writeable = False
         self._ms: Any = None
@@ -1563,6 +1706,8 @@ class ManifoldController:
             self._init_soft_orientation(rs, ms, sigma, S_r[:, :k] @ ms.y_hat_dot[:k])
         self._tel[:] = 0.0
         self._wbuf[:] = 0.0
+        self._fc[FC_PRIMED] = 0.0
+        self._fc[FC_DQ_PREV:] = 0.0
         self._primed = (t, q.copy(), dq.copy())
         self._is_reset = True
         self._running = False
@@ -1750,13 +1895,18 @@ class ManifoldController:
             if w.__class__ is not np.ndarray or w.dtype is not _F64 or w.shape != _SHAPE6:
                 w = self._as_wrench(w, "wrench_sensor" if sensor else "wrench")
             status = nb_law_ws(self._ws, lay, self.orientation_ref.packed, w, sensor)
+            if self.dynamic and status == STATUS_OK:
+                nb_torque_stage_ws(self._ws, lay, dq)
         else:
             rs, ms = self._measure_general(q, dq, t)
             S = self.state.buffer
             self._update_references(S, ms, t)
             w = self._as_wrench(w, "wrench_sensor" if sensor else "wrench")
             if rs is self._fast_rs:  # measured into the workspace
-                status = nb_law_ws(self._ws, self._fast[11], self.orientation_ref.packed, w, sensor)
+                lay = self._fast[11]
+                status = nb_law_ws(self._ws, lay, self.orientation_ref.packed, w, sensor)
+                if self.dynamic and status == STATUS_OK:
+                    nb_torque_stage_ws(self._ws, lay, as_vector(dq, "dq", 6))
             else:
                 if sensor:
                     w = self.robot.wrench_sensor_to_world_tcp(q, w)
@@ -1783,6 +1933,19 @@ class ManifoldController:
                     self.dt,
                     self._tel,
                 )
+                if self.dynamic and status == STATUS_OK:
+                    nb_torque_stage(
+                        ms.J_hat,
+                        rs.J,
+                        rs.D,
+                        rs.n,
+                        wb,
+                        as_vector(dq, "dq", 6),
+                        self.euler_mode,
+                        self._fc,
+                        self.dt,
+                        self._tel,
+                    )
         if status != STATUS_OK:
             self._raise_status(status, ms)
         return self._cmd.copy()
@@ -1803,6 +1966,8 @@ class ManifoldController:
         ok = fast[6](self._ws, fast[7], fast[8])
         S = self.state.buffer
         status = nb_law_step_ws(self._ws, fast[11], self.orientation_ref.packed, self._wbuf, S)
+        if self.dynamic and status == STATUS_OK:
+            nb_torque_stage_ws(self._ws, fast[11], dq)
         return status + (0 if ok else F_INFEASIBLE)
 
     def _update_references(self, S: np.ndarray, ms: Any, t: float) -> None:
@@ -1928,6 +2093,12 @@ class ManifoldController:
             ("error", tel[TEL_E : TEL_E + 6]),
             ("command", tel[TEL_CMD : TEL_CMD + 6]),
         ]
+        if self.dynamic:  # the friction feedforward τ_ff and the disturbance estimate d̂
+            ff, dh = self._fc[FC_FF : FC_FF + 6], self._fc[FC_DHAT : FC_DHAT + 6]
+            items += [
+                ("tau_friction", ff.copy() if copy else ff),
+                ("tau_disturbance", dh.copy() if copy else dh),
+            ]
         if ms is None:
             return items
         if not copy:
@@ -2118,13 +2289,47 @@ class DynamicManifoldController(ManifoldController):
     command_mode: ClassVar[str] = "torque"
     dynamic: ClassVar[bool] = True
 
-    def __init__(self, *args: Any, gains: DynamicGains | None = None, **kwargs: Any) -> None:
+    def __init__(
+        self,
+        *args: Any,
+        gains: DynamicGains | None = None,
+        friction_compensation: FrictionCompensation | None = None,
+        **kwargs: Any,
+    ) -> None:
         self.gains = DynamicGains.paper() if gains is None else gains
         if not isinstance(self.gains, DynamicGains):
             raise ConfigurationError(
                 f"gains must be a DynamicGains, got {gains!r}", name="gains", value=gains
             )
+        fcomp = FrictionCompensation() if friction_compensation is None else friction_compensation
+        if not isinstance(fcomp, FrictionCompensation):
+            raise ConfigurationError(
+                f"friction_compensation must be a FrictionCompensation, got {fcomp!r}",
+                name="friction_compensation",
+                value=fcomp,
+            )
+        self.friction_compensation = fcomp
         super().__init__(*args, **kwargs)
+        self._fill_friction()
+
+    def _fill_friction(self) -> None:
+        """The FC_* parameters from :attr:`friction_compensation` and the robot model."""
+        fc, fcomp = self._fc, self.friction_compensation
+        fc[:] = 0.0
+        fc[FC_ALPHA] = -math.expm1(-fcomp.observer_gain * self.dt)
+        fc[FC_MODE] = {"reference": FF_REFERENCE, "measured": FF_MEASURED, "none": FF_NONE}[
+            fcomp.feedforward
+        ]
+        fr = getattr(self.robot, "friction", None)
+        if fr is not None:
+            fc[FC_VISC : FC_VISC + 6] = fr.viscous
+            fc[FC_COUL : FC_COUL + 6] = fr.coulomb
+            fc[FC_INV_VS_MODEL] = 1.0 / fr.v_smooth
+        fc[FC_INV_VS_FF] = 1.0 / fcomp.v_smooth
+        tau_max = np.asarray(getattr(self.robot, "tau_max", np.full(6, np.inf)), dtype=float)
+        fc[FC_TAU_MAX : FC_TAU_MAX + 6] = tau_max
+        lim = fcomp.limit * tau_max
+        fc[FC_LIMIT : FC_LIMIT + 6] = np.where(np.isfinite(lim), lim, 1e300)
 
     def _fill_gains(self) -> None:
         P, k, g = self._P, self.k, self.gains

@@ -20,6 +20,7 @@ from vfix.errors import ConfigurationError
 __all__ = [
     "AdmittanceGains",
     "DynamicGains",
+    "FrictionCompensation",
     "Impedance",
     "ImpedanceParams",
     "KinematicGains",
@@ -123,6 +124,66 @@ class DynamicGains:
             a_xi=(0.0, self.a_xi[1], self.a_xi[2]),
             a_o=self.a_o,
         )
+
+
+FEEDFORWARD_MODES = ("reference", "measured", "none")
+
+
+@dataclass(frozen=True)
+class FrictionCompensation:
+    """How the dynamic laws (17)/(39) handle joint friction (docs/equations.md, "Friction").
+
+    The torque is ``τ_d = n_rb + τ_ff + d̂ − τ_ext + D Ĵ⁻¹ (v − J̇̂ q̇)`` with n_rb the rigid-body
+    part of n (Coriolis, centrifugal, gravity), τ_ff the model's friction fed forward and d̂ the
+    estimate of a generalized-momentum disturbance observer of the joint torque the model
+    does not explain (friction error, stiction, payload/model error). The observer's model
+    contains the measured operator torque τ_ext = J_gᵀ f_op, so the operator's force is never
+    estimated as a disturbance.
+
+    Attributes:
+        observer_gain: K_O [1/s] >= 0, the observer bandwidth: d̂ is the unexplained torque
+            low-passed with time constant 1/K_O (0: no observer).
+        feedforward: ``"reference"`` (default): the model's friction τ_f(q̇_r) at the law's
+            reference joint velocity q̇_r = Ĵ⁻¹ ŷ̇^p, a feedforward that does not depend on
+            the measured q̇ and so cannot inject negative damping; ``"measured"``: the paper's
+            τ_f(q̇) inside n (with the model's narrow tanh this is up to τ_c/v_s of negative
+            damping where the plant has less friction than the model); ``"none"``.
+        v_smooth: smoothing velocity [rad/s] > 0 of the Coulomb term of the reference
+            feedforward, τ_c tanh(q̇_r / v_smooth).
+        limit: bound on |d̂_i| as a fraction (0, 1] of the joint's torque limit τ_max,i
+            (the estimate saturates there; the observer's input is the torque after the
+            drive's saturation, so it does not wind up).
+    """
+
+    observer_gain: float = 400.0
+    feedforward: str = "reference"
+    v_smooth: float = 0.02
+    limit: float = 0.1
+
+    def __post_init__(self) -> None:
+        object.__setattr__(
+            self, "observer_gain", as_nonnegative(self.observer_gain, "observer_gain")
+        )
+        if self.feedforward not in FEEDFORWARD_MODES:
+            raise ConfigurationError(
+                f"feedforward must be one of {FEEDFORWARD_MODES}, got {self.feedforward!r}",
+                name="feedforward",
+                value=self.feedforward,
+            )
+        object.__setattr__(self, "v_smooth", as_positive(self.v_smooth, "v_smooth"))
+        lim = as_positive(self.limit, "limit")
+        if lim > 1.0:
+            raise ConfigurationError(
+                f"limit is a fraction of the torque limit in (0, 1], got {lim!r}",
+                name="limit",
+                value=lim,
+            )
+        object.__setattr__(self, "limit", lim)
+
+    @classmethod
+    def paper(cls) -> FrictionCompensation:
+        """The paper's law as printed: τ_f(q̇) of the model inside n, no observer."""
+        return cls(observer_gain=0.0, feedforward="measured")
 
 
 @dataclass(frozen=True)

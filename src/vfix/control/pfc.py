@@ -19,7 +19,7 @@ from vfix.control.controller import (
     OrientationMode,
     TransversalMode,
 )
-from vfix.control.gains import DynamicGains, Impedance, KinematicGains
+from vfix.control.gains import DynamicGains, FrictionCompensation, Impedance, KinematicGains
 from vfix.errors import ConfigurationError
 
 __all__ = ["DynamicPFC", "KinematicPFC"]
@@ -53,6 +53,8 @@ class DynamicPFC(DynamicManifoldController):
         orientation_jacobian: ``"geometric"`` (default) or ``"analytic"``.
         deviation: Δσ(t) for [ξ1, ξ3] (dim 2), default 0.
         orientation_reference: σ_r override (default ``curve.orientation``).
+        friction_compensation: :class:`FrictionCompensation` (default: friction fed forward
+            at the reference joint velocity plus a disturbance observer, docs/equations.md).
         coordinates: a prepared ``PathCoordinates`` (default: a new one).
 
     Returns of :meth:`step`: joint torques τ_d (6,) [N m].
@@ -74,12 +76,14 @@ class DynamicPFC(DynamicManifoldController):
         deviation: Any = None,
         orientation_reference: Any = None,
         coordinates: Any = None,
+        friction_compensation: FrictionCompensation | None = None,
     ) -> None:
         super().__init__(
             robot,
             curve,
             _path_coordinates(curve, dt, coordinates),
             gains=gains,
+            friction_compensation=friction_compensation,
             dt=dt,
             impedance=impedance,
             transversal=transversal,

@@ -370,6 +370,18 @@ def _impedance(t: Table) -> Any:
     return Impedance(**parts)
 
 
+def _friction_compensation(t: Table) -> Any:
+    from vfix.control.gains import FrictionCompensation
+
+    preset = t.str("preset", None)
+    if preset is not None:
+        if preset != "paper":
+            raise t.error("preset", "must be 'paper' (the printed law, no observer)", preset)
+        t.finish()
+        return FrictionCompensation.paper()
+    return construct(FrictionCompensation, t, skip=("preset",))
+
+
 def _deviation(t: Table, dim: int) -> Any:
     from vfix.control import references as ref
 
@@ -391,7 +403,14 @@ def build_guidance(t: Table, manifold: Any, robot: Any, plant_table: Table) -> t
         extra["impedance"] = _impedance(t.table("impedance"))
     if "deviation" in t:
         extra["deviation"] = _deviation(t.table("deviation"), 3 - int(manifold.k))
-    fixture = construct(GuidanceFixture, t, skip=("gains", "impedance", "deviation"), extra=extra)
+    if "friction_compensation" in t:
+        extra["friction_compensation"] = _friction_compensation(t.table("friction_compensation"))
+    fixture = construct(
+        GuidanceFixture,
+        t,
+        skip=("gains", "impedance", "deviation", "friction_compensation"),
+        extra=extra,
+    )
     dt = plant_table.data.get("dt", 1e-3)
     return fixture, fixture.controller(robot, dt=dt)
 

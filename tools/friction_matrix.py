@@ -1,0 +1,169 @@
+"""Hard fixtures with the dynamic (torque) laws under plant friction ×0 … ×2 of the model's.
+
+Issue 10, item 2. Each case is a hand-guided run on the MuJoCo plant (real stiction: MuJoCo's
+friction loss) with the controller's own smooth friction model unchanged; the plant's viscous
+and Coulomb coefficients are the model's times ``scale`` (``scale = 0``: ``[plant] friction =
+false``). Measured from the plant log with independent geometry (``closest_point`` of the
+manifold on ``p_tcp``): the maximum distance of the TCP from the manifold and, for hard
+orientation, the maximum angle between the TCP orientation and σ_r.
+
+Cases (operator: a hand spring-damper K_h = 400 N/m, D_h = 25 N s/m, ‖f‖ <= 60 N, pulling the
+tool through waypoints on the manifold at <= 0.2 m/s, plus a 40 N push along the normal):
+
+* ``circle``: hard circle r = 0.15 m, dynamic PFC, a ¾ turn (7 s), push 1.5–3.0 s;
+* ``spline``: a hard closed cubic spline (r = 0.15 ± 0.02 m, 8 points), dynamic PFC, ¾ turn;
+* ``surface``: a hard 5 × 5 bicubic B-spline patch, dynamic SFC, a loop of waypoints.
+
+Usage::
+
+    PYTHONPATH=src python tools/friction_matrix.py              # all cases × scales 0, 0.5, 1, 2
+    PYTHONPATH=src python tools/friction_matrix.py --cases circle --scales 1 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+
+import numpy as np
+
+from vfix.fixtures import GuidanceFixture
+from vfix.geometry import BSplineSurface, Circle, CubicSplineCurve
+from vfix.geometry.rotations import matrix_from_euler_zyx
+from vfix.robot import Robot
+from vfix.scenarios.factories import ManifoldWaypoints
+from vfix.sim import (
+    CompositeOperator,
+    ForceTorqueSensor,
+    HandOperator,
+    MujocoPlant,
+    PlantConfig,
+    ScriptedPush,
+    run,
+)
+
+E = np.array([0.0, math.pi / 4, math.pi - 0.1])
+CENTER = np.array([0.83, 0.0, 0.9])
+
+
+def closed_spline() -> CubicSplineCurve:
+    """A closed planar spline around the circle's centre, radius 0.15 ± 0.02 m."""
+    phi = np.linspace(0.0, 2.0 * math.pi, 8, endpoint=False)
+    r = 0.15 + 0.02 * np.cos(3.0 * phi)
+    pts = CENTER + np.stack([r * np.cos(phi), r * np.sin(phi), np.zeros_like(phi)], axis=1)
+    return CubicSplineCurve(pts, closed=True, orientation=E)
+
+
+def bspline_patch() -> BSplineSurface:
+    """A 5 × 5 bicubic B-spline patch (gently curved, ~0.3 m × 0.4 m)."""
+    u, v = np.meshgrid(np.linspace(0.0, 0.3, 5), np.linspace(-0.2, 0.2, 5), indexing="ij")
+    P = np.stack([0.72 + u, v, 0.85 + 0.3 * u * u - 0.5 * v * v + 0.1 * u * v], axis=-1)
+    return BSplineSurface(P, orientation=E)
+
+
+def build_case(name: str, duration_scale: float = 1.0):  # type: ignore[no-untyped-def]
+    """(manifold, waypoints θ (N, k), segment durations [s], normalized, push window)."""
+    s = duration_scale
+    if name == "circle":
+        m = Circle(CENTER, 0.15, orientation=E)
+        return m, [[0.0], [1.5 * math.pi]], [7.0 * s], False, (1.5 * s, 1.5 * s)
+    if name == "spline":
+        m = closed_spline()
+        return m, [[0.0], [0.75]], [7.0 * s], True, (1.5 * s, 1.5 * s)
+    if name == "surface":
+        m = bspline_patch()
+        th = [[0.5, 0.5], [0.8, 0.5], [0.8, 0.8], [0.3, 0.7], [0.5, 0.5]]
+        return m, th, [1.4 * s, 1.4 * s, 2.2 * s, 1.3 * s], False, (1.5 * s, 1.5 * s)
+    raise SystemExit(f"unknown case {name!r} (circle, spline, surface)")
+
+
+def run_case(name: str, scale: float, duration_scale: float = 1.0, **fixture_kw):  # type: ignore[no-untyped-def]
+    """One run; returns a dict of plant-measured figures."""
+    robot = Robot.builtin()
+    m, theta, durs, normalized, (push_t0, push_len) = build_case(name, duration_scale)
+    fx = GuidanceFixture(m, level="hard", law="dynamic", orientation="hard", **fixture_kw)
+    ctrl = fx.controller(robot)
+    fr = robot.friction
+    if scale == 0.0:
+        cfg = PlantConfig(command_mode="torque", friction=False)
+    else:
+        cfg = PlantConfig(
+            command_mode="torque", viscous=fr.viscous * scale, coulomb=fr.coulomb * scale
+        )
+    sensor = ForceTorqueSensor(noise_std_force=0.3, noise_std_torque=0.01, seed=1)
+    plant = MujocoPlant.from_robot(robot, cfg, sensor=sensor)
+    traj = ManifoldWaypoints(m, theta, durs, start_time=0.2, normalized=normalized)
+    p0 = traj.evaluate(0.0)[0]
+    plant.reset(robot.inverse_kinematics(p0, E))
+    hand = HandOperator(400.0, 25.0, traj, max_force=60.0)
+    push = ScriptedPush(push_t0, push_len, "normal", 40.0, frame="manifold", ramp=0.2, manifold=m)
+    T = 0.2 + float(np.sum(durs)) + 0.3
+    t0 = time.perf_counter()
+    try:
+        log = run(plant, ctrl, CompositeOperator([hand, push]), T, robot=robot)
+        status = "ok"
+    except Exception as exc:  # a diverged run is a result here, not a crash of the tool
+        log = getattr(exc, "log", None)
+        status = f"failed: {type(exc).__name__}: {str(exc)[:80]}"
+    wall = time.perf_counter() - t0
+    if log is None or len(log.t) == 0:
+        return {"case": name, "scale": scale, "status": status}
+    dist, ang, th = [], [], None
+    R_d = matrix_from_euler_zyx(E)
+    for p, R in zip(log.p_tcp, log.R_tcp, strict=True):
+        pr = m.closest_point(p, th)
+        th = pr.theta
+        dist.append(float(np.linalg.norm(p - pr.point)))
+        c = (np.trace(R_d.T @ R) - 1.0) / 2.0
+        ang.append(math.degrees(math.acos(max(-1.0, min(1.0, c)))))
+    dist_a, ang_a = np.asarray(dist), np.asarray(ang)
+    speed = np.linalg.norm(log.v_tcp, axis=1)
+    if status == "ok" and not (np.all(np.isfinite(dist_a)) and dist_a.max() < 0.05):
+        status = "diverged"
+    return {
+        "case": name,
+        "scale": scale,
+        "status": status,
+        "max_dist_mm": 1e3 * float(np.nanmax(dist_a)),
+        "max_angle_deg": float(np.nanmax(ang_a)),
+        "max_speed": float(speed.max()),
+        "max_force": float(np.linalg.norm(log.wrench_true[:, :3], axis=1).max()),
+        "peak_tau": float(np.abs(log.tau).max()),
+        "travel_m": float(np.sum(np.linalg.norm(np.diff(log.p_tcp, axis=0), axis=1))),
+        "wall_s": wall,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--cases", nargs="+", default=["circle", "spline", "surface"])
+    ap.add_argument("--scales", nargs="+", type=float, default=[0.0, 0.5, 1.0, 2.0])
+    args = ap.parse_args(argv)
+    hdr = (
+        f"{'case':8s} {'friction':>8s} {'max dist':>10s} {'max angle':>10s} {'v max':>7s} "
+        f"{'|f| max':>7s} {'|tau| max':>9s} {'travel':>7s}  status"
+    )
+    print(hdr)
+    print("-" * len(hdr))
+    worst = 0.0
+    for c in args.cases:
+        for s in args.scales:
+            r = run_case(c, s)
+            if "max_dist_mm" not in r:
+                print(f"{c:8s} {s:8.1f} {'-':>10s}  {r['status']}")
+                continue
+            worst = max(worst, r["max_dist_mm"]) if r["status"] == "ok" else math.inf
+            print(
+                f"{c:8s} {'off' if s == 0 else f'x{s:g}':>8s} {r['max_dist_mm']:8.4f}mm "
+                f"{r['max_angle_deg']:8.4f}° {r['max_speed']:6.3f} {r['max_force']:7.1f} "
+                f"{r['peak_tau']:9.1f} {r['travel_m']:6.3f}m  {r['status']}"
+            )
+            sys.stdout.flush()
+    print(f"worst max distance: {worst:.4f} mm")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
