@@ -56,6 +56,9 @@ class DynamicSFC(DynamicManifoldController):
         friction_compensation: :class:`FrictionCompensation` (default: friction fed forward
             at the reference joint velocity plus a disturbance observer, docs/equations.md).
         coordinates: a prepared ``SurfaceCoordinates`` (default: a new one).
+        ends: behaviour at the domain boundary (:class:`vfix.control.ends.Ends` or a mode
+            string; default None: none).
+        pull_in: rate-limited pull-in of a hard fixture (:class:`vfix.control.ends.PullIn`).
 
     Returns of :meth:`step`: joint torques τ_d (6,) [N m].
     """
@@ -77,6 +80,8 @@ class DynamicSFC(DynamicManifoldController):
         orientation_reference: Any = None,
         coordinates: Any = None,
         friction_compensation: FrictionCompensation | None = None,
+        ends: Any = None,
+        pull_in: Any = None,
     ) -> None:
         super().__init__(
             robot,
@@ -91,6 +96,8 @@ class DynamicSFC(DynamicManifoldController):
             orientation_jacobian=orientation_jacobian,
             deviation=deviation,
             orientation_reference=orientation_reference,
+            ends=ends,
+            pull_in=pull_in,
         )
 
 
@@ -110,6 +117,9 @@ class KinematicSFC(KinematicManifoldController):
         deviation: Δσ(t) for ξ1 (dim 1), default 0.
         orientation_reference: σ_r override (default ``surface.orientation``).
         coordinates: a prepared ``SurfaceCoordinates`` (default: a new one).
+        ends: behaviour at the domain boundary (:class:`vfix.control.ends.Ends` or a mode
+            string; default None: none).
+        pull_in: rate-limited pull-in of a hard fixture (:class:`vfix.control.ends.PullIn`).
 
     Returns of :meth:`step`: joint velocity reference q̇_ref (6,) [rad/s].
     """
@@ -130,6 +140,8 @@ class KinematicSFC(KinematicManifoldController):
         deviation: Any = None,
         orientation_reference: Any = None,
         coordinates: Any = None,
+        ends: Any = None,
+        pull_in: Any = None,
     ) -> None:
         super().__init__(
             robot,
@@ -143,4 +155,6 @@ class KinematicSFC(KinematicManifoldController):
             orientation_jacobian=orientation_jacobian,
             deviation=deviation,
             orientation_reference=orientation_reference,
+            ends=ends,
+            pull_in=pull_in,
         )
