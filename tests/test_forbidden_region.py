@@ -384,6 +384,68 @@ def test_box_corner_pushes_into_face_edge_and_vertex_stay_within_0p1mm(robot, co
     assert ctrl.contacts <= 2
 
 
+def test_box_corner_switches_are_bumpless_within_the_rate_limit(robot, corner):
+    """At every switch (FREE → face → edge → vertex) the commanded TCP velocity J q̇_ref
+    changes by at most a_L T_s (the landing acceleration over one sample) and the angular
+    one by at most 1 rad/s² · T_s; the paper's switch (ξ^p ≡ 0 at once) jumps by the whole
+    approach speed. Exact kinematic plant."""
+    jumps = {}
+    for bumpless in (True, False):
+        ctrl = ForbiddenRegionController(
+            robot, corner, orientation_reference=SIGMA_R, bumpless=bumpless
+        )
+        q = q_at(robot, CORNER + np.array([0.06, 0.06, 0.06]))
+        op = _corner_push_operator()
+        dq, qs, cmds, modes = np.zeros(6), [], [], []
+        ctrl.reset(q, dq, 0.0)
+        op.reset()
+        for k in range(2000):
+            t = k * DT
+            rs = robot.compute(q, dq)
+            dq = ctrl.step(q, dq, op.wrench(t, rs.p, rs.R, rs.J[:3] @ dq, np.zeros(3)), t)
+            qs.append(q)
+            cmds.append(dq.copy())
+            modes.append(ctrl.mode)
+            q = q + DT * dq
+        sw = np.flatnonzero(np.diff(modes)) + 1
+        names = [ctrl.mode_names[modes[k]] for k in sw]
+        assert names == ["SURFACE:x", "EDGE:x|z", "VERTEX:x|y|z"]
+        twist = [robot.jacobian(qs[k]) @ (cmds[k] - cmds[k - 1]) for k in sw]
+        jumps[bumpless] = [(np.linalg.norm(w[:3]), np.linalg.norm(w[3:])) for w in twist]
+    a_l = ctrl.landing_acceleration
+    for lin, ang in jumps[True]:
+        assert lin <= a_l * DT and ang <= 1.0 * DT
+    assert min(lin for lin, _ in jumps[False]) > 0.1  # m/s in one sample
+
+
+def test_landing_reference_starts_at_the_handed_over_state_and_stays_feasible():
+    """ξ^p(τ) of a switch: starts at (x0, v0), stays in the feasible cone A z >= 0 for all τ,
+    decays to 0; a penetration-side residual of x0 is removed (projected onto the cone)."""
+    from vfix.fixtures.forbidden_region import _Landing
+
+    rng = np.random.default_rng(3)
+    taus = np.r_[0.0, np.geomspace(1e-4, 5.0, 400)]
+    for dim in (1, 2, 3):
+        for _ in range(20):
+            A = rng.normal(size=(dim, dim))  # a random pointed cone (edge wedge, vertex)
+            if abs(np.linalg.det(A)) < 0.2:
+                continue
+            z = rng.uniform(0.0, 5e-3, dim)  # A x0 = z >= 0: x0 in the cone
+            x0 = np.linalg.solve(A, z)
+            v0 = rng.normal(0.0, 0.2, dim)
+            land = _Landing(dim, 5.0, 1e6, DT)
+            land.start(0.0, x0, v0, A)
+            xs = np.array([land(t).value for t in taus])
+            assert np.all(xs @ A.T >= -1e-12)
+            assert np.allclose(xs[0], x0, atol=1e-15)
+            assert np.linalg.norm(xs[-1]) < 1e-6
+            if np.all(A @ v0 >= 0.0) or np.all(z > 1e-4):
+                assert np.allclose(land.initial_rate, v0, atol=1e-12)
+    land = _Landing(1, 5.0, 250.0, DT)
+    land.start(0.0, [-2e-5], [-0.01], [[1.0]])  # 20 µm inside, moving further in
+    assert land(0.0).value[0] == 0.0 and land.initial_rate[0] >= 0.0
+
+
 def test_random_operator_trials_never_penetrate_and_never_chatter(robot, corner):
     rng = np.random.default_rng(2024)
     ctrl = ForbiddenRegionController(robot, corner, orientation_reference=SIGMA_R)

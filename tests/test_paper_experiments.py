@@ -13,10 +13,14 @@ from vfix.sim import run
 
 
 def _run(name: str) -> dict:
+    return _run_with_log(name)[2]
+
+
+def _run_with_log(name: str) -> tuple:
     built = load_scenario(name).build()
     log = run(built.plant, built.controller, built.operator, built.duration, robot=built.robot)
     assert np.all(np.isfinite(log.p_tcp))
-    return summarize(built, log)
+    return built, log, summarize(built, log)
 
 
 def _target(metrics: dict, key: str) -> float:
@@ -49,9 +53,17 @@ def test_ex3_dynamic_path_tracks_the_20mm_0p5Hz_reference_within_0p1mm_rms():
 
 
 def test_ex4_forbidden_region_penetration_below_0p05mm_through_every_state():
-    m = _run("paper-ex4")
+    built, log, m = _run_with_log("paper-ex4")
+    # the depth into the region as a set (plant truth), at least the deepest single face
     assert m["headline"]["penetration_max"] <= 0.05e-3
+    assert m["headline"]["penetration_max"] >= m["headline"]["penetration_face_max"]
     assert m["headline"]["unbounded_time"] == 0.0
+    # bumpless switching: no joint torque at its limit (plant τ), TCP acceleration from the
+    # plant's v_tcp by a plain finite difference over the sample period (no filter) <= 10 m/s²
+    tau_max = np.asarray(built.robot.tau_max)
+    assert np.count_nonzero(np.any(np.abs(log.tau) >= tau_max - 1e-9, axis=1)) == 0
+    acc = np.linalg.norm(np.diff(log.v_tcp, axis=0), axis=1) / log.dt
+    assert acc.max() <= 10.0
     assert m["headline"]["state_sequence"] == [
         "FREE",
         "SURFACE:dome",
