@@ -16,6 +16,7 @@ FORBIDDEN = {
     "control": {"fixtures", "sim", "scenarios", "report", "cli", "baselines"},
     "fixtures": {"sim", "scenarios", "report", "cli", "baselines"},
     "sim": {"fixtures", "scenarios", "report", "cli", "baselines"},
+    "play": {"cli", "baselines"},
 }
 
 

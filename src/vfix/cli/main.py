@@ -7,6 +7,7 @@ Examples::
     vfix run my_fixture.toml --seed 3    # a scenario file of your own
     vfix report                          # regenerate docs/reproduction.md from the paper runs
     vfix compare paper-ex2               # PFC/SFC fixture against the baselines
+    vfix play paper-ex1                  # browser playground: drag the hand (vfix[play])
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import sys
 import time
 from pathlib import Path
 
+from vfix.cli import play as _play_cli
 from vfix.errors import VfixError
 
 __all__ = ["main"]
@@ -73,6 +75,8 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("scenario")
     c.add_argument("--out", type=Path, default=None)
     c.add_argument("--seed", type=int, default=None)
+
+    _play_cli.add_parser(sub)
     return p
 
 
@@ -188,6 +192,8 @@ def main(argv: list[str] | None = None) -> int:
             return _cmd_report(args)
         if args.command == "compare":
             return _cmd_compare(args)
+        if args.command == "play":
+            return _play_cli.run(args)
     except VfixError as exc:
         print(f"vfix: error: {exc}", file=sys.stderr)
         return 2

@@ -9,7 +9,7 @@ torque applied over [t_k, t_k + dt). Controller telemetry keys are stored with t
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -134,6 +134,35 @@ class SimLog:
         kw = {k: np.array(getattr(self, k)[:n]) for k in CORE_KEYS}
         tel = {k: np.array(v[:n]) for k, v in self.telemetry.items()}
         return SimLog(**kw, mode_names=list(self.mode_names), telemetry=tel, meta=dict(self.meta))
+
+    @classmethod
+    def concatenate(cls, logs: Sequence[SimLog], meta: Mapping[str, Any] | None = None) -> SimLog:
+        """One log of consecutive runs (e.g. the chunks of a live loop, ``run(reset=False)``).
+
+        Args:
+            logs: at least one log; all must have the same telemetry keys and per-row shapes.
+            meta: the joined log's metadata (default: the first log's, with ``samples``
+                updated).
+
+        Raises:
+            ConfigurationError: no logs, or logs with different telemetry keys.
+        """
+        if not logs:
+            raise ConfigurationError("concatenate needs at least one log", name="logs", value=0)
+        keys = set(logs[0].telemetry)
+        for i, log in enumerate(logs):
+            if set(log.telemetry) != keys:
+                raise ConfigurationError(
+                    f"log {i} has telemetry keys {sorted(log.telemetry)}, expected "
+                    f"{sorted(keys)} (all logs must come from the same controller)",
+                    name="logs",
+                    value=i,
+                )
+        kw = {k: np.concatenate([getattr(log, k) for log in logs]) for k in CORE_KEYS}
+        tel = {k: np.concatenate([log.telemetry[k] for log in logs]) for k in logs[0].telemetry}
+        joined = dict(logs[0].meta) if meta is None else dict(meta)
+        joined["samples"] = int(kw["t"].shape[0])
+        return cls(**kw, mode_names=list(logs[0].mode_names), telemetry=tel, meta=joined)
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         """All arrays as saved: core keys, ``mode_names``, ``tm_<key>``, ``meta_json``."""

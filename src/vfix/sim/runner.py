@@ -83,6 +83,7 @@ def run(
     robot: Any,
     progress: Callable[[float], None] | None = None,
     telemetry: bool = True,
+    reset: bool = True,
 ) -> SimLog:
     """Simulate the closed loop for ``duration`` seconds at the plant's control period.
 
@@ -102,6 +103,10 @@ def run(
             100 times.
         telemetry: record ``controller.telemetry()`` every sample (the key ``'mode'`` goes to
             ``log.mode``, others to ``log.telemetry``).
+        reset: reset the controller and the operator first (default). False continues a run
+            from where the previous call left plant, controller and operator: a live loop
+            (``vfix play``) calls ``run`` once per chunk of periods, and the chunks' logs
+            joined by :meth:`~vfix.sim.log.SimLog.concatenate` equal one long run's.
 
     Returns:
         The :class:`~vfix.sim.log.SimLog` of the run.
@@ -135,10 +140,11 @@ def run(
     L_mode = np.zeros(n, dtype=np.int64)
     tm = _Telemetry(n)
 
-    meas0 = plant.measure()
-    controller.reset(meas0.q, meas0.dq, meas0.t)
-    if operator is not None and hasattr(operator, "reset"):
-        operator.reset()
+    if reset:
+        meas0 = plant.measure()
+        controller.reset(meas0.q, meas0.dq, meas0.t)
+        if operator is not None and hasattr(operator, "reset"):
+            operator.reset()
     op_wrench = operator.wrench if operator is not None else None
     zero6 = np.zeros(6)
     # the controller converts the sensor reading itself if it can (it has the kinematics of
