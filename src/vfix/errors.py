@@ -23,6 +23,19 @@ from __future__ import annotations
 
 from typing import Any
 
+MESSAGE_LIMIT = 400
+"""Longest error message [characters] of a :class:`ConfigurationError`; longer ones (a 100 kB
+value echoed back) are elided in the middle."""
+
+
+def elide(text: str, limit: int = MESSAGE_LIMIT) -> str:
+    """``text`` if at most ``limit`` characters, else its start and end around ``[...]``."""
+    text = str(text)
+    if len(text) <= limit:
+        return text
+    tail = min(80, limit // 4)
+    return text[: limit - tail - 7] + " [...] " + text[-tail:]
+
 
 class VfixError(Exception):
     """Root of all vfix exceptions."""
@@ -37,7 +50,7 @@ class ConfigurationError(VfixError, ValueError):
     """
 
     def __init__(self, message: str, *, name: str | None = None, value: Any = None) -> None:
-        super().__init__(message)
+        super().__init__(elide(message))
         self.name = name
         self.value = value
 
@@ -108,6 +121,7 @@ class MissingDependency(VfixError, ImportError):
 
 
 __all__ = [
+    "MESSAGE_LIMIT",
     "ConfigurationError",
     "IKError",
     "InvalidGeometry",
@@ -120,4 +134,5 @@ __all__ = [
     "SimulationError",
     "SingularityError",
     "VfixError",
+    "elide",
 ]

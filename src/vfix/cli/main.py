@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 
 from vfix.cli.run import run_scenario
-from vfix.errors import VfixError
+from vfix.errors import ScenarioError, VfixError
 
 __all__ = ["main", "run_scenario"]
 
@@ -120,27 +120,32 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 force=args.force,
             )
     except (KeyboardInterrupt, VfixError) as exc:
-        _print_abort(exc)
+        _print_abort(exc, args.scenario)
         return exit_code(exc=exc)
     except BaseException as exc:
         from vfix.cli.run import Terminated
 
         if not isinstance(exc, Terminated):
             raise
-        _print_abort(exc)
+        _print_abort(exc, args.scenario)
         return exit_code(exc=exc)
     rows = [(k, _fmt(v)) for k, v in metrics.items() if not isinstance(v, dict | list)]
     _print_table(f"vfix run {args.scenario}: summary", rows)
     if metrics.get("status") != "ok":
-        print(f"vfix: run FAILED: {metrics.get('reason', '')}", file=sys.stderr)
+        print(
+            _short(f"vfix: run of {args.scenario} FAILED: {metrics.get('reason', '')}"),
+            file=sys.stderr,
+        )
     return exit_code(metrics)
 
 
-def _print_abort(exc: BaseException) -> None:
+def _print_abort(exc: BaseException, scenario: str) -> None:
     if getattr(exc, "log", None) is not None:
-        print(f"vfix: run aborted: {_short(exc)}", file=sys.stderr)
-    else:
+        print(_short(f"vfix: run of {scenario} aborted: {_short(exc)}"), file=sys.stderr)
+    elif isinstance(exc, ScenarioError) or not isinstance(exc, VfixError):
         print(f"vfix: error: {_short(exc)}", file=sys.stderr)
+    else:  # name the scenario the error belongs to
+        print(_short(f"vfix: error: {scenario}: {_short(exc)}"), file=sys.stderr)
 
 
 def _short(exc: BaseException, limit: int = 400) -> str:

@@ -22,8 +22,6 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import math
-import os
 import signal
 import threading
 import time
@@ -132,49 +130,6 @@ def _summary(built: Any, log: Any, aborted: bool) -> dict[str, Any]:
         return _minimal_metrics(built, log)
 
 
-def _log_budget_bytes() -> int:
-    """Largest log a run may allocate: 2 GiB or half the physical memory, if smaller."""
-    budget = 2 * 2**30
-    with contextlib.suppress(ValueError, OSError, AttributeError):
-        phys = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-        budget = min(budget, phys // 2)
-    return budget
-
-
-def _check_duration(duration: float, dt: float, source: str) -> float:
-    """Refuse a duration that is not finite and > 0 or whose log does not fit the budget."""
-    if isinstance(duration, bool) or not isinstance(duration, int | float):
-        raise ConfigurationError(
-            f"{source} must be a number of seconds, got {duration!r}", name=source, value=duration
-        )
-    d = float(duration)
-    if not (math.isfinite(d) and d > 0.0):
-        raise ConfigurationError(
-            f"{source} must be a finite number of seconds > 0, got {duration!r}",
-            name=source,
-            value=duration,
-        )
-    n = round(d / dt)
-    if n < 1:
-        raise ConfigurationError(
-            f"{source} = {d:g} s is shorter than one control period dt = {dt:g} s",
-            name=source,
-            value=duration,
-        )
-    # the runner's rows (55 + 7 columns) plus typical telemetry (~60 columns), float64
-    need = n * 122 * 8
-    budget = _log_budget_bytes()
-    if need > budget:
-        raise ConfigurationError(
-            f"{source} = {d:g} s at dt = {dt:g} s is {n} samples, a log of about "
-            f"{need / 2**30:.1f} GiB (limit {budget / 2**30:.1f} GiB): shorten the duration "
-            f"to at most {budget / (122 * 8) * dt:.0f} s or raise dt",
-            name=source,
-            value=duration,
-        )
-    return d
-
-
 def run_scenario(
     scenario: str,
     out: str | Path | None = None,
@@ -228,14 +183,18 @@ def _run_staged(
     progress: bool,
 ) -> dict:
     from vfix.cli.progress import ProgressBar
+    from vfix.scenarios.plausibility import check_resources
     from vfix.sim import run
 
     built = sc.build(seed=seed)
-    dt = float(built.plant.dt)
     if duration is not None:
-        built.duration = _check_duration(duration, dt, "--duration")
-    else:
-        built.duration = _check_duration(built.duration, dt, f"{sc.file}: [duration]")
+        built.duration = check_resources(
+            duration,
+            float(built.plant.dt),
+            int(built.plant.config.substeps),
+            file=None,
+            key="--duration",
+        )
     bar = ProgressBar(built.duration, label=sc.name) if progress else None
     wall = time.perf_counter()
     try:

@@ -81,9 +81,30 @@ def build_robot(t: Table, scenario_file: Path) -> tuple[Any, dict[str, Any]]:
     friction_scale = t.float("friction_scale", 1.0, min=0.0)
     try:
         if model == "builtin":
-            robot = Robot.builtin()
+            kw: dict[str, Any] = {}
+            if "tcp_frame" in t or "sensor_frame" in t:
+                # frames of the built-in description other than the defaults (e.g. the flange)
+                from vfix.robot.builtin import (
+                    BUILTIN_Q_HOME,
+                    BUILTIN_SENSOR_FRAME,
+                    builtin_description_path,
+                )
+
+                kw = {
+                    "tcp_frame": tcp,
+                    "sensor_frame": sensor or BUILTIN_SENSOR_FRAME,
+                    "q_home": BUILTIN_Q_HOME,
+                }
+                robot = Robot.from_urdf(builtin_description_path(), **kw)
+            else:
+                robot = Robot.builtin()
             if friction_scale != 1.0:
-                robot = Robot.builtin(friction=robot.friction.scaled(friction_scale))
+                friction = robot.friction.scaled(friction_scale)
+                robot = (
+                    Robot.from_urdf(builtin_description_path(), friction=friction, **kw)
+                    if kw
+                    else Robot.builtin(friction=friction)
+                )
         else:
             file = Path(t.str("file"))
             if not file.is_absolute():
@@ -110,6 +131,13 @@ def build_robot(t: Table, scenario_file: Path) -> tuple[Any, dict[str, Any]]:
     t.finish()
     if start["q0"] is None and start["position"] is None:
         raise t.error(None, "give either q0 or start_position (+ start_orientation)")
+    pose_given = start["position"] is not None or start["orientation"] is not None
+    if start["q0"] is not None and pose_given:
+        raise t.error(
+            "q0",
+            "and start_position/start_orientation are both given: keep one of them (q0 is the "
+            "joint configuration, start_position/start_orientation the TCP pose it is solved from)",
+        )
     return robot, start
 
 
@@ -141,6 +169,14 @@ def build_plant(t: Table, robot: Any, command_mode: str, seed: int) -> Any:
     )
     if "command_mode" in t:
         raise t.error("command_mode", "is set by the controller, remove it")
+    for key, have in (("tcp_frame", robot.tcp_frame), ("sensor_frame", robot.sensor_frame)):
+        if key in t and t.data[key] != have:
+            raise t.error(
+                key,
+                f"= {t.data[key]!r} differs from the robot model's {have!r}: set it in [robot] "
+                "(plant and controller must use the same frame)",
+                t.data[key],
+            )
     extra = {"command_mode": command_mode, "tcp_frame": robot.tcp_frame}
     if getattr(robot, "sensor_frame", None):
         extra["sensor_frame"] = robot.sensor_frame
@@ -383,7 +419,7 @@ def build_guidance(t: Table, manifold: Any, robot: Any, plant_table: Table) -> t
     """A :class:`vfix.fixtures.GuidanceFixture` and its controller from ``[fixture]``."""
     from vfix.fixtures import GuidanceFixture
 
-    law = t.data.get("law", "dynamic")
+    law = t.str("law", "dynamic", choices=("dynamic", "kinematic"))
     extra: dict[str, Any] = {"manifold": manifold}
     if "gains" in t:
         extra["gains"] = _gains(t.table("gains"), law)
@@ -392,7 +428,7 @@ def build_guidance(t: Table, manifold: Any, robot: Any, plant_table: Table) -> t
     if "deviation" in t:
         extra["deviation"] = _deviation(t.table("deviation"), 3 - int(manifold.k))
     fixture = construct(GuidanceFixture, t, skip=("gains", "impedance", "deviation"), extra=extra)
-    dt = plant_table.data.get("dt", 1e-3)
+    dt = plant_table.float("dt", 1e-3, min=0.0, strict_min=True)
     return fixture, fixture.controller(robot, dt=dt)
 
 
@@ -406,9 +442,12 @@ def build_forbidden_region(
     for mt, surface in zip(manifold_tables, manifolds, strict=True):
         kw: dict[str, Any] = {}
         if "feasible_side" in mt.data:
-            kw["feasible_side"] = int(mt.data["feasible_side"])
+            side = mt.data["feasible_side"]
+            if isinstance(side, bool) or side not in (1, -1) or not isinstance(side, int):
+                raise mt.error("feasible_side", f"must be 1 or -1, got {side!r}", side)
+            kw["feasible_side"] = side
         if "name" in mt.data:
-            kw["name"] = str(mt.data["name"])
+            kw["name"] = mt.str("name")
         try:
             patches.append(Patch(surface, **kw))
         except ConfigurationError as exc:
@@ -421,7 +460,7 @@ def build_forbidden_region(
     region = construct(ForbiddenRegion, region_t, skip=(), extra={"patches": patches})
     extra: dict[str, Any] = {"robot": robot, "region": region}
     if "dt" in ctrl_keys:
-        extra["dt"] = plant_table.data.get("dt", 1e-3)
+        extra["dt"] = plant_table.float("dt", 1e-3, min=0.0, strict_min=True)
     if "gains" in ctrl_data:
         extra["gains"] = _gains(ctrl_t.table("gains"), "kinematic")
     if "impedance" in ctrl_data:

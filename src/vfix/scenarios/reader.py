@@ -115,6 +115,7 @@ class Table:
         v = self._get(name, default)
         if v is None and default is None:
             return None
+        self._numbers_only(name, v)
         try:
             arr = np.asarray(v, dtype=float)
         except (TypeError, ValueError):
@@ -130,6 +131,7 @@ class Table:
         v = self._get(name, default)
         if v is None and default is None:
             return None
+        self._numbers_only(name, v)
         try:
             arr = np.asarray(v, dtype=float)
         except (TypeError, ValueError):
@@ -140,6 +142,18 @@ class Table:
         if not np.all(np.isfinite(arr)):
             raise self.error(name, "must be finite", v)
         return arr
+
+    def _numbers_only(self, name: str, v: Any) -> None:
+        """Refuse a value that is not a (nested) list of numbers: no strings, no booleans."""
+        stack = [v]
+        while stack:
+            x = stack.pop()
+            if isinstance(x, list):
+                stack.extend(x)
+            elif isinstance(x, np.ndarray):  # a default given by the caller
+                continue
+            elif isinstance(x, bool) or not isinstance(x, int | float):
+                raise self.error(name, f"must hold numbers only, got {x!r} in it", v)
 
     def table(self, name: str, default: Any = MISSING) -> Any:
         v = self._get(name, default)

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from vfix.errors import ScenarioError
+from vfix.errors import ScenarioError, VfixError
 from vfix.scenarios.reader import Table
 
 __all__ = [
@@ -31,6 +31,27 @@ __all__ = [
 logger = logging.getLogger(__name__)
 
 KINDS = ("guidance", "forbidden_region")
+MAX_FILE_BYTES = 4 * 2**20
+"""Largest scenario file read [bytes]."""
+MAX_DEPTH = 10
+"""Deepest nesting of tables and arrays in a scenario file (the built-in ones use at most 6)."""
+
+
+def _depth(value: Any) -> int:
+    """Nesting depth of tables/arrays (iterative: no recursion limit)."""
+    deepest = 0
+    stack = [(value, 0)]
+    while stack:
+        v, d = stack.pop()
+        if isinstance(v, dict):
+            stack.extend((x, d + 1) for x in v.values())
+        elif isinstance(v, list):
+            stack.extend((x, d + 1) for x in v)
+        else:
+            deepest = max(deepest, d)
+            continue
+        deepest = max(deepest, d + 1) if not v else deepest
+    return deepest
 
 
 def _builtin_dir() -> Path:
@@ -116,12 +137,47 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         raise ScenarioError("scenario file not found", file=str(path))
     try:
         with path.open("rb") as fh:
-            data = tomllib.load(fh)
+            raw = fh.read(MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise ScenarioError(f"cannot read the file: {exc.strerror or exc}", file=str(path)) from exc
+    if len(raw) > MAX_FILE_BYTES:
+        raise ScenarioError(
+            f"is larger than {MAX_FILE_BYTES // 2**20} MiB: not a scenario file", file=str(path)
+        )
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(
+            f"is not UTF-8 text (byte {exc.start}: {raw[exc.start : exc.start + 4]!r}); save it "
+            "as UTF-8",
+            file=str(path),
+        ) from exc
+    try:
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"not valid TOML: {exc}", file=str(path)) from exc
+    except RecursionError as exc:
+        raise ScenarioError(
+            "nests arrays or tables too deeply to be a scenario file", file=str(path)
+        ) from exc
+    depth = _depth(data)
+    if depth > MAX_DEPTH:
+        raise ScenarioError(
+            f"nests arrays or tables {depth} levels deep (at most {MAX_DEPTH}): not a "
+            "scenario file",
+            file=str(path),
+        )
+    for key, limit in (("name", 100), ("title", 200), ("description", 5000)):
+        value = data.get(key, "")
+        if not isinstance(value, str):
+            raise ScenarioError(f"must be a string, got {value!r}", file=str(path), key=key)
+        if len(value) > limit:
+            raise ScenarioError(
+                f"is {len(value)} characters long, at most {limit} are allowed",
+                file=str(path),
+                key=key,
+            )
     name = data.get("name", path.stem)
-    if not isinstance(name, str):
-        raise ScenarioError(f"must be a string, got {name!r}", file=str(path), key="name")
     kind = data.get("kind", "guidance")
     if kind not in KINDS:
         raise ScenarioError(
@@ -132,6 +188,30 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
 
 # ---------------------------------------------------------------------------------- building
 def _build(sc: Scenario, seed_override: int | None) -> BuiltScenario:
+    """:func:`_build_objects`, with every vfix error re-raised as a ScenarioError naming the
+    file (an object that refuses its arguments after construction, an IK failure, ...)."""
+    if seed_override is not None and (
+        isinstance(seed_override, bool) or not isinstance(seed_override, int) or seed_override < 0
+    ):
+        raise ScenarioError(
+            f"seed override must be an integer >= 0, got {seed_override!r}",
+            file=str(sc.file),
+            key="seed",
+        )
+    try:
+        return _build_objects(sc, seed_override)
+    except ScenarioError:
+        raise
+    except VfixError as exc:
+        raise ScenarioError(
+            f"{type(exc).__name__}: {exc}",
+            file=str(sc.file),
+            key=getattr(exc, "name", None),
+            value=getattr(exc, "value", None),
+        ) from exc
+
+
+def _build_objects(sc: Scenario, seed_override: int | None) -> BuiltScenario:
     from vfix.scenarios import factories as fx
 
     top = Table(sc.data, str(sc.file))
@@ -175,7 +255,7 @@ def _build(sc: Scenario, seed_override: int | None) -> BuiltScenario:
     operator = fx.build_operators(top.tables("operator"), manifolds, region, seed, plant.config.dt)
     top.finish()
     plant.reset(q0)
-    return BuiltScenario(
+    built = BuiltScenario(
         scenario=sc,
         robot=robot,
         plant=plant,
@@ -189,3 +269,7 @@ def _build(sc: Scenario, seed_override: int | None) -> BuiltScenario:
         fixture=fixture,
         analysis=dict(analysis),
     )
+    from vfix.scenarios.plausibility import check_scenario
+
+    check_scenario(built)
+    return built

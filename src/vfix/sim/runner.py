@@ -147,7 +147,13 @@ def run(
     tm = _Telemetry(n)
 
     meas0 = plant.measure()
-    controller.reset(meas0.q, meas0.dq, meas0.t)
+    try:
+        controller.reset(meas0.q, meas0.dq, meas0.t)
+    except (ArithmeticError, np.linalg.LinAlgError) as exc:
+        raise SimulationError(
+            f"numerical failure in controller.reset at t={meas0.t:.6f} s: "
+            f"{type(exc).__name__}: {exc} (a degenerate manifold or start pose?)"
+        ) from exc
     if operator is not None and hasattr(operator, "reset"):
         operator.reset()
     op_wrench = operator.wrench if operator is not None else None
