@@ -7,6 +7,25 @@ and what to do. The checks:
 * **resources** (:func:`check_resources`): the log of N = duration/dt samples fits the memory
   budget (:func:`log_budget_bytes`), the MuJoCo timestep dt/substeps is at least
   :data:`MIN_TIMESTEP`, and the estimated wall time is below :data:`MAX_WALL_TIME`.
+* **discrete-time stability** (:func:`check_loop_poles`): every continuous-time pole s of the
+  laws' error dynamics (roots of s³ + a2 s² + a1 s + a0 and s² + a_o2 s + a_o1 of the dynamic
+  law, s = −a of the kinematic law) and of the reference impedances (m s² + d s + k) must be
+  realizable by the sampled loop at the plant's dt: the forward-Euler image z = 1 + s·dt of
+  the pole must lie inside the unit circle with a factor-2 margin, i.e.
+  |s|·dt ≤ ζ = −Re(s)/|s| (the Euler limit is 2ζ), and |s|·dt ≤ 0.5 (the pole's time constant
+  spans at least two samples). Kinematic laws: a ≤ ω_c/2 of the velocity servo as well.
+* **soft springs**: the normal stiffness k⊥ of a soft guidance fixture must be > 0 (k⊥ = 0 is
+  no fixture across the manifold).
+* **start pose vs manifold** (guidance): the TCP must start within :data:`START_TOLERANCE` of a
+  hard fixture's manifold (within F/k⊥ for :data:`START_FORCE` of a soft one), unless the
+  fixture pulls in (a ``pull_in`` setting of ``[fixture]``).
+* **reach**: the start's closest point on the manifold, and for a path every point along it,
+  lies within the arm's reach (:data:`REACH_MARGIN` of the farthest TCP position over the
+  joint ranges, measured from the base).
+* **reference within the feasible neighbourhood** (paths): the largest deviation ‖ξ^p(t)‖ of
+  the reference over the whole run, times the largest curvature κ of the path, is at most
+  :data:`CURVATURE_MARGIN` (|ξ| stays below half the radius of curvature, where β of (6)
+  would vanish).
 """
 
 from __future__ import annotations
@@ -16,12 +35,19 @@ import math
 import os
 from typing import Any
 
+import numpy as np
+
 from vfix.errors import ScenarioError
 
 __all__ = [
     "BYTES_PER_SAMPLE",
+    "CURVATURE_MARGIN",
     "MAX_WALL_TIME",
     "MIN_TIMESTEP",
+    "REACH_MARGIN",
+    "START_FORCE",
+    "START_TOLERANCE",
+    "check_loop_poles",
     "check_resources",
     "check_scenario",
     "log_budget_bytes",
@@ -33,6 +59,14 @@ MIN_TIMESTEP = 1e-6
 """Smallest MuJoCo timestep dt/substeps [s] accepted (the arm's fastest modes are ~1 ms)."""
 MAX_WALL_TIME = 4 * 3600.0
 """Largest estimated wall time [s] of one run (:func:`estimated_wall_time`)."""
+START_TOLERANCE = 0.005
+"""Largest start distance [m] of the TCP from a hard guidance fixture's manifold."""
+START_FORCE = 25.0
+"""Largest initial spring force k⊥·distance [N] of a soft guidance fixture at the start."""
+REACH_MARGIN = 0.98
+"""Fraction of the arm's largest TCP distance from the base that counts as reachable."""
+CURVATURE_MARGIN = 0.5
+"""Largest κ·‖ξ^p‖ accepted for a path's reference deviation (1 is the border of (6))."""
 _SAMPLE_COST = 60e-6  # [s] controller + runner per sample (measured ~20-40 µs, margin)
 _SUBSTEP_COST = 5e-6  # [s] one MuJoCo step of the six-axis arm (~2-3 µs, margin)
 
@@ -113,8 +147,182 @@ def check_resources(
     return d
 
 
+def _poles(coeffs: Any) -> np.ndarray:
+    """Roots of the monic polynomial with (highest first) coefficients ``coeffs``."""
+    return np.roots(np.asarray(coeffs, dtype=np.float64))
+
+
+def pole_problem(poles: Any, dt: float) -> str | None:
+    """None if every pole is realizable at dt (module docstring), else why not."""
+    for s in np.atleast_1d(np.asarray(poles, dtype=np.complex128)):
+        mag = abs(s)
+        if not np.isfinite(mag):
+            return f"pole {s:.4g} is not finite"
+        if s.real >= 0.0:
+            return f"pole {s:.4g} 1/s is not stable (Re s >= 0)"
+        zeta = -s.real / mag
+        if mag * dt > min(zeta, 0.5):
+            return (
+                f"pole {s:.4g} 1/s has |s| dt = {mag * dt:.3g} > {min(zeta, 0.5):.3g} "
+                f"(damping ratio {zeta:.2f}): too fast for dt = {dt:g} s"
+            )
+    return None
+
+
+def _law(controller: Any) -> Any:
+    inner = getattr(controller, "inner", None)
+    return inner if inner is not None and hasattr(inner, "gains") else controller
+
+
+def check_loop_poles(controller: Any, dt: float, *, file: str, key: str, servo_wc: float) -> None:
+    """The discrete-time stability check of the module docstring for one controller."""
+    from vfix.control.gains import DynamicGains, KinematicGains
+
+    law = _law(controller)
+    gains = getattr(law, "gains", None)
+    checks: list[tuple[str, Any]] = []
+    if isinstance(gains, DynamicGains):
+        for name in ("a_eta", "a_xi"):
+            a0, a1, a2 = getattr(gains, name)
+            # a0 = 0: the printed second-order law (20), no integral state (no pole at 0)
+            coeffs = [1.0, a2, a1, a0] if a0 != 0.0 else [1.0, a2, a1]
+            checks.append((f"gains.{name}", _poles(coeffs)))
+        a1, a2 = gains.a_o
+        checks.append(("gains.a_o", _poles([1.0, a2, a1])))
+    elif isinstance(gains, KinematicGains):
+        for name in ("a_eta", "a_xi", "a_r"):
+            a = float(getattr(gains, name))
+            checks.append((f"gains.{name}", np.array([-a])))
+            if servo_wc > 0 and a > 0.5 * servo_wc:
+                raise ScenarioError(
+                    f"= {a:g} 1/s is faster than half the velocity servo's bandwidth "
+                    f"ω_c = {servo_wc:.4g} rad/s: the servo cannot follow; keep a <= "
+                    f"{0.5 * servo_wc:.4g} 1/s",
+                    file=file,
+                    key=f"{key}.gains.{name}",
+                    value=a,
+                )
+    imp = getattr(law, "impedance", None)
+    for part in ("tangential", "normal", "rotational"):
+        p = getattr(imp, part, None)
+        if p is None or getattr(p, "nonlinear", False):
+            continue
+        m, d, k = float(p.m), float(p.d), float(p.k)
+        checks.append((f"impedance.{part}", _poles([1.0, d / m, k / m]) if k > 0 else [-d / m]))
+    for name, poles in checks:
+        why = pole_problem(poles, dt)
+        if why is not None:
+            raise ScenarioError(
+                f"{why}; the sampled loop cannot realize it stably (bound: |s| dt <= "
+                "min(zeta, 0.5), docs/safety.md): lower the gains or the stiffness, or "
+                "raise the mass / damping",
+                file=file,
+                key=f"{key}.{name}",
+            )
+
+
+def _reach(robot: Any) -> float:
+    """Largest distance [m] of the TCP from the base over 400 random joint configurations."""
+    cached = getattr(robot, "_vfix_reach", None)
+    if cached is not None:
+        return float(cached)
+    rng = np.random.default_rng(0)
+    lo = np.where(np.isfinite(robot.q_min), robot.q_min, -np.pi)
+    hi = np.where(np.isfinite(robot.q_max), robot.q_max, np.pi)
+    base = np.asarray(robot.fk(np.zeros(6), frame=None)[0]) * 0.0
+    reach = 0.0
+    for q in rng.uniform(lo, hi, size=(400, 6)):
+        reach = max(reach, float(np.linalg.norm(np.asarray(robot.fk(q)[0]) - base)))
+    with contextlib.suppress(AttributeError):
+        robot._vfix_reach = reach
+    return reach
+
+
+def _curve_samples(curve: Any, n: int = 64) -> np.ndarray:
+    dom = np.asarray(curve.domain, dtype=np.float64).reshape(-1)
+    if not np.all(np.isfinite(dom)) or dom[1] - dom[0] > 1e3:
+        return np.zeros((0, 4, 3))
+    return np.array([curve.derivatives(float(th)) for th in np.linspace(dom[0], dom[1], n)])
+
+
+def check_guidance_geometry(built: Any, file: str) -> None:
+    """Start pose, reach and reference checks of the module docstring (guidance fixtures)."""
+    fixture = built.fixture
+    manifold = built.manifolds[0]
+    robot = built.robot
+    p0 = np.asarray(robot.fk(built.q0)[0], dtype=np.float64)
+    proj = manifold.closest_point(p0)
+    dist = abs(float(proj.distance))
+    level = getattr(fixture, "level", "hard")
+    pull_in = getattr(fixture, "pull_in", None)
+    law = _law(built.controller)
+    k_n = float(getattr(getattr(getattr(law, "impedance", None), "normal", None), "k", 0.0) or 0)
+    if level == "soft" and not callable(getattr(law.impedance.normal, "k", None)) and k_n <= 0:
+        raise ScenarioError(
+            "= 0 N/m: a soft guidance fixture without a normal spring does not guide; give "
+            "k > 0 (Table IV: 5000 N/m) or use level = 'hard'",
+            file=file,
+            key="fixture.impedance.normal.k",
+            value=k_n,
+        )
+    if not pull_in:
+        limit = START_TOLERANCE if level == "hard" else max(START_TOLERANCE, START_FORCE / k_n)
+        if dist > limit:
+            how = "" if level == "hard" else f" = {START_FORCE:g} N / k"
+            raise ScenarioError(
+                f"the start pose is {1e3 * dist:.1f} mm from the {level} fixture's manifold "
+                f"(limit {1e3 * limit:.1f} mm{how}): the fixture would yank the tool onto it; "
+                "start on the manifold "
+                f"(closest point {np.round(proj.point, 4).tolist()})",
+                file=file,
+                key="robot.start_position",
+            )
+    reach = REACH_MARGIN * _reach(robot)
+    points = [np.asarray(proj.point, dtype=np.float64)]
+    samples = _curve_samples(manifold) if int(manifold.k) == 1 else np.zeros((0, 4, 3))
+    points.extend(samples[:, 0, :])
+    for p in points:
+        r = float(np.linalg.norm(p))
+        if not r <= reach:
+            raise ScenarioError(
+                f"the manifold passes through {np.round(p, 3).tolist()} m, {r:.3f} m from the "
+                f"robot base, beyond the arm's reach {reach:.3f} m: move or shrink it",
+                file=file,
+                key="manifold[0]",
+            )
+    dev = getattr(law, "deviation", None)
+    if int(manifold.k) == 1 and dev is not None and samples.shape[0] and callable(dev):
+        from vfix.report.summary import deviation_series
+
+        t = np.arange(0.0, float(built.duration), 0.01)
+        values = deviation_series(dev, t)
+        if values is not None and values.size:
+            xi_max = float(np.max(np.linalg.norm(values, axis=1)))
+            d1, d2 = samples[:, 1, :], samples[:, 2, :]
+            speed = np.linalg.norm(d1, axis=1)
+            kappa = np.linalg.norm(np.cross(d1, d2), axis=1) / np.maximum(speed, 1e-12) ** 3
+            k_max = float(np.max(kappa))
+            if xi_max * k_max > CURVATURE_MARGIN:
+                raise ScenarioError(
+                    f"the reference deviation reaches |xi| = {xi_max:.4g} m, "
+                    f"{xi_max * k_max:.2f} of the smallest radius of curvature "
+                    f"{1.0 / k_max:.4g} m (limit {CURVATURE_MARGIN:g}): the reference leaves the "
+                    "feasible neighbourhood (6); reduce the amplitude",
+                    file=file,
+                    key="fixture.deviation",
+                )
+
+
 def check_scenario(built: Any) -> None:
     """Every plausibility check of the module docstring on a built scenario."""
     file = str(built.scenario.file)
     plant = built.plant
-    check_resources(built.duration, float(plant.dt), int(plant.config.substeps), file=file)
+    dt = float(plant.dt)
+    check_resources(built.duration, dt, int(plant.config.substeps), file=file)
+    kind = getattr(built.scenario, "kind", "guidance")
+    key = "fixture" if kind == "guidance" else "region"
+    wc = 2.0 * math.pi * float(getattr(plant.config, "servo_bandwidth_hz", 0.0))
+    wc = wc if plant.command_mode == "velocity" else 0.0
+    check_loop_poles(built.controller, dt, file=file, key=key, servo_wc=wc)
+    if kind == "guidance" and built.fixture is not None:
+        check_guidance_geometry(built, file)
