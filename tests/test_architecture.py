@@ -11,11 +11,35 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "vfix"
 
 # package -> vfix packages it must NOT import
 FORBIDDEN = {
-    "geometry": {"robot", "control", "fixtures", "sim", "scenarios", "report", "cli", "baselines"},
-    "robot": {"control", "fixtures", "sim", "scenarios", "report", "cli", "baselines"},
-    "control": {"fixtures", "sim", "scenarios", "report", "cli", "baselines"},
-    "fixtures": {"sim", "scenarios", "report", "cli", "baselines"},
-    "sim": {"fixtures", "scenarios", "report", "cli", "baselines"},
+    "geometry": {
+        "robot",
+        "control",
+        "fixtures",
+        "sim",
+        "scenarios",
+        "report",
+        "cli",
+        "baselines",
+        "campaign",
+        "play",
+    },
+    "robot": {
+        "control",
+        "fixtures",
+        "sim",
+        "scenarios",
+        "report",
+        "cli",
+        "baselines",
+        "campaign",
+        "play",
+    },
+    "control": {"fixtures", "sim", "scenarios", "report", "cli", "baselines", "campaign", "play"},
+    "fixtures": {"sim", "scenarios", "report", "cli", "baselines", "campaign", "play"},
+    "sim": {"fixtures", "scenarios", "report", "cli", "baselines", "campaign", "play"},
+    "report": {"campaign", "play"},
+    "campaign": {"cli", "baselines"},
+    "play": {"cli", "baselines", "campaign"},
 }
 
 
