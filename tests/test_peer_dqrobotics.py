@@ -183,3 +183,41 @@ def test_moving_patches_and_curved_guidance_are_rejected(robot: Robot) -> None:
 
     with pytest.raises(ConfigurationError, match="Plane or Line"):
         DQRoboticsFixture(robot, Circle([0.83, 0, 0.9], 0.15))
+
+
+# ------------------------------------------------------------------------- in the arena
+def test_compare_runs_the_peer_where_it_applies_and_says_where_it_does_not() -> None:
+    from vfix.baselines.compare import run_comparison
+
+    ex2 = run_comparison("paper-ex2", duration=0.005, methods=None)
+    assert "dqrobotics" not in [r.key for r in ex2.methods]
+    assert any("DQ Robotics peer does not run" in n and "CubicSplineCurve" in n for n in ex2.notes)
+    plane = run_comparison("compare-plane-hard", duration=0.005)
+    assert [r.key for r in plane.methods][-1] == "dqrobotics"
+
+
+def test_short_plane_compare_peer_row_holds_the_plane_like_the_sfc(tmp_path) -> None:
+    import json
+
+    from vfix.baselines.compare import compare
+
+    # 3.6 s: the hand drags the tool along the plane and presses it in with 60 N from 3.0 s
+    compare(
+        "compare-plane-hard",
+        out=tmp_path,
+        duration=3.6,
+        methods=["fixture", "dqrobotics"],
+        figures=False,
+    )
+    doc = json.loads((tmp_path / "compare.json").read_text())
+    fix, peer = doc["methods"]
+    assert peer["key"] == "dqrobotics" and peer["status"] == "ok"
+    assert peer["qp_failures"] == 0
+    # hard on the plane (plant truth) while the operator pushes 60 N into it
+    assert peer["peak_normal_force_N"] > 40.0
+    assert peer["deviation_max_mm"] < 0.05
+    assert peer["deviation_max_mm"] <= 1.5 * fix["deviation_max_mm"] + 1e-3
+    # the same trial: the tool went the same way with the same effort and smoothness
+    assert abs(peer["effort_Ns"] - fix["effort_Ns"]) < 0.05 * fix["effort_Ns"]
+    assert 0.0 < peer["tcp_accel_peak"] < 5.0
+    assert peer["step_us_median"] <= peer["step_us_p99"]

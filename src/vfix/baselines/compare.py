@@ -5,7 +5,10 @@ plant, the scenario's own controller and every applicable baseline of :mod:`vfix
 
 * guidance scenarios: (i) :class:`~vfix.baselines.ProximitySpringFixture`, (iv)
   :class:`~vfix.baselines.QPFixture`, (v) :class:`~vfix.baselines.ReferenceDirectionFixture`;
-* forbidden-region scenarios: (i) and (iv).
+* forbidden-region scenarios: (i) and (iv);
+* and the peer implementation :class:`~vfix.baselines.DQRoboticsFixture` (DQ Robotics'
+  vector-field inequalities, ``vfix[peers]``) wherever the peer can express the fixture
+  (static regions; guidance on a Plane or a Line).
 
 The scenario is rebuilt for every method with the same seed, so the plant, the sensor noise and
 the operator are identical; only the controller is swapped. The baselines are kinematic
@@ -26,6 +29,8 @@ Figures of merit, all from plant truth (:mod:`vfix.report.metrics`):
 * operator effort: ∫‖f_op‖ dt [N s] of the true operator force, and the peak normal force [N]
   (guidance: ‖N f_op‖ at the closest point, N the manifold normals; forbidden region: the push
   into the nearest boundary patch, max(0, −n·f_op), while within 2 mm of it);
+* command smoothness: the peak TCP acceleration ‖Δv_tcp‖/Δt [m/s²] of the plant's true TCP
+  velocity between samples (the servo's response to the command, contacts included);
 * time to complete [s]: the first sample after the hand target has come within 5 mm of its
   final position at which the TCP is within 5 mm of it too (the duration if never: "n/c");
 * controller cost: median and 99th percentile of the wall time of ``controller.step`` [µs],
@@ -62,11 +67,14 @@ normal force."""
 
 GUIDANCE_METHODS = ("fixture", "proximity_spring", "qp", "reference_direction")
 REGION_METHODS = ("fixture", "proximity_spring", "qp")
+PEER_METHODS = ("dqrobotics",)
+"""Peer implementations: run by default where they can express the scenario's fixture."""
 
 _LABELS = {
     "proximity_spring": "(i) proximity spring",
     "qp": "(iv) QP (qpsolvers/{solver})",
     "reference_direction": "(v) reference direction",
+    "dqrobotics": "(peer) DQ Robotics VFI (quadprog)",
 }
 
 
@@ -213,7 +221,27 @@ def _baseline(key: str, built: Any, solver: str) -> tuple[Any, str]:
         if soft:
             note += " (static compliance matched to k_perp)"
         return ctrl, note
+    if key == "dqrobotics":
+        from vfix.baselines.dqrobotics_vfi import DEFAULT_VFI_GAIN, DQRoboticsFixture
+
+        ctrl = DQRoboticsFixture(built.robot, constraint, dt=dt, gains=gains, mass=m_t, damping=d_t)
+        rows = ", ".join(sorted({n.split(":")[0] for n in _peer_row_names(ctrl)}))
+        note = f"eta = {DEFAULT_VFI_GAIN:g} 1/s (the peer's examples); rows: {rows}"
+        if not region:
+            note += f"; equality rate a_xi = {gains.a_xi:g} 1/s"
+        if soft:
+            note += "; hard only (the scenario's fixture is soft)"
+        return ctrl, note
     raise ConfigurationError(f"unknown baseline {key!r}", name="methods", value=key)
+
+
+def _peer_row_names(ctrl: Any) -> list[str]:
+    """The kinds of rows the peer baseline will hand to its solver (for the table note)."""
+    names = [p.name for p in getattr(ctrl, "_primitives", [])]
+    names += list(getattr(ctrl, "_curved_names", []))
+    if ctrl.kind != "region":
+        names.append("tube" if ctrl.tube_radius is not None else "equality")
+    return names
 
 
 def _hand_target(operator: Any) -> Any:
@@ -345,6 +373,10 @@ def _metrics(built: Any, log: Any, step_ns: np.ndarray, duration: float) -> dict
         out["penetration_rms_mm"] = 1e3 * float(np.sqrt(np.mean(err * err))) if err.size else 0.0
         out["time_in_forbidden_s"] = float(np.count_nonzero(err > 0.0)) * dt
         out["time_unbounded_s"] = float(np.count_nonzero(~np.isfinite(d))) * dt
+    v = np.asarray(log.v_tcp)
+    a = np.linalg.norm(np.diff(v, axis=0), axis=1) / dt if len(v) > 1 else np.zeros(0)
+    out["tcp_accel_peak"] = float(a.max()) if a.size else math.nan
+    out["tcp_accel_p99"] = float(np.percentile(a, 99)) if a.size else math.nan
     out["effort_Ns"] = float(np.sum(np.linalg.norm(f, axis=1)) * dt)
     out["peak_normal_force_N"] = float(np.max(fn)) if fn.size else math.nan
     out["peak_operator_force_N"] = float(np.max(np.linalg.norm(f, axis=1))) if f.size else math.nan
@@ -401,7 +433,8 @@ def run_comparison(
         seed: random seed (default: the scenario file's).
         duration: simulated duration override [s] (default: the scenario's).
         methods: subset of ``"fixture"``, ``"proximity_spring"``, ``"qp"``,
-            ``"reference_direction"`` (default: all that apply to the scenario's kind).
+            ``"reference_direction"``, ``"dqrobotics"`` (default: all that apply to the
+            scenario's kind, the peer where it can express the fixture).
         solver: qpsolvers backend of the QP baseline.
 
     Returns:
@@ -413,8 +446,9 @@ def run_comparison(
 
     sc = _load(scenario)
     kind = sc.kind
-    allowed = REGION_METHODS if kind == "forbidden_region" else GUIDANCE_METHODS
-    chosen = list(allowed if methods is None else methods)
+    own = REGION_METHODS if kind == "forbidden_region" else GUIDANCE_METHODS
+    allowed = own + PEER_METHODS
+    chosen = list(own if methods is None else methods)
     for key in chosen:
         if key not in allowed:
             raise ConfigurationError(
@@ -430,6 +464,15 @@ def run_comparison(
     dur = float(ref.duration if duration is None else duration)
     fixture_plant = str(ref.plant.command_mode)
     notes: list[str] = []
+    if methods is None:
+        from vfix.baselines.dqrobotics_vfi import unsupported_reason
+
+        constraint = ref.region if ref.region is not None else ref.manifolds[0]
+        reason = unsupported_reason(constraint)
+        if reason is None:
+            chosen += list(PEER_METHODS)
+        else:
+            notes.append(f"The DQ Robotics peer does not run here: {reason}.")
     if fixture_plant != "velocity":
         notes.append(
             f"The scenario's law ({type(ref.controller).__name__}) commands joint torques; the "
@@ -595,6 +638,7 @@ def format_table(cmp: Comparison) -> str:
         *(h for h, _ in err_cols),
         "effort ∫‖f‖dt [N s]",
         "peak f_n [N]",
+        "peak ‖a_tcp‖ [m/s²]",
         "t complete [s]",
         "step median [µs]",
         "step p99 [µs]",
@@ -614,6 +658,7 @@ def format_table(cmp: Comparison) -> str:
                 *(_fmt(m[k]) for _, k in err_cols),
                 _fmt(m["effort_Ns"]),
                 _fmt(m["peak_normal_force_N"]),
+                _fmt(m["tcp_accel_peak"]),
                 tc,
                 _fmt(m["step_us_median"]),
                 _fmt(m["step_us_p99"]),
@@ -644,9 +689,10 @@ def format_table(cmp: Comparison) -> str:
             "closest point is interior"
         )
     lines.append(
-        "- plant truth throughout; f_n: operator force normal to the constraint; step times "
-        "are wall-clock inside the loop (machine load included); t complete: the hand "
-        "target's final waypoint reached within 5 mm (n/c: never)"
+        "- plant truth throughout; f_n: operator force normal to the constraint; a_tcp: "
+        "‖Δv_tcp‖/Δt of the true TCP velocity between samples; step times are wall-clock "
+        "inside the loop (machine load included); t complete: the hand target's final "
+        "waypoint reached within 5 mm (n/c: never)"
     )
     lines.append("")
     lines.append("Targets:")

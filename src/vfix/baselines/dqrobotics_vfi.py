@@ -24,8 +24,8 @@ default damping of ``DQ_ClassicQPController``. That controller itself is not use
 ``ControlObjective.Pose`` measures the error in vec8 coordinates, where the dual part
 ½(ṫ r + t ṙ) couples translation and rotation through the position t; a feed-forward velocity
 the constraints forbid (the operator pushing into a hard plane) then leaks into a rotation of
-the tool (measured: 0.12 rad/s and half the tangential speed under a 30 N push into a hard
-plane, at every damping).
+the tool (measured: under a 30 N push into a hard plane with 9 N along it, 0.12 rad/s of
+rotation and 54 % of the 0.1 m/s tangential velocity lost, at every damping).
 
 The fixture as the peer's primitives (d̃ = distance − safe distance, > 0 in the safe set):
 
@@ -35,9 +35,11 @@ The fixture as the peer's primitives (d̃ = distance − safe distance, > 0 in t
   distance D = ‖t − l‖² against D_safe = R²: keep in (D ≤ R², d̃ = R² − D) or keep out;
 * a :class:`~vfix.geometry.Sphere` patch → the centre point, squared distance against R²;
 * any other patch (e.g. Example 4's paraboloid dome; the peer has no curved primitive) → the
-  tangent plane at the TCP's closest point, rebuilt every sample while the closest point is
-  interior and nearer than ``activation_distance``: a first-order (supporting-plane)
-  approximation of the surface, exact for a convex forbidden region at the contact point.
+  plane through the TCP's closest point on the patch, normal to the segment between them (the
+  tangent plane where the closest point is interior, the plane facing the closest edge point
+  otherwise), rebuilt every sample: a first-order (supporting-plane) approximation of the
+  surface, exact at the contact point of a convex forbidden region. Like the peer's own rows
+  it is always present, so the approach is braked smoothly from afar.
 
 The peer's primitives are unbounded: a patch's parameter domain (a finite cylinder's height, a
 bounded floor) is ignored, so the method fits regions whose feasible side is the intersection
@@ -75,7 +77,6 @@ from vfix.baselines._common import (
     ForceAdmittance,
     ManifoldTracker,
     OrientationTarget,
-    RegionTracker,
     check_robot,
     constraint_kind,
     orientation_rate,
@@ -90,6 +91,7 @@ __all__ = [
     "PeerRow",
     "dq_serial_manipulator",
     "import_dqrobotics",
+    "unsupported_reason",
 ]
 
 logger = logging.getLogger(__name__)
@@ -153,6 +155,32 @@ def dq_serial_manipulator(dh: Any = None) -> Any:
     tx, ty, tz = (float(v) for v in dh.tcp_offset)
     arm.set_effector(1 + 0.5 * lib.E_ * lib.DQ([0.0, tx, ty, tz]))
     return arm
+
+
+def unsupported_reason(constraint: Any) -> str | None:
+    """Why the peer cannot express ``constraint`` (None if it can): it guides on a Plane or a
+    Line and bounds static regions (any patch surfaces)."""
+    from vfix.geometry import Line, Plane
+
+    kind = constraint_kind(constraint)
+    if kind == "region":
+        moving = [
+            getattr(p, "name", None) or f"patch{i}"
+            for i, p in enumerate(constraint.patches)
+            if getattr(p, "moving", False)
+        ]
+        if moving:
+            return (
+                f"the DQ Robotics baseline supports static patches only; patch {moving[0]!r} "
+                "moves (use the QP or proximity-spring baseline for moving regions)"
+            )
+        return None
+    if not isinstance(constraint, (Plane, Line)):
+        return (
+            "the DQ Robotics baseline guides on the peer's primitives only: a vfix.geometry "
+            f"Plane or Line, got {type(constraint).__name__}"
+        )
+    return None
 
 
 def _rotation_matrix(r: np.ndarray) -> np.ndarray:
@@ -224,8 +252,6 @@ class DQRoboticsFixture:
         eta: VFI gain η [1/s] of the inequality rows (default :data:`DEFAULT_VFI_GAIN` = 1).
         tube_radius: line guidance only: None (two plane equalities, hard) or the tube radius
             r > 0 [m] (the VFI D ≤ r²).
-        activation_distance: a curved patch's tangent plane gets a row when the TCP is
-            nearer than this [m] (default 0.05, as the QP baseline).
         mass: admittance mass m >= 0 [kg] (default 3, Table IV m_∥).
         damping: admittance damping d > 0 [N s/m] (default 90, Table IV d_∥).
         qp_damping: λ_d >= 0 of the objective (default :data:`DEFAULT_DAMPING`, the peer's).
@@ -261,7 +287,6 @@ class DQRoboticsFixture:
         gains: KinematicGains | None = None,
         eta: float = DEFAULT_VFI_GAIN,
         tube_radius: float | None = None,
-        activation_distance: float = 0.05,
         mass: float = 3.0,
         damping: float = 90.0,
         qp_damping: float = DEFAULT_DAMPING,
@@ -269,6 +294,9 @@ class DQRoboticsFixture:
         dh: Any = None,
         orientation_reference: Any = None,
     ) -> None:
+        reason = unsupported_reason(constraint)
+        if reason is not None:
+            raise ConfigurationError(reason, name="constraint", value=constraint)
         lib = import_dqrobotics()
         self._lib = lib
         self.robot = check_robot(robot)
@@ -284,7 +312,6 @@ class DQRoboticsFixture:
             )
         self.eta = as_positive(eta, "eta")
         self.tube_radius = None if tube_radius is None else as_positive(tube_radius, "tube_radius")
-        self.activation_distance = as_positive(activation_distance, "activation_distance")
         self.qp_damping = as_nonnegative(qp_damping, "qp_damping")
         self.admittance = ForceAdmittance(mass, damping, self.dt)
         scale = as_positive(velocity_limit_scale, "velocity_limit_scale")
@@ -296,8 +323,9 @@ class DQRoboticsFixture:
         self.solver = lib.DQ_QuadprogSolver()
 
         self._primitives: list[_Primitive] = []
-        self._curved: RegionTracker | None = None
+        self._curved: list[Any] = []  # patches without a peer primitive
         self._curved_names: list[str] = []
+        self._curved_theta: list[Any] = []
         self._tracker: ManifoldTracker | None = None
         if self.kind == "region":
             self._build_region(constraint)
@@ -388,8 +416,8 @@ class DQRoboticsFixture:
             else:
                 curved.append(patch)
                 self._curved_names.append(f"tangent-plane:{label}")
-        if curved:
-            self._curved = RegionTracker(SimpleNamespace(patches=curved), self.activation_distance)
+        self._curved = curved
+        self._curved_theta = [None] * len(curved)
 
     def _build_guidance(self, manifold: Any) -> None:
         from vfix.geometry import Line, Plane
@@ -424,8 +452,7 @@ class DQRoboticsFixture:
         _, R = self.robot.fk(q)
         if self._tracker is not None:
             self._tracker.reset()
-        if self._curved is not None:
-            self._curved.reset()
+        self._curved_theta = [None] * len(self._curved)
         self.admittance.reset()
         self.orientation_target.reset(R)
         self._cmd[:] = 0.0
@@ -452,15 +479,29 @@ class DQRoboticsFixture:
             A.append(-prim.sign * np.asarray(Jd).reshape(-1))
             b.append(self.eta * d_err)
             self.last_rows.append(PeerRow(prim.name, d_err, False))
-        if self._curved is not None:
-            for pp in self._curved.update(p):
-                plane = self._plane(pp.normal, p - pp.distance * pp.normal)
-                Jd = K.point_to_plane_distance_jacobian(Jt, t_dq, plane)
-                d_err = float(G.point_to_plane_distance(t_dq, plane))
-                A.append(-np.asarray(Jd).reshape(-1))
-                b.append(self.eta * d_err)
-                self.last_rows.append(PeerRow(self._curved_names[pp.index], d_err, False))
+        for i, patch in enumerate(self._curved):
+            n, c = self._closest(i, patch, p)
+            plane = self._plane(n, c)
+            Jd = K.point_to_plane_distance_jacobian(Jt, t_dq, plane)
+            d_err = float(G.point_to_plane_distance(t_dq, plane))
+            A.append(-np.asarray(Jd).reshape(-1))
+            b.append(self.eta * d_err)
+            self.last_rows.append(PeerRow(self._curved_names[i], d_err, False))
         return A, b
+
+    def _closest(self, i: int, patch: Any, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(unit normal into the feasible side, closest point) of curved patch ``i`` at p."""
+        proj = patch.surface.closest_point(p, self._curved_theta[i])
+        self._curved_theta[i] = proj.theta
+        c = np.asarray(proj.point, dtype=np.float64)
+        interior = patch.interior(proj.theta) if hasattr(patch, "interior") else proj.feasible
+        if interior:
+            return float(patch.feasible_side) * np.asarray(proj.normal, dtype=np.float64), c
+        r = p - c  # closest point on the patch's edge: face it
+        dist = float(np.linalg.norm(r))
+        if dist < 1e-12:
+            return float(patch.feasible_side) * np.asarray(proj.normal, dtype=np.float64), c
+        return r / dist, c
 
     def _guidance_rows(self, t_dq: Any, p: np.ndarray, Jt: np.ndarray) -> tuple[list, list]:
         """(Aeq rows, beq) of the guidance equalities; tube rows go to the inequalities."""
