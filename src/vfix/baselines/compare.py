@@ -23,9 +23,11 @@ Figures of merit, all from plant truth (:mod:`vfix.report.metrics`):
   the ends of an open path), and the transversal error ‖ξ − Δσ(t)‖ [mm] at the samples whose
   closest point is interior (Δσ = 0 for a static fixture; for a dynamic one the error against
   the moving reference — the baselines cannot follow it);
-* forbidden region: max and RMS penetration depth max(0, −d) [mm] with d =
-  ``region.signed_distances``, the time spent inside [s] and the time the TCP was bounded by
-  no patch at all (d = +inf: it left through a gap between patch domains);
+* forbidden region: max and RMS penetration depth into the region as a set [mm] (the distance
+  to the feasible region, ``region.penetration_depths``; ``face_penetration_max_mm`` in the
+  JSON keeps the per-face depth max(0, −d), d = ``region.signed_distances``), the time spent
+  inside [s] and the time the TCP was bounded by no patch at all (d = +inf: it left through a
+  gap between patch domains);
 * operator effort: ∫‖f_op‖ dt [N s] of the true operator force, and the peak normal force [N]
   (guidance: ‖N f_op‖ at the closest point, N the manifold normals; forbidden region: the push
   into the nearest boundary patch, max(0, −n·f_op), while within 2 mm of it);
@@ -368,7 +370,15 @@ def _metrics(built: Any, log: Any, step_ns: np.ndarray, duration: float) -> dict
         out["reference"] = "dynamic" if ref is not None else "static"
     else:
         d, fn = _region_series(log, built.region)
-        err = np.where(np.isfinite(d), np.maximum(0.0, -d), 0.0)
+        face = np.where(np.isfinite(d), np.maximum(0.0, -d), 0.0)
+        if hasattr(built.region, "penetration_depths"):  # the distance into the region as a set
+            t_log = np.asarray(log.t)
+            err = np.asarray(
+                built.region.penetration_depths(np.asarray(log.p_tcp), t_log, d), dtype=float
+            )
+        else:  # pragma: no cover - a duck-typed region without the helper
+            err = face
+        out["face_penetration_max_mm"] = 1e3 * float(face.max()) if face.size else math.nan
         out["penetration_max_mm"] = 1e3 * float(err.max()) if err.size else math.nan
         out["penetration_rms_mm"] = 1e3 * float(np.sqrt(np.mean(err * err))) if err.size else 0.0
         out["time_in_forbidden_s"] = float(np.count_nonzero(err > 0.0)) * dt
@@ -620,7 +630,7 @@ def format_table(cmp: Comparison) -> str:
     region = cmp.kind == "forbidden_region"
     if region:
         err_cols = [
-            ("max penetration [mm]", "penetration_max_mm"),
+            ("max set penetration [mm]", "penetration_max_mm"),
             ("RMS penetration [mm]", "penetration_rms_mm"),
             ("time inside [s]", "time_in_forbidden_s"),
             ("time unbounded [s]", "time_unbounded_s"),
@@ -679,7 +689,8 @@ def format_table(cmp: Comparison) -> str:
     lines += [f"- {n}" for n in cmp.notes]
     if region:
         lines.append(
-            "- penetration = max(0, −d), d = region.signed_distances (plant truth); time "
+            "- set penetration: the distance of the TCP to the feasible region "
+            "(region.penetration_depths, plant truth); time "
             "unbounded: no patch's closest point interior (d = +inf)"
         )
     else:
@@ -712,7 +723,7 @@ def _figure(cmp: Comparison, path: Path) -> None:
         ax.plot(r.t[::stride], 1e3 * r.error[::stride], lw=1.0, label=r.label)
     ax.set_xlabel("t [s]")
     if cmp.kind == "forbidden_region":
-        ax.set_ylabel("penetration max(0, −d) [mm]")
+        ax.set_ylabel("set penetration (distance to the feasible region) [mm]")
         ax.set_title(f"{cmp.scenario}: plant-measured penetration per method")
     else:
         ax.set_ylabel("‖ξ − Δσ(t)‖ [mm] (interior samples)")
