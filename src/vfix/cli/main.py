@@ -8,6 +8,7 @@ Examples::
     vfix report                          # regenerate docs/reproduction.md from the paper runs
     vfix compare paper-ex2               # PFC/SFC fixture against the baselines
     vfix campaign paper-ex4 --campaign c.toml --trials 200 --workers 2 --out out/c
+    vfix play paper-ex1                  # browser playground: drag the hand (vfix[play])
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import logging
 import sys
 from pathlib import Path
 
+from vfix.cli import play as _play_cli
 from vfix.cli.run import run_scenario
 from vfix.errors import VfixError
 
@@ -117,6 +119,8 @@ def _parser() -> argparse.ArgumentParser:
         dest="campaigns",
         help="also include this campaign directory's summary (repeatable)",
     )
+
+    _play_cli.add_parser(sub)
     return p
 
 
@@ -274,6 +278,8 @@ def main(argv: list[str] | None = None) -> int:
             return _cmd_compare(args)
         if args.command == "campaign":
             return _cmd_campaign(args)
+        if args.command == "play":
+            return _play_cli.run(args)
     except VfixError as exc:
         print(f"vfix: error: {_short(exc)}", file=sys.stderr)
         return 2
