@@ -19,7 +19,7 @@ from vfix.control.controller import (
     OrientationMode,
     TransversalMode,
 )
-from vfix.control.gains import DynamicGains, Impedance, KinematicGains
+from vfix.control.gains import DynamicGains, FrictionCompensation, Impedance, KinematicGains
 from vfix.errors import ConfigurationError
 
 __all__ = ["DynamicPFC", "KinematicPFC"]
@@ -53,6 +53,8 @@ class DynamicPFC(DynamicManifoldController):
         orientation_jacobian: ``"geometric"`` (default) or ``"analytic"``.
         deviation: Δσ(t) for [ξ1, ξ3] (dim 2), default 0.
         orientation_reference: σ_r override (default ``curve.orientation``).
+        friction_compensation: :class:`FrictionCompensation` (default: friction fed forward
+            at the reference joint velocity plus a disturbance observer, docs/equations.md).
         coordinates: a prepared ``PathCoordinates`` (default: a new one).
         ends: behaviour at the domain boundary (:class:`vfix.control.ends.Ends` or a mode
             string; default None: none).
@@ -77,6 +79,7 @@ class DynamicPFC(DynamicManifoldController):
         deviation: Any = None,
         orientation_reference: Any = None,
         coordinates: Any = None,
+        friction_compensation: FrictionCompensation | None = None,
         ends: Any = None,
         pull_in: Any = None,
     ) -> None:
@@ -85,6 +88,7 @@ class DynamicPFC(DynamicManifoldController):
             curve,
             _path_coordinates(curve, dt, coordinates),
             gains=gains,
+            friction_compensation=friction_compensation,
             dt=dt,
             impedance=impedance,
             transversal=transversal,
