@@ -98,10 +98,11 @@ def _patch():
     ("law", "direction"),
     [
         ("kinematic", [1.0, 0.0, 0.0]),
+        ("dynamic", [1.0, 0.0, 0.0]),
         ("dynamic", [0.0, -1.0, 0.0]),
         ("kinematic", [-1.0, 1.0, 0.0]),
     ],
-    ids=["kinematic-edge+x", "dynamic-edge-y", "kinematic-corner"],
+    ids=["kinematic-edge+x", "dynamic-edge+x", "dynamic-edge-y", "kinematic-corner"],
 )
 def test_bounded_surface_pushed_out_over_an_edge_stops_at_the_edge(robot, law, direction):
     s = _patch()

@@ -327,6 +327,20 @@ def _experiment_section(res: ExperimentResult) -> list[str]:
     else:
         out += ["No targets in metrics.json (the scenario sets no `experiment` key?).", ""]
     headline = m.get("headline") or {}
+    if headline.get("distance_max") is not None:
+        nominal = headline.get("distance_nominal_max")
+        extra = (
+            f"; from the circle at rest {format_value(nominal, 1e3)} mm (it moves by Δσ(t))"
+            if nominal is not None
+            else ""
+        )
+        out += [
+            "**Headline (plant truth):** max distance of the TCP from the manifold itself "
+            f"(closest point over the bounded manifold, ends and edges included) "
+            f"{format_value(headline.get('distance_max'), 1e3)} mm, next to max |ξ| "
+            f"{format_value(headline.get('xi_max'), 1e3)} mm{extra}.",
+            "",
+        ]
     rows = _headline_rows(headline)
     if rows:
         out += ["Experiment measurements (SI units unless stated):", ""]

@@ -886,6 +886,12 @@ def _ex3(h: dict, tg: dict, built: Any, log: Any, s: ManifoldSeries, analysis: d
         err = np.column_stack([s.xi[:, 0] - ref, s.xi[:, 1]])
         h["distance_max"] = _stats(_norm_rows(err))[0]
         h["distance_rms"] = _stats(_norm_rows(err))[1]
+        h["xi_max"] = _stats(_norm_rows(s.xi))[0]
+        tg["ex3_distance_max"] = target_entry(
+            "max distance from the moving circle, ‖ξ − Δσ(t)‖ (plant truth)",
+            h["distance_max"], 4e-4, paper_text="follows without noticeable error", unit="mm",
+            scale=1e3,
+        )  # fmt: skip
     tg["ex3_xi1_error_rms"] = target_entry(
         "RMS of ξ1 − ξ1^p (plant truth)", rms, 1e-4,
         paper_text="follows without noticeable error", unit="mm", scale=1e3,
