@@ -18,6 +18,7 @@ Usage::
 
     PYTHONPATH=src python tools/friction_matrix.py              # all cases × scales 0, 0.5, 1, 2
     PYTHONPATH=src python tools/friction_matrix.py --cases circle --scales 1 2
+    PYTHONPATH=src python tools/friction_matrix.py --paper      # the printed law, for comparison
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ import time
 
 import numpy as np
 
+from vfix.control import FrictionCompensation
 from vfix.fixtures import GuidanceFixture
 from vfix.geometry import BSplineSurface, Circle, CubicSplineCurve
 from vfix.geometry.rotations import matrix_from_euler_zyx
@@ -140,7 +142,14 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--cases", nargs="+", default=["circle", "spline", "surface"])
     ap.add_argument("--scales", nargs="+", type=float, default=[0.0, 0.5, 1.0, 2.0])
+    ap.add_argument(
+        "--paper",
+        action="store_true",
+        help="the printed law (FrictionCompensation.paper(): model friction at the measured "
+        "joint velocity, no observer) instead of the default friction handling",
+    )
     args = ap.parse_args(argv)
+    kw = {"friction_compensation": FrictionCompensation.paper()} if args.paper else {}
     hdr = (
         f"{'case':8s} {'friction':>8s} {'max dist':>10s} {'max angle':>10s} {'v max':>7s} "
         f"{'|f| max':>7s} {'|tau| max':>9s} {'travel':>7s}  status"
@@ -150,7 +159,7 @@ def main(argv: list[str] | None = None) -> int:
     worst = 0.0
     for c in args.cases:
         for s in args.scales:
-            r = run_case(c, s)
+            r = run_case(c, s, **kw)
             if "max_dist_mm" not in r:
                 print(f"{c:8s} {s:8.1f} {'-':>10s}  {r['status']}")
                 continue

@@ -170,8 +170,8 @@ E_OFF = 20  # (3) pull-in offset o = x^p − x^d of the translational rows [m] (
 E_OFFD = 23  # (3) its rate ȯ [m/s]
 E_RELEASED = 26  # 1.0 while released (the ``mode`` telemetry of a release fixture)
 E_SIZE = 27
-W_FC = W_END + E_SIZE  # (FC_SIZE = 101) friction compensation of the dynamic laws (FC_*)
-W_SIZE = W_FC + 101
+W_FC = W_END + E_SIZE  # (FC_SIZE = 114) friction compensation of the dynamic laws (FC_*)
+W_SIZE = W_FC + 114
 # int64 layout vector of nb_law_step_ws: flags and absolute offsets into the workspace,
 # followed by the coordinates' IO_* offsets (lay[L_SIZE:], the ``io`` of their kernels)
 L_DYNAMIC, L_EULER, L_K = 0, 1, 2
@@ -197,7 +197,10 @@ FC_D_PREV = 47  # (36) D of the previous sample (row-major)
 FC_DHAT = 83  # (6) disturbance estimate d̂ [N m]
 FC_FF = 89  # (6) friction feedforward τ_ff [N m]
 FC_QDR = 95  # (6) reference joint velocity q̇_r [rad/s]
-FC_SIZE = 101
+FC_ALPHA_C = 101  # Coulomb-level adaptation step 1 − exp(−K_C dt) (0: none)
+FC_CHAT = 102  # (6) adapted Coulomb level offset ĉ [N m] (τ_c + ĉ >= 0)
+FC_S_PREV = 108  # (6) regressor s = tanh(q̇_r / v_s) of the previous sample
+FC_SIZE = 114
 FF_REFERENCE, FF_MEASURED, FF_NONE = 0, 1, 2
 
 STATUS_OK = 0
@@ -1138,15 +1141,16 @@ def nb_torque_stage(
 
     With τ_f(q̇) the model's friction inside n (``nle``), n_rb = n − τ_f(q̇) and the command
     of :func:`nb_law_step` τ = n − J_gᵀ f + D x, the new command is
-    ``τ_d = τ − τ_f(q̇) + τ_ff + d̂`` (docs/equations.md, "Friction"): τ_ff the feedforward
-    (``FC_MODE``: the model's friction at q̇_r = Ĵ⁻¹ ŷ̇^p, at q̇, or none) and d̂ the
-    generalized-momentum disturbance estimate. Over the period [t_{k−1}, t_k] the plant obeys
-    ∫ D q̈ = ∫ (τ_d + J_gᵀ f − n_rb − τ_f,plant); with D̄ = (D_{k−1} + D_k)/2 the momentum
-    balance gives the unexplained torque
+    ``τ_d = τ − τ_f(q̇) + τ_ff + b̂ + ĉ ⊙ s`` (docs/equations.md, "Friction"): τ_ff the
+    feedforward (``FC_MODE``: the model's friction at q̇_r = Ĵ⁻¹ ŷ̇^p, at q̇, or none),
+    s = tanh(q̇_r / v_ff) and (b̂, ĉ) the disturbance estimate. Over the period [t_{k−1}, t_k]
+    the plant obeys ∫ D q̈ = ∫ (τ_d + J_gᵀ f − n_rb − τ_f,plant); with D̄ = (D_{k−1} + D_k)/2 the
+    momentum balance gives the unexplained torque
     ``d_k = u_{k−1} − (n_rb,k−1 + n_rb,k)/2 − D̄ (q̇_k − q̇_{k−1})/dt``,
-    u = sat(τ_d) + J_gᵀ f − τ_ff (the measured operator torque is part of the model), and
-    ``d̂_k = d̂_{k−1} + α (d_k − d̂_{k−1})``, α = 1 − exp(−K_O dt), |d̂_i| <= limit_i.
-    Writes the new command, the state and ``fc[FC_FF]``, ``fc[FC_DHAT]``, ``fc[FC_QDR]``.
+    u = sat(τ_d) + J_gᵀ f − τ_ff (the measured operator torque is part of the model), and with
+    r = d_k − b̂ − ĉ ⊙ s_{k−1}: ``b̂ += α r``, ``ĉ += α_c s_{k−1} r`` (α = 1 − exp(−K_O dt),
+    α_c = 1 − exp(−K_C dt)), |b̂_i| <= limit_i, −τ_c,i <= ĉ_i <= limit_i. Writes the new
+    command, the state and ``fc[FC_FF]`` (τ_ff + ĉ ⊙ s), ``fc[FC_DHAT]`` (b̂), ``fc[FC_QDR]``.
     """
     inv_vs = fc[FC_INV_VS_MODEL]
     mode = int(fc[FC_MODE])
@@ -1178,7 +1182,9 @@ def nb_torque_stage(
                     qr[i] * inv_ff
                 )
     alpha = fc[FC_ALPHA]
+    alpha_c = fc[FC_ALPHA_C]
     if alpha > 0.0:
+        inv_ff = fc[FC_INV_VS_FF]
         if fc[FC_PRIMED] > 0.5:
             inv_dt = 1.0 / dt
             for i in range(6):
@@ -1186,10 +1192,19 @@ def nb_torque_stage(
                 for j in range(6):
                     acc += (fc[FC_D_PREV + 6 * i + j] + D[i, j]) * (dq[j] - fc[FC_DQ_PREV + j])
                 d = fc[FC_U_PREV + i] - 0.5 * (fc[FC_N_PREV + i] + nrb[i]) - 0.5 * acc * inv_dt
-                dh = fc[FC_DHAT + i] + alpha * (d - fc[FC_DHAT + i])
+                # d ≈ b + c s: b (FC_DHAT) the direction-free part, c (FC_CHAT) the error of
+                # the Coulomb level along the regressor s of the previous sample
+                sp = fc[FC_S_PREV + i]
+                r = d - fc[FC_DHAT + i] - fc[FC_CHAT + i] * sp
                 lim = fc[FC_LIMIT + i]
+                dh = fc[FC_DHAT + i] + alpha * r
                 fc[FC_DHAT + i] = min(max(dh, -lim), lim)
+                if alpha_c > 0.0:
+                    ch = fc[FC_CHAT + i] + alpha_c * sp * r
+                    fc[FC_CHAT + i] = min(max(ch, -fc[FC_COUL + i]), lim)
         for i in range(6):
+            s_i = math.tanh(fc[FC_QDR + i] * inv_ff) if alpha_c > 0.0 else 0.0
+            fc[FC_S_PREV + i] = s_i
             fc[FC_DQ_PREV + i] = dq[i]
             fc[FC_N_PREV + i] = nrb[i]
             for j in range(6):
@@ -1201,10 +1216,13 @@ def nb_torque_stage(
         for j in range(6):
             jtw += J_g[j, i] * wrench[j]
         f_m = nle[i] - nrb[i]
-        tau = tel[TEL_CMD + i] - f_m + fc[FC_FF + i] + fc[FC_DHAT + i]
+        ff_model = fc[FC_FF + i]
+        ff = ff_model + fc[FC_CHAT + i] * fc[FC_S_PREV + i] if alpha > 0.0 else ff_model
+        tau = tel[TEL_CMD + i] - f_m + ff + fc[FC_DHAT + i]
         tel[TEL_CMD + i] = tau
         tm = fc[FC_TAU_MAX + i]
-        fc[FC_U_PREV + i] = min(max(tau, -tm), tm) + jtw - fc[FC_FF + i]
+        fc[FC_U_PREV + i] = min(max(tau, -tm), tm) + jtw - ff_model
+        fc[FC_FF + i] = ff  # telemetry: the whole feedforward (model + adapted level)
 
 
 @njit(cache=True)
@@ -2046,7 +2064,8 @@ class ManifoldController:
         self._tel[:] = 0.0
         self._wbuf[:] = 0.0
         self._fc[FC_PRIMED] = 0.0
-        self._fc[FC_DQ_PREV:] = 0.0
+        self._fc[FC_DQ_PREV:FC_ALPHA_C] = 0.0  # observer state (FC_ALPHA_C is a parameter)
+        self._fc[FC_CHAT:] = 0.0
         self._primed = (t, q.copy(), dq.copy())
         self._is_reset = True
         self._running = False
@@ -2733,6 +2752,7 @@ class DynamicManifoldController(ManifoldController):
             fc[FC_COUL : FC_COUL + 6] = fr.coulomb
             fc[FC_INV_VS_MODEL] = 1.0 / fr.v_smooth
         fc[FC_INV_VS_FF] = 1.0 / fcomp.v_smooth
+        fc[FC_ALPHA_C] = -math.expm1(-fcomp.coulomb_gain * self.dt)
         tau_max = np.asarray(getattr(self.robot, "tau_max", np.full(6, np.inf)), dtype=float)
         fc[FC_TAU_MAX : FC_TAU_MAX + 6] = tau_max
         lim = fcomp.limit * tau_max

@@ -133,32 +133,43 @@ FEEDFORWARD_MODES = ("reference", "measured", "none")
 class FrictionCompensation:
     """How the dynamic laws (17)/(39) handle joint friction (docs/equations.md, "Friction").
 
-    The torque is ``τ_d = n_rb + τ_ff + d̂ − τ_ext + D Ĵ⁻¹ (v − J̇̂ q̇)`` with n_rb the rigid-body
-    part of n (Coriolis, centrifugal, gravity), τ_ff the model's friction fed forward and d̂ the
-    estimate of a generalized-momentum disturbance observer of the joint torque the model
-    does not explain (friction error, stiction, payload/model error). The observer's model
-    contains the measured operator torque τ_ext = J_gᵀ f_op, so the operator's force is never
-    estimated as a disturbance.
+    The torque is ``τ_d = n_rb + τ_ff + b̂ + ĉ ⊙ s − τ_ext + D Ĵ⁻¹ (v − J̇̂ q̇)``: n_rb the
+    rigid-body part of n (Coriolis, centrifugal, gravity), τ_ff = τ_f(q̇_r) the model's
+    friction at the law's reference joint velocity q̇_r = Ĵ⁻¹ ŷ̇^p, s = tanh(q̇_r / v_smooth),
+    and (b̂, ĉ) the estimate of a generalized-momentum observer of the joint torque the model
+    does not explain, d ≈ b + c ⊙ s: b̂ the direction-free part (payload/model error, sensor
+    bias, the part of the friction error not aligned with s), ĉ the error of the Coulomb level
+    (it flips with the direction of motion, so a friction error learnt moving one way is not
+    kept as a bias when the joint reverses). The observer's model contains the measured
+    operator torque τ_ext = J_gᵀ f_op, so the operator's force is never estimated as a
+    disturbance.
 
     Attributes:
-        observer_gain: K_O [1/s] >= 0, the observer bandwidth: d̂ is the unexplained torque
-            low-passed with time constant 1/K_O (0: no observer).
-        feedforward: ``"reference"`` (default): the model's friction τ_f(q̇_r) at the law's
-            reference joint velocity q̇_r = Ĵ⁻¹ ŷ̇^p, a feedforward that does not depend on
-            the measured q̇ and so cannot inject negative damping; ``"measured"``: the paper's
-            τ_f(q̇) inside n (with the model's narrow tanh this is up to τ_c/v_s of negative
-            damping where the plant has less friction than the model); ``"none"``.
-        v_smooth: smoothing velocity [rad/s] > 0 of the Coulomb term of the reference
-            feedforward, τ_c tanh(q̇_r / v_smooth).
-        limit: bound on |d̂_i| as a fraction (0, 1] of the joint's torque limit τ_max,i
-            (the estimate saturates there; the observer's input is the torque after the
-            drive's saturation, so it does not wind up).
+        observer_gain: K_O [1/s] >= 0, bandwidth of b̂ (the unexplained torque low-passed with
+            time constant 1/K_O); 0: no observer (and no ĉ).
+        feedforward: ``"reference"`` (default): τ_ff = τ_f(q̇_r), a feedforward that does not
+            depend on the measured q̇ and so cannot inject negative damping; ``"measured"``:
+            the paper's τ_f(q̇) inside n (with the model's narrow tanh this is up to τ_c/v_s of
+            negative damping where the plant has less friction than the model: unstable);
+            ``"none"``.
+        v_smooth: smoothing velocity [rad/s] > 0 of the reference feedforward's Coulomb term
+            and of the regressor s.
+        limit: bound on |b̂_i| and on ĉ_i as a fraction (0, 1] of the joint's torque limit
+            τ_max,i (the observer's input is the torque after the drive's saturation, so it
+            does not wind up); ĉ_i >= −τ_c,i keeps the Coulomb level τ_c + ĉ >= 0.
+        coulomb_gain: K_C [1/s] >= 0, adaptation rate of ĉ (LMS on the regressor s; only with
+            ``feedforward="reference"`` and an observer); 0: b̂ alone.
+
+    Defaults (K_O = 600 s⁻¹, K_C = 1500 s⁻¹, v_smooth = 0.005 rad/s) were chosen on the
+    friction matrix of ``tools/friction_matrix.py`` (plant friction ×0 … ×2 of the model);
+    :meth:`paper` is the printed law.
     """
 
-    observer_gain: float = 400.0
+    observer_gain: float = 600.0
     feedforward: str = "reference"
-    v_smooth: float = 0.02
+    v_smooth: float = 0.005
     limit: float = 0.1
+    coulomb_gain: float = 1500.0
 
     def __post_init__(self) -> None:
         object.__setattr__(
@@ -171,6 +182,7 @@ class FrictionCompensation:
                 value=self.feedforward,
             )
         object.__setattr__(self, "v_smooth", as_positive(self.v_smooth, "v_smooth"))
+        object.__setattr__(self, "coulomb_gain", as_nonnegative(self.coulomb_gain, "coulomb_gain"))
         lim = as_positive(self.limit, "limit")
         if lim > 1.0:
             raise ConfigurationError(
