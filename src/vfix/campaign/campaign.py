@@ -342,9 +342,8 @@ def write_outputs(
 ) -> dict[str, Any]:
     """Write the trial table, summary.json, the figures and the worst/failed scenario files."""
     table = _write_table(outp, results, table_format)
-    measured = [
-        r for r in results if r.get("value") is not None and r["status"] in ("ok", "violation")
-    ]
+    # every completed run's figure (a health-check failure included); runs that raised have none
+    measured = [r for r in results if r.get("value") is not None]
     values = np.array([float(r["value"]) for r in measured])
     counts: dict[str, int] = {}
     for r in results:
@@ -405,13 +404,7 @@ def _sweep_table(spec: CampaignSpec, results: list[dict[str, Any]]) -> list[dict
     out = []
     for i, point in enumerate(spec.points):
         rs = [r for r in results if r.get("point") == i]
-        vals = np.array(
-            [
-                float(r["value"])
-                for r in rs
-                if r.get("value") is not None and r["status"] in ("ok", "violation")
-            ]
-        )
+        vals = np.array([float(r["value"]) for r in rs if r.get("value") is not None])
         out.append(
             {
                 "point": i,

@@ -71,15 +71,18 @@ def worst_timeseries(path: Path, built: Any, log: Any, summary: dict[str, Any]) 
         built: the trial's BuiltScenario. log: its SimLog.
         summary: the campaign summary (``metric``, ``bound``, ``worst_trial``).
     """
+    from vfix.report import summary as rs
     from vfix.report.metrics import transversal_deviation
-    from vfix.report.summary import region_distances
 
     plt = _pyplot()
     t = np.asarray(log.t, dtype=float)
     if getattr(built, "region", None) is not None:
-        d = region_distances(built.region, log.p_tcp, log.t)
-        signal = np.maximum(-d, 0.0)
-        label = "penetration of the forbidden region"
+        d = rs.region_distances(built.region, log.p_tcp, log.t)
+        if hasattr(rs, "region_depths"):  # the depth into the region as a set
+            signal = rs.region_depths(built.region, log.p_tcp, log.t, d)
+        else:
+            signal = np.where(np.isfinite(d), np.maximum(-d, 0.0), 0.0)
+        label = "penetration depth"
     else:
         res = transversal_deviation(log, built.manifolds[0], return_series=True)
         t, signal = np.asarray(res["t"]), np.asarray(res["deviation"])

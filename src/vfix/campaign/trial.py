@@ -4,15 +4,16 @@
 pool, Ray). It makes the trial's scenario document (:meth:`CampaignSpec.trial_document`),
 writes it as TOML, parses that text back and builds the scenario from the parsed text, so the
 scenario file written for a trial (:func:`trial_scenario_text`) is exactly what ran; then it
-simulates with :func:`vfix.sim.run` and summarizes with :func:`vfix.report.summary.summarize`,
-like ``vfix run``. Every exception of the trial is caught and recorded in the result's
-``status``/``reason``: one bad trial never ends a campaign.
+simulates with :func:`vfix.sim.run`, judges the run with the health checks of ``vfix run``
+(:func:`vfix.report.health.assess_run`) and summarizes it with
+:func:`vfix.report.summary.summarize`, like ``vfix run``. Every exception of the trial is
+caught and recorded in the result's ``status``/``reason``: one bad trial never ends a campaign.
 
 Statuses: ``"ok"`` (the headline figure is finite and within the bound), ``"violation"``
 (finite, above the bound), ``"nonfinite"`` (NaN/inf or not measured), ``"failed"`` (the run
-raised, e.g. the plant diverged: :class:`vfix.errors.SimulationError`), ``"invalid"`` (the
-drawn scenario was rejected while building), or a ``status`` other than ``"ok"`` that the run's
-metrics report themselves (e.g. ``"aborted"`` by a safety supervisor).
+raised, e.g. the plant diverged: :class:`vfix.errors.SimulationError`, or it failed a health
+check of ``vfix run``: limits, TCP speed, supervisor latch; the reason says which) or
+``"invalid"`` (the drawn scenario was rejected while building).
 """
 
 from __future__ import annotations
@@ -49,7 +50,8 @@ FAILURE_STATUSES = ("failed", "nonfinite", "invalid", "aborted", "error")
 
 # scalar metrics recorded per trial besides the headline figure (when present)
 _RECORDED = (
-    "penetration_max", "min_signed_distance", "time_in_forbidden", "region_unbounded_time",
+    "penetration_max", "penetration_face_max", "min_signed_distance", "time_in_forbidden",
+    "region_unbounded_time",
     "deviation_max", "deviation_rms", "guidance_distance_max", "xi_tracking_error_max",
     "orientation_error_max", "peak_operator_force", "peak_command", "peak_tcp_speed",
     "infeasible_samples", "mode_switches",
@@ -238,7 +240,7 @@ def run_trial(task: TrialTask, out_dir: str | Path | None = None, keep: bool = F
                     pass
             return result
         stage = "summarizing"
-        metrics = summarize(built, log)
+        metrics = _judged_summary(built, log)
         result["sim_s"] = float(built.duration)
         name = task.metric or default_metric(sc.kind, metrics)
         result["metric"] = name
@@ -248,27 +250,27 @@ def run_trial(task: TrialTask, out_dir: str | Path | None = None, keep: bool = F
         bound = resolve_bound(task.spec, name, metrics)
         result["bound"] = bound
         own = metrics.get("status")
-        if isinstance(own, str) and own not in ("ok", "completed"):
+        finite = value is not None and math.isfinite(value)
+        if finite:
+            # a completed run has a measured figure even if it failed a health check
+            result["value"] = value
+        if isinstance(own, str) and own != "ok":
             result["status"] = own
-            result["reason"] = str(metrics.get("reason", metrics.get("status_reason", "")))
-        elif value is None or not math.isfinite(value):
+            result["reason"] = str(metrics.get("reason", ""))
+        elif not finite:
             result["status"] = "nonfinite"
             result["reason"] = f"{name} = {value!r} (not measured or not finite)"
+        elif bound is not None and value > bound:
+            result["status"] = "violation"
+            result["reason"] = f"{name} = {value:.6g} > bound {bound:.6g}"
         else:
-            result["value"] = value
-            if bound is not None and value > bound:
-                result["status"] = "violation"
-                result["reason"] = f"{name} = {value:.6g} > bound {bound:.6g}"
-            else:
-                result["status"] = "ok"
+            result["status"] = "ok"
         if out_dir is not None:
             stage = "writing the outputs"
             out = Path(out_dir)
             out.mkdir(parents=True, exist_ok=True)
             (out / "scenario.toml").write_text(text)
             write_outputs(built, log, metrics, out, figures=True)
-        if result["value"] is None and value is not None and math.isfinite(value):
-            result["value"] = value
         return result
     except Exception as exc:
         if stage not in ("drawing the trial's parameters", "building the scenario"):
@@ -282,6 +284,32 @@ def run_trial(task: TrialTask, out_dir: str | Path | None = None, keep: bool = F
         if keep:
             result["_built"] = built
             result["_log"] = log
+
+
+def _judged_summary(built: Any, log: Any) -> dict[str, Any]:
+    """``summarize`` plus the health judgement of ``vfix run`` (``status``/``reason``).
+
+    The same checks with the same arguments as ``vfix run`` (:func:`vfix.report.health.
+    assess_run`: non-finite state, velocity/torque limits, TCP speed, supervisor latch), so a
+    trial that ``vfix run`` calls failed is a failed trial here.
+    """
+    from vfix.fixtures.supervisor import decode_faults
+    from vfix.report.health import assess_run
+    from vfix.report.summary import summarize
+
+    failures = assess_run(
+        log,
+        tau_max=built.plant.tau_max,
+        dq_max=built.plant.dq_max,
+        command_mode=built.plant.command_mode,
+        limits=getattr(built, "health_limits", None),
+        fault_names=decode_faults,
+    )
+    metrics = summarize(built, log)
+    metrics["status"] = "failed" if failures else "ok"
+    metrics["reason"] = "; ".join(f"{f.check}: {f.message}" for f in failures)
+    metrics["failures"] = [f.as_dict() for f in failures]
+    return metrics
 
 
 def run_trial_remote(task: TrialTask) -> dict:
