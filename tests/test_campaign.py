@@ -12,7 +12,14 @@ import tomllib
 import numpy as np
 import pytest
 
-from vfix.campaign import CampaignSpec, campaign_markdown, load_results, run_campaign, trial_seed
+from vfix.campaign import (
+    CampaignSpec,
+    campaign_markdown,
+    load_results,
+    rerun_trial,
+    run_campaign,
+    trial_seed,
+)
 from vfix.campaign.toml_writer import dumps
 from vfix.cli.main import main
 from vfix.errors import ScenarioError
@@ -166,6 +173,10 @@ def test_a_diverging_trial_is_recorded_and_the_campaign_resumes(tmp_path):
     rec4 = load_results(out)
     assert len(rec4) == 4 and rec4[3]["point"] == 0 and rec4[3]["seed"] != rec4[0]["seed"]
     assert all(rec4[k] == rec[k] for k in range(3))
+    # any trial reruns alone (here trial 2, after 0, 1 ran elsewhere) with identical figures
+    alone = rerun_trial("paper-ex4", out, 2, campaign_file=cfile)
+    assert alone["reproduced"] and alone["figures"] == rec[2]["figures"]
+    assert (out / "trial-00002" / "metrics.json").is_file()
     # another campaign in the same directory is refused
     with pytest.raises(ScenarioError, match="holds another campaign"):
         run_campaign("paper-ex4", out, campaign_file=cfile, seed=99, figures=False)

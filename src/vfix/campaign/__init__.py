@@ -15,6 +15,7 @@ __getattr__, __all__ = lazy_exports(
         "TrialTask": ".trial",
         "run_trial": ".trial",
         "run_campaign": ".campaign",
+        "rerun_trial": ".campaign",
         "load_results": ".campaign",
         "campaign_markdown": ".markdown",
     },

@@ -39,7 +39,7 @@ from vfix.campaign.trial import (
 )
 from vfix.errors import ConfigurationError, MissingDependency, ScenarioError
 
-__all__ = ["CampaignProgress", "load_results", "run_campaign", "write_outputs"]
+__all__ = ["CampaignProgress", "load_results", "rerun_trial", "run_campaign", "write_outputs"]
 
 logger = logging.getLogger(__name__)
 
@@ -161,45 +161,21 @@ def run_campaign(
     Raises:
         ScenarioError: a bad scenario or campaign table, or ``out`` holds another campaign.
     """
-    from vfix.scenarios import load_scenario
-
-    sc = load_scenario(scenario)
-    spec = load_campaign_spec(sc.data, str(sc.file), campaign_file)
-    if seed is not None:
-        spec.seed = int(seed)
-    if duration is not None:
-        spec.duration = float(duration)
-    if metric is not None:
-        spec.metric = metric
-    if worst is not None:
-        spec.worst = int(worst)
     if table_format not in ("csv", "parquet"):
         raise ConfigurationError(
             f"table_format must be 'csv' or 'parquet', got {table_format!r}",
             name="table_format",
             value=table_format,
         )
+    sc, spec, identity, task = _prepare(
+        scenario, campaign_file, seed=seed, duration=duration, metric=metric, worst=worst
+    )
     n = int(trials) if trials is not None else spec.default_trials()
     if n < 1:
         raise ConfigurationError(f"trials must be >= 1, got {n}", name="trials", value=n)
-    base = {k: v for k, v in sc.data.items() if k != "campaign"}
     outp = Path(out)
     outp.mkdir(parents=True, exist_ok=True)
-    identity = {
-        "scenario": sc.name,
-        "scenario_file": str(sc.file),
-        "fingerprint": _fingerprint(base, spec),
-        "campaign": spec.data,
-        "seed": spec.seed,
-        "duration": spec.duration,
-        "metric": spec.metric,
-    }
     _check_identity(outp, identity)
-    friction = _robot_friction(base, str(sc.file), spec)
-
-    def task(k: int) -> TrialTask:
-        return TrialTask(base, str(sc.file), spec, k, spec.metric, friction)
-
     results = {k: r for k, r in load_results(outp).items() if r.get("status") in FINAL_STATUSES}
     todo = [k for k in range(n) if k not in results]
     state = CampaignProgress(n, spec.metric)
@@ -235,6 +211,88 @@ def run_campaign(
         outp, sc.name, spec, [results[k] for k in range(n) if k in results], task,
         run_stats=run_stats, table_format=table_format, figures=figures,
     )  # fmt: skip
+
+
+def _prepare(
+    scenario: str | Path,
+    campaign_file: str | Path | None,
+    *,
+    seed: int | None,
+    duration: float | None,
+    metric: str | None,
+    worst: int | None,
+) -> tuple[Any, CampaignSpec, dict[str, Any], Callable[[int], TrialTask]]:
+    """Scenario, campaign (with the command-line overrides), identity and the task factory."""
+    from vfix.scenarios import load_scenario
+
+    sc = load_scenario(scenario)
+    spec = load_campaign_spec(sc.data, str(sc.file), campaign_file)
+    if seed is not None:
+        spec.seed = int(seed)
+    if duration is not None:
+        spec.duration = float(duration)
+    if metric is not None:
+        spec.metric = metric
+    if worst is not None:
+        spec.worst = int(worst)
+    base = {k: v for k, v in sc.data.items() if k != "campaign"}
+    identity = {
+        "scenario": sc.name,
+        "scenario_file": str(sc.file),
+        "fingerprint": _fingerprint(base, spec),
+        "campaign": spec.data,
+        "seed": spec.seed,
+        "duration": spec.duration,
+        "metric": spec.metric,
+    }
+    friction = _robot_friction(base, str(sc.file), spec)
+
+    def task(k: int) -> TrialTask:
+        return TrialTask(base, str(sc.file), spec, k, spec.metric, friction)
+
+    return sc, spec, identity, task
+
+
+def rerun_trial(
+    scenario: str | Path,
+    out: str | Path,
+    trial: int,
+    *,
+    seed: int | None = None,
+    campaign_file: str | Path | None = None,
+    duration: float | None = None,
+    metric: str | None = None,
+) -> dict[str, Any]:
+    """Run trial ``trial`` of a campaign alone, in this process, with all of ``vfix run``'s
+    outputs in ``out/trial-KKKKK/`` (``scenario.toml``, ``log.npz``, ``metrics.json``, figures).
+
+    The trial is rebuilt from the campaign seed and its index only, so it is bit-for-bit the
+    trial of the campaign; if ``out`` holds that campaign's record of the trial, the result's
+    ``reproduced`` says whether the figures are identical.
+
+    Raises:
+        ScenarioError: ``out`` holds another campaign.
+    """
+    _, _, identity, task = _prepare(
+        scenario, campaign_file, seed=seed, duration=duration, metric=metric, worst=None
+    )
+    outp = Path(out)
+    path = outp / "campaign.json"
+    old = json.loads(path.read_text()).get("fingerprint") if path.is_file() else None
+    if old is not None and old != identity["fingerprint"]:
+        raise ScenarioError(
+            f"{outp} holds another campaign: give the same scenario, --campaign, --seed, "
+            "--duration and --metric as for the campaign",
+            file=str(path),
+        )
+    result = run_trial(task(int(trial)), out_dir=outp / f"trial-{int(trial):05d}")
+    recorded = load_results(outp).get(int(trial))
+    if recorded is not None:
+        # the figures both runs have (a newer vfix may report more of them)
+        a, b = recorded.get("figures") or {}, result.get("figures") or {}
+        common = set(a) & set(b)
+        result["reproduced"] = bool(common) and all(a[k] == b[k] for k in common)
+    return result
 
 
 def _fingerprint(base: dict[str, Any], spec: CampaignSpec) -> str:

@@ -108,6 +108,13 @@ def _parser() -> argparse.ArgumentParser:
         help="exit with status 1 if a trial failed or exceeded the bound",
     )
     cp.add_argument("--quiet", action="store_true", help="no progress output")
+    cp.add_argument(
+        "--trial",
+        type=int,
+        default=None,
+        metavar="K",
+        help="rerun trial K alone with vfix run's outputs in DIR/trial-K/ (no campaign)",
+    )
 
     rep.add_argument(
         "--campaign",
@@ -209,6 +216,18 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     from vfix.cli.progress import CampaignBar
 
     out = args.out if args.out is not None else Path("out") / f"campaign-{Path(args.scenario).stem}"
+    if args.trial is not None:
+        from vfix.campaign import rerun_trial
+
+        r = rerun_trial(
+            args.scenario, out, args.trial, seed=args.seed, campaign_file=args.campaign,
+            duration=args.duration, metric=args.metric,
+        )  # fmt: skip
+        keys = ("trial", "seed", "status", "reason", "metric", "value", "bound", "reproduced")
+        rows = [(k, _fmt(r.get(k))) for k in keys if k in r]
+        rows.append(("output", str(Path(out) / f"trial-{args.trial:05d}")))
+        _print_table(f"vfix campaign {args.scenario} --trial {args.trial}", rows)
+        return 0
     bar = None if args.quiet else CampaignBar(label=Path(args.scenario).stem)
     summary = run_campaign(
         args.scenario,
