@@ -53,7 +53,7 @@ def page(app, tmp_path_factory):
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as pw:
-        ctx = launch_chromium(pw, tmp_path_factory.mktemp("chromium-profile"))
+        ctx = launch_chromium(pw, tmp_path_factory.mktemp("chromium-profile"), 800, 560)
         page = ctx.new_page()
         page.set_default_timeout(90_000)
         page.goto(app.url)
@@ -66,7 +66,7 @@ def _readings(page, seconds: float) -> np.ndarray:
     out = []
     t_end = time.monotonic() + seconds
     while time.monotonic() < t_end:
-        m = DEVIATION.search(page.inner_text("body"))
+        m = DEVIATION.search(page.get_by_text("real-time factor").inner_text())
         if m:
             out.append((float(m.group(1)), float(m.group(2))))
         time.sleep(0.1)
@@ -93,10 +93,12 @@ def test_page_draws_the_scene(page):
 def test_push_button_moves_the_tool_across_the_soft_fixture_by_tau_over_k(app, page):
     rest = _readings(page, 0.6)
     assert len(rest) > 0
-    page.get_by_role("button", name="Push normal").click()  # 20 N, 1.5 s, 0.2 s ramps
-    time.sleep(0.7)  # ramp and settling (d⊥/k⊥ = 30 ms)
-    pushed = _readings(page, 0.6)
-    assert len(pushed) >= 3
+    app._push_time.value = 3.0  # the panel's push duration [s] (force: 20 N, ramps 0.2 s)
+    page.get_by_role("button", name="Push normal").click()
+    time.sleep(0.6)  # ramp and settling (d⊥/k⊥ = 30 ms)
+    # joint stiction makes ξ wander by ±0.5 mm about τ⊥/k⊥ at rest: average over 2 s
+    pushed = _readings(page, 2.0)
+    assert len(pushed) >= 4
     change = pushed[:, 0].mean() - rest[:, 0].mean()
     predicted = pushed[:, 1].mean()  # τ⊥/k⊥ with the operator force the page shows
     assert change == pytest.approx(predicted, rel=0.2)
@@ -109,6 +111,7 @@ def test_moving_the_hand_records_the_tool_following_the_circle(app, page):
     session = app.session
     circle = session.manifold
     time.sleep(1.2)  # the push is over
+    assert "pushing" not in page.inner_text("body")
     page.get_by_role("button", name="Record").click()
     page.get_by_text("recording…").wait_for()
     th0 = circle.closest_point(session.readout().p_tcp).theta
@@ -134,3 +137,40 @@ def test_taken_port_and_bad_scenario_are_one_line_errors(app, capsys):
     assert err.startswith("vfix: error: ") and "paper-ex9" in err and "Traceback" not in err
     assert main(["play", "--port", str(app.port)]) == 2
     assert "already in use" in capsys.readouterr().err
+
+
+def test_replay_shows_the_recorded_run(app):
+    path = app.recordings[-1]
+    log = SimLog.load(path)
+    replay = serve(log=path, port=0, block=False)  # the scenario comes from the log's meta
+    try:
+        assert replay.session.scenario.name == "paper-ex1"
+        replay._replay_t = 0.5
+        time.sleep(0.4)
+        status = replay._status.content
+        assert "replay: t = " in status
+        i = int(np.searchsorted(log.t, log.t[0] + 0.5))  # the sample the slider selects
+        assert f"replay: t = {log.t[i]:.2f} s" in status
+        dist = replay.session.manifold.closest_point(log.p_tcp[i]).distance
+        m = re.search(r"deviation \|ξ\| = \*\*([\d.]+) mm", status)
+        assert float(m.group(1)) == pytest.approx(1e3 * dist, abs=2e-3)
+        series = replay.session.series(log)
+        assert len(series["t"]) == pytest.approx(len(log) / 10, abs=1)
+    finally:
+        replay.stop()
+
+
+def test_controls_rebuild_the_fixture_and_report_bad_input_in_the_panel(app):
+    from vfix.play.session import FixtureSettings
+
+    assert app.apply(FixtureSettings(level="hard"))
+    assert app.session.level == "hard" and app.session.t < 0.1  # rebuilt, restarted
+    assert not app.apply(FixtureSettings(level="hard", law="kinematic", tangential_mass=-1.0))
+    assert "m must be > 0" in app.last_error and app.session.level == "hard"
+    assert not app.load("paper-ex9")
+    assert "no built-in scenario 'paper-ex9'" in app.last_error
+    assert app.session.scenario.name == "paper-ex1"
+    assert app.load("paper-ex4")
+    assert app.session.region is not None and "SURFACE:dome" in app.session.mode_names
+    time.sleep(0.5)
+    assert app.session.t > 0.2  # the new scenario runs

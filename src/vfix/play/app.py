@@ -18,6 +18,7 @@ import math
 import socket
 import threading
 import time
+import warnings
 from collections import deque
 from pathlib import Path
 from typing import Any
@@ -205,7 +206,8 @@ class PlayApp:
                 node.remove()
         self._nodes = []
         if self._urdf is not None:
-            with contextlib.suppress(Exception):
+            with contextlib.suppress(Exception), warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # its root goes first, taking the links along
                 self._urdf.remove()
             self._urdf = None
 
@@ -319,9 +321,7 @@ class PlayApp:
         gui = self.server.gui
         s = self.session
         self._status = gui.add_markdown("starting…")
-        if self.replay is None:
-            self._build_live_gui()
-        else:
+        if self.replay is not None:
             dur = float(self.replay.t[-1] - self.replay.t[0]) if len(self.replay) else 0.0
             with gui.add_folder("Replay"):
                 self._scrub = gui.add_slider(
@@ -369,6 +369,8 @@ class PlayApp:
                 (t0, t0), ({"label": "t [s]"}, {"label": "mode", "stroke": "#9467bd"}),
                 title=f"controller mode ({names})", aspect=3.0, axes=(ax, ax),
             )  # fmt: skip
+        if self.replay is None:
+            self._build_live_gui()
 
     def _build_live_gui(self) -> None:
         from vfix.scenarios import builtin_scenario_names
@@ -419,7 +421,7 @@ class PlayApp:
             self._hand.position = tuple(float(x) for x in p)
             self.session.set_hand_target(p)
 
-        with gui.add_folder("Fixture"):
+        with gui.add_folder("Fixture", expand_by_default=False):
             names = builtin_scenario_names()
             initial = s.source.name if s.source.name in names else names[0]
             self._scenario_dd = gui.add_dropdown("scenario", names, initial_value=initial)
@@ -459,17 +461,17 @@ class PlayApp:
 
         @load_btn.on_click
         def _(_e: Any) -> None:
-            name = self._scenario_file.value.strip() or self._scenario_dd.value
-            self._restart(lambda: self._switch(name))
+            self.load(self._scenario_file.value.strip() or self._scenario_dd.value)
 
         @apply_btn.on_click
         def _(_e: Any) -> None:
-            settings = FixtureSettings(
-                level=self._level_dd.value if self.session.kind == "guidance" else None,
-                law=self._law_dd.value if self.session.kind == "guidance" else None,
-                **{k: float(v.value) for k, v in self._sliders.items()},
+            self.apply(
+                FixtureSettings(
+                    level=self._level_dd.value if self.session.kind == "guidance" else None,
+                    law=self._law_dd.value if self.session.kind == "guidance" else None,
+                    **{k: float(v.value) for k, v in self._sliders.items()},
+                )
             )
-            self._restart(lambda: self.session.configure(settings))
 
     def _impedance(self) -> tuple[float, float, float, float, float]:
         """(d⊥, d∥, m∥, ω_η, ω_ξ) of the current controller, for the sliders' start values."""
@@ -489,21 +491,32 @@ class PlayApp:
                 w.append(float(np.asarray(a, dtype=float)[-1]) / 3.0)  # a2 = 3ω
         return d_n, d_t, m_t, min(max(w[0], 2.0), 60.0), min(max(w[1], 2.0), 60.0)
 
+    def load(self, scenario: str) -> bool:
+        """Switch to another scenario (name or file), as the "Load" button does. Returns False
+        (and shows the loader's message) if it cannot be loaded; the old one keeps running."""
+        return self._restart(lambda: self._switch(scenario))
+
+    def apply(self, settings: FixtureSettings) -> bool:
+        """Rebuild the scenario with new fixture settings, as the "Apply" button does.
+        Returns False (and shows the builder's message) if they are invalid."""
+        return self._restart(lambda: self.session.configure(settings))
+
     def _switch(self, name: str) -> None:
-        self.session = PlaySession(name, seed=self.session.seed)
+        session = PlaySession(name, seed=self.session.seed)  # raises before anything changes
+        self.session = session
         self.pacer = RealTimePacer(self.session.dt)
         self.server.gui.reset()
         self._build_gui()
         self._build_scene()
 
-    def _restart(self, action: Any) -> None:
+    def _restart(self, action: Any) -> bool:
         """Run a rebuild (reset, new settings, new scenario); report errors in the panel."""
         with self.session._lock:
             try:
                 action()
             except VfixError as exc:
                 self._error(str(exc))
-                return
+                return False
             self.last_error = ""
             self.pacer.restart()
             if self._paused:
@@ -511,6 +524,9 @@ class PlayApp:
             self._trace.clear()
             if self.replay is None:
                 self._hand.position = tuple(float(x) for x in self.session.hand_target)
+                self.session.advance(1)
+                self.pacer.restart()
+        return True
 
     def _error(self, message: str) -> None:
         self.last_error = message
@@ -676,10 +692,9 @@ class PlayApp:
         f = np.asarray(log.wrench_true[i, :3], dtype=float)
         self._show_tcp(p, f, p)
         r = self.session.readout_of(log, i)
-        self._status.content = (
-            f"replay of **{log.meta.get('scenario', self.session.scenario.name)}** "
-            f"({len(log)} samples)  \n" + self._status_text(r, self.session).split("  \n", 1)[1]
-        )
+        lines = self._status_text(r, self.session).split("  \n")
+        lines[1] = f"replay: t = {r.t:.2f} s of {float(log.t[-1]):.2f} s ({len(log)} samples)"
+        self._status.content = "  \n".join(lines)
         if plots:
             window = self.session.history.seconds
             sel = (series["t"] <= series["t"][j]) & (series["t"] >= series["t"][j] - window)
