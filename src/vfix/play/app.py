@@ -37,6 +37,9 @@ logger = logging.getLogger(__name__)
 VIEW_RATE = 20.0
 """Scene/readout updates per second [Hz]."""
 
+CHUNK = 0.005
+"""Smallest chunk of control periods the loop simulates at once [s] (the hand's latency)."""
+
 PLOT_EVERY = 4
 """Plots are redrawn every PLOT_EVERY-th view update (5 Hz)."""
 
@@ -159,6 +162,8 @@ class PlayApp:
         self.pacer = RealTimePacer(session.dt)
         self._trace: deque[np.ndarray] = deque(maxlen=TRACE_POINTS)
         self._nodes: list[Any] = []
+        self._shown_q: np.ndarray | None = None
+        self._shown_tcp: np.ndarray | None = None
         self._urdf: Any = None
         self._frame_q: Any = None
         self.last_error = ""
@@ -214,6 +219,7 @@ class PlayApp:
     def _build_scene(self) -> None:
         s, sc = self.session, self.server.scene
         self._clear_scene()
+        self._shown_q = self._shown_tcp = None
         add = self._nodes.append
         add(sc.add_grid("/fixture/grid", width=3.0, height=3.0, cell_size=0.1, section_size=0.5))
         self._add_robot()
@@ -311,6 +317,10 @@ class PlayApp:
         return np.asarray(pts, dtype=float)
 
     def _show_robot(self, q: np.ndarray) -> None:
+        q = np.asarray(q, dtype=float)
+        if self._shown_q is not None and np.max(np.abs(q - self._shown_q)) < 1e-4:
+            return  # unchanged: spare the browser (and the server) the messages
+        self._shown_q = q.copy()
         if self._urdf is not None:
             self._urdf.update_cfg(q)
         elif self._frame_q is not None:
@@ -579,7 +589,7 @@ class PlayApp:
     # ------------------------------------------------------------------ threads
     def _sim_loop(self) -> None:
         dt = self.session.dt
-        min_chunk = max(1, round(0.005 / dt))
+        min_chunk = max(1, round(CHUNK / dt))
         while not self._stop.is_set():
             pacer = self.pacer
             n = pacer.due()
@@ -623,10 +633,15 @@ class PlayApp:
             k += 1
 
     def _show_tcp(self, p: np.ndarray, f: np.ndarray, hand: np.ndarray) -> None:
+        shown = np.concatenate([p, FORCE_ARROW_SCALE * f, hand])
+        if self._shown_tcp is not None and np.max(np.abs(shown - self._shown_tcp)) < 2e-4:
+            return  # nothing moved by more than 0.2 mm
+        self._shown_tcp = shown
         self._tcp.position = tuple(float(x) for x in p)
-        self._trace.append(np.asarray(p, dtype=np.float32))
-        if len(self._trace) >= 2:
-            self._trace_node.points = _segments(np.asarray(self._trace))
+        if not self._trace or np.linalg.norm(self._trace[-1] - p) > 5e-4:
+            self._trace.append(np.asarray(p, dtype=np.float32))
+            if len(self._trace) >= 2:
+                self._trace_node.points = _segments(np.asarray(self._trace))
         tip = p + FORCE_ARROW_SCALE * f
         self._force.points = np.asarray([[p, tip]], dtype=np.float32)
         self._spring.points = np.asarray([[p, hand]], dtype=np.float32)

@@ -79,7 +79,7 @@ DEFAULT_HAND = {
 """The hand of Examples 1–4 (K_h [N/m], D_h [N s/m], rotational [N m/rad, N m s/rad], ‖f‖ max
 [N]); a scenario's own ``[[operator]] type = "hand"`` entry replaces these values."""
 
-HISTORY_RATE = 100.0
+HISTORY_RATE = 50.0
 """Samples per second kept for the live plots [Hz]."""
 
 
@@ -335,6 +335,8 @@ class PlaySession:
         self._recording: list[Any] | None = None
         self._last_log: Any = None
         self._theta: Any = None
+        self._patch_theta: list[Any] = [None] * (len(built.region.patches) if built.region else 0)
+        self._described: dict[str, Any] = {}
         self.history.clear()
         self.built.operator = self._operator
         self._decimate = max(1, round(1.0 / (HISTORY_RATE * self.dt)))
@@ -462,22 +464,30 @@ class PlaySession:
 
     def _region_frame(self, p: np.ndarray) -> np.ndarray:
         """Columns (t1, t2, n) at the nearest patch's closest point; n into the forbidden side."""
+        return self._region_query(p, self.t)[1]
+
+    def _region_query(self, p: np.ndarray, t: float) -> tuple[float, np.ndarray]:
+        """Signed distance to the region (:meth:`ForbiddenRegion.signed_distance`: the least
+        s_fr ξ1 over the patches whose closest point is interior; +inf if none) and the frame
+        (t1, t2, n) at the nearest patch (n into the forbidden side; identity if none), with
+        every patch's projection warm-started from the previous query."""
         best = None
-        for patch in self.region.patches:
-            pr = patch.project(p, self.t)
+        for i, patch in enumerate(self.region.patches):
+            pr = patch.project(p, t, self._patch_theta[i])
+            self._patch_theta[i] = pr.theta
             if not patch.interior(pr.theta):
                 continue
             d = patch.feasible_side * float(pr.distance)
             if best is None or d < best[0]:
                 best = (d, patch, pr)
         if best is None:
-            return np.eye(3)
-        _d, patch, pr = best
+            return math.inf, np.eye(3)
+        d, patch, pr = best
         n = -patch.feasible_side * np.asarray(pr.normal, dtype=float)
         a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
         t1 = a - (a @ n) * n
         t1 /= np.linalg.norm(t1)
-        return np.column_stack([t1, np.cross(n, t1), n])
+        return d, np.column_stack([t1, np.cross(n, t1), n])
 
     # ------------------------------------------------------------------ loop
     def advance(self, n: int) -> Any:
@@ -497,10 +507,13 @@ class PlaySession:
                 self._push = None
                 self._push_info = None
                 self._update_operator()
+            first = not self._started
             log = run(
                 self.plant, self.controller, self._operator, int(n) * self.dt,
-                robot=self.robot, reset=not self._started,
+                robot=self.robot, reset=first, describe=first,
             )  # fmt: skip
+            if first:
+                self._described = {k: log.meta[k] for k in ("plant", "robot_description")}
             self._started = True
             self._last_log = log
             if self._recording is not None:
@@ -509,9 +522,12 @@ class PlaySession:
             return log
 
     def _ingest(self, log: Any) -> None:
+        """History (and the displayed readout) from the samples k ≡ 0 mod the decimation."""
         eta = log.telemetry.get("eta")
+        k0 = round(float(log.t[0]) / self.dt) if len(log) else 0
+        first = (-k0) % self._decimate
         last = None
-        for i in reversed(range(len(log) - 1, -1, -self._decimate)):
+        for i in range(first, len(log), self._decimate):
             last, xi_plot = self._measure_readout(
                 float(log.t[i]), log.p_tcp[i], log.wrench_true[i, :3], int(log.mode[i])
             )
@@ -572,11 +588,10 @@ class PlaySession:
             else:
                 bound = HARD_BOUND
         else:
-            d = float(self.region.signed_distance(p, t))
+            d, frame = self._region_query(p, t)
             xi = np.array([d])
             deviation = d
             xi_plot = d if math.isfinite(d) else math.nan
-            frame = self._region_frame(p)
             across = float(frame[:, 2] @ f)
             along = float(np.linalg.norm(f - across * frame[:, 2]))
             bound = REGION_BOUND
@@ -590,7 +605,8 @@ class PlaySession:
         return readout, xi_plot
 
     def readout(self) -> Readout:
-        """The numbers of the latest simulated sample (see :class:`Readout`)."""
+        """The numbers of the latest history sample (:data:`HISTORY_RATE`; see
+        :class:`Readout`)."""
         with self._lock:
             return self._readout
 
@@ -634,7 +650,8 @@ class PlaySession:
                     name="recording",
                     value=0 if chunks is not None else None,
                 )
-            meta = dict(chunks[0].meta)
+            meta = dict(chunks[-1].meta)  # the plant's counters are cumulative
+            meta.update(self._described)
             meta.pop("wall_time_s", None)
             meta.pop("realtime_factor", None)
             meta["scenario"] = self.scenario.name

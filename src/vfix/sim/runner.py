@@ -84,6 +84,7 @@ def run(
     progress: Callable[[float], None] | None = None,
     telemetry: bool = True,
     reset: bool = True,
+    describe: bool = True,
 ) -> SimLog:
     """Simulate the closed loop for ``duration`` seconds at the plant's control period.
 
@@ -107,6 +108,9 @@ def run(
             from where the previous call left plant, controller and operator: a live loop
             (``vfix play``) calls ``run`` once per chunk of periods, and the chunks' logs
             joined by :meth:`~vfix.sim.log.SimLog.concatenate` equal one long run's.
+        describe: put the plant's description (``plant.info()``: configuration, limits,
+            servo gains) and the robot's file into ``log.meta``. A live loop's later chunks
+            skip it (False): it costs about 1 ms per call, a fifth of a 5 ms chunk.
 
     Returns:
         The :class:`~vfix.sim.log.SimLog` of the run.
@@ -177,7 +181,9 @@ def run(
     k = 0
 
     def partial(k_done: int) -> SimLog:
-        return _make_log(rows, L_tau, L_mode, tm, tel, k_done, controller, plant, robot, wall0)
+        return _make_log(
+            rows, L_tau, L_mode, tm, tel, k_done, controller, plant, robot, wall0, describe
+        )
 
     try:
         for k in range(n):
@@ -302,9 +308,10 @@ def _make_log(
     plant: Any,
     robot: Any,
     wall0: float,
+    describe: bool = True,
 ) -> SimLog:
     names = [str(s) for s in getattr(controller, "mode_names", None) or []]
-    info = plant.info() if hasattr(plant, "info") else {}
+    info = plant.info() if describe and hasattr(plant, "info") else {}
     wall = time.perf_counter() - wall0
     meta = {
         "dt": float(plant.dt),
