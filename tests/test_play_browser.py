@@ -21,6 +21,7 @@ import pytest
 from vfix.cli.main import main
 from vfix.play.app import PortInUse, serve
 from vfix.play.browser import launch_chromium
+from vfix.play.session import HISTORY_RATE
 from vfix.sim.log import SimLog
 
 DEVIATION = re.compile(r"deviation \|ξ\| = ([-\d.]+) mm · predicted τ⊥/k⊥ = ([-\d.]+) mm")
@@ -62,12 +63,15 @@ def page(app, tmp_path_factory):
         ctx.close()
 
 
-def _readings(page, seconds: float) -> np.ndarray:
+def _readings(page, seconds: float, pushing: bool = False) -> np.ndarray:
+    """(deviation, predicted) [mm] pairs read from the page for ``seconds`` (with ``pushing``:
+    only those shown while the page says a push is on)."""
     out = []
     t_end = time.monotonic() + seconds
     while time.monotonic() < t_end:
-        m = DEVIATION.search(page.get_by_text("real-time factor").inner_text())
-        if m:
+        text = page.get_by_text("real-time factor").inner_text()
+        m = DEVIATION.search(text)
+        if m and ("pushing" in text) == pushing:
             out.append((float(m.group(1)), float(m.group(2))))
         time.sleep(0.1)
     return np.asarray(out)
@@ -95,9 +99,10 @@ def test_push_button_moves_the_tool_across_the_soft_fixture_by_tau_over_k(app, p
     assert len(rest) > 0
     app._push_time.value = 3.0  # the panel's push duration [s] (force: 20 N, ramps 0.2 s)
     page.get_by_role("button", name="Push normal").click()
-    time.sleep(0.6)  # ramp and settling (d⊥/k⊥ = 30 ms)
-    # joint stiction makes ξ wander by ±0.5 mm about τ⊥/k⊥ at rest: average over 2 s
-    pushed = _readings(page, 2.0)
+    page.get_by_text("pushing").wait_for()
+    time.sleep(0.5)  # ramp and settling (d⊥/k⊥ = 30 ms)
+    # joint stiction makes ξ wander by ±0.5 mm about τ⊥/k⊥ at rest: average over 1.8 s
+    pushed = _readings(page, 1.8, pushing=True)
     assert len(pushed) >= 4
     change = pushed[:, 0].mean() - rest[:, 0].mean()
     predicted = pushed[:, 1].mean()  # τ⊥/k⊥ with the operator force the page shows
@@ -155,7 +160,7 @@ def test_replay_shows_the_recorded_run(app):
         m = re.search(r"deviation \|ξ\| = \*\*([\d.]+) mm", status)
         assert float(m.group(1)) == pytest.approx(1e3 * dist, abs=2e-3)
         series = replay.session.series(log)
-        assert len(series["t"]) == pytest.approx(len(log) / 10, abs=1)
+        assert len(series["t"]) == pytest.approx(len(log) * log.dt * HISTORY_RATE, abs=1)
     finally:
         replay.stop()
 
