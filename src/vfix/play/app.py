@@ -18,6 +18,7 @@ import math
 import socket
 import threading
 import time
+import warnings
 from collections import deque
 from pathlib import Path
 from typing import Any
@@ -35,6 +36,9 @@ logger = logging.getLogger(__name__)
 
 VIEW_RATE = 20.0
 """Scene/readout updates per second [Hz]."""
+
+CHUNK = 0.005
+"""Smallest chunk of control periods the loop simulates at once [s] (the hand's latency)."""
 
 PLOT_EVERY = 4
 """Plots are redrawn every PLOT_EVERY-th view update (5 Hz)."""
@@ -158,6 +162,8 @@ class PlayApp:
         self.pacer = RealTimePacer(session.dt)
         self._trace: deque[np.ndarray] = deque(maxlen=TRACE_POINTS)
         self._nodes: list[Any] = []
+        self._shown_q: np.ndarray | None = None
+        self._shown_tcp: np.ndarray | None = None
         self._urdf: Any = None
         self._frame_q: Any = None
         self.last_error = ""
@@ -205,13 +211,15 @@ class PlayApp:
                 node.remove()
         self._nodes = []
         if self._urdf is not None:
-            with contextlib.suppress(Exception):
+            with contextlib.suppress(Exception), warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # its root goes first, taking the links along
                 self._urdf.remove()
             self._urdf = None
 
     def _build_scene(self) -> None:
         s, sc = self.session, self.server.scene
         self._clear_scene()
+        self._shown_q = self._shown_tcp = None
         add = self._nodes.append
         add(sc.add_grid("/fixture/grid", width=3.0, height=3.0, cell_size=0.1, section_size=0.5))
         self._add_robot()
@@ -309,6 +317,10 @@ class PlayApp:
         return np.asarray(pts, dtype=float)
 
     def _show_robot(self, q: np.ndarray) -> None:
+        q = np.asarray(q, dtype=float)
+        if self._shown_q is not None and np.max(np.abs(q - self._shown_q)) < 1e-4:
+            return  # unchanged: spare the browser (and the server) the messages
+        self._shown_q = q.copy()
         if self._urdf is not None:
             self._urdf.update_cfg(q)
         elif self._frame_q is not None:
@@ -319,9 +331,7 @@ class PlayApp:
         gui = self.server.gui
         s = self.session
         self._status = gui.add_markdown("starting…")
-        if self.replay is None:
-            self._build_live_gui()
-        else:
+        if self.replay is not None:
             dur = float(self.replay.t[-1] - self.replay.t[0]) if len(self.replay) else 0.0
             with gui.add_folder("Replay"):
                 self._scrub = gui.add_slider(
@@ -369,6 +379,8 @@ class PlayApp:
                 (t0, t0), ({"label": "t [s]"}, {"label": "mode", "stroke": "#9467bd"}),
                 title=f"controller mode ({names})", aspect=3.0, axes=(ax, ax),
             )  # fmt: skip
+        if self.replay is None:
+            self._build_live_gui()
 
     def _build_live_gui(self) -> None:
         from vfix.scenarios import builtin_scenario_names
@@ -419,7 +431,7 @@ class PlayApp:
             self._hand.position = tuple(float(x) for x in p)
             self.session.set_hand_target(p)
 
-        with gui.add_folder("Fixture"):
+        with gui.add_folder("Fixture", expand_by_default=False):
             names = builtin_scenario_names()
             initial = s.source.name if s.source.name in names else names[0]
             self._scenario_dd = gui.add_dropdown("scenario", names, initial_value=initial)
@@ -459,17 +471,17 @@ class PlayApp:
 
         @load_btn.on_click
         def _(_e: Any) -> None:
-            name = self._scenario_file.value.strip() or self._scenario_dd.value
-            self._restart(lambda: self._switch(name))
+            self.load(self._scenario_file.value.strip() or self._scenario_dd.value)
 
         @apply_btn.on_click
         def _(_e: Any) -> None:
-            settings = FixtureSettings(
-                level=self._level_dd.value if self.session.kind == "guidance" else None,
-                law=self._law_dd.value if self.session.kind == "guidance" else None,
-                **{k: float(v.value) for k, v in self._sliders.items()},
+            self.apply(
+                FixtureSettings(
+                    level=self._level_dd.value if self.session.kind == "guidance" else None,
+                    law=self._law_dd.value if self.session.kind == "guidance" else None,
+                    **{k: float(v.value) for k, v in self._sliders.items()},
+                )
             )
-            self._restart(lambda: self.session.configure(settings))
 
     def _impedance(self) -> tuple[float, float, float, float, float]:
         """(d⊥, d∥, m∥, ω_η, ω_ξ) of the current controller, for the sliders' start values."""
@@ -489,21 +501,32 @@ class PlayApp:
                 w.append(float(np.asarray(a, dtype=float)[-1]) / 3.0)  # a2 = 3ω
         return d_n, d_t, m_t, min(max(w[0], 2.0), 60.0), min(max(w[1], 2.0), 60.0)
 
+    def load(self, scenario: str) -> bool:
+        """Switch to another scenario (name or file), as the "Load" button does. Returns False
+        (and shows the loader's message) if it cannot be loaded; the old one keeps running."""
+        return self._restart(lambda: self._switch(scenario))
+
+    def apply(self, settings: FixtureSettings) -> bool:
+        """Rebuild the scenario with new fixture settings, as the "Apply" button does.
+        Returns False (and shows the builder's message) if they are invalid."""
+        return self._restart(lambda: self.session.configure(settings))
+
     def _switch(self, name: str) -> None:
-        self.session = PlaySession(name, seed=self.session.seed)
+        session = PlaySession(name, seed=self.session.seed)  # raises before anything changes
+        self.session = session
         self.pacer = RealTimePacer(self.session.dt)
         self.server.gui.reset()
         self._build_gui()
         self._build_scene()
 
-    def _restart(self, action: Any) -> None:
+    def _restart(self, action: Any) -> bool:
         """Run a rebuild (reset, new settings, new scenario); report errors in the panel."""
         with self.session._lock:
             try:
                 action()
             except VfixError as exc:
                 self._error(str(exc))
-                return
+                return False
             self.last_error = ""
             self.pacer.restart()
             if self._paused:
@@ -511,6 +534,9 @@ class PlayApp:
             self._trace.clear()
             if self.replay is None:
                 self._hand.position = tuple(float(x) for x in self.session.hand_target)
+                self.session.advance(1)
+                self.pacer.restart()
+        return True
 
     def _error(self, message: str) -> None:
         self.last_error = message
@@ -563,7 +589,7 @@ class PlayApp:
     # ------------------------------------------------------------------ threads
     def _sim_loop(self) -> None:
         dt = self.session.dt
-        min_chunk = max(1, round(0.005 / dt))
+        min_chunk = max(1, round(CHUNK / dt))
         while not self._stop.is_set():
             pacer = self.pacer
             n = pacer.due()
@@ -607,10 +633,15 @@ class PlayApp:
             k += 1
 
     def _show_tcp(self, p: np.ndarray, f: np.ndarray, hand: np.ndarray) -> None:
+        shown = np.concatenate([p, FORCE_ARROW_SCALE * f, hand])
+        if self._shown_tcp is not None and np.max(np.abs(shown - self._shown_tcp)) < 2e-4:
+            return  # nothing moved by more than 0.2 mm
+        self._shown_tcp = shown
         self._tcp.position = tuple(float(x) for x in p)
-        self._trace.append(np.asarray(p, dtype=np.float32))
-        if len(self._trace) >= 2:
-            self._trace_node.points = _segments(np.asarray(self._trace))
+        if not self._trace or np.linalg.norm(self._trace[-1] - p) > 5e-4:
+            self._trace.append(np.asarray(p, dtype=np.float32))
+            if len(self._trace) >= 2:
+                self._trace_node.points = _segments(np.asarray(self._trace))
         tip = p + FORCE_ARROW_SCALE * f
         self._force.points = np.asarray([[p, tip]], dtype=np.float32)
         self._spring.points = np.asarray([[p, hand]], dtype=np.float32)
@@ -676,10 +707,9 @@ class PlayApp:
         f = np.asarray(log.wrench_true[i, :3], dtype=float)
         self._show_tcp(p, f, p)
         r = self.session.readout_of(log, i)
-        self._status.content = (
-            f"replay of **{log.meta.get('scenario', self.session.scenario.name)}** "
-            f"({len(log)} samples)  \n" + self._status_text(r, self.session).split("  \n", 1)[1]
-        )
+        lines = self._status_text(r, self.session).split("  \n")
+        lines[1] = f"replay: t = {r.t:.2f} s of {float(log.t[-1]):.2f} s ({len(log)} samples)"
+        self._status.content = "  \n".join(lines)
         if plots:
             window = self.session.history.seconds
             sel = (series["t"] <= series["t"][j]) & (series["t"] >= series["t"][j] - window)
