@@ -20,7 +20,7 @@ from pathlib import Path
 
 from vfix.cli import play as _play_cli
 from vfix.cli.run import run_scenario
-from vfix.errors import VfixError
+from vfix.errors import ScenarioError, VfixError
 
 __all__ = ["main", "run_scenario"]
 
@@ -110,6 +110,13 @@ def _parser() -> argparse.ArgumentParser:
         help="exit with status 1 if a trial failed or exceeded the bound",
     )
     cp.add_argument("--quiet", action="store_true", help="no progress output")
+    cp.add_argument(
+        "--trial",
+        type=int,
+        default=None,
+        metavar="K",
+        help="rerun trial K alone with vfix run's outputs in DIR/trial-K/ (no campaign)",
+    )
 
     rep.add_argument(
         "--campaign",
@@ -164,27 +171,32 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 force=args.force,
             )
     except (KeyboardInterrupt, VfixError) as exc:
-        _print_abort(exc)
+        _print_abort(exc, args.scenario)
         return exit_code(exc=exc)
     except BaseException as exc:
         from vfix.cli.run import Terminated
 
         if not isinstance(exc, Terminated):
             raise
-        _print_abort(exc)
+        _print_abort(exc, args.scenario)
         return exit_code(exc=exc)
     rows = [(k, _fmt(v)) for k, v in metrics.items() if not isinstance(v, dict | list)]
     _print_table(f"vfix run {args.scenario}: summary", rows)
     if metrics.get("status") != "ok":
-        print(f"vfix: run FAILED: {metrics.get('reason', '')}", file=sys.stderr)
+        print(
+            _short(f"vfix: run of {args.scenario} FAILED: {metrics.get('reason', '')}"),
+            file=sys.stderr,
+        )
     return exit_code(metrics)
 
 
-def _print_abort(exc: BaseException) -> None:
+def _print_abort(exc: BaseException, scenario: str) -> None:
     if getattr(exc, "log", None) is not None:
-        print(f"vfix: run aborted: {_short(exc)}", file=sys.stderr)
-    else:
+        print(_short(f"vfix: run of {scenario} aborted: {_short(exc)}"), file=sys.stderr)
+    elif isinstance(exc, ScenarioError) or not isinstance(exc, VfixError):
         print(f"vfix: error: {_short(exc)}", file=sys.stderr)
+    else:  # name the scenario the error belongs to
+        print(_short(f"vfix: error: {scenario}: {_short(exc)}"), file=sys.stderr)
 
 
 def _short(exc: BaseException, limit: int = 400) -> str:
@@ -213,6 +225,18 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     from vfix.cli.progress import CampaignBar
 
     out = args.out if args.out is not None else Path("out") / f"campaign-{Path(args.scenario).stem}"
+    if args.trial is not None:
+        from vfix.campaign import rerun_trial
+
+        r = rerun_trial(
+            args.scenario, out, args.trial, seed=args.seed, campaign_file=args.campaign,
+            duration=args.duration, metric=args.metric,
+        )  # fmt: skip
+        keys = ("trial", "seed", "status", "reason", "metric", "value", "bound", "reproduced")
+        rows = [(k, _fmt(r.get(k))) for k in keys if k in r]
+        rows.append(("output", str(Path(out) / f"trial-{args.trial:05d}")))
+        _print_table(f"vfix campaign {args.scenario} --trial {args.trial}", rows)
+        return 0
     bar = None if args.quiet else CampaignBar(label=Path(args.scenario).stem)
     summary = run_campaign(
         args.scenario,
