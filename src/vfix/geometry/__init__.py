@@ -19,6 +19,7 @@ __getattr__, __all__ = lazy_exports(
         "Circle": ".circle",
         "Helix": ".helix",
         "CubicSplineCurve": ".spline_curve",
+        "PiecewiseCubicCurve": ".spline_curve",
         # surfaces
         "Plane": ".plane",
         "Sphere": ".sphere",
@@ -27,5 +28,12 @@ __getattr__, __all__ = lazy_exports(
         "GraphSurface": ".graph_surface",
         "RevolutionSurface": ".revolution",
         "BSplineSurface": ".bspline_surface",
+        # fitted to data
+        "FitReport": ".fitting",
+        "fit_curve": ".fitting",
+        "fit_surface": ".fitting",
+        "fit_plane": ".fitting",
+        "fit_sphere": ".fitting",
+        "fit_cylinder": ".fitting",
     },
 )

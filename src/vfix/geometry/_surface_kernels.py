@@ -1044,3 +1044,97 @@ def coords_step_ws(prm, kind, state, dt, ws, io):
         dt,
         ws[io[IO_OUT] : io[IO_OUT] + C_JHAT + 6 * n],
     )
+
+
+# ----------------------------------------------------------------------------- patch search
+@njit(cache=True)
+def _dist_jet(y0, y1, y2, jet):
+    return math.sqrt(2.0 * _fval(y0, y1, y2, jet))
+
+
+@njit(cache=True)
+def _nearest_sample(y0, y1, y2, pts, p):
+    """Index of the sample of patch ``p`` nearest to y (pts (npatch, m, 3)), squared distance."""
+    best = math.inf
+    kb = 0
+    for k in range(pts.shape[1]):
+        a = pts[p, k, 0] - y0
+        b = pts[p, k, 1] - y1
+        c = pts[p, k, 2] - y2
+        d2 = a * a + b * b + c * c
+        if d2 < best:
+            best = d2
+            kb = k
+    return kb, best
+
+
+@njit(cache=True)
+def patch_search(prm, kind, y, samp_th, samp_pts, axes, lo, hi, boxes, max_iter, res, jet, wk):
+    """Global closest point of ``y`` on a surface made of polynomial patches (B-spline).
+
+    ``samp_th`` (npatch, m, 2) / ``samp_pts`` (npatch, m, 3): samples of each patch (within the
+    domain); ``axes`` (npatch, 3, 3) orthonormal rows and ``lo``/``hi`` (npatch, 3): oriented
+    bounding boxes of the patches in those axes (for a B-spline, of their 4 × 4 control
+    points: convex-hull property), whose distance to y bounds the patch's from below;
+    ``boxes`` (npatch, 4): the patches' parameter boxes (clipped to the domain). Newton runs on
+    the whole domain from the nearest sample, then on every patch whose bounding box is closer
+    than the best distance found (nearest first, from its nearest sample, restricted to the
+    patch), and the best candidate is polished on the whole domain. Exact up to Newton's local
+    convergence inside each patch.
+    Writes ``res`` (RES_SIZE,) and returns the status (NOT_CONVERGED if no start converged).
+    """
+    y0 = y[0]
+    y1 = y[1]
+    y2 = y[2]
+    npatch = samp_th.shape[0]
+    lb = np.empty(npatch)
+    dmin = math.inf
+    sp_ = 0
+    sk = 0
+    for p in range(npatch):
+        g = 0.0
+        for q in range(3):
+            yl = axes[p, q, 0] * y0 + axes[p, q, 1] * y1 + axes[p, q, 2] * y2
+            e = max(lo[p, q] - yl, yl - hi[p, q], 0.0)
+            g += e * e
+        lb[p] = math.sqrt(g)
+        k, d2 = _nearest_sample(y0, y1, y2, samp_pts, p)
+        if d2 < dmin:
+            dmin = d2
+            sp_ = p
+            sk = k
+    b1 = samp_th[sp_, sk, 0]
+    b2 = samp_th[sp_, sk, 1]
+    bd = math.inf
+    t1, t2, code = newton(prm, kind, y0, y1, y2, b1, b2, prm[0], prm[1], prm[2], prm[3],
+                          max_iter, jet, wk)  # fmt: skip
+    if code == OK:
+        b1 = t1
+        b2 = t2
+        bd = _dist_jet(y0, y1, y2, jet)
+    order = np.argsort(lb)
+    for i in range(npatch):
+        p = order[i]
+        if lb[p] >= bd - 1e-12:
+            break
+        k, _d2 = _nearest_sample(y0, y1, y2, samp_pts, p)
+        t1, t2, code = newton(prm, kind, y0, y1, y2, samp_th[p, k, 0], samp_th[p, k, 1],
+                              boxes[p, 0], boxes[p, 1], boxes[p, 2], boxes[p, 3], max_iter,
+                              jet, wk)  # fmt: skip
+        if code == OK:
+            d = _dist_jet(y0, y1, y2, jet)
+            if d < bd - 1e-12:
+                bd = d
+                b1 = t1
+                b2 = t2
+    if bd == math.inf:
+        res[15] = NOT_CONVERGED
+        return NOT_CONVERGED
+    t1, t2, code = newton(prm, kind, y0, y1, y2, b1, b2, prm[0], prm[1], prm[2], prm[3],
+                          max_iter, jet, wk)  # fmt: skip
+    if code != OK or _dist_jet(y0, y1, y2, jet) > bd + 1e-12:
+        t1 = b1
+        t2 = b2
+        code = OK
+        eval_jet(prm, kind, t1, t2, np.int64(2), jet, wk)
+    return fill_result(prm, y0, y1, y2, t1, t2, code, jet, res)

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 
 from vfix.errors import InvalidGeometry
 from vfix.geometry import _surface_kernels as kern
-from vfix.geometry.surface import Surface, SurfaceProjection
+from vfix.geometry.surface import Surface, SurfaceProjection, as_domain, projection_from_res
 
 __all__ = ["BSplineSurface"]
 
@@ -30,24 +29,32 @@ class BSplineSurface(Surface):
     σ_θ1 × σ_θ2/‖·‖ follows the orientation of the control net (swap the index order of
     ``control_points`` to flip it). Outside [0, 1]² the end polynomial pieces are extrapolated.
 
-    Cold start: KD-tree seeds on 6 × 6 samples per knot patch, then every patch whose bounding
-    box (of its 4 × 4 control points: convex-hull property) is closer than the best distance
-    found so far gets a Newton search restricted to that patch, and the best candidate is
+    Cold start (compiled, ``_surface_kernels.patch_search``): Newton from the nearest of
+    6 × 6 precomputed samples per knot patch, then every patch whose bounding box (of its 4 × 4
+    control points: convex-hull property; oriented along the patch's tangents and normal) is
+    closer than the best distance found so far gets a
+    Newton search restricted to that patch (nearest patch first), and the best candidate is
     polished on the whole domain. This is a global search over all patches that can contain a
     closer point.
 
+    A trimmed surface (``domain`` a sub-box of [0, 1]², e.g. where fitted data support it,
+    :func:`vfix.geometry.fit_surface`) keeps its polynomial pieces; projections stay inside
+    the domain and are flagged infeasible (pinned) on its edges.
+
     Args:
         control_points: (nu, nv, 3) [m], nu, nv >= 4.
+        domain: optional parameter box (2, 2) inside [0, 1]² (default the whole square).
         orientation: σ_r, an Orientation (k = 2) or 3 ZYX Euler angles [rad].
 
     Raises:
-        InvalidGeometry: wrong shape, grid smaller than 4 × 4, NaN/inf, or a non-regular
-            surface (σ_θ1 × σ_θ2 = 0 at a sample, e.g. collinear control points).
+        InvalidGeometry: wrong shape, grid smaller than 4 × 4, NaN/inf, a domain outside
+            [0, 1]², or a non-regular surface (σ_θ1 × σ_θ2 = 0 at a sample, e.g. collinear
+            control points).
     """
 
     _samples_per_patch = 6
 
-    def __init__(self, control_points: Any, *, orientation: Any = None) -> None:
+    def __init__(self, control_points: Any, *, domain: Any = None, orientation: Any = None) -> None:
         try:
             P = np.array(control_points, dtype=np.float64)
         except (TypeError, ValueError) as exc:
@@ -73,7 +80,12 @@ class BSplineSurface(Surface):
             raise InvalidGeometry(
                 "control_points must be finite", name="control_points", value=control_points
             )
-        super().__init__([[0.0, 1.0], [0.0, 1.0]], (False, False), orientation)
+        dom = as_domain([[0.0, 1.0], [0.0, 1.0]] if domain is None else domain)
+        if np.any(dom[:, 0] < 0.0) or np.any(dom[:, 1] > 1.0):
+            raise InvalidGeometry(
+                f"domain must lie inside [0, 1]², got {dom.tolist()}", name="domain", value=domain
+            )
+        super().__init__(dom, (False, False), orientation)
         nu, nv = P.shape[:2]
         self.control_points = P
         self.control_points.setflags(write=False)
@@ -111,43 +123,84 @@ class BSplineSurface(Surface):
         return self._patches()[0].reshape(-1, 2)
 
     def _patches(self) -> tuple[np.ndarray, ...]:
+        """Per patch inside the domain: samples θ (np, m², 2), points (np, m², 3), the patch's
+        θ box clipped to the domain (np, 4), oriented bounding boxes of the control points:
+        axes (np, 3, 3) (rows: tangent, binormal, normal at the patch centre) and the extents
+        lo, hi (np, 3) along them."""
         if self._patch_data is None:
             m = self._samples_per_patch
-            th, boxes = self._patch_samples(m)
-            pts = self.points(th.reshape(-1, 2)).reshape(th.shape[0], m * m, 3)
-            P = self.control_points
             pu, pv = self.n_patches
-            lo = np.empty((pu * pv, 3))
-            hi = np.empty((pu * pv, 3))
+            ku, kv = self.knots_u[3 : 3 + pu + 1], self.knots_v[3 : 3 + pv + 1]
+            d = self.domain
+            s = np.linspace(0.0, 1.0, m)
+            P = self.control_points
+            th, boxes, axes, lo, hi = [], [], [], [], []
             for i in range(pu):
+                a0, a1 = max(ku[i], d[0, 0]), min(ku[i + 1], d[0, 1])
+                if a1 <= a0:
+                    continue
                 for j in range(pv):
+                    b0, b1 = max(kv[j], d[1, 0]), min(kv[j + 1], d[1, 1])
+                    if b1 <= b0:
+                        continue
+                    A, B = np.meshgrid(a0 + s * (a1 - a0), b0 + s * (b1 - b0), indexing="ij")
+                    th.append(np.column_stack([A.ravel(), B.ravel()]))
+                    boxes.append((a0, a1, b0, b1))
                     cp = P[i : i + 4, j : j + 4].reshape(-1, 3)
-                    lo[i * pv + j] = cp.min(axis=0)
-                    hi[i * pv + j] = cp.max(axis=0)
-            self._patch_data = (th, boxes, pts, lo, hi)
+                    R = self._patch_axes(0.5 * (ku[i] + ku[i + 1]), 0.5 * (kv[j] + kv[j + 1]))
+                    local = cp @ R.T
+                    axes.append(R)
+                    lo.append(local.min(axis=0))
+                    hi.append(local.max(axis=0))
+            tha = np.ascontiguousarray(np.array(th))
+            pts = self.points(tha.reshape(-1, 2)).reshape(tha.shape[0], m * m, 3)
+            self._patch_data = (
+                tha,
+                np.ascontiguousarray(pts),
+                np.ascontiguousarray(np.array(axes)),
+                np.ascontiguousarray(np.array(boxes)),
+                np.ascontiguousarray(np.array(lo)),
+                np.ascontiguousarray(np.array(hi)),
+            )
         return self._patch_data
 
+    def _patch_axes(self, t1: float, t2: float) -> np.ndarray:
+        """Rows (tangent σ_θ1, binormal, normal) at θ, orthonormal (world axes if degenerate)."""
+        jet = self.jet_array(np.array([t1, t2]), 1)
+        a = jet[1] / max(np.linalg.norm(jet[1]), 1e-300)
+        n = np.cross(jet[1], jet[2])
+        if not np.linalg.norm(n) > 1e-12 or not np.linalg.norm(jet[1]) > 1e-12:
+            return np.eye(3)
+        n /= np.linalg.norm(n)
+        return np.array([a, np.cross(n, a), n])
+
     def _global_search(self, y: np.ndarray) -> SurfaceProjection | None:
-        th, boxes, pts, lo, hi = self._patches()
-        best = self._best_of(y, self._grid_seeds(y))
-        bd = math.inf if best is None else float(np.linalg.norm(y - best.point))
-        # lower bound of the distance from y to every patch (convex-hull bounding boxes)
-        gap = np.maximum(np.maximum(lo - y, y - hi), 0.0)
-        lb = np.sqrt(np.sum(gap * gap, axis=1))
-        for p in np.argsort(lb):
-            if lb[p] >= bd - 1e-12:
-                break
-            d2 = np.sum((pts[p] - y) ** 2, axis=1)
-            seed = th[p, int(np.argmin(d2))]
-            cand = self._best_of(y, seed, tuple(float(b) for b in boxes[p]), best)
-            if cand is not None and cand is not best:
-                best = cand
-                bd = float(np.linalg.norm(y - best.point))
-        if best is None:
+        th, pts, axes, boxes, lo, hi = self._patches()
+        res = np.empty(kern.RES_SIZE)
+        st = kern.patch_search(
+            self._prm,
+            self._kind,
+            y,
+            th,
+            pts,
+            axes,
+            lo,
+            hi,
+            boxes,
+            kern.MAX_ITER,
+            res,
+            self._jet,
+            self._wk,
+        )
+        if st == kern.NOT_CONVERGED:
             return None
-        polished = self._best_of(y, best.theta)
-        return polished if polished is not None else best
+        return projection_from_res(res)
 
     def __repr__(self) -> str:
         nu, nv = self.control_points.shape[:2]
-        return f"BSplineSurface({nu} x {nv} control points)"
+        trimmed = (
+            ""
+            if np.array_equal(self.domain, [[0, 1], [0, 1]])
+            else f", domain={self.domain.tolist()}"
+        )
+        return f"BSplineSurface({nu} x {nv} control points{trimmed})"

@@ -12,7 +12,7 @@ from vfix.errors import InvalidGeometry
 from vfix.geometry import _curve_kernels as ck
 from vfix.geometry.curve import KernelCurve
 
-__all__ = ["CubicSplineCurve"]
+__all__ = ["CubicSplineCurve", "PiecewiseCubicCurve"]
 
 BoundaryCondition = Literal["not-a-knot", "natural", "clamped"]
 
@@ -52,6 +52,30 @@ def _min_speed(knots: np.ndarray, c: np.ndarray) -> tuple[float, float]:
             if s < best:
                 best, where = s, float(knots[i] + t)
     return best, where
+
+
+def _init_piecewise_cubic(
+    curve: KernelCurve, knots: np.ndarray, coef: np.ndarray, sub: int, name: str
+) -> None:
+    """Compile a piecewise cubic σ (scipy ``PPoly`` layout: ``coef`` (4, m, 3) on ``knots``
+    (m + 1,)) into the curve kernels, with the transport frame on ``sub`` steps per piece."""
+    curve.knots = knots
+    steps = np.linspace(0.0, 1.0, sub + 1)[:-1]
+    grid = np.concatenate(
+        [knots[:-1, None] + np.diff(knots)[:, None] * steps[None, :], knots[-1:, None]],
+        axis=None,
+    )
+    curve._init_kernel(
+        ck.KIND_SPLINE,
+        np.zeros(15),
+        length=float(knots[-1] - knots[0]),
+        knots=knots,
+        coef=coef,
+        max_step=float(np.mean(np.diff(knots))),
+        transport_grid=grid,
+        transport_left=_left_limits(knots, coef, grid, sub),
+        name=name,
+    )
 
 
 class CubicSplineCurve(KernelCurve):
@@ -159,23 +183,109 @@ class CubicSplineCurve(KernelCurve):
             (0.0, float(knots[-1])), closed, orientation=orientation, initial_normal=initial_normal
         )
         self.points = pts
-        self.knots = knots
-        steps = np.linspace(0.0, 1.0, sub + 1)[:-1]
-        grid = np.concatenate(
-            [knots[:-1, None] + np.diff(knots)[:, None] * steps[None, :], knots[-1:, None]],
-            axis=None,
-        )
-        self._init_kernel(
-            ck.KIND_SPLINE,
-            np.zeros(15),
-            length=total,
-            knots=knots,
-            coef=spline.c,
-            max_step=float(np.mean(chords)),
-            transport_grid=grid,
-            transport_left=_left_limits(knots, spline.c, grid, sub),
-            name="points",
-        )
+        _init_piecewise_cubic(self, knots, spline.c, sub, "points")
 
     def __repr__(self) -> str:
         return f"CubicSplineCurve({len(self.points)} points, closed={self.closed})"
+
+
+class PiecewiseCubicCurve(KernelCurve):
+    """A C² piecewise cubic σ(θ) given by its polynomial pieces (scipy ``PPoly`` layout).
+
+    The curve behind :func:`vfix.geometry.fit_curve` (a smoothing B-spline converted to its
+    pieces) and the general form of :class:`CubicSplineCurve`: the same compiled evaluation,
+    transport frame, arc length and projection. On piece i, with t = θ − knots[i],
+
+        σ(θ) = coef[0, i] t³ + coef[1, i] t² + coef[2, i] t + coef[3, i].
+
+    Args:
+        knots: breakpoints (m + 1,), strictly increasing; the domain is [knots[0], knots[-1]].
+        coef: (4, m, 3) polynomial coefficients per piece [m/θ^(3−k)].
+        closed: periodic curve (σ and its first two derivatives must agree at the two ends).
+        initial_normal: optional (3,) initial normal of the transport frame.
+        subdivisions: transport-frame grid steps per piece (>= 2).
+        orientation: σ_r: Orientation, 3 ZYX Euler angles [rad], or None.
+
+    Raises:
+        InvalidGeometry: bad shapes, non-increasing knots, non-finite values, a closed curve
+            whose ends do not meet, or a non-regular curve (σ' = 0 somewhere).
+    """
+
+    def __init__(
+        self,
+        knots: Any,
+        coef: Any,
+        closed: bool = False,
+        *,
+        initial_normal: Any = None,
+        subdivisions: int = 8,
+        orientation: Any = None,
+    ) -> None:
+        x = as_array(knots, "knots", (None,), InvalidGeometry)
+        c = np.ascontiguousarray(np.asarray(coef, dtype=np.float64))
+        if len(x) < 2 or c.shape != (4, len(x) - 1, 3):
+            raise InvalidGeometry(
+                f"coef must have shape (4, len(knots) - 1, 3) = (4, {max(len(x) - 1, 0)}, 3) "
+                f"with at least 2 knots, got {c.shape}",
+                name="coef",
+                value=coef,
+            )
+        if not np.all(np.isfinite(c)):
+            raise InvalidGeometry("coef must be finite", name="coef", value=coef)
+        if not np.all(np.diff(x) > 0.0):
+            i = int(np.argmax(~(np.diff(x) > 0.0)))
+            raise InvalidGeometry(
+                f"knots must be strictly increasing, got knots[{i}] = {x[i]!r} >= "
+                f"knots[{i + 1}] = {x[i + 1]!r}",
+                name="knots",
+                value=knots,
+            )
+        if int(subdivisions) != subdivisions or int(subdivisions) < 2:
+            raise InvalidGeometry(
+                f"subdivisions must be an integer >= 2, got {subdivisions!r}",
+                name="subdivisions",
+                value=subdivisions,
+            )
+        closed = bool(closed)
+        if closed:
+            h = x[-1] - x[-2]
+            c0, c1, c2, c3 = c[:, -1]  # σ, σ', σ'' at the right end of the last piece
+            end = np.array(
+                [
+                    ((c0 * h + c1) * h + c2) * h + c3,
+                    (3 * c0 * h + 2 * c1) * h + c2,
+                    6 * c0 * h + 2 * c1,
+                ]
+            )
+            start = c[[3, 2, 1], 0] * np.array([1.0, 1.0, 2.0])[:, None]
+            scale = np.array([1.0, 1.0 / h, 1.0 / h**2]) * max(
+                float(np.ptp(c[3], axis=0).max()), 1e-9
+            )
+            gap = np.max(np.abs(end - start), axis=1) / scale
+            if not np.all(gap < 1e-6):
+                raise InvalidGeometry(
+                    f"a closed curve's ends must meet with equal σ, σ', σ'' (relative gaps "
+                    f"{gap.tolist()}); use a periodic spline or closed=False",
+                    name="coef",
+                    value=coef,
+                )
+        vmin, at = _min_speed(x, c)
+        span = float(x[-1] - x[0])
+        size = max(float(np.ptp(c[3], axis=0).max()), 1e-300)
+        if not vmin > 1e-9 * size / span:
+            raise InvalidGeometry(
+                f"the piecewise cubic is not regular (min ‖σ'‖ = {vmin:.3g} at θ = {at:.6g})",
+                name="coef",
+                value=coef,
+            )
+        super().__init__(
+            (float(x[0]), float(x[-1])),
+            closed,
+            orientation=orientation,
+            initial_normal=initial_normal,
+        )
+        self.coef = c
+        _init_piecewise_cubic(self, x, c, int(subdivisions), "coef")
+
+    def __repr__(self) -> str:
+        return f"PiecewiseCubicCurve({len(self.knots) - 1} pieces, closed={self.closed})"
