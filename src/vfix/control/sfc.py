@@ -19,7 +19,7 @@ from vfix.control.controller import (
     OrientationMode,
     TransversalMode,
 )
-from vfix.control.gains import DynamicGains, Impedance, KinematicGains
+from vfix.control.gains import DynamicGains, FrictionCompensation, Impedance, KinematicGains
 from vfix.errors import ConfigurationError
 
 __all__ = ["DynamicSFC", "KinematicSFC"]
@@ -53,7 +53,12 @@ class DynamicSFC(DynamicManifoldController):
         orientation_jacobian: ``"geometric"`` (default) or ``"analytic"``.
         deviation: Δσ(t) for ξ1 (dim 1), default 0.
         orientation_reference: σ_r override (default ``surface.orientation``).
+        friction_compensation: :class:`FrictionCompensation` (default: friction fed forward
+            at the reference joint velocity plus a disturbance observer, docs/equations.md).
         coordinates: a prepared ``SurfaceCoordinates`` (default: a new one).
+        ends: behaviour at the domain boundary (:class:`vfix.control.ends.Ends` or a mode
+            string; default None: none).
+        pull_in: rate-limited pull-in of a hard fixture (:class:`vfix.control.ends.PullIn`).
 
     Returns of :meth:`step`: joint torques τ_d (6,) [N m].
     """
@@ -74,12 +79,16 @@ class DynamicSFC(DynamicManifoldController):
         deviation: Any = None,
         orientation_reference: Any = None,
         coordinates: Any = None,
+        friction_compensation: FrictionCompensation | None = None,
+        ends: Any = None,
+        pull_in: Any = None,
     ) -> None:
         super().__init__(
             robot,
             surface,
             _surface_coordinates(surface, dt, coordinates),
             gains=gains,
+            friction_compensation=friction_compensation,
             dt=dt,
             impedance=impedance,
             transversal=transversal,
@@ -87,6 +96,8 @@ class DynamicSFC(DynamicManifoldController):
             orientation_jacobian=orientation_jacobian,
             deviation=deviation,
             orientation_reference=orientation_reference,
+            ends=ends,
+            pull_in=pull_in,
         )
 
 
@@ -106,6 +117,9 @@ class KinematicSFC(KinematicManifoldController):
         deviation: Δσ(t) for ξ1 (dim 1), default 0.
         orientation_reference: σ_r override (default ``surface.orientation``).
         coordinates: a prepared ``SurfaceCoordinates`` (default: a new one).
+        ends: behaviour at the domain boundary (:class:`vfix.control.ends.Ends` or a mode
+            string; default None: none).
+        pull_in: rate-limited pull-in of a hard fixture (:class:`vfix.control.ends.PullIn`).
 
     Returns of :meth:`step`: joint velocity reference q̇_ref (6,) [rad/s].
     """
@@ -126,6 +140,8 @@ class KinematicSFC(KinematicManifoldController):
         deviation: Any = None,
         orientation_reference: Any = None,
         coordinates: Any = None,
+        ends: Any = None,
+        pull_in: Any = None,
     ) -> None:
         super().__init__(
             robot,
@@ -139,4 +155,6 @@ class KinematicSFC(KinematicManifoldController):
             orientation_jacobian=orientation_jacobian,
             deviation=deviation,
             orientation_reference=orientation_reference,
+            ends=ends,
+            pull_in=pull_in,
         )
