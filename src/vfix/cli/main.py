@@ -9,6 +9,7 @@ Examples::
     vfix compare paper-ex2               # PFC/SFC fixture against the baselines
     vfix campaign paper-ex4 --campaign c.toml --trials 200 --workers 2 --out out/c
     vfix play paper-ex1                  # browser playground: drag the hand (vfix[play])
+    vfix fit scan.csv --out patch.toml   # fit a surface to data, write its manifold table
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import logging
 import sys
 from pathlib import Path
 
+from vfix.cli import fit as _fit_cli
 from vfix.cli import play as _play_cli
 from vfix.cli.run import run_scenario
 from vfix.errors import VfixError
@@ -121,6 +123,7 @@ def _parser() -> argparse.ArgumentParser:
     )
 
     _play_cli.add_parser(sub)
+    _fit_cli.add_parser(sub)
     return p
 
 
@@ -280,6 +283,8 @@ def main(argv: list[str] | None = None) -> int:
             return _cmd_campaign(args)
         if args.command == "play":
             return _play_cli.run(args)
+        if args.command == "fit":
+            return _fit_cli.run(args)
     except VfixError as exc:
         print(f"vfix: error: {_short(exc)}", file=sys.stderr)
         return 2

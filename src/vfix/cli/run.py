@@ -228,9 +228,12 @@ def _run_staged(
     progress: bool,
 ) -> dict:
     from vfix.cli.progress import ProgressBar
+    from vfix.scenarios.fit import fit_cache
     from vfix.sim import run
 
-    built = sc.build(seed=seed)
+    # manifolds of type "fit" are fitted once and cached next to the output (OUT/../fits)
+    with fit_cache(target.final.parent / "fits"):
+        built = sc.build(seed=seed)
     dt = float(built.plant.dt)
     if duration is not None:
         built.duration = _check_duration(duration, dt, "--duration")

@@ -47,6 +47,7 @@ def _geometry_types() -> dict[str, Any]:
         "paraboloid": g.Paraboloid,
         "revolution": g.RevolutionSurface,
         "bspline": g.BSplineSurface,
+        "piecewise_cubic": g.PiecewiseCubicCurve,
     }
     # the paper's (36): Paraboloid.paper() is the compiled parametrization (fastest projection)
     types["paper_paraboloid"] = g.Paraboloid.paper
@@ -55,16 +56,21 @@ def _geometry_types() -> dict[str, Any]:
 
 GEOMETRY_TYPES = (
     "line", "circle", "helix", "spline", "plane", "sphere", "cylinder", "paraboloid",
-    "revolution", "bspline", "paper_paraboloid",
+    "revolution", "bspline", "paper_paraboloid", "piecewise_cubic", "fit",
 )  # fmt: skip
 TRAJECTORY_TYPES = ("waypoints", "circle", "constant", "manifold_waypoints")
 OPERATOR_TYPES = ("hand", "push", "constant")
 
 
 def build_manifold(t: Table) -> Any:
-    """A curve or surface from a ``[[manifold]]`` table (``type`` + constructor keys)."""
+    """A curve or surface from a ``[[manifold]]`` table (``type`` + constructor keys, or
+    ``type = "fit"``: fitted to a data file, :mod:`vfix.scenarios.fit`)."""
     types = _geometry_types()
-    kind = t.str("type", choices=sorted(types))
+    kind = t.str("type", choices=sorted([*types, "fit"]))
+    if kind == "fit":
+        from vfix.scenarios.fit import build_fit
+
+        return build_fit(t)
     for key in _PATCH_KEYS[1:]:
         if key in t:
             t.raw(key)

@@ -155,6 +155,7 @@ def fit_surface(
     u_axis: Any = None,
     n_patches: tuple[int, int] | int | None = None,
     trim: Trim = "support",
+    extend: float = 0.0,
     outlier_threshold: float = 4.0,
     orientation: Any = None,
 ) -> BSplineSurface:
@@ -192,6 +193,9 @@ def fit_surface(
         normal, u_axis: optional (3,) directions of the parametrization plane.
         n_patches: knot spans per direction (int or (nu, nv), each 1..60).
         trim: ``"support"`` or ``"bbox"``.
+        extend: grow the parameter box by this much [m] on every side beyond the data (the
+            penalty extrapolates the surface smoothly; no trimming then). Patches of a
+            forbidden region must reach past their intersection curves.
         outlier_threshold: outlier rejection threshold in robust scales (> 1).
         orientation: σ_r of the surface (Orientation or 3 ZYX Euler angles [rad]).
 
@@ -231,7 +235,13 @@ def fit_surface(
             raise InvalidGeometry(f"uv must be a finite ({P.shape[0]}, 2) array, got shape "
                                   f"{q.shape}", name="uv", value=uv)  # fmt: skip
         values = P
-    qmin, qmax = q.min(axis=0), q.max(axis=0)
+    if not (math.isfinite(extend) and extend >= 0.0):
+        raise InvalidGeometry(f"extend must be >= 0 [m], got {extend!r}", name="extend",
+                              value=extend)  # fmt: skip
+    if extend > 0.0 and uv is not None:
+        raise InvalidGeometry("extend needs the plane parametrization (uv not given)",
+                              name="extend", value=extend)  # fmt: skip
+    qmin, qmax = q.min(axis=0) - extend, q.max(axis=0) + extend
     L = qmax - qmin
     if not np.all(L > 1e-9 * max(float(L.max()), 1e-300)):
         raise InvalidGeometry(f"points are degenerate: their parameters span {L.tolist()}",
@@ -265,7 +275,7 @@ def fit_surface(
         ctrl = o + U[:, None, None] * eu + V[None, :, None] * ev + h[:, :, None] * n
     else:
         ctrl = coef.reshape(nu + 3, nv + 3, 3)
-    if trim == "support":
+    if trim == "support" and extend == 0.0:
         domain, occupied, support = _support_domain(th[inl], nu + 3, nv + 3)
     else:
         domain, occupied, support = np.array([[0.0, 1.0], [0.0, 1.0]]), None, None
