@@ -130,6 +130,10 @@ def _geometries() -> dict[str, Any]:
     for i in range(8):
         for j in range(8):
             P[i, j] = [0.7 + 0.05 * i, -0.2 + 0.05 * j, 0.9 + 0.03 * math.sin(i) * math.cos(j)]
+    P12 = np.zeros((12, 12, 3))
+    for i in range(12):
+        for j in range(12):
+            P12[i, j] = [0.7 + 0.035 * i, -0.2 + 0.035 * j, 0.9 + 0.03 * math.sin(i) * math.cos(j)]
     zs = np.linspace(0.0, 0.4, 12)
     out: dict[str, Callable[[], Any]] = {
         "Line": lambda: g.Line([0.8, -0.1, 0.9], [1.1, 0.2, 1.0]),
@@ -145,6 +149,7 @@ def _geometries() -> dict[str, Any]:
             np.column_stack([zs, 0.2 + 0.04 * np.sin(6 * zs)]), [0.9, 0.0, 0.7], [0, 0, 1]
         ),
         "BSplineSurface 8x8": lambda: g.BSplineSurface(P),
+        "BSplineSurface 12x12": lambda: g.BSplineSurface(P12),
     }
     built = {}
     for name, make in out.items():
