@@ -221,3 +221,17 @@ def test_short_plane_compare_peer_row_holds_the_plane_like_the_sfc(tmp_path) -> 
     assert abs(peer["effort_Ns"] - fix["effort_Ns"]) < 0.05 * fix["effort_Ns"]
     assert 0.0 < peer["tcp_accel_peak"] < 5.0
     assert peer["step_us_median"] <= peer["step_us_p99"]
+
+
+def test_short_ex4_peer_keeps_out_of_the_dome_and_brakes_smoothly() -> None:
+    from vfix.baselines.compare import run_comparison
+
+    # Example 4 up to 8.5 s: the hand aims into the dome (A) and drags the tool over it (B)
+    cmp = run_comparison("paper-ex4", duration=8.5, methods=["dqrobotics"])
+    (peer,) = cmp.methods
+    m = peer.metrics
+    assert peer.status == "ok" and m["qp_failures"] == 0
+    assert m["peak_normal_force_N"] > 20.0  # the operator pushes into the dome (within 2 mm)
+    assert m["penetration_max_mm"] < 0.05
+    # the always-present VFI rows brake the approach gradually (no jump at an activation band)
+    assert m["tcp_accel_peak"] < 3.0
