@@ -418,6 +418,29 @@ def test_box_corner_switches_are_bumpless_within_the_rate_limit(robot, corner):
     assert min(lin for lin, _ in jumps[False]) > 0.1  # m/s in one sample
 
 
+def test_set_deviation_swaps_the_transversal_reference_of_a_running_law(robot):
+    """The hook the landing uses: a hard kinematic SFC tracks Δσ = 1 mm after
+    set_deviation(1 mm) and returns to ξ = 0 after set_deviation(None), each with ė = −a_ξ e."""
+    from vfix.control.sfc import KinematicSFC
+
+    floor = Plane(CORNER, [0.0, 0.0, 1.0])
+    law = KinematicSFC(robot, floor, transversal="hard", orientation_reference=SIGMA_R)
+    q = q_at(robot, CORNER + np.array([0.05, 0.05, 0.0]))
+    dq = np.zeros(6)
+    law.reset(q, dq, 0.0)
+    a_xi = law.gains.a_xi
+    t = 0.0
+    for target in (1e-3, None):
+        law.set_deviation(target)
+        for _ in range(1000):
+            dq = law.step(q, dq, np.zeros(6), t)
+            q = q + DT * dq
+            t += DT
+        xi = robot.fk(q)[0][2] - CORNER[2]
+        goal = 0.0 if target is None else target
+        assert abs(xi - goal) <= 1e-3 * math.exp(-a_xi * 1.0) * 1.1
+
+
 def test_landing_reference_starts_at_the_handed_over_state_and_stays_feasible():
     """ξ^p(τ) of a switch: starts at (x0, v0), stays in the feasible cone A z >= 0 for all τ,
     decays to 0; a penetration-side residual of x0 is removed (projected onto the cone)."""

@@ -1995,6 +1995,30 @@ class ManifoldController:
         if phi_pd_dot is not None:
             S[S_VP, 3:] = as_vector(phi_pd_dot, "phi_pd_dot", 3)
 
+    def set_deviation(self, deviation: Any = None) -> None:
+        """Replace the transversal reference Δσ(t) (34)/(35) of a running law, e.g. a landing
+        reference for a hand-over and, once it has settled, the static Δσ ≡ 0 again (None):
+        the static one keeps the sample free of Python-side references. The next sample
+        evaluates the new Δσ(t); a hard row then tracks it from that sample on.
+
+        Args:
+            deviation: a :class:`~vfix.control.references.Deviation`, a callable or constant
+                accepted by :func:`~vfix.control.references.as_deviation` ((3 − k,) [m]), or
+                None for Δσ ≡ 0.
+        """
+        n_tr = 3 - self.k
+        self.deviation = ZeroDeviation(n_tr) if deviation is None else as_deviation(deviation, n_tr)
+        self._static_deviation = isinstance(self.deviation, ZeroDeviation)
+        if self._static_deviation:
+            S = self.state.buffer
+            S[S_XD, self.k : 3] = 0.0
+            S[S_VD, self.k : 3] = 0.0
+            S[S_AD, self.k : 3] = 0.0
+        if self._is_reset:
+            self._plain = (
+                self._static_deviation and not self._nonlinear_rows and self._constant_orientation
+            )
+
     def set_eta_desired(self, eta_desired: Any) -> None:
         """Set the tangential spring anchor η^d, (k,) [m]."""
         self.set_reference_state(eta_desired=eta_desired)
