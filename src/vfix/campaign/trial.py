@@ -2,8 +2,9 @@
 
 :func:`run_trial` is the single code path of a trial on every backend (in-process, process
 pool, Ray). It makes the trial's scenario document (:meth:`CampaignSpec.trial_document`),
-writes it as TOML, parses that text back and builds the scenario from the parsed text, so the
-scenario file written for a trial (:func:`trial_scenario_text`) is exactly what ran; then it
+writes it as a TOML file, loads that file with :func:`vfix.scenarios.load_scenario` (the
+reader of ``vfix run FILE``) and builds the scenario from it, so the scenario file written for
+a trial (:func:`trial_scenario_text`) is exactly what ran; then it
 simulates with :func:`vfix.sim.run`, judges the run with the health checks of ``vfix run``
 (:func:`vfix.report.health.assess_run`) and summarizes it with
 :func:`vfix.report.summary.summarize`, like ``vfix run``. Every exception of the trial is
@@ -19,6 +20,7 @@ check of ``vfix run``: limits, TCP speed, supervisor latch; the reason says whic
 from __future__ import annotations
 
 import math
+import tempfile
 import time
 import tomllib
 import traceback
@@ -192,7 +194,7 @@ def run_trial(task: TrialTask, out_dir: str | Path | None = None, keep: bool = F
     """
     from vfix.errors import VfixError
     from vfix.report.summary import summarize, write_outputs
-    from vfix.scenarios.scenario import Scenario
+    from vfix.scenarios.scenario import load_scenario
     from vfix.sim import run
 
     wall = time.perf_counter()
@@ -215,10 +217,13 @@ def run_trial(task: TrialTask, out_dir: str | Path | None = None, keep: bool = F
     try:
         text, drawn = trial_scenario_text(task)
         result["drawn"] = drawn
-        doc = tomllib.loads(text)
-        result["seed"] = int(doc["seed"])
+        result["seed"] = int(tomllib.loads(text)["seed"])
         stage = "building the scenario"
-        sc = Scenario(name=str(doc["name"]), file=Path(task.file), data=doc)
+        # the file is read back by the reader of `vfix run FILE` (its checks included)
+        with tempfile.TemporaryDirectory(prefix="vfix-trial-") as tmp:
+            path = Path(tmp) / f"trial-{task.trial:05d}.toml"
+            path.write_text(text)
+            sc = load_scenario(path)
         built = sc.build()
         stage = "simulating"
         try:
