@@ -173,6 +173,9 @@ def test_a_diverging_trial_is_recorded_and_the_campaign_resumes(tmp_path):
     rec4 = load_results(out)
     assert len(rec4) == 4 and rec4[3]["point"] == 0 and rec4[3]["seed"] != rec4[0]["seed"]
     assert all(rec4[k] == rec[k] for k in range(3))
+    sweep = json.loads((out / "summary.json").read_text())["sweep"]
+    points = [(p["parameters"]["operator[1].magnitude"], p["trials"], p["failures"]) for p in sweep]
+    assert points == [(30.0, 2, 0), (1e9, 1, 1), (60.0, 1, 0)]
     # any trial reruns alone (here trial 2, after 0, 1 ran elsewhere) with identical figures
     alone = rerun_trial("paper-ex4", out, 2, campaign_file=cfile)
     assert alone["reproduced"] and alone["figures"] == rec[2]["figures"]

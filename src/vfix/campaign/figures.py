@@ -41,8 +41,17 @@ def histogram(path: Path, values: np.ndarray, summary: dict[str, Any]) -> Path:
     scale, unit = display_scale(summary.get("metric"))
     fig, ax = plt.subplots(figsize=(6.4, 3.8))
     v = np.asarray(values, dtype=float) * scale
-    if v.size:
-        ax.hist(v, bins=min(50, max(10, v.size // 10)), color="#4477aa", alpha=0.85)
+    bins = min(50, max(10, v.size // 10))
+    pos = v[v > 0.0]
+    if pos.size and float(np.max(pos)) > 100.0 * float(np.min(pos)):
+        # heavy tails (a breached fixture next to µm-level trials): logarithmic axis, the
+        # trials at exactly 0 in the first bin
+        lo = float(np.min(pos))
+        edges = np.geomspace(lo, float(np.max(pos)) * 1.0001, bins + 1)
+        ax.hist(np.maximum(v, lo), bins=edges, color="#4477aa", alpha=0.85)
+        ax.set_xscale("log")
+    elif v.size:
+        ax.hist(v, bins=bins, color="#4477aa", alpha=0.85)
     bound = summary.get("bound")
     if bound is not None:
         ax.axvline(bound * scale, color="#cc3311", lw=2, label=f"bound {bound * scale:.4g} {unit}")
