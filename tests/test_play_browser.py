@@ -179,3 +179,30 @@ def test_controls_rebuild_the_fixture_and_report_bad_input_in_the_panel(app):
     assert app.session.region is not None and "SURFACE:dome" in app.session.mode_names
     time.sleep(0.5)
     assert app.session.t > 0.2  # the new scenario runs
+
+
+def test_ctrl_c_stops_the_command_cleanly(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1] / "src"))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "vfix.cli.main", "play", "paper-ex1", "--port", "0",
+         "--out", str(tmp_path)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+    )  # fmt: skip
+    try:
+        for line in proc.stdout:  # the command prints its URL once it serves
+            if line.startswith("vfix play: paper-ex1 at http://localhost:"):
+                break
+        else:
+            pytest.fail(f"no URL printed; stderr: {proc.stderr.read()}")
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    assert "stopping" in out and "Traceback" not in err

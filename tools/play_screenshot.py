@@ -44,7 +44,7 @@ def main() -> None:
                     time.sleep(0.05)
                 if app.session.manifold is not None:
                     app.push("normal")
-                time.sleep(3.5)
+                time.sleep(5.0)
                 for close in page.locator("button.mantine-Notification-closeButton").all():
                     close.click()  # the "software WebGL" notice of a GPU-less machine
                 time.sleep(0.5)

@@ -351,9 +351,10 @@ class PlayApp:
         with gui.add_folder("Plots"):
             t0 = np.zeros(2)
             ax = {"stroke": "#888", "grid": {"stroke": "#eee"}}
+            sc = {"x": {"time": False}}  # simulated seconds, not dates
             self._plot_eta = gui.add_uplot(
                 (t0, t0), ({"label": "t [s]"}, {"label": "η1 [m]", "stroke": "#1f77b4"}),
-                title="η (along)", aspect=2.2, axes=(ax, ax),
+                title="η (along)", aspect=2.2, axes=(ax, ax), scales=sc,
             )  # fmt: skip
             self._plot_xi = gui.add_uplot(
                 (t0, t0, t0, t0),
@@ -363,7 +364,7 @@ class PlayApp:
                     {"label": "+bound", "stroke": "#999", "dash": (6, 4)},
                     {"label": "−bound", "stroke": "#999", "dash": (6, 4)},
                 ),
-                title="ξ (across) and the fixture's bound", aspect=2.2, axes=(ax, ax),
+                title="ξ (across) and the fixture's bound", aspect=2.2, axes=(ax, ax), scales=sc,
             )  # fmt: skip
             self._plot_force = gui.add_uplot(
                 (t0, t0, t0),
@@ -372,12 +373,12 @@ class PlayApp:
                     {"label": "along [N]", "stroke": "#2ca02c"},
                     {"label": "across [N]", "stroke": "#ff7f0e"},
                 ),
-                title="operator force", aspect=2.2, axes=(ax, ax),
+                title="operator force", aspect=2.2, axes=(ax, ax), scales=sc,
             )  # fmt: skip
             names = ", ".join(f"{i} {n}" for i, n in enumerate(s.mode_names))
             self._plot_mode = gui.add_uplot(
                 (t0, t0), ({"label": "t [s]"}, {"label": "mode", "stroke": "#9467bd"}),
-                title=f"controller mode ({names})", aspect=3.0, axes=(ax, ax),
+                title=f"controller mode ({names})", aspect=3.0, axes=(ax, ax), scales=sc,
             )  # fmt: skip
         if self.replay is None:
             self._build_live_gui()
