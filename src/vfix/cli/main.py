@@ -9,6 +9,7 @@ Examples::
     vfix compare paper-ex2               # PFC/SFC fixture against the baselines
     vfix campaign paper-ex4 --campaign c.toml --trials 200 --workers 2 --out out/c
     vfix play paper-ex1                  # browser playground: drag the hand (vfix[play])
+    vfix fit scan.csv --out patch.toml   # fit a surface to data, write its manifold table
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import logging
 import sys
 from pathlib import Path
 
+from vfix.cli import fit as _fit_cli
 from vfix.cli import play as _play_cli
 from vfix.cli.run import run_scenario
 from vfix.errors import ScenarioError, VfixError
@@ -110,6 +112,13 @@ def _parser() -> argparse.ArgumentParser:
         help="exit with status 1 if a trial failed or exceeded the bound",
     )
     cp.add_argument("--quiet", action="store_true", help="no progress output")
+    cp.add_argument(
+        "--trial",
+        type=int,
+        default=None,
+        metavar="K",
+        help="rerun trial K alone with vfix run's outputs in DIR/trial-K/ (no campaign)",
+    )
 
     rep.add_argument(
         "--campaign",
@@ -121,6 +130,7 @@ def _parser() -> argparse.ArgumentParser:
     )
 
     _play_cli.add_parser(sub)
+    _fit_cli.add_parser(sub)
     return p
 
 
@@ -218,6 +228,18 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     from vfix.cli.progress import CampaignBar
 
     out = args.out if args.out is not None else Path("out") / f"campaign-{Path(args.scenario).stem}"
+    if args.trial is not None:
+        from vfix.campaign import rerun_trial
+
+        r = rerun_trial(
+            args.scenario, out, args.trial, seed=args.seed, campaign_file=args.campaign,
+            duration=args.duration, metric=args.metric,
+        )  # fmt: skip
+        keys = ("trial", "seed", "status", "reason", "metric", "value", "bound", "reproduced")
+        rows = [(k, _fmt(r.get(k))) for k in keys if k in r]
+        rows.append(("output", str(Path(out) / f"trial-{args.trial:05d}")))
+        _print_table(f"vfix campaign {args.scenario} --trial {args.trial}", rows)
+        return 0
     bar = None if args.quiet else CampaignBar(label=Path(args.scenario).stem)
     summary = run_campaign(
         args.scenario,
@@ -285,6 +307,8 @@ def main(argv: list[str] | None = None) -> int:
             return _cmd_campaign(args)
         if args.command == "play":
             return _play_cli.run(args)
+        if args.command == "fit":
+            return _fit_cli.run(args)
     except VfixError as exc:
         print(f"vfix: error: {_short(exc)}", file=sys.stderr)
         return 2

@@ -183,10 +183,13 @@ def _run_staged(
     progress: bool,
 ) -> dict:
     from vfix.cli.progress import ProgressBar
+    from vfix.scenarios.fit import fit_cache
     from vfix.scenarios.plausibility import check_resources
     from vfix.sim import run
 
-    built = sc.build(seed=seed)
+    # manifolds of type "fit" are fitted once and cached next to the output (OUT/../fits)
+    with fit_cache(target.final.parent / "fits"):
+        built = sc.build(seed=seed)
     if duration is not None:
         built.duration = check_resources(
             duration,
