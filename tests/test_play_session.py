@@ -18,7 +18,13 @@ from vfix.errors import ConfigurationError, ScenarioError
 from vfix.geometry import Circle, Cylinder
 from vfix.play import geometry as geo
 from vfix.play.pacing import RealTimePacer
-from vfix.play.session import HARD_BOUND, FixtureSettings, PlaySession, fixture_overrides
+from vfix.play.session import (
+    HARD_BOUND,
+    REGION_BOUND,
+    FixtureSettings,
+    PlaySession,
+    fixture_overrides,
+)
 from vfix.scenarios import load_scenario
 from vfix.sim import run
 from vfix.sim.log import SimLog
@@ -191,3 +197,50 @@ def test_bad_inputs_name_the_value():
         PlaySession.push(s, "sideways", 10.0)
     with pytest.raises(ConfigurationError, match="at least one log"):
         SimLog.concatenate([])
+
+
+def test_hand_pulled_into_the_forbidden_region_lands_on_its_surface_and_stays_out():
+    s = PlaySession("paper-ex4")
+    s.advance(50)
+    p0 = s.readout().p_tcp
+    goal = p0 + np.array([-0.12, -0.02, -0.23])  # inside the dome
+    dome = s.region.patches[s.region.index("dome")]
+    depth = -dome.feasible_side * dome.project(goal).distance
+    assert depth > 0.01
+    worst = np.inf
+    for k in range(1, 41):  # drag over 1 s, then hold for 2 s
+        s.set_hand_target(p0 + (goal - p0) * k / 40)
+        s.advance(25)
+        worst = min(worst, s.readout().deviation)
+    modes = set()
+    for _ in range(80):
+        s.advance(25)
+        r = s.readout()
+        worst = min(worst, r.deviation)
+        modes.add(r.mode_name)
+    r = s.readout()
+    assert "SURFACE:dome" in modes
+    assert r.bound == REGION_BOUND
+    assert worst > -REGION_BOUND  # the hard region held: penetration below the bound
+    assert r.deviation < 1e-3  # on the surface (the hand pulls it in)
+    # ... against the hand's spring, stretched by the target's depth behind the surface
+    assert r.force_across == pytest.approx(s.hand_params["stiffness"] * depth, rel=0.2)
+    s.push("normal", 20.0, duration=0.6, ramp=0.1)  # the nearest patch's normal, inwards
+    for _ in range(30):
+        s.advance(20)
+        worst = min(worst, s.readout().deviation)
+    assert worst > -REGION_BOUND
+
+
+def test_a_replayed_log_names_its_scenario_from_its_meta_or_the_metrics_beside_it(tmp_path):
+    from vfix.play.app import _scenario_of_log
+
+    sc = load_scenario("paper-ex1").build()
+    log = run(sc.plant, sc.controller, None, 0.005, robot=sc.robot)
+    path = log.save(tmp_path / "a")
+    with pytest.raises(ConfigurationError, match="does not name its scenario"):
+        _scenario_of_log(path, log)
+    (tmp_path / "a" / "metrics.json").write_text(json.dumps({"scenario": "paper-ex2"}))
+    assert _scenario_of_log(path, log) == "paper-ex2"  # as `vfix run` writes it
+    log.meta["scenario"] = "paper-ex1"  # as `vfix play` records it
+    assert _scenario_of_log(path, log) == "paper-ex1"

@@ -206,15 +206,18 @@ class PlayApp:
 
     # ------------------------------------------------------------------ scene
     def _clear_scene(self) -> None:
-        for node in self._nodes:
-            with contextlib.suppress(Exception):
-                node.remove()
-        self._nodes = []
-        if self._urdf is not None:
-            with contextlib.suppress(Exception), warnings.catch_warnings():
-                warnings.simplefilter("ignore")  # its root goes first, taking the links along
-                self._urdf.remove()
-            self._urdf = None
+        # a parent goes first and takes its children along (the hand's ball, a surface's
+        # border, the URDF's links): viser then warns about the children, harmlessly
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            for node in self._nodes:
+                with contextlib.suppress(Exception):
+                    node.remove()
+            self._nodes = []
+            if self._urdf is not None:
+                with contextlib.suppress(Exception):
+                    self._urdf.remove()
+                self._urdf = None
 
     def _build_scene(self) -> None:
         s, sc = self.session, self.server.scene
