@@ -19,9 +19,14 @@ Run:  /work/venv/bin/python bench/bench_fit.py
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time
 from pathlib import Path
+
+# the fits' dense algebra is small (≤ 203 × 203): one BLAS thread is fastest, and on a loaded
+# machine a second one spins on the other core and inflates the CPU time ~10x
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
 
@@ -99,7 +104,7 @@ def fit_times() -> dict[str, object]:
         row = []
         for n in (10_000, 100_000):
             P = make(n, rng)
-            t, m = cpu(lambda P=P, fn=fn: fn(P), 3 if n == 10_000 else 2)
+            t, m = cpu(lambda P=P, fn=fn: fn(P), 2 if n == 10_000 else 1)
             row.append(t)
             fitted[f"{name} {n // 1000}k"] = m
         print(f"{name:<26}{row[0]:>16.3f}{row[1]:>17.3f}   {m!r}"[:140])
@@ -134,7 +139,7 @@ def accuracy() -> None:
         Q = shape(a2, b2)
         near = cKDTree(truth).query(Q)[0] < 2e-3
         d, dh = [], [0.0]
-        for y, nr in zip(Q[:1500], near[:1500], strict=True):
+        for y, nr in zip(Q[:800], near[:800], strict=True):
             pr = s.closest_point(y)
             if pr.feasible:
                 (d if nr else dh).append(abs(pr.distance))

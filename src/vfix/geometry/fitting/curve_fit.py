@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 from scipy.interpolate import BSpline, PPoly
-from scipy.linalg import cholesky, eigh, solve_triangular
+from scipy.linalg import cho_factor, cho_solve, cholesky, eigh, solve_triangular
 
 from vfix.errors import InvalidGeometry
 from vfix.geometry.fitting.report import as_points, make_report
@@ -20,7 +20,7 @@ __all__ = ["fit_curve"]
 logger = logging.getLogger(__name__)
 
 N_MIN = 8
-MAX_PIECES = 400
+MAX_PIECES = 200
 ORDER = 4
 PTS_PER_PIECE = 10
 ORDER_RATIO = 3.0
@@ -161,29 +161,33 @@ class _PSpline:
         B = self.design(u)
         G = (B.T @ B).toarray()
         E = self.P * (np.trace(G) / max(np.trace(self.P), 1e-300))
-        L = cholesky(G + E, lower=True)
-        K = solve_triangular(L, solve_triangular(L, G, lower=True).T, lower=True)
-        gam, U = eigh(0.5 * (K + K.T))
-        gam = np.clip(gam, 0.0, 1.0)
         mean = X.mean(axis=0)
         Xc = X - mean  # (B reproduces constants: fit the centred data, add the mean back)
-        z = U.T @ solve_triangular(L, B.T @ Xc, lower=True)  # (n, 3)
-        s2 = np.sum(z * z, axis=1)
-        xx = float(np.sum(Xc * Xc))
+        b = B.T @ Xc
         N = len(u)
-        lams = np.logspace(-12, 6, 181) if lam is None else np.array([float(lam)])
-        e = 1.0 / (gam[None, :] + lams[:, None] * (1.0 - gam[None, :]))
-        rss = np.maximum(xx - 2.0 * e @ s2 + (gam[None, :] * e * e) @ s2, 0.0)
-        dof = np.sum(gam[None, :] * e, axis=1)
-        if lam is not None:
-            k = 0
-        elif sigma is None:
-            k = int(np.argmin(rss / np.maximum(N - dof, 1.0) ** 2))
+        if lam is not None:  # a given weight: one solve
+            cf = cho_factor(G + float(lam) * E, lower=True, check_finite=False)
+            c = cho_solve(cf, b, check_finite=False) + mean
+            self.lam, self.dof, self.rss = float(lam), math.nan, math.nan
         else:
-            ok = np.flatnonzero(rss <= dims * sigma**2 * (N - dof))
-            k = int(ok[-1]) if ok.size else 0
-        self.lam, self.dof, self.rss = float(lams[k]), float(dof[k]), float(rss[k])
-        c = solve_triangular(L, U @ (e[k][:, None] * z), lower=True, trans="T") + mean
+            L = cholesky(G + E, lower=True, check_finite=False)
+            K = solve_triangular(L, solve_triangular(L, G, lower=True).T, lower=True)
+            gam, U = eigh(0.5 * (K + K.T), driver="evd", check_finite=False)
+            gam = np.clip(gam, 0.0, 1.0)
+            z = U.T @ solve_triangular(L, b, lower=True)  # (n, 3)
+            s2 = np.sum(z * z, axis=1)
+            xx = float(np.sum(Xc * Xc))
+            lams = np.logspace(-12, 6, 181)
+            e = 1.0 / (gam[None, :] + lams[:, None] * (1.0 - gam[None, :]))
+            rss = np.maximum(xx - 2.0 * e @ s2 + (gam[None, :] * e * e) @ s2, 0.0)
+            dof = np.sum(gam[None, :] * e, axis=1)
+            if sigma is None:
+                k = int(np.argmin(rss / np.maximum(N - dof, 1.0) ** 2))
+            else:
+                ok = np.flatnonzero(rss <= dims * sigma**2 * (N - dof))
+                k = int(ok[-1]) if ok.size else 0
+            self.lam, self.dof, self.rss = float(lams[k]), float(dof[k]), float(rss[k])
+            c = solve_triangular(L, U @ (e[k][:, None] * z), lower=True, trans="T") + mean
         if self.closed:
             return BSpline(self.t, np.vstack([c, c[:3]]), 3, extrapolate="periodic")
         return BSpline(self.t, c, 3)
@@ -224,7 +228,7 @@ def fit_curve(
     """A smooth C² path through an ordered, noisy point sequence.
 
     The points are fitted by a penalized cubic regression spline (P-spline: uniform pieces,
-    about one per 4 points and at most 400, and a penalty on ∫‖σ⁗‖² through the fourth
+    about one per 10 points and at most 200, and a penalty on ∫‖σ⁗‖² through the fourth
     differences of the coefficients, which leaves cubics unbiased and bridges gaps smoothly)
     and returned as a :class:`vfix.geometry.PiecewiseCubicCurve`: σ, σ', σ'' continuous, σ‴
     piecewise constant, with the compiled projection and parallel-transport frame every path

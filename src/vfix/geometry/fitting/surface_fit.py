@@ -8,8 +8,9 @@ from typing import Any, Literal
 
 import numpy as np
 import scipy.sparse as sp
+from numba import njit
 from scipy.interpolate import BSpline
-from scipy.sparse.linalg import spsolve
+from scipy.linalg import cho_factor, cho_solve
 
 from vfix.errors import InvalidGeometry
 from vfix.geometry.bspline_surface import BSplineSurface, clamped_uniform_knots
@@ -74,13 +75,34 @@ def _design(x: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     return B.indices.reshape(-1, 4), B.data.reshape(-1, 4)
 
 
-def _tensor_design(th: np.ndarray, nu: int, nv: int) -> sp.csr_matrix:
+def _tensor_design(th: np.ndarray, nu: int, nv: int) -> tuple[np.ndarray, np.ndarray]:
+    """The tensor-product design matrix as its 16 nonzeros per row: columns and values
+    (N, 16) each (column = i nv + j of the coefficient c_ij)."""
     iu, bu = _design(th[:, 0], nu)
     iv, bv = _design(th[:, 1], nv)
     cols = (iu[:, :, None] * nv + iv[:, None, :]).reshape(-1, 16)
     vals = (bu[:, :, None] * bv[:, None, :]).reshape(-1, 16)
-    rows = np.repeat(np.arange(th.shape[0]), 16)
-    return sp.csr_matrix((vals.ravel(), (rows, cols.ravel())), shape=(th.shape[0], nu * nv))
+    return cols, vals
+
+
+@njit(cache=True)
+def _normal_equations(cols, vals, z, mask, n):  # pragma: no cover - compiled
+    """BᵀB (n, n) and Bᵀz (n, k) over the rows with ``mask`` from the 16 nonzeros per row
+    (a compiled accumulation: ~50x faster than a sparse product or a bincount for 100k
+    rows)."""
+    A = np.zeros((n, n))
+    rhs = np.zeros((n, z.shape[1]))
+    for r in range(cols.shape[0]):
+        if not mask[r]:
+            continue
+        for a in range(16):
+            ca = cols[r, a]
+            va = vals[r, a]
+            for k in range(z.shape[1]):
+                rhs[ca, k] += va * z[r, k]
+            for b in range(16):
+                A[ca, cols[r, b]] += va * vals[r, b]
+    return A, rhs
 
 
 def _penalty(nu: int, nv: int, lu: float, lv: float) -> sp.csr_matrix:
@@ -248,18 +270,19 @@ def fit_surface(
                               name="points", value=points)  # fmt: skip
     th = (q - qmin) / L
     nu, nv = _patch_counts(n_patches, P.shape[0], L)
-    B = _tensor_design(th, nu + 3, nv + 3)
-    E = _penalty(nu + 3, nv + 3, float(L[0]), float(L[1]))
+    cols, vals = _tensor_design(th, nu + 3, nv + 3)
+    ncoef = (nu + 3) * (nv + 3)
+    E = _penalty(nu + 3, nv + 3, float(L[0]), float(L[1])).toarray()
     inl = np.ones(P.shape[0], dtype=bool)
     noise = math.nan
-    coef = np.zeros((B.shape[1], values.shape[1]))
+    lam = math.nan
+    coef = np.zeros((ncoef, values.shape[1]))
     for _round in range(4):
-        Bi = B[inl]
-        A = (Bi.T @ Bi).tocsc()
-        lam = lam_rel * A.diagonal().sum() / max(E.diagonal().sum(), 1e-300)
-        M = (A + lam * E + 1e-12 * A.diagonal().mean() * sp.identity(A.shape[0])).tocsc()
-        coef = np.asarray(spsolve(M, Bi.T @ values[inl])).reshape(B.shape[1], -1)
-        res = values - B @ coef
+        A, rhs = _normal_equations(cols, vals, values, inl, ncoef)
+        lam = lam_rel * np.trace(A) / max(np.trace(E), 1e-300)
+        M = A + lam * E + 1e-12 * np.trace(A) / ncoef * np.eye(ncoef)
+        coef = cho_solve(cho_factor(M, lower=True, check_finite=False), rhs, check_finite=False)
+        res = values - np.einsum("nk,nkd->nd", vals, coef[cols])
         r = res[:, 0] if uv is None else np.linalg.norm(res, axis=1)
         noise = robust_scale(r[inl]) if uv is None else float(np.median(r[inl])) / 1.538
         new = np.abs(r) <= outlier_threshold * max(noise, 1e-12)
