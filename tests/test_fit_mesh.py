@@ -158,3 +158,20 @@ def test_bad_mesh_files_raise_invalid_geometry(tmp_path):
     (tmp_path / "empty.stl").write_text("solid empty\nendsolid empty\n")
     with pytest.raises(InvalidGeometry, match=r"empty\.stl"):
         load_mesh(tmp_path / "empty.stl")
+
+
+def test_scenario_fit_of_a_mesh_region_and_its_bad_keys(part):
+    from vfix.errors import ScenarioError
+    from vfix.scenarios.factories import build_manifold
+    from vfix.scenarios.reader import Table
+
+    base = {"type": "fit", "data": str(part["cylinder", "stl"]), "samples": 3000}
+    cyl = build_manifold(Table({**base, "fit": "cylinder", "region": {"group": 0}}, "f.toml", "m"))
+    assert isinstance(cyl, Cylinder) and 0.04 * np.cos(np.pi / 96) < cyl.radius < 0.04
+    top = {"box": [[0.8, -0.1, 0.8], [1.0, 0.1, 0.82]]}
+    plane = build_manifold(Table({**base, "fit": "plane", "region": top}, "f.toml", "m"))
+    assert np.allclose(plane.normal_at([0, 0]), [0, 0, 1]) and plane.fit_report.max < 1e-9
+    with pytest.raises(ScenarioError, match=r"\[m\.region\.bx\] unknown key; did you mean 'box'"):
+        build_manifold(Table({**base, "fit": "plane", "region": {"bx": 1}}, "f.toml", "m"))
+    with pytest.raises(ScenarioError, match=r"\[m\.region\.group\].*3 face groups"):
+        build_manifold(Table({**base, "fit": "plane", "region": {"group": 5}}, "f.toml", "m"))
