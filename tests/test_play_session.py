@@ -244,3 +244,16 @@ def test_a_replayed_log_names_its_scenario_from_its_meta_or_the_metrics_beside_i
     assert _scenario_of_log(path, log) == "paper-ex2"  # as `vfix run` writes it
     log.meta["scenario"] = "paper-ex1"  # as `vfix play` records it
     assert _scenario_of_log(path, log) == "paper-ex1"
+
+
+def test_a_moving_fixture_shows_the_deviation_from_its_reference():
+    s = PlaySession("paper-ex3")  # hard, the circle oscillating by Δσ(t) (34)
+    assert s.moving
+    shown, nominal = [], []
+    for _ in range(60):
+        log = s.advance(20)
+        r = s.readout()
+        shown.append(r.deviation)
+        nominal.append(s.manifold.closest_point(log.p_tcp[-1]).distance)
+    assert max(nominal) > 10 * HARD_BOUND  # the tool moves with the fixture ...
+    assert max(shown) < HARD_BOUND  # ... and stays on it

@@ -181,7 +181,9 @@ class Readout(NamedTuple):
         t: simulated time [s].
         p_tcp: (3,) TCP position [m].
         xi: transversal coordinates [m]: path (2,) [ξ1, ξ3], surface (1,) ξ1, forbidden region
-            (1,) the signed distance to the boundary (positive feasible).
+            (1,) the signed distance to the boundary (positive feasible). A moving fixture
+            (a deviation Δσ(t), eqs. (34)/(35)) is drawn at its nominal pose and ξ is shown
+            relative to its reference: ξ − ξ^p(t) with ξ^p = Δσ(t) from the controller.
         deviation: the displayed deviation [m]: ‖ξ‖ (path), ξ1 (surface), signed distance
             (region).
         force: (3,) operator force [N], world.
@@ -307,6 +309,7 @@ class PlaySession:
         self.dt = float(self.plant.dt)
         self.kind = self.scenario.kind
         self.manifold = built.manifolds[0] if self.kind == "guidance" else None
+        self.moving = bool(getattr(built.fixture, "dynamic_manifold", False))
         self.region = built.region
         params = dict(DEFAULT_HAND)
         for op in data.get("operator", []) or []:
@@ -528,21 +531,23 @@ class PlaySession:
         first = (-k0) % self._decimate
         last = None
         for i in range(first, len(log), self._decimate):
-            last, xi_plot = self._measure_readout(
-                float(log.t[i]), log.p_tcp[i], log.wrench_true[i, :3], int(log.mode[i])
-            )
+            last, xi_plot = self._sample_readout(log, i)
             eta_i = float(eta[i].reshape(-1)[0]) if eta is not None else math.nan
             self.history.append(last.t, eta_i, xi_plot, last.force_along, last.force_across,
                                 last.mode)  # fmt: skip
         if last is not None:
             self._readout = last
 
+    def _sample_readout(self, log: Any, i: int) -> tuple[Readout, float]:
+        ref = log.telemetry.get("xi_ref") if self.moving else None
+        return self._measure_readout(
+            float(log.t[i]), log.p_tcp[i], log.wrench_true[i, :3], int(log.mode[i]),
+            None if ref is None else np.asarray(ref[i], dtype=float).reshape(-1),
+        )  # fmt: skip
+
     def readout_of(self, log: Any, i: int) -> Readout:
         """The :class:`Readout` of sample i of a log of this scenario (replay)."""
-        r, _ = self._measure_readout(
-            float(log.t[i]), log.p_tcp[i], log.wrench_true[i, :3], int(log.mode[i])
-        )
-        return r
+        return self._sample_readout(log, i)[0]
 
     def series(self, log: Any) -> dict[str, np.ndarray]:
         """The plot series of a whole log (replay), at :data:`HISTORY_RATE`: arrays (n,)
@@ -551,17 +556,16 @@ class PlaySession:
         h = History(seconds=math.inf)
         eta = log.telemetry.get("eta")
         for i in range(0, len(log), step):
-            r, xi_plot = self._measure_readout(
-                float(log.t[i]), log.p_tcp[i], log.wrench_true[i, :3], int(log.mode[i])
-            )
+            r, xi_plot = self._sample_readout(log, i)
             eta_i = float(eta[i].reshape(-1)[0]) if eta is not None else math.nan
             h.append(r.t, eta_i, xi_plot, r.force_along, r.force_across, r.mode)
         return h.arrays()
 
     def _measure_readout(
-        self, t: float, p: np.ndarray, f: np.ndarray, mode: int
+        self, t: float, p: np.ndarray, f: np.ndarray, mode: int, xi_ref: Any = None
     ) -> tuple[Readout, float]:
-        """The readout of one sample and the ξ value plotted for it (ξ1 or the distance)."""
+        """The readout of one sample and the ξ value plotted for it (ξ1 or the distance);
+        ``xi_ref``: a moving fixture's reference ξ^p = Δσ(t) at that sample."""
         p = np.asarray(p, dtype=float).copy()
         f = np.asarray(f, dtype=float).copy()
         predicted = bound = math.nan
@@ -570,6 +574,8 @@ class PlaySession:
             self._theta = pr.theta
             if self.manifold.k == 1:
                 xi = np.asarray(pr.xi, dtype=float)
+                if xi_ref is not None:
+                    xi = xi - xi_ref[:2]
                 frame = np.asarray(pr.frame, dtype=float)
                 along = abs(float(frame[:, 0] @ f))
                 across = float(np.hypot(frame[:, 1] @ f, frame[:, 2] @ f))
@@ -578,6 +584,8 @@ class PlaySession:
             else:
                 normal = np.asarray(pr.normal, dtype=float)
                 xi = np.array([float(pr.distance)])
+                if xi_ref is not None:
+                    xi = xi - xi_ref[:1]
                 across = float(normal @ f)
                 along = float(np.linalg.norm(f - across * normal))
                 deviation = float(xi[0])
