@@ -69,6 +69,8 @@ def test_ex4_forbidden_region_penetration_below_0p05mm_through_every_state():
     assert np.count_nonzero(np.any(np.abs(log.tau) >= tau_max - 1e-9, axis=1)) == 0
     acc = np.linalg.norm(np.diff(log.v_tcp, axis=0), axis=1) / log.dt
     assert acc.max() <= 10.0
+    assert m["torque_limit_samples"] == 0
+    assert m["peak_tcp_acceleration"] == pytest.approx(acc.max(), rel=1e-12)
     assert m["headline"]["state_sequence"] == [
         "FREE",
         "SURFACE:dome",

@@ -265,6 +265,20 @@ def test_ex4_penetration_time_in_state_and_switches_from_a_synthetic_region_log(
     assert out["targets"]["ex4_unbounded_time"]["met"] is False
 
 
+def test_peak_tcp_acceleration_and_torque_limit_samples_from_the_plant_log():
+    n = 200
+    v = np.zeros((n, 3))
+    v[100:, 0] = 0.004  # a 4 mm/s step in one 1 ms sample: 4 m/s²
+    log = make_log(np.zeros((n, 3)), v=v)
+    log.meta["plant"] = {"tau_max": [10.0, 20.0, 30.0, 1.0, 1.0, 1.0]}
+    log.tau[50, 1] = -20.0  # at the limit
+    log.tau[60:63, 5] = 1.5  # beyond (a clipped plant never gets here; counted anyway)
+    log.tau[70, 0] = 9.99  # below
+    out = summarize(make_built(Plane([0.0, 0.0, 0.0], [0.0, 0.0, 1.0])), log)
+    assert out["peak_tcp_acceleration"] == pytest.approx(4.0, rel=1e-9)
+    assert out["torque_limit_samples"] == 4
+
+
 def test_summary_is_strict_json_serializable():
     _, _, p = circle_trajectory(300, lambda t: 1e-3 + 0 * t, lambda t: 0 * t)
     out = summarize(make_built(Circle(CENTER, RADIUS), experiment="ex2"), make_log(p))

@@ -196,7 +196,10 @@ def peak_values(log: Any, *, t_start: float = 0.0, t_end: float | None = None) -
     Returns:
         ``peak_operator_force`` [N] (max ‖f‖), ``peak_operator_torque`` [Nm] (max ‖m‖),
         ``peak_measured_force`` [N], ``peak_command`` (max |u_i|, command units),
-        ``peak_tau`` [Nm] (max |τ_i|), ``peak_tcp_speed`` [m/s].
+        ``peak_tau`` [Nm] (max |τ_i|), ``peak_tcp_speed`` [m/s], ``peak_tcp_acceleration``
+        [m/s²] (max ‖v_tcp,k+1 − v_tcp,k‖ / T_s of the plant's TCP velocity: a plain finite
+        difference, no filter) and, if the log's metadata has the plant's ``tau_max``,
+        ``torque_limit_samples`` (samples with some |τ_i| >= τ_max,i: actuator saturation).
     """
     idx = _window(log, t_start, t_end, 1)
 
@@ -207,14 +210,23 @@ def peak_values(log: Any, *, t_start: float = 0.0, t_end: float | None = None) -
         return float(np.max(np.abs(a[idx]))) if idx.size else math.nan
 
     wt = np.asarray(log.wrench_true)
-    return {
+    v = np.asarray(log.v_tcp)[idx]
+    acc = np.linalg.norm(np.diff(v, axis=0), axis=1) / float(log.dt) if len(v) > 1 else None
+    out: dict[str, float] = {
         "peak_operator_force": peak_norm(wt[:, :3]),
         "peak_operator_torque": peak_norm(wt[:, 3:]),
         "peak_measured_force": peak_norm(np.asarray(log.wrench_meas)[:, :3]),
         "peak_command": peak_abs(np.asarray(log.command)),
         "peak_tau": peak_abs(np.asarray(log.tau)),
         "peak_tcp_speed": peak_norm(np.asarray(log.v_tcp)),
+        "peak_tcp_acceleration": float(np.max(acc)) if acc is not None else math.nan,
     }
+    tau_max = (getattr(log, "meta", None) or {}).get("plant", {}).get("tau_max")
+    if tau_max is not None:
+        tau = np.abs(np.asarray(log.tau)[idx])
+        at = tau >= np.asarray(tau_max, dtype=np.float64) * (1.0 - 1e-9)
+        out["torque_limit_samples"] = int(np.count_nonzero(np.any(at, axis=1)))
+    return out
 
 
 def compute_metrics(

@@ -75,6 +75,8 @@ _OTHER_METRICS: tuple[tuple[str, str, float, str], ...] = (
     ("peak_command", "peak command |u_i|", 1.0, "Nm or rad/s"),
     ("peak_tau", "peak joint torque", 1.0, "Nm"),
     ("peak_tcp_speed", "peak TCP speed", 1.0, "m/s"),
+    ("peak_tcp_acceleration", "peak TCP acceleration (Δv_tcp / T_s, no filter)", 1.0, "m/s²"),
+    ("torque_limit_samples", "samples with a joint torque at its limit", 1.0, ""),
     ("mode_switches", "controller mode switches", 1.0, ""),
     ("real_time_factor", "simulated s per wall s", 1.0, ""),
 )  # fmt: skip
