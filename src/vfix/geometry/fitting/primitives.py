@@ -7,6 +7,10 @@ takes the robust scale σ = 1.4826·√median of the best one, keeps the points 
 ``outlier_threshold``·σ, and refines the primitive by geometric least squares on them
 (scipy ``least_squares``; PCA for the plane). The result is the analytic class (Plane,
 Sphere, Cylinder) with its closed-form projection, and ``fit_report`` attached.
+
+(Hand-written on numpy/scipy: scikit-learn's ``RANSACRegressor`` fits regression models
+y = f(x), not geometric primitives with orthogonal residuals, and pyransac3d would be another
+dependency for the ~100 lines of sampling here.)
 """
 
 from __future__ import annotations
