@@ -181,28 +181,45 @@ def test_controls_rebuild_the_fixture_and_report_bad_input_in_the_panel(app):
     assert app.session.t > 0.2  # the new scenario runs
 
 
-def test_ctrl_c_stops_the_command_cleanly(tmp_path):
+def test_ctrl_c_stops_the_command_cleanly(tmp_path, capsys):
     import os
     import signal
-    import subprocess
-    import sys
+    import threading
 
-    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1] / "src"))
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "vfix.cli.main", "play", "paper-ex1", "--port", "0",
-         "--out", str(tmp_path)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
-    )  # fmt: skip
-    try:
-        for line in proc.stdout:  # the command prints its URL once it serves
-            if line.startswith("vfix play: paper-ex1 at http://localhost:"):
-                break
-        else:
-            pytest.fail(f"no URL printed; stderr: {proc.stderr.read()}")
-        proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 0, err
-    assert "stopping" in out and "Traceback" not in err
+    with socket.socket() as probe:  # a free port for the command
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+
+    returned = threading.Event()
+    resent = []
+
+    def loops() -> int:
+        return sum(t.name == "vfix-play-_view_loop" for t in threading.enumerate())
+
+    before = loops()  # other apps of this module may be running
+
+    def serving() -> bool:
+        return loops() > before and bool(_listening_addresses(port))
+
+    def interrupt() -> None:  # Ctrl-C once the command serves (its threads run)
+        t_end = time.monotonic() + 120.0
+        while not serving() and time.monotonic() < t_end:
+            time.sleep(0.1)
+        time.sleep(0.3)
+        os.kill(os.getpid(), signal.SIGINT)
+        if not returned.wait(30.0):  # swallowed: end the command anyway, and fail below
+            resent.append(True)
+            os.kill(os.getpid(), signal.SIGINT)
+
+    th = threading.Thread(target=interrupt, daemon=True)
+    th.start()
+    code = main(["play", "paper-ex1", "--port", str(port), "--out", str(tmp_path)])
+    returned.set()
+    th.join()
+    assert not resent, "the first Ctrl-C did not stop the command"
+    out = capsys.readouterr().out
+    assert code == 0
+    assert f"vfix play: paper-ex1 at http://localhost:{port}" in out and "stopping" in out
+    time.sleep(0.5)
+    assert not _listening_addresses(port)  # the server is gone
+    assert loops() == before  # its threads ended

@@ -729,7 +729,7 @@ def serve(
     out_dir: str | Path = "out/play",
     seed: int | None = None,
     block: bool = True,
-) -> PlayApp:
+) -> PlayApp | None:
     """Start the playground; with ``block`` print the URL and run until Ctrl-C.
 
     Args:
@@ -742,32 +742,37 @@ def serve(
         seed: the scenario's random seed override.
         block: wait for Ctrl-C (the command line); False returns the started app.
 
+    Returns:
+        The app (stopped, when ``block``); None if Ctrl-C came before it was created.
+
     Raises:
         ScenarioError: the scenario does not exist or is invalid.
         PortInUse: the port is taken.
         ConfigurationError: the log cannot be read.
     """
     import_viser()
-    replay = None
-    if log is not None:
-        from vfix.sim.log import SimLog
+    app: PlayApp | None = None
+    try:  # Ctrl-C at any point (also while the scenario builds) ends cleanly
+        replay = None
+        if log is not None:
+            from vfix.sim.log import SimLog
 
-        replay = SimLog.load(log)
-        if scenario is None:
-            scenario = _scenario_of_log(Path(log), replay)
-    session = PlaySession(scenario or "paper-ex1", seed=seed)
-    app = PlayApp(session, host=host, port=port, replay=replay, out_dir=out_dir)
-    app.start()
-    if not block:
-        return app
-    print(f"vfix play: {session.scenario.name} at {app.url}  (Ctrl-C to stop)", flush=True)
-    try:
+            replay = SimLog.load(log)
+            if scenario is None:
+                scenario = _scenario_of_log(Path(log), replay)
+        session = PlaySession(scenario or "paper-ex1", seed=seed)
+        app = PlayApp(session, host=host, port=port, replay=replay, out_dir=out_dir)
+        app.start()
+        if not block:
+            return app
+        print(f"vfix play: {session.scenario.name} at {app.url}  (Ctrl-C to stop)", flush=True)
         while True:
             time.sleep(0.5)
     except KeyboardInterrupt:
         print("\nvfix play: stopping", flush=True)
     finally:
-        app.stop()
+        if app is not None and block:
+            app.stop()
     return app
 
 
