@@ -506,6 +506,7 @@ def _figures(
             "trial": k,
             "value": rerun.get("value"),
             "status": rerun["status"],
+            "reason": rerun.get("reason", ""),
             "reproduced": rerun.get("value") == ranked[0]["value"],
         }
         if rerun.get("_log") is not None:
