@@ -7,6 +7,7 @@ payload mismatch and plant friction ×0.5–2; every figure is compared exactly 
 from __future__ import annotations
 
 import json
+import signal
 import tomllib
 
 import numpy as np
@@ -145,10 +146,13 @@ def test_two_workers_and_ray_give_identical_trials(inline_run, campaign_file, tm
     run_campaign("paper-ex4", out2, campaign_file=campaign_file, workers=2, figures=False)
     assert _records(out2) == ref
     out3 = tmp_path / "ray"
+    handlers = [signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)]
     run_campaign(
         "paper-ex4", out3, campaign_file=campaign_file, workers=2, backend="ray", figures=False
     )
     assert _records(out3) == ref
+    # ray.init's SIGINT/SIGTERM handlers do not outlive the campaign
+    assert [signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)] == handlers
 
 
 def test_a_diverging_trial_is_recorded_and_the_campaign_resumes(tmp_path):

@@ -170,6 +170,7 @@ def test_interrupt_while_simulating_saves_partial_log_as_aborted(
 
     monkeypatch.setattr(Scenario, "build", build)
     out = tmp_path / "a"
+    before = signal.getsignal(signal.SIGTERM)
     assert run(SCENARIO, "--out", str(out), "--duration", "0.1") == code
     m = metrics_of(out)
     assert m["status"] == "aborted" and reason in m["reason"] and m["aborted_phase"] == "simulate"
@@ -178,7 +179,7 @@ def test_interrupt_while_simulating_saves_partial_log_as_aborted(
     assert log.meta["status"] == "aborted"
     assert np.all(np.isfinite(log.q))
     assert leftovers(tmp_path) == []
-    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # handler restored
+    assert signal.getsignal(signal.SIGTERM) is before  # the caller's handler restored
 
 
 def test_interrupt_before_and_after_simulating(tmp_path, monkeypatch):

@@ -12,6 +12,8 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import os
+import signal
+import threading
 from collections.abc import Callable, Iterable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -95,6 +97,9 @@ def _run_ray(
             "the Ray backend needs ray: pip install 'vfix[ray]' (or use --backend local)"
         ) from exc
     started = False
+    # ray.init installs process-wide SIGINT/SIGTERM handlers; a library call must leave the
+    # caller's handlers as it found them, so they are restored after ray.shutdown
+    saved = _signal_handlers()
     if not ray.is_initialized():
         env = {"env_vars": {"PYTHONPATH": os.environ.get("PYTHONPATH", "")}}
         if address:
@@ -128,6 +133,21 @@ def _run_ray(
     finally:
         if started:
             ray.shutdown()
+            _restore_signal_handlers(saved)
+
+
+def _signal_handlers() -> dict[int, Any]:
+    """The current SIGINT/SIGTERM handlers (empty off the main thread, where they cannot be
+    set)."""
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    return {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+
+
+def _restore_signal_handlers(saved: dict[int, Any]) -> None:
+    for s, handler in saved.items():
+        if handler is not None:
+            signal.signal(s, handler)
 
 
 def run_tasks(
