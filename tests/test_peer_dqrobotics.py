@@ -235,3 +235,13 @@ def test_short_ex4_peer_keeps_out_of_the_dome_and_brakes_smoothly() -> None:
     assert m["penetration_max_mm"] < 0.05
     # the always-present VFI rows brake the approach gradually (no jump at an activation band)
     assert m["tcp_accel_peak"] < 3.0
+
+
+def test_without_dqrobotics_the_error_names_the_peers_extra(robot: Robot, monkeypatch) -> None:
+    import sys
+
+    from vfix.errors import MissingDependency
+
+    monkeypatch.setitem(sys.modules, "dqrobotics", None)  # import dqrobotics -> ImportError
+    with pytest.raises(MissingDependency, match=r"vfix\[peers\]"):
+        DQRoboticsFixture(robot, Plane([0.85, 0, 0.9], [0, 0, 1]))
