@@ -32,7 +32,9 @@ Figures of merit, all from plant truth (:mod:`vfix.report.metrics`):
   (guidance: ‖N f_op‖ at the closest point, N the manifold normals; forbidden region: the push
   into the nearest boundary patch, max(0, −n·f_op), while within 2 mm of it);
 * command smoothness: the peak TCP acceleration ‖Δv_tcp‖/Δt [m/s²] of the plant's true TCP
-  velocity between samples (the servo's response to the command, contacts included);
+  velocity between samples (``peak_tcp_acceleration`` of
+  :func:`vfix.report.metrics.peak_values`: the servo's response to the command, contacts
+  included);
 * time to complete [s]: the first sample after the hand target has come within 5 mm of its
   final position at which the TCP is within 5 mm of it too (the duration if never: "n/c");
 * controller cost: median and 99th percentile of the wall time of ``controller.step`` [µs],
@@ -345,7 +347,7 @@ def _region_series(log: Any, region: Any) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _metrics(built: Any, log: Any, step_ns: np.ndarray, duration: float) -> dict[str, Any]:
-    from vfix.report.metrics import transversal_deviation
+    from vfix.report.metrics import peak_values, transversal_deviation
 
     dt = float(log.dt) if hasattr(log, "dt") else float(built.plant.dt)
     t = np.asarray(log.t)
@@ -383,10 +385,7 @@ def _metrics(built: Any, log: Any, step_ns: np.ndarray, duration: float) -> dict
         out["penetration_rms_mm"] = 1e3 * float(np.sqrt(np.mean(err * err))) if err.size else 0.0
         out["time_in_forbidden_s"] = float(np.count_nonzero(err > 0.0)) * dt
         out["time_unbounded_s"] = float(np.count_nonzero(~np.isfinite(d))) * dt
-    v = np.asarray(log.v_tcp)
-    a = np.linalg.norm(np.diff(v, axis=0), axis=1) / dt if len(v) > 1 else np.zeros(0)
-    out["tcp_accel_peak"] = float(a.max()) if a.size else math.nan
-    out["tcp_accel_p99"] = float(np.percentile(a, 99)) if a.size else math.nan
+    out["tcp_accel_peak"] = float(peak_values(log)["peak_tcp_acceleration"])
     out["effort_Ns"] = float(np.sum(np.linalg.norm(f, axis=1)) * dt)
     out["peak_normal_force_N"] = float(np.max(fn)) if fn.size else math.nan
     out["peak_operator_force_N"] = float(np.max(np.linalg.norm(f, axis=1))) if f.size else math.nan
