@@ -165,7 +165,7 @@ def test_interrupt_while_simulating_saves_partial_log_as_aborted(
 
     def build(self, seed=None):
         b = orig(self, seed)
-        b.controller = _Interrupting(b.controller, 40, action)
+        b.supervisor = _Interrupting(b.loop_controller, 40, action)  # what vfix run steps
         return b
 
     monkeypatch.setattr(Scenario, "build", build)

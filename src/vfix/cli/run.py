@@ -200,7 +200,7 @@ def _run_staged(
     try:
         log = run(
             built.plant,
-            built.controller,
+            built.loop_controller,
             built.operator,
             built.duration,
             robot=built.robot,
@@ -247,6 +247,12 @@ def _judge(built: Any, log: Any, wall: float) -> dict[str, Any]:
         fault_names=decode_faults,
     )
     metrics = _summary(built, log, aborted=bool(failures))
+    sup = getattr(built, "supervisor", None)
+    metrics["supervisor"] = {
+        "enabled": sup is not None,
+        "events": list(getattr(sup, "events", []) or []),
+    }
+    log.meta["supervisor_events"] = metrics["supervisor"]["events"]
     metrics["wall_time_s"] = wall
     metrics["real_time_factor"] = built.duration / wall if wall > 0 else float("inf")
     metrics["status"] = "failed" if failures else "ok"

@@ -26,6 +26,7 @@ __all__ = [
     "build_operators",
     "build_plant",
     "build_robot",
+    "build_supervisor",
     "start_configuration",
 ]
 
@@ -488,3 +489,37 @@ def build_forbidden_region(
         ForbiddenRegionController, ctrl_t, skip=("gains", "impedance"), extra=extra
     )
     return region, controller
+
+
+def build_supervisor(t: Table | None, file: str, controller: Any, robot: Any) -> Any:
+    """The safety supervisor of ``[supervisor]`` (on by default) around ``controller``.
+
+    Keys: ``enabled`` (bool, default true) and every field of
+    :class:`vfix.fixtures.supervisor.SupervisorConfig`; unset fields take the values of
+    :meth:`SupervisorConfig.safe`. Returns None if ``enabled = false``.
+    """
+    from vfix.fixtures.supervisor import SupervisorConfig, supervise
+
+    if t is None:
+        t = Table({}, file, "supervisor")
+    if not t.bool("enabled", True):
+        for key in t.data:
+            if key != "enabled":
+                raise t.error(key, "is set but the supervisor is disabled (enabled = false)")
+        return None
+    config = construct(
+        SupervisorConfig,
+        t,
+        skip=("enabled",),
+        extra={k: v for k, v in _safe_defaults().items() if k not in t.data},
+    )
+    return supervise(controller, robot, config)
+
+
+def _safe_defaults() -> dict[str, Any]:
+    import dataclasses
+
+    from vfix.fixtures.supervisor import SupervisorConfig
+
+    safe = SupervisorConfig.safe()
+    return {f.name: getattr(safe, f.name) for f in dataclasses.fields(safe)}

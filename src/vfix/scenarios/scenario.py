@@ -110,6 +110,13 @@ class BuiltScenario:
     region: Any = None
     fixture: Any = None
     analysis: dict[str, Any] = field(default_factory=dict)
+    supervisor: Any = None
+
+    @property
+    def loop_controller(self) -> Any:
+        """What ``vfix run`` puts in the loop: the supervised controller (``[supervisor]``,
+        on by default), or the law itself if the scenario opts out."""
+        return self.supervisor if self.supervisor is not None else self.controller
 
     @property
     def name(self) -> str:
@@ -253,6 +260,12 @@ def _build_objects(sc: Scenario, seed_override: int | None) -> BuiltScenario:
     q0 = fx.start_configuration(robot, start, top)
     plant = fx.build_plant(plant_table, robot, controller.command_mode, seed)
     operator = fx.build_operators(top.tables("operator"), manifolds, region, seed, plant.config.dt)
+    supervisor = fx.build_supervisor(
+        top.table("supervisor", None) if "supervisor" in top else None,
+        str(sc.file),
+        controller,
+        robot,
+    )
     top.finish()
     plant.reset(q0)
     built = BuiltScenario(
@@ -268,6 +281,7 @@ def _build_objects(sc: Scenario, seed_override: int | None) -> BuiltScenario:
         region=region,
         fixture=fixture,
         analysis=dict(analysis),
+        supervisor=supervisor,
     )
     from vfix.scenarios.plausibility import check_scenario
 
