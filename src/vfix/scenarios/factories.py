@@ -157,17 +157,31 @@ def start_configuration(robot: Any, start: dict[str, Any], top: Table) -> np.nda
         ) from exc
 
 
+def _sensor_faults(t: Table) -> list[Any]:
+    """``[[plant.sensor.faults]]``: tables ``{kind, start, duration}`` → SensorFault list."""
+    from vfix.sim.sensors import SensorFault
+
+    faults = []
+    for ft in t.tables("faults"):
+        kind = ft.str("kind", choices=("stale", "dropout", "nan"))
+        start = ft.float("start", min=0.0)
+        duration = ft.float("duration", min=0.0, strict_min=True)
+        ft.finish()
+        faults.append(SensorFault(kind, start, start + duration))
+    return faults
+
+
 def build_plant(t: Table, robot: Any, command_mode: str, seed: int) -> Any:
     """The MuJoCo plant from ``[plant]`` (PlantConfig keys) and ``[plant.sensor]``."""
     from vfix.sim import ForceTorqueSensor, MujocoPlant, PlantConfig
 
     sensor_table = t.table("sensor", None) if "sensor" in t else Table({}, t.file, t.key("sensor"))
-    sensor = construct(
-        ForceTorqueSensor,
-        sensor_table,
-        skip=(),
-        extra={"seed": seed} if "seed" not in sensor_table else None,
-    )
+    extra_sensor: dict[str, Any] = {"seed": seed} if "seed" not in sensor_table else {}
+    if "fault_hook" in sensor_table:
+        raise sensor_table.error("fault_hook", "is a Python callable: set it through the API")
+    if "faults" in sensor_table:
+        extra_sensor["faults"] = _sensor_faults(sensor_table)
+    sensor = construct(ForceTorqueSensor, sensor_table, skip=("faults",), extra=extra_sensor)
     if "command_mode" in t:
         raise t.error("command_mode", "is set by the controller, remove it")
     for key, have in (("tcp_frame", robot.tcp_frame), ("sensor_frame", robot.sensor_frame)):

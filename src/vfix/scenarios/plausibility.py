@@ -17,8 +17,9 @@ and what to do. The checks:
 * **soft springs**: the normal stiffness k⊥ of a soft guidance fixture must be > 0 (k⊥ = 0 is
   no fixture across the manifold).
 * **start pose vs manifold** (guidance): the TCP must start within :data:`START_TOLERANCE` of a
-  hard fixture's manifold (within F/k⊥ for :data:`START_FORCE` of a soft one), unless the
-  fixture pulls in (a ``pull_in`` setting of ``[fixture]``).
+  hard fixture's manifold (within F/k⊥ for :data:`START_FORCE` of a soft one); a fixture that
+  pulls in at a bounded speed (``[fixture] pull_in``, the default of hard fixtures) within
+  :data:`MAX_PULL_IN`.
 * **reach**: the start's closest point on the manifold, and for a path every point along it,
   lies within the arm's reach (:data:`REACH_MARGIN` of the farthest TCP position over the
   joint ranges, measured from the base).
@@ -42,6 +43,7 @@ from vfix.errors import ScenarioError
 __all__ = [
     "BYTES_PER_SAMPLE",
     "CURVATURE_MARGIN",
+    "MAX_PULL_IN",
     "MAX_WALL_TIME",
     "MIN_TIMESTEP",
     "REACH_MARGIN",
@@ -61,6 +63,8 @@ MAX_WALL_TIME = 4 * 3600.0
 """Largest estimated wall time [s] of one run (:func:`estimated_wall_time`)."""
 START_TOLERANCE = 0.005
 """Largest start distance [m] of the TCP from a hard guidance fixture's manifold."""
+MAX_PULL_IN = 0.1
+"""Largest start distance [m] a fixture with pull-in (``[fixture] pull_in``) may pull in from."""
 START_FORCE = 25.0
 """Largest initial spring force k⊥·distance [N] of a soft guidance fixture at the start."""
 REACH_MARGIN = 0.98
@@ -265,18 +269,20 @@ def check_guidance_geometry(built: Any, file: str) -> None:
             key="fixture.impedance.normal.k",
             value=k_n,
         )
-    if not pull_in:
-        limit = START_TOLERANCE if level == "hard" else max(START_TOLERANCE, START_FORCE / k_n)
-        if dist > limit:
-            how = "" if level == "hard" else f" = {START_FORCE:g} N / k"
-            raise ScenarioError(
-                f"the start pose is {1e3 * dist:.1f} mm from the {level} fixture's manifold "
-                f"(limit {1e3 * limit:.1f} mm{how}): the fixture would yank the tool onto it; "
-                "start on the manifold "
-                f"(closest point {np.round(proj.point, 4).tolist()})",
-                file=file,
-                key="robot.start_position",
-            )
+    if pull_in:
+        limit, how = MAX_PULL_IN, " of pull-in"
+    elif level == "hard":
+        limit, how = START_TOLERANCE, ""
+    else:
+        limit, how = max(START_TOLERANCE, START_FORCE / k_n), f" = {START_FORCE:g} N / k"
+    if dist > limit:
+        raise ScenarioError(
+            f"the start pose is {1e3 * dist:.1f} mm from the {level} fixture's manifold "
+            f"(limit {1e3 * limit:.1f} mm{how}): the fixture would pull the tool onto it on "
+            f"its own; start on the manifold (closest point {np.round(proj.point, 4).tolist()})",
+            file=file,
+            key="robot.start_position",
+        )
     reach = REACH_MARGIN * _reach(robot)
     points = [np.asarray(proj.point, dtype=np.float64)]
     samples = _curve_samples(manifold) if int(manifold.k) == 1 else np.zeros((0, 4, 3))
