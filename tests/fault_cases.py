@@ -76,8 +76,8 @@ def inject(law: str, fault: str) -> FaultResult:
     elif fault == "bias_jump_30N":
         sensor.fault_hook = lambda t, w: w + (np.array([30.0, 0, 0, 0, 0, 0]) * (t >= T_FAULT))
     elif fault == "spike_500N":
-        sensor.fault_hook = lambda t, w: w + (
-            np.array([0, 0, 500.0, 0, 0, 0]) * (abs(t - T_FAULT) < 0.5e-3)
+        sensor.fault_hook = lambda t, w: (
+            w + (np.array([0, 0, 500.0, 0, 0, 0]) * (abs(t - T_FAULT) < 0.5e-3))
         )
     elif fault == "encoder_nan":
         plant.measure = _EncoderNaN(plant, T_FAULT)
@@ -93,7 +93,7 @@ def inject(law: str, fault: str) -> FaultResult:
     ctrl = built.loop_controller
     log = run(plant, ctrl, operator, DURATION, robot=built.robot)
     code = np.asarray(log.get("supervisor")).astype(np.int64)
-    k_fault = int(round(T_FAULT / log.dt))
+    k_fault = round(T_FAULT / log.dt)
     idx = np.flatnonzero(code[k_fault:] != 0)
     k_fb = int(k_fault + idx[0]) if idx.size else None
     lim = np.asarray(plant.tau_max if plant.command_mode == "torque" else plant.dq_max)

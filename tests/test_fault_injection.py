@@ -16,7 +16,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from fault_cases import FAULTS, LAWS, inject  # noqa: E402
+from fault_cases import FAULTS, LAWS, inject
 
 EXPECTED = {
     "ft_nan": ("sensor_nonfinite", 0),

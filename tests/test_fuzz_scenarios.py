@@ -22,10 +22,9 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from scenario_fuzz import mutants, run_case  # noqa: E402
-
-from vfix.scenarios import builtin_scenario_names  # noqa: E402
-from vfix.scenarios.scenario import _builtin_dir  # noqa: E402
+from scenario_fuzz import mutants, run_case
+from vfix.scenarios import builtin_scenario_names
+from vfix.scenarios.scenario import _builtin_dir
 
 TARGETED = (  # one per law family / fixture kind (+ the spline of paper-ex2)
     "table1-static-hard-path-dynamic",

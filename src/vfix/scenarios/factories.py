@@ -30,6 +30,8 @@ __all__ = [
     "start_configuration",
 ]
 
+# upper bounds of resolution keys of the geometry constructors (cost grows with them)
+_KEY_LIMITS = {"subdivisions": 1000}
 # keys of a [[manifold]] table that belong to the region, not to the geometry constructor
 _PATCH_KEYS = ("type", "name", "feasible_side", "motion")
 
@@ -75,6 +77,10 @@ def build_manifold(t: Table) -> Any:
     for key in _PATCH_KEYS[1:]:
         if key in t:
             t.raw(key)
+    for key, limit in _KEY_LIMITS.items():
+        v = t.data.get(key)
+        if isinstance(v, int | float) and not isinstance(v, bool) and v > limit:
+            raise t.error(key, f"= {v!r} is more than {limit} (building it would take too long)", v)
     return construct(types[kind], t, skip=_PATCH_KEYS)
 
 

@@ -298,11 +298,9 @@ def check_guidance_geometry(built: Any, file: str) -> None:
             )
     dev = getattr(law, "deviation", None)
     if int(manifold.k) == 1 and dev is not None and samples.shape[0] and callable(dev):
-        from vfix.report.summary import deviation_series
-
         t = np.arange(0.0, float(built.duration), 0.01)
-        values = deviation_series(dev, t)
-        if values is not None and values.size:
+        values = np.array([np.atleast_1d(np.asarray(dev(float(ti)).value, float)) for ti in t])
+        if values.size:
             xi_max = float(np.max(np.linalg.norm(values, axis=1)))
             d1, d2 = samples[:, 1, :], samples[:, 2, :]
             speed = np.linalg.norm(d1, axis=1)
