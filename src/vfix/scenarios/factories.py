@@ -517,12 +517,16 @@ def build_forbidden_region(
     return region, controller
 
 
-def build_supervisor(t: Table | None, file: str, controller: Any, robot: Any) -> Any:
+def build_supervisor(
+    t: Table | None, file: str, controller: Any, robot: Any, plant: Any = None
+) -> Any:
     """The safety supervisor of ``[supervisor]`` (on by default) around ``controller``.
 
     Keys: ``enabled`` (bool, default true) and every field of
     :class:`vfix.fixtures.supervisor.SupervisorConfig`; unset fields take the values of
-    :meth:`SupervisorConfig.safe`. Returns None if ``enabled = false``.
+    :meth:`SupervisorConfig.safe`; with a noise-free simulated F/T sensor (which repeats its
+    reading exactly) the stale-sensor check is off unless ``stale_samples`` is set. Returns
+    None if ``enabled = false``.
     """
     from vfix.fixtures.supervisor import SupervisorConfig, supervise
 
@@ -533,12 +537,13 @@ def build_supervisor(t: Table | None, file: str, controller: Any, robot: Any) ->
             if key != "enabled":
                 raise t.error(key, "is set but the supervisor is disabled (enabled = false)")
         return None
-    config = construct(
-        SupervisorConfig,
-        t,
-        skip=("enabled",),
-        extra={k: v for k, v in _safe_defaults().items() if k not in t.data},
-    )
+    defaults = {k: v for k, v in _safe_defaults().items() if k not in t.data}
+    sensor = getattr(plant, "sensor", None)
+    noisy = sensor is None or getattr(sensor, "noise_std_force", 1.0) > 0.0
+    noisy = noisy or getattr(sensor, "noise_std_torque", 1.0) > 0.0
+    if not noisy and "stale_samples" in defaults:
+        defaults["stale_samples"] = None
+    config = construct(SupervisorConfig, t, skip=("enabled",), extra=defaults)
     return supervise(controller, robot, config)
 
 

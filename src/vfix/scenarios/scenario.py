@@ -265,6 +265,7 @@ def _build_objects(sc: Scenario, seed_override: int | None) -> BuiltScenario:
         str(sc.file),
         controller,
         robot,
+        plant,
     )
     top.finish()
     plant.reset(q0)
