@@ -159,7 +159,7 @@ def test_hard_fixture_started_off_the_path_pulls_in_at_the_bounded_speed(robot, 
     speed = -np.diff(dist) / log.dt  # plant: rate of approach to the path
     assert dist[0] >= 19e-3 and dist[-1] <= 0.1e-3
     # the reference approaches at <= pin.speed; the plant adds the velocity servo's lag at the
-    # end of the 0.25 m/s² ramp (measured +1.6 %)
+    # end of the 0.25 m/s² ramp (measured +2 %)
     assert speed.max() <= 1.05 * pin.speed, f"peak approach {speed.max():.4f} m/s"
     assert any(
         "20.0" in r.getMessage() and "off its path" in r.getMessage() for r in caplog.records
