@@ -26,9 +26,12 @@ __all__ = [
     "build_operators",
     "build_plant",
     "build_robot",
+    "build_supervisor",
     "start_configuration",
 ]
 
+# upper bounds of resolution keys of the geometry constructors (cost grows with them)
+_KEY_LIMITS = {"subdivisions": 1000}
 # keys of a [[manifold]] table that belong to the region, not to the geometry constructor
 _PATCH_KEYS = ("type", "name", "feasible_side", "motion")
 
@@ -74,6 +77,10 @@ def build_manifold(t: Table) -> Any:
     for key in _PATCH_KEYS[1:]:
         if key in t:
             t.raw(key)
+    for key, limit in _KEY_LIMITS.items():
+        v = t.data.get(key)
+        if isinstance(v, int | float) and not isinstance(v, bool) and v > limit:
+            raise t.error(key, f"= {v!r} is more than {limit} (building it would take too long)", v)
     return construct(types[kind], t, skip=_PATCH_KEYS)
 
 
@@ -162,17 +169,31 @@ def start_configuration(robot: Any, start: dict[str, Any], top: Table) -> np.nda
         ) from exc
 
 
+def _sensor_faults(t: Table) -> list[Any]:
+    """``[[plant.sensor.faults]]``: tables ``{kind, start, duration}`` → SensorFault list."""
+    from vfix.sim.sensors import SensorFault
+
+    faults = []
+    for ft in t.tables("faults"):
+        kind = ft.str("kind", choices=("stale", "dropout", "nan"))
+        start = ft.float("start", min=0.0)
+        duration = ft.float("duration", min=0.0, strict_min=True)
+        ft.finish()
+        faults.append(SensorFault(kind, start, start + duration))
+    return faults
+
+
 def build_plant(t: Table, robot: Any, command_mode: str, seed: int) -> Any:
     """The MuJoCo plant from ``[plant]`` (PlantConfig keys) and ``[plant.sensor]``."""
     from vfix.sim import ForceTorqueSensor, MujocoPlant, PlantConfig
 
     sensor_table = t.table("sensor", None) if "sensor" in t else Table({}, t.file, t.key("sensor"))
-    sensor = construct(
-        ForceTorqueSensor,
-        sensor_table,
-        skip=(),
-        extra={"seed": seed} if "seed" not in sensor_table else None,
-    )
+    extra_sensor: dict[str, Any] = {"seed": seed} if "seed" not in sensor_table else {}
+    if "fault_hook" in sensor_table:
+        raise sensor_table.error("fault_hook", "is a Python callable: set it through the API")
+    if "faults" in sensor_table:
+        extra_sensor["faults"] = _sensor_faults(sensor_table)
+    sensor = construct(ForceTorqueSensor, sensor_table, skip=("faults",), extra=extra_sensor)
     if "command_mode" in t:
         raise t.error("command_mode", "is set by the controller, remove it")
     for key, have in (("tcp_frame", robot.tcp_frame), ("sensor_frame", robot.sensor_frame)):
@@ -494,3 +515,42 @@ def build_forbidden_region(
         ForbiddenRegionController, ctrl_t, skip=("gains", "impedance"), extra=extra
     )
     return region, controller
+
+
+def build_supervisor(
+    t: Table | None, file: str, controller: Any, robot: Any, plant: Any = None
+) -> Any:
+    """The safety supervisor of ``[supervisor]`` (on by default) around ``controller``.
+
+    Keys: ``enabled`` (bool, default true) and every field of
+    :class:`vfix.fixtures.supervisor.SupervisorConfig`; unset fields take the values of
+    :meth:`SupervisorConfig.safe`; with a noise-free simulated F/T sensor (which repeats its
+    reading exactly) the stale-sensor check is off unless ``stale_samples`` is set. Returns
+    None if ``enabled = false``.
+    """
+    from vfix.fixtures.supervisor import SupervisorConfig, supervise
+
+    if t is None:
+        t = Table({}, file, "supervisor")
+    if not t.bool("enabled", True):
+        for key in t.data:
+            if key != "enabled":
+                raise t.error(key, "is set but the supervisor is disabled (enabled = false)")
+        return None
+    defaults = {k: v for k, v in _safe_defaults().items() if k not in t.data}
+    sensor = getattr(plant, "sensor", None)
+    noisy = sensor is None or getattr(sensor, "noise_std_force", 1.0) > 0.0
+    noisy = noisy or getattr(sensor, "noise_std_torque", 1.0) > 0.0
+    if not noisy and "stale_samples" in defaults:
+        defaults["stale_samples"] = None
+    config = construct(SupervisorConfig, t, skip=("enabled",), extra=defaults)
+    return supervise(controller, robot, config)
+
+
+def _safe_defaults() -> dict[str, Any]:
+    import dataclasses
+
+    from vfix.fixtures.supervisor import SupervisorConfig
+
+    safe = SupervisorConfig.safe()
+    return {f.name: getattr(safe, f.name) for f in dataclasses.fields(safe)}
