@@ -75,6 +75,8 @@ _OTHER_METRICS: tuple[tuple[str, str, float, str], ...] = (
     ("peak_command", "peak command |u_i|", 1.0, "Nm or rad/s"),
     ("peak_tau", "peak joint torque", 1.0, "Nm"),
     ("peak_tcp_speed", "peak TCP speed", 1.0, "m/s"),
+    ("peak_tcp_acceleration", "peak TCP acceleration (Δv_tcp / T_s, no filter)", 1.0, "m/s²"),
+    ("torque_limit_samples", "samples with a joint torque at its limit", 1.0, ""),
     ("mode_switches", "controller mode switches", 1.0, ""),
     ("real_time_factor", "simulated s per wall s", 1.0, ""),
 )  # fmt: skip
@@ -327,6 +329,20 @@ def _experiment_section(res: ExperimentResult) -> list[str]:
     else:
         out += ["No targets in metrics.json (the scenario sets no `experiment` key?).", ""]
     headline = m.get("headline") or {}
+    if headline.get("distance_max") is not None:
+        nominal = headline.get("distance_nominal_max")
+        extra = (
+            f"; from the circle at rest {format_value(nominal, 1e3)} mm (it moves by Δσ(t))"
+            if nominal is not None
+            else ""
+        )
+        out += [
+            "**Headline (plant truth):** max distance of the TCP from the manifold itself "
+            f"(closest point over the bounded manifold, ends and edges included) "
+            f"{format_value(headline.get('distance_max'), 1e3)} mm, next to max |ξ| "
+            f"{format_value(headline.get('xi_max'), 1e3)} mm{extra}.",
+            "",
+        ]
     rows = _headline_rows(headline)
     if rows:
         out += ["Experiment measurements (SI units unless stated):", ""]
