@@ -1,6 +1,6 @@
 """Benchmark: one control sample of every law (median / p99 in µs), next to its parts.
 
-Run: ``/work/venv/bin/python bench/bench_control.py [--samples N] [--rounds R]``
+Run: ``python bench/bench_control.py [--samples N] [--rounds R]``
 
 Each law is reset on its manifold and then stepped along a slow joint-space wiggle (so the
 warm-started projections do real work) with a constant operator wrench. ``step`` includes the

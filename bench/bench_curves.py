@@ -7,7 +7,7 @@ moves ~0.3 mm per sample and θ0 is the previous θ*), a cold start (global sear
 Times are per call, best of 40 runs, measured in process CPU time (``time.process_time``) so
 that other jobs on the machine do not inflate them.
 
-Run:  /work/venv/bin/python bench/bench_curves.py
+Run:  python bench/bench_curves.py
 """
 
 from __future__ import annotations

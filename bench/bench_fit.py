@@ -13,7 +13,7 @@
 Times in process CPU time (``time.process_time``: other jobs on the machine do not inflate
 them), best of a few repetitions.
 
-Run:  /work/venv/bin/python bench/bench_fit.py
+Run:  python bench/bench_fit.py
 """
 
 from __future__ import annotations

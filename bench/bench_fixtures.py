@@ -1,6 +1,6 @@
 """Benchmark: the cost per control sample of the fixture layer (median / p99 in µs).
 
-Run: ``/work/venv/bin/python bench/bench_fixtures.py [--samples N]``
+Run: ``python bench/bench_fixtures.py [--samples N]``
 
 Rows: a bare law's ``step`` (dynamic / kinematic PFC on the Example 1 circle), the same law
 under the :class:`~vfix.fixtures.SafetySupervisor` (all checks on: input kernel, σ_min(J_g),

@@ -18,7 +18,7 @@ joint friction, F/T noise) for the scenarios of tests/test_forbidden_region_plan
 plant's default drive (30 Hz velocity loop, no reflected rotor inertia) and a stiff industrial
 drive (100 Hz, armature 2.0/2.0/1.5/0.3/0.3/0.2 kg m²). Run::
 
-    /work/venv/bin/python bench/bench_forbidden_region.py [--steps 3000] [--plant]
+    python bench/bench_forbidden_region.py [--steps 3000] [--plant]
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Benchmark of the simulated operator and F/T sensor (vfix.sim); prints a table.
 
-Run: ``/work/venv/bin/python bench/bench_operator.py [--samples N] [--before SRC]``.
+Run: ``python bench/bench_operator.py [--samples N] [--before SRC]``.
 
 Every row times single calls (``time.perf_counter_ns`` around each call, garbage collector
 off, after 200 warm-up calls) over a sequence of 1 ms samples with synthetic, smoothly moving

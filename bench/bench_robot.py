@@ -5,8 +5,8 @@ The "Pinocchio floor" is the set of raw Pinocchio calls one control step needs
 ``getFrameClassicalAcceleration``), without any numpy post-processing. ``Robot.compute`` adds
 input checks, the symmetrized D, friction, Euler angles and fresh output arrays.
 
-Run:  /work/venv/bin/python bench/bench_robot.py            (timing table)
-      /work/venv/bin/python bench/bench_robot.py --reach    (plus the scene-reachability table)
+Run:  python bench/bench_robot.py            (timing table)
+      python bench/bench_robot.py --reach    (plus the scene-reachability table)
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Benchmark of the simulated plant and the closed-loop runner (vfix.sim); prints a table.
 
-Run: ``/work/venv/bin/python bench/bench_sim.py [--steps N] [--repeat R]`` (best of R).
+Run: ``python bench/bench_sim.py [--steps N] [--repeat R]`` (best of R).
 
 Rows: µs per ``MujocoPlant.step`` (torque and velocity mode, friction on, 2 and 4 substeps),
 µs per ``measure`` / truth queries / sensor-wrench conversion / hand operator, µs per runner

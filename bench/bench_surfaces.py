@@ -8,7 +8,7 @@ cold start (global search, ``theta0=None``), and ``SurfaceCoordinates.update`` (
 Times are per call, best of 7 runs, measured in process CPU time (``time.process_time``) so that
 other jobs on the machine do not inflate them.
 
-Run:  /work/venv/bin/python bench/bench_surfaces.py
+Run:  python bench/bench_surfaces.py
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The whole vfix benchmark suite in one run (< 5 min): one table, one JSON file.
 
-Run:  /work/venv/bin/python bench/run_all.py [--samples N] [--script-timeout S] [--no-scripts]
+Run:  python bench/run_all.py [--samples N] [--script-timeout S] [--no-scripts]
 
 1. In-process measurements (this file), each as median and 99th percentile of the wall time of
    single calls [µs] (``time.perf_counter_ns`` around every call, GC off, after a warm-up):

@@ -7,7 +7,7 @@ around the circle in 4 s; from 1.5 s to 3.5 s it also pushes 40 N down (−z, al
 soft fixture yields by about F/k_⊥ = 8 mm and springs back; along the circle the tool follows the
 hand. Headless, about 5 s of simulated time.
 
-Run: ``/work/venv/bin/python examples/01_guidance_fixture.py``
+Run: ``python examples/01_guidance_fixture.py``
 """
 
 from __future__ import annotations

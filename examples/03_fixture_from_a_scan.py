@@ -8,7 +8,7 @@ kinematic fixture on the simulated arm, and a 10 N push (along and into the pane
 tool over the fit; the script prints the fit reports and the largest distance of the plant's
 TCP from the fitted manifold. Headless, 2 × 1 s of simulated time.
 
-Run: ``/work/venv/bin/python examples/03_fixture_from_a_scan.py``
+Run: ``python examples/03_fixture_from_a_scan.py``
 """
 
 from __future__ import annotations
