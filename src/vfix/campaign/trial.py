@@ -294,22 +294,14 @@ def run_trial(task: TrialTask, out_dir: str | Path | None = None, keep: bool = F
 def _judged_summary(built: Any, log: Any) -> dict[str, Any]:
     """``summarize`` plus the health judgement of ``vfix run`` (``status``/``reason``).
 
-    The same checks with the same arguments as ``vfix run`` (:func:`vfix.report.health.
-    assess_run`: non-finite state, velocity/torque limits, TCP speed, supervisor latch), so a
-    trial that ``vfix run`` calls failed is a failed trial here.
+    The same checks as ``vfix run`` (:func:`vfix.report.health.
+    assess_built_run`: non-finite state, velocity/torque limits, TCP speed, supervisor latch),
+    so a trial that ``vfix run`` calls failed is a failed trial here.
     """
-    from vfix.fixtures.supervisor import decode_faults
-    from vfix.report.health import assess_run
+    from vfix.report.health import assess_built_run
     from vfix.report.summary import summarize
 
-    failures = assess_run(
-        log,
-        tau_max=built.plant.tau_max,
-        dq_max=built.plant.dq_max,
-        command_mode=built.plant.command_mode,
-        limits=getattr(built, "health_limits", None),
-        fault_names=decode_faults,
-    )
+    failures = assess_built_run(built, log)
     metrics = summarize(built, log)
     metrics["status"] = "failed" if failures else "ok"
     metrics["reason"] = "; ".join(f"{f.check}: {f.message}" for f in failures)

@@ -238,17 +238,9 @@ def _run_staged(
 
 
 def _judge(built: Any, log: Any, wall: float) -> dict[str, Any]:
-    from vfix.fixtures.supervisor import decode_faults
-    from vfix.report.health import assess_run
+    from vfix.report.health import assess_built_run
 
-    failures = assess_run(
-        log,
-        tau_max=built.plant.tau_max,
-        dq_max=built.plant.dq_max,
-        command_mode=built.plant.command_mode,
-        limits=getattr(built, "health_limits", None),
-        fault_names=decode_faults,
-    )
+    failures = assess_built_run(built, log)
     metrics = _summary(built, log, aborted=bool(failures))
     sup = getattr(built, "supervisor", None)
     metrics["supervisor"] = {

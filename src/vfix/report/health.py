@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["HealthLimits", "RunFailure", "assess_run"]
+__all__ = ["HealthLimits", "RunFailure", "assess_built_run", "assess_run"]
 
 
 @dataclass(frozen=True)
@@ -183,3 +183,20 @@ def assess_run(
                 )
             )
     return out
+
+
+def assess_built_run(built: Any, log: Any) -> list[RunFailure]:
+    """:func:`assess_run` of a finished run of a built scenario (``vfix.scenarios``'
+    ``BuiltScenario``), against its plant's torque and velocity limits, its
+    ``health_limits`` if set, and the supervisor's fault names. ``vfix run`` and every
+    campaign trial judge a run with this one call, so both call the same runs failed."""
+    from vfix.fixtures.supervisor import decode_faults
+
+    return assess_run(
+        log,
+        tau_max=built.plant.tau_max,
+        dq_max=built.plant.dq_max,
+        command_mode=built.plant.command_mode,
+        limits=getattr(built, "health_limits", None),
+        fault_names=decode_faults,
+    )
