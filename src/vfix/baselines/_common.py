@@ -467,6 +467,22 @@ def joint_velocity(J: np.ndarray, twist: np.ndarray, q: np.ndarray) -> np.ndarra
     return dq
 
 
+def step_wrench(fixture: str, is_reset: bool | None, wrench: Any) -> np.ndarray:
+    """The operator wrench [f; m] (6,) a baseline's ``step`` got, as float64, after the checks
+    every baseline makes first: ``reset`` was called (skipped when ``is_reset`` is None) and
+    the wrench has shape (6,). Raises ConfigurationError naming ``fixture`` or the wrench."""
+    if is_reset is False:
+        raise ConfigurationError(f"{fixture}.step called before reset(q, dq, t)", name="reset")
+    wrench = np.asarray(wrench, dtype=np.float64)
+    if wrench.shape != (6,):
+        raise ConfigurationError(
+            f"wrench must have shape (6,) [f; m], got shape {wrench.shape}",
+            name="wrench",
+            value=wrench,
+        )
+    return wrench
+
+
 def check_robot(robot: Any) -> Any:
     """The robot must have ``compute`` and 6 joints (square J_g)."""
     if not hasattr(robot, "compute"):

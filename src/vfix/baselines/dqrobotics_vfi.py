@@ -81,6 +81,7 @@ from vfix.baselines._common import (
     constraint_kind,
     orientation_rate,
     region_patches,
+    step_wrench,
 )
 from vfix.control.gains import KinematicGains
 from vfix.errors import ConfigurationError, MissingDependency
@@ -534,17 +535,7 @@ class DQRoboticsFixture:
 
     def step(self, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray, t: float) -> np.ndarray:
         """One sample: the peer's QP, q̇_ref (6,) [rad/s] (zeros if quadprog fails)."""
-        if not self._is_reset:
-            raise ConfigurationError(
-                "DQRoboticsFixture.step called before reset(q, dq, t)", name="reset"
-            )
-        wrench = np.asarray(wrench, dtype=np.float64)
-        if wrench.shape != (6,):
-            raise ConfigurationError(
-                f"wrench must have shape (6,) [f; m], got shape {wrench.shape}",
-                name="wrench",
-                value=wrench,
-            )
+        wrench = step_wrench("DQRoboticsFixture", self._is_reset, wrench)
         lib = self._lib
         q = np.asarray(q, dtype=np.float64)
         x = self.arm.fkm(q)

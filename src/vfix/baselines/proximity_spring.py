@@ -35,6 +35,7 @@ from vfix.baselines._common import (
     RegionTracker,
     check_robot,
     constraint_kind,
+    step_wrench,
 )
 from vfix.errors import ConfigurationError
 
@@ -189,13 +190,7 @@ class ProximitySpringFixture:
 
     def step(self, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray, t: float) -> np.ndarray:
         """One sample: q̇_ref (6,) [rad/s] from the operator wrench [f; m] (world, about TCP)."""
-        wrench = np.asarray(wrench, dtype=np.float64)
-        if wrench.shape != (6,):
-            raise ConfigurationError(
-                f"wrench must have shape (6,) [f; m], got shape {wrench.shape}",
-                name="wrench",
-                value=wrench,
-            )
+        wrench = step_wrench("ProximitySpringFixture", None, wrench)
         rs = self.robot.compute(q, dq)
         self._force = self.fixture_force(rs.p, rs.J[:3] @ dq, t)
         w = self._wrench

@@ -47,6 +47,7 @@ from vfix.baselines._common import (
     constraint_kind,
     nb_orientation_rate,
     nb_qp_terms,
+    step_wrench,
 )
 from vfix.control.gains import KinematicGains
 from vfix.errors import ConfigurationError, MissingDependency
@@ -270,15 +271,7 @@ class QPFixture:
 
     def step(self, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray, t: float) -> np.ndarray:
         """One sample: solve the QP, return q̇_ref (6,) [rad/s] (zeros if it is infeasible)."""
-        if not self._is_reset:
-            raise ConfigurationError("QPFixture.step called before reset(q, dq, t)", name="reset")
-        wrench = np.asarray(wrench, dtype=np.float64)
-        if wrench.shape != (6,):
-            raise ConfigurationError(
-                f"wrench must have shape (6,) [f; m], got shape {wrench.shape}",
-                name="wrench",
-                value=wrench,
-            )
+        wrench = step_wrench("QPFixture", self._is_reset, wrench)
         rs = self.robot.compute(q, dq)
         J = rs.J
         cons = self.constraints(rs.p, J, t)

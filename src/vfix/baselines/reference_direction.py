@@ -42,6 +42,7 @@ from vfix.baselines._common import (
     nb_orientation_rate,
     nb_tangent_velocity,
     nb_twist_solve,
+    step_wrench,
 )
 from vfix.control.gains import KinematicGains
 from vfix.errors import ConfigurationError, SingularityError
@@ -148,17 +149,7 @@ class ReferenceDirectionFixture:
 
     def step(self, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray, t: float) -> np.ndarray:
         """One sample: q̇_ref (6,) [rad/s] from the operator wrench [f; m] (world, about TCP)."""
-        if not self._is_reset:
-            raise ConfigurationError(
-                "ReferenceDirectionFixture.step called before reset(q, dq, t)", name="reset"
-            )
-        wrench = np.asarray(wrench, dtype=np.float64)
-        if wrench.shape != (6,):
-            raise ConfigurationError(
-                f"wrench must have shape (6,) [f; m], got shape {wrench.shape}",
-                name="wrench",
-                value=wrench,
-            )
+        wrench = step_wrench("ReferenceDirectionFixture", self._is_reset, wrench)
         rs = self.robot.compute(q, dq)
         prox = self.tracker.update(rs.p)
         self._prox = prox
