@@ -26,8 +26,8 @@ import numpy as np
 from numba import njit
 
 from vfix._validate import as_nonnegative, as_positive
-from vfix.control.controller import nb_solve
 from vfix.errors import ConfigurationError, SingularityError
+from vfix.geometry.primitives import nb_solve
 from vfix.geometry.rotations import matrix_from_euler_zyx
 
 __all__ = [
