@@ -92,6 +92,14 @@ class SingularityError(VfixError):
         self.value = value
 
 
+class NumericalError(VfixError):
+    """A compiled computation produced a non-finite value (e.g. a command); ``value`` holds it."""
+
+    def __init__(self, message: str, *, value: Any = None) -> None:
+        super().__init__(message)
+        self.value = value
+
+
 class OutsideFeasibleRegion(VfixError):
     """The point is outside the feasible neighbourhood (6) of a manifold (beta <= 0)."""
 
@@ -127,6 +135,7 @@ __all__ = [
     "InvalidGeometry",
     "InvalidRobotModel",
     "MissingDependency",
+    "NumericalError",
     "OutputError",
     "OutsideFeasibleRegion",
     "ProjectionError",

@@ -29,7 +29,16 @@ import numpy as np
 from numba import njit
 
 from vfix._validate import as_positive, as_vector
-from vfix.control.controller import (
+from vfix.control.controller import OrientationMode, ReferenceState
+from vfix.control.gains import AdmittanceGains, Impedance
+from vfix.control.law_kernels import nb_law_step
+from vfix.control.telemetry import (
+    fill_telemetry_row,
+    nb_gather,
+    telemetry_spec_of,
+    workspace_index_table,
+)
+from vfix.control.workspace import (
     F_BAD_INPUT,
     P_A1,
     P_D,
@@ -52,18 +61,9 @@ from vfix.control.controller import (
     TEL_VP,
     TEL_XD,
     TEL_XP,
-    OrientationMode,
-    ReferenceState,
-    fill_telemetry_row,
-    nb_gather,
-    nb_law_step,
-    nb_sensor_wrench,
-    nb_T_inv,
-    telemetry_spec_of,
-    workspace_index_table,
 )
-from vfix.control.gains import AdmittanceGains, Impedance
 from vfix.errors import ConfigurationError, SingularityError
+from vfix.geometry.primitives import nb_sensor_wrench, nb_T_inv
 from vfix.geometry.rotations import euler_zyx_from_matrix, matrix_from_euler_zyx
 from vfix.robot.robot import (
     OUT_EULER,

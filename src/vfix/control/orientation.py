@@ -27,17 +27,19 @@ from typing import Any
 import numpy as np
 
 from vfix._validate import as_array, as_positive, as_vector
-from vfix.control.controller import (
+from vfix.control.gains import ImpedanceParams
+from vfix.control.law_kernels import (
     nb_dynamic_orientation_input,
-    nb_euler_from_matrix,
     nb_kinematic_orientation_input,
+)
+from vfix.errors import ConfigurationError, SingularityError
+from vfix.geometry.primitives import (
+    nb_euler_from_matrix,
     nb_matrix_from_euler,
     nb_T,
     nb_T_inv,
     nb_wrap,
 )
-from vfix.control.gains import ImpedanceParams
-from vfix.errors import ConfigurationError, SingularityError
 
 __all__ = [
     "CompliantOrientation",

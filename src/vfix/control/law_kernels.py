@@ -1,0 +1,847 @@
+"""The compiled control laws, one kernel per equation of the paper.
+
+Read top to bottom, one sample of a manifold law (:func:`nb_law_step`) is:
+
+* (22) the operator's force in manifold coordinates, τ = E⁻ᵀ f;
+* per translational row, the reference impedance (23)/(42) (:func:`nb_impedance_accel`) and
+  the position law — dynamic (19)/(41), kinematic (31)/(45) — (:func:`nb_row`), with the
+  domain-boundary law and pull-in where configured (:func:`nb_ends_rows`);
+* the orientation law: geometric (26) (:func:`t_dynamic_orientation`) or (32)
+  (:func:`t_kinematic_orientation`), or the Euler rows of (19)/(31) with J_a (50)
+  (:func:`nb_analytic_terms`);
+* the feedback transformation: torque (17)/(39) (:func:`nb_feedback_torque`) or velocity
+  (29)/(43) (:func:`nb_feedback_velocity`);
+* for the dynamic laws, friction compensation on the torque (:func:`nb_torque_stage`).
+
+The arrays are views of the controller's workspace (:mod:`vfix.control.workspace` gives the
+row and block layouts). Every kernel returns a :class:`~vfix.control.workspace.LawStatus` int
+instead of raising: the controller turns it into a :mod:`vfix.errors` exception.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from vfix.control.workspace import (
+    E_AMAX,
+    E_D,
+    E_DMAP,
+    E_HI,
+    E_HYST,
+    E_K,
+    E_LO,
+    E_MODE,
+    E_OFF,
+    E_OFFD,
+    E_PULL_A,
+    E_PULL_ON,
+    E_PULL_RATE,
+    E_PULL_V,
+    E_RATE,
+    E_RELEASED,
+    E_STATE,
+    E_VMAX,
+    END_RELEASE,
+    END_SPRING,
+    END_STOP,
+    FC_ALPHA,
+    FC_ALPHA_C,
+    FC_CHAT,
+    FC_COUL,
+    FC_D_PREV,
+    FC_DHAT,
+    FC_DQ_PREV,
+    FC_FF,
+    FC_INV_VS_FF,
+    FC_INV_VS_MODEL,
+    FC_LIMIT,
+    FC_MODE,
+    FC_N_PREV,
+    FC_PRIMED,
+    FC_QDR,
+    FC_S_PREV,
+    FC_TAU_MAX,
+    FC_U_PREV,
+    FC_VISC,
+    FF_MEASURED,
+    FF_REFERENCE,
+    P_A0,
+    P_A1,
+    P_A2,
+    P_D,
+    P_HARD,
+    P_K,
+    P_M,
+    S_AD,
+    S_VD,
+    S_VP,
+    S_XD,
+    S_XP,
+    S_Z,
+    STATUS_BAD_WRENCH,
+    STATUS_E_SINGULAR,
+    STATUS_JHAT_SINGULAR,
+    STATUS_NONFINITE_COMMAND,
+    STATUS_OK,
+    STATUS_RELATIVE_EULER_SINGULAR,
+    TEL_AP,
+    TEL_CMD,
+    TEL_E,
+    TEL_FORCE,
+    TEL_OMEGA_D,
+    TEL_PHI_ED,
+    TEL_PHI_EP,
+    TEL_V,
+    TEL_VD,
+    TEL_VP,
+    TEL_XD,
+    TEL_XP,
+)
+from vfix.geometry.primitives import (
+    nb_solve,
+    nb_wrap,
+    t_add,
+    t_cross,
+    t_euler,
+    t_mat,
+    t_mm,
+    t_mtm,
+    t_mtv,
+    t_mv,
+    t_rot,
+    t_scale,
+    t_solve3t,
+    t_sub,
+    t_T,
+    t_T_dot,
+    t_T_inv,
+    t_vec,
+)
+
+
+@njit(cache=True)
+def nb_analytic_terms(
+    J_g: np.ndarray,
+    jdq_g: np.ndarray,
+    dq: np.ndarray,
+    euler: np.ndarray,
+    J_a: np.ndarray,
+    jdq_a: np.ndarray,
+) -> bool:
+    """J_a = blockdiag(I, T⁻¹) J_g (50) and J̇_a q̇ = A J̇_g q̇ − [0; T⁻¹ Ṫ φ̇_e].
+
+    Writes into ``J_a`` (6, n) and ``jdq_a`` (6,); returns False at |cos ϑ| < 1e-6.
+    """
+    e = t_vec(euler)
+    ok, Ti = t_T_inv(e)
+    if not ok:
+        return False
+    n = J_g.shape[1]
+    w0 = 0.0
+    w1 = 0.0
+    w2 = 0.0
+    for j in range(n):
+        w0 += J_g[3, j] * dq[j]
+        w1 += J_g[4, j] * dq[j]
+        w2 += J_g[5, j] * dq[j]
+        for i in range(3):
+            J_a[i, j] = J_g[i, j]
+            J_a[3 + i, j] = (
+                Ti[3 * i] * J_g[3, j] + Ti[3 * i + 1] * J_g[4, j] + Ti[3 * i + 2] * J_g[5, j]
+            )
+    ed = t_mv(Ti, (w0, w1, w2))
+    corr = t_mv(Ti, t_mv(t_T_dot(e, ed), ed))
+    rot = t_mv(Ti, t_vec(jdq_g, 3))
+    for i in range(3):
+        jdq_a[i] = jdq_g[i]
+        jdq_a[3 + i] = rot[i] - corr[i]
+    return True
+
+
+@njit(cache=True)
+def nb_analytic_terms_ydot(
+    J_g: np.ndarray,
+    jdq_g: np.ndarray,
+    dq: np.ndarray,
+    euler: np.ndarray,
+    J_a: np.ndarray,
+    jdq_a: np.ndarray,
+    ydot_a: np.ndarray,
+) -> bool:
+    """:func:`nb_analytic_terms` plus ẏ = J_a q̇ into ``ydot_a`` (6,); False if singular."""
+    if not nb_analytic_terms(J_g, jdq_g, dq, euler, J_a, jdq_a):
+        return False
+    n = J_a.shape[1]
+    for i in range(6):
+        s = 0.0
+        for j in range(n):
+            s += J_a[i, j] * dq[j]
+        ydot_a[i] = s
+    return True
+
+
+@njit(cache=True, inline="always")
+def nb_impedance_accel(i: int, tau: float, wrap: bool, P: np.ndarray, S: np.ndarray) -> float:
+    """ẍ^p of a soft row from the impedance (23)/(42): ẍ^d + (τ − d ė^pd − k e^pd)/m."""
+    epd = S[S_XP, i] - S[S_XD, i]
+    if wrap:
+        epd = nb_wrap(epd)
+    return S[S_AD, i] + (tau - P[P_D, i] * (S[S_VP, i] - S[S_VD, i]) - P[P_K, i] * epd) / P[P_M, i]
+
+
+@njit(cache=True, inline="always")
+def nb_row(
+    i: int,
+    yi: float,
+    ydi: float,
+    tau: float,
+    dynamic: bool,
+    wrap: bool,
+    P: np.ndarray,
+    S: np.ndarray,
+    dt: float,
+    v: np.ndarray,
+    tel: np.ndarray,
+    how: int = 0,
+    a_in: float = 0.0,
+    x_off: float = 0.0,
+    v_off: float = 0.0,
+) -> None:
+    """One row of the reference + position law: impedance (23)/(42), then (19)/(41) or (31)/(45).
+
+    ``how`` 0: the row's own reference (hard: x^p = x^d, soft: the impedance); 1: a soft row
+    whose ẍ^p = ``a_in`` is given (end stops, released rows); 2: a hard row offset from its
+    external reference by (``x_off``, ``v_off``, ``a_in``) (rate-limited pull-in).
+    """
+    if how == 1:
+        hard = False
+    elif how == 2:
+        hard = True
+    else:
+        hard = P[P_HARD, i] > 0.5
+    if hard:
+        if how == 2:
+            S[S_XP, i] = S[S_XD, i] + x_off
+            S[S_VP, i] = S[S_VD, i] + v_off
+            a_p = S[S_AD, i] + a_in
+        else:
+            S[S_XP, i] = S[S_XD, i]
+            S[S_VP, i] = S[S_VD, i]
+            a_p = S[S_AD, i]
+    elif how == 1:
+        a_p = a_in
+    else:
+        a_p = nb_impedance_accel(i, tau, wrap, P, S)
+    e = yi - S[S_XP, i]
+    if wrap:
+        e = nb_wrap(e)
+    ed = ydi - S[S_VP, i]
+    if dynamic:
+        v[i] = a_p - P[P_A2, i] * ed - P[P_A1, i] * e - P[P_A0, i] * S[S_Z, i]
+        S[S_Z, i] += dt * e
+    else:
+        v[i] = S[S_VP, i] - P[P_A1, i] * e
+    tel[TEL_XP + i] = S[S_XP, i]
+    tel[TEL_VP + i] = S[S_VP, i]
+    tel[TEL_AP + i] = a_p
+    tel[TEL_XD + i] = S[S_XD, i]
+    tel[TEL_VD + i] = S[S_VD, i]
+    tel[TEL_E + i] = e
+    if not hard:
+        S[S_XP, i] += dt * S[S_VP, i]
+        S[S_VP, i] += dt * a_p
+
+
+@njit(cache=True, inline="always")
+def nb_end_speed(d: float, rate: float, a_max: float, v_max: float) -> float:
+    """Largest speed [m/s] of the reference toward an end at distance ``d`` [m] (stop mode).
+
+    ``b(d) = (a/λ)(√(1 + 2λ²d/a) − 1)`` for d ≥ 0: ≈ λd near the end (an exponential
+    approach at rate λ, so the end is never crossed), ≈ √(2ad) far from it, and the
+    deceleration along it, b b' = a(1 − 1/√(1 + 2λ²d/a)), never exceeds ``a_max``. Beyond the
+    end (d < 0) the reference returns at λ|d|, at most ``v_max``.
+    """
+    if d >= 0.0:
+        return (a_max / rate) * (math.sqrt(1.0 + 2.0 * rate * rate * d / a_max) - 1.0)
+    return max(rate * d, -v_max)
+
+
+@njit(cache=True)
+def nb_ends_rows(
+    k: int,
+    eta: np.ndarray,
+    xi: np.ndarray,
+    ydh: np.ndarray,
+    tau_t: tuple,
+    dynamic: bool,
+    P: np.ndarray,
+    S: np.ndarray,
+    dt: float,
+    v: np.ndarray,
+    tel: np.ndarray,
+    end: np.ndarray,
+) -> None:
+    """The translational rows of :func:`nb_law_step` with the domain-boundary law and pull-in.
+
+    Tangential rows (k): the impedance (23a)/(42a) gives ẍ^p; then, with w = D (x^p − η) the
+    reference's position relative to the TCP in edge coordinates (``E_DMAP`` D; 1 for a path)
+    and the TCP's distances ``lo``, ``hi`` to the ends:
+
+    * stop: the reference velocity in edge coordinates is limited to
+      −b(lo + w) ≤ D ẋ^p ≤ b(hi − w) (:func:`nb_end_speed`) at the next sample, i.e. ẍ^p is
+      lowered just enough. x^p then never passes the end and the position law (19)/(41),
+      (31)/(45) pulls the TCP to x^p with its own linear error dynamics: the stop is stable by
+      construction. The limit is continuous in x^p, so ẋ^p is continuous (no velocity jolt).
+    * spring: beyond an end the reference feels −k_e p − d_e ṗ (p the compression in edge
+      coordinates), mapped by Dᵀ into the impedance (a soft end).
+    * release: once the TCP is beyond an end the transversal rows become free (soft, k = 0,
+      the tangential m and d), with ξ^p, ξ̇^p taken over from the measurement (bumpless);
+      they are re-captured, through the pull-in, when the TCP is ``E_HYST`` inside again.
+
+    Hard transversal rows with a pull-in offset o = x^p − x^d (``E_OFF``, set when a hard
+    fixture starts off its manifold): ȯ follows −λ_p o limited to ``E_PULL_V`` in norm, with
+    |ö| ≤ ``E_PULL_A``, until o = 0 (then x^p = x^d exactly as without pull-in).
+    """
+    mode = int(end[E_MODE])
+    dm = end[E_DMAP : E_DMAP + 4]
+    at = np.zeros(2)
+    for i in range(k):
+        at[i] = nb_impedance_accel(i, tau_t[i], False, P, S)
+    released = end[E_STATE] == 2.0
+    active = False
+    if mode == END_STOP or mode == END_SPRING:
+        w = np.zeros(2)
+        u = np.zeros(2)
+        stop = mode == END_STOP
+        for j in range(k):
+            for i in range(k):
+                if stop:
+                    w[j] += dm[2 * j + i] * (S[S_XP, i] + dt * S[S_VP, i] - eta[i])
+                    u[j] += dm[2 * j + i] * (S[S_VP, i] + dt * at[i])
+                else:
+                    w[j] += dm[2 * j + i] * (S[S_XP, i] - eta[i])
+                    u[j] += dm[2 * j + i] * S[S_VP, i]
+        if stop:
+            changed = False
+            for j in range(k):
+                lo = end[E_LO + j]
+                hi = end[E_HI + j]
+                if math.isfinite(hi):
+                    ub = nb_end_speed(hi - w[j], end[E_RATE], end[E_AMAX], end[E_VMAX])
+                    if u[j] > ub:
+                        u[j] = ub
+                        changed = True
+                if math.isfinite(lo):
+                    lb = -nb_end_speed(lo + w[j], end[E_RATE], end[E_AMAX], end[E_VMAX])
+                    if u[j] < lb:
+                        u[j] = lb
+                        changed = True
+            if changed:
+                active = True
+                # D is unit upper triangular: back-substitution gives ẋ^p = D⁻¹ u
+                vn1 = u[1] if k == 2 else 0.0
+                vn0 = u[0] - dm[1] * vn1 if k == 2 else u[0]
+                at[0] = (vn0 - S[S_VP, 0]) / dt
+                if k == 2:
+                    at[1] = (vn1 - S[S_VP, 1]) / dt
+        else:
+            f = np.zeros(2)
+            for j in range(k):
+                pen = w[j] - end[E_HI + j]
+                if pen > 0.0:
+                    f[j] = -end[E_K] * pen - end[E_D] * u[j]
+                    active = True
+                pen = -(end[E_LO + j] + w[j])
+                if pen > 0.0:
+                    f[j] = end[E_K] * pen - end[E_D] * u[j]
+                    active = True
+            if active:
+                for i in range(k):
+                    fi = 0.0
+                    for j in range(k):
+                        fi += dm[2 * j + i] * f[j]
+                    at[i] += fi / P[P_M, i]
+    elif mode == END_RELEASE:
+        beyond = False
+        inside = True
+        for j in range(k):
+            m = min(end[E_LO + j], end[E_HI + j])
+            if m < 0.0:
+                beyond = True
+            if not m > end[E_HYST]:
+                inside = False
+        if not released and beyond:
+            released = True
+            for i in range(k, 3):
+                S[S_XP, i] = xi[i - k]
+                S[S_VP, i] = ydh[i]
+                end[E_OFF + i] = 0.0
+                end[E_OFFD + i] = 0.0
+        elif released and inside:
+            released = False
+            for i in range(k, 3):
+                if P[P_HARD, i] > 0.5 and end[E_PULL_V] > 0.0:
+                    end[E_OFF + i] = S[S_XP, i] - S[S_XD, i]
+                    end[E_OFFD + i] = S[S_VP, i] - S[S_VD, i]
+                    end[E_PULL_ON] = 1.0
+    end[E_STATE] = 2.0 if released else (1.0 if active else 0.0)
+    end[E_RELEASED] = 1.0 if released else 0.0
+    for i in range(k):
+        nb_row(i, eta[i], ydh[i], tau_t[i], dynamic, False, P, S, dt, v, tel, 1, at[i])
+    if released:
+        for i in range(k, 3):
+            a_free = (tau_t[i] - P[P_D, 0] * S[S_VP, i]) / P[P_M, 0]
+            nb_row(i, xi[i - k], ydh[i], tau_t[i], dynamic, False, P, S, dt, v, tel, 1, a_free)
+        return
+    if end[E_PULL_ON] != 0.0:
+        # rate-limited pull-in of the hard rows: ȯ -> sat(−λ_p o), |ö| <= a_p
+        rate = end[E_PULL_RATE]
+        target = np.zeros(3)
+        nt = 0.0
+        for i in range(k, 3):
+            target[i] = -rate * end[E_OFF + i]
+            nt += target[i] * target[i]
+        nt = math.sqrt(nt)
+        if nt > end[E_PULL_V]:
+            for i in range(k, 3):
+                target[i] *= end[E_PULL_V] / nt
+        step = np.zeros(3)
+        ns = 0.0
+        for i in range(k, 3):
+            step[i] = target[i] - end[E_OFFD + i]
+            ns += step[i] * step[i]
+        ns = math.sqrt(ns)
+        amax = end[E_PULL_A] * dt
+        if ns > amax:
+            for i in range(k, 3):
+                step[i] *= amax / ns
+        done = True
+        for i in range(k, 3):
+            o = end[E_OFF + i]
+            od = end[E_OFFD + i]
+            if P[P_HARD, i] > 0.5:
+                nb_row(
+                    i, xi[i - k], ydh[i], tau_t[i], dynamic, False, P, S, dt, v, tel, 2,
+                    step[i] / dt, o, od,
+                )  # fmt: skip
+            else:
+                nb_row(i, xi[i - k], ydh[i], tau_t[i], dynamic, False, P, S, dt, v, tel)
+            end[E_OFF + i] = o + dt * od
+            end[E_OFFD + i] = od + step[i]
+            if abs(end[E_OFF + i]) > 1e-9 or abs(end[E_OFFD + i]) > 1e-7:
+                done = False
+        if done:
+            end[E_PULL_ON] = 0.0
+            for i in range(k, 3):
+                end[E_OFF + i] = 0.0
+                end[E_OFFD + i] = 0.0
+        return
+    for i in range(k, 3):
+        nb_row(i, xi[i - k], ydh[i], tau_t[i], dynamic, False, P, S, dt, v, tel)
+
+
+@njit(cache=True)
+def t_dynamic_orientation(
+    R_d: tuple,
+    omega_d: tuple,
+    omegadot_d: tuple,
+    R_e: tuple,
+    omega_e: tuple,
+    phi_pd: tuple,
+    dphi_pd: tuple,
+    ddphi_pd: tuple,
+    a_o1: float,
+    a_o2: float,
+) -> tuple:
+    """Orientation law (26). Returns ``(ok, φ_ed, v_o)``; ok False if T(φ_ed) is singular."""
+    phi_ed = t_euler(t_mtm(R_d, R_e))
+    ok, Ti = t_T_inv(phi_ed)
+    if not ok:
+        return (False, phi_ed, (0.0, 0.0, 0.0))
+    dw = t_sub(omega_e, omega_d)
+    dphi_ed = t_mv(Ti, t_mtv(R_d, dw))
+    bdot = t_add(t_cross(omega_d, dw), t_mv(R_d, t_mv(t_T_dot(phi_ed, dphi_ed), dphi_ed)))
+    inner = t_add(
+        ddphi_pd,
+        t_add(t_scale(a_o2, t_sub(dphi_pd, dphi_ed)), t_scale(a_o1, t_sub(phi_pd, phi_ed))),
+    )
+    v_o = t_add(t_add(omegadot_d, bdot), t_mv(R_d, t_mv(t_T(phi_ed), inner)))
+    return (True, phi_ed, v_o)
+
+
+@njit(cache=True)
+def t_kinematic_orientation(
+    R_d: tuple, omega_d: tuple, R_e: tuple, phi_pd: tuple, dphi_pd: tuple, a_r: float
+) -> tuple:
+    """Orientation law (32) with R_p = R_d R(φ_pd), ω_p = ω_d + R_d T(φ_pd) φ̇_pd.
+
+    Returns ``(φ_ep, v_o)``.
+    """
+    R_p = t_mm(R_d, t_rot(phi_pd))
+    omega_p = t_add(omega_d, t_mv(R_d, t_mv(t_T(phi_pd), dphi_pd)))
+    phi_ep = t_euler(t_mtm(R_p, R_e))
+    v_o = t_sub(omega_p, t_mv(R_p, t_mv(t_T(phi_ep), t_scale(a_r, phi_ep))))
+    return (phi_ep, v_o)
+
+
+@njit(cache=True)
+def nb_dynamic_orientation_input(
+    R_d: np.ndarray,
+    omega_d: np.ndarray,
+    omegadot_d: np.ndarray,
+    R_e: np.ndarray,
+    omega_e: np.ndarray,
+    phi_pd: np.ndarray,
+    dphi_pd: np.ndarray,
+    ddphi_pd: np.ndarray,
+    a_o1: float,
+    a_o2: float,
+    phi_ed_out: np.ndarray,
+    v_o: np.ndarray,
+) -> bool:
+    """Array interface of (26); writes φ_ed and v_o; False if T(φ_ed) is singular."""
+    ok, phi_ed, out = t_dynamic_orientation(
+        t_mat(R_d),
+        t_vec(omega_d),
+        t_vec(omegadot_d),
+        t_mat(R_e),
+        t_vec(omega_e),
+        t_vec(phi_pd),
+        t_vec(dphi_pd),
+        t_vec(ddphi_pd),
+        a_o1,
+        a_o2,
+    )
+    for i in range(3):
+        phi_ed_out[i] = phi_ed[i]
+        v_o[i] = out[i]
+    return ok
+
+
+@njit(cache=True)
+def nb_kinematic_orientation_input(
+    R_d: np.ndarray,
+    omega_d: np.ndarray,
+    R_e: np.ndarray,
+    phi_pd: np.ndarray,
+    dphi_pd: np.ndarray,
+    a_r: float,
+    phi_ep_out: np.ndarray,
+    v_o: np.ndarray,
+) -> None:
+    """Array interface of (32); writes φ_ep and v_o."""
+    phi_ep, out = t_kinematic_orientation(
+        t_mat(R_d), t_vec(omega_d), t_mat(R_e), t_vec(phi_pd), t_vec(dphi_pd), a_r
+    )
+    for i in range(3):
+        phi_ep_out[i] = phi_ep[i]
+        v_o[i] = out[i]
+
+
+@njit(cache=True)
+def nb_law_step(
+    dynamic: bool,
+    euler_mode: bool,
+    J_hat: np.ndarray,
+    jdhq: np.ndarray,
+    J_g: np.ndarray,
+    D: np.ndarray,
+    nle: np.ndarray,
+    eta: np.ndarray,
+    xi: np.ndarray,
+    euler_e: np.ndarray,
+    ydh: np.ndarray,
+    E: np.ndarray,
+    R_e: np.ndarray,
+    ori: np.ndarray,
+    wrench: np.ndarray,
+    P: np.ndarray,
+    S: np.ndarray,
+    dt: float,
+    tel: np.ndarray,
+    end: np.ndarray | None = None,
+) -> int:
+    """One sample of a manifold law (see the module docstring). Returns a STATUS_* code.
+
+    ``ori`` (5, 3) packs the orientation reference: row 0 σ_r, rows 1..3 S_r, row 4 c_r.
+    The command is written to ``tel[TEL_CMD:TEL_CMD + 6]``. ``end`` (E_SIZE,): the
+    domain-boundary law and pull-in (:func:`nb_ends_rows`), None or all off: none.
+    """
+    k = eta.shape[0]
+    for i in range(6):
+        if not math.isfinite(wrench[i]):
+            return STATUS_BAD_WRENCH
+    f = t_vec(wrench)
+    m_op = t_vec(wrench, 3)
+    # (22): translational rows of Ĵ⁻ᵀ τ_ext = L⁻ᵀ f_op, i.e. E⁻ᵀ f.
+    ok, tau_t = t_solve3t(t_mat(E), f)
+    if not ok:
+        return STATUS_E_SINGULAR
+    v = np.zeros(6)
+    if end is not None and (end[E_MODE] != 0.0 or end[E_PULL_ON] != 0.0):
+        nb_ends_rows(k, eta, xi, ydh, tau_t, dynamic, P, S, dt, v, tel, end)
+        for i in range(3):
+            tel[TEL_FORCE + i] = tau_t[i]
+    else:
+        for i in range(3):
+            yi = eta[i] if i < k else xi[i - k]
+            nb_row(i, yi, ydh[i], tau_t[i], dynamic, False, P, S, dt, v, tel)
+            tel[TEL_FORCE + i] = tau_t[i]
+    # σ_r rates: σ̇_r = S_r η̇ (measured η̇ in the dynamic law, commanded v_η in the kinematic
+    # law), σ̈_r = S_r v_η + c_r (dynamic law only).
+    sig = t_vec(ori[0])
+    sd = [0.0, 0.0, 0.0]
+    sdd = [0.0, 0.0, 0.0]
+    for i in range(3):
+        a = 0.0
+        b = 0.0
+        for j in range(k):
+            a += ori[1 + i, j] * (ydh[j] if dynamic else v[j])
+            b += ori[1 + i, j] * v[j]
+        sd[i] = a
+        sdd[i] = b + ori[4, i] if dynamic else 0.0
+    sdot = (sd[0], sd[1], sd[2])
+    sddot = (sdd[0], sdd[1], sdd[2])
+    T_s = t_T(sig)
+    omega_d = t_mv(T_s, sdot)
+    for i in range(3):
+        tel[TEL_OMEGA_D + i] = omega_d[i]
+    if euler_mode:
+        # Rows 3..5 of (19)/(31) in ZYX angles; τ_r = Tᵀ(φ_e) m_op (rows of Ĵ_a⁻ᵀ τ_ext).
+        tau_r = t_mtv(t_T(t_vec(euler_e)), m_op)
+        for i in range(3):
+            S[S_XD, 3 + i] = sig[i]
+            S[S_VD, 3 + i] = sdot[i]
+            S[S_AD, 3 + i] = sddot[i]
+            tel[TEL_PHI_ED + i] = nb_wrap(euler_e[i] - sig[i])
+            tel[TEL_PHI_EP + i] = 0.0
+            nb_row(3 + i, euler_e[i], ydh[3 + i], tau_r[i], dynamic, True, P, S, dt, v, tel)
+            tel[TEL_FORCE + 3 + i] = tau_r[i]
+    else:
+        R_d = t_rot(sig)
+        Re = t_mat(R_e)
+        hard = P[P_HARD, 3] > 0.5
+        if hard:
+            phi_pd = (0.0, 0.0, 0.0)
+            dphi_pd = (0.0, 0.0, 0.0)
+        else:
+            phi_pd = t_vec(S[S_XP], 3)
+            dphi_pd = t_vec(S[S_VP], 3)
+        # (25): μ^d = Tᵀ(φ_pd) R_dᵀ m_op
+        mu = t_mtv(t_T(phi_pd), t_mtv(R_d, m_op))
+        if hard:
+            ddphi_pd = (0.0, 0.0, 0.0)
+        else:
+            ddphi_pd = (
+                (mu[0] - P[P_D, 3] * dphi_pd[0] - P[P_K, 3] * phi_pd[0]) / P[P_M, 3],
+                (mu[1] - P[P_D, 4] * dphi_pd[1] - P[P_K, 4] * phi_pd[1]) / P[P_M, 4],
+                (mu[2] - P[P_D, 5] * dphi_pd[2] - P[P_K, 5] * phi_pd[2]) / P[P_M, 5],
+            )
+        omega_e = t_vec(ydh, 3)
+        if dynamic:
+            omegadot_d = t_add(t_mv(T_s, sddot), t_mv(t_T_dot(sig, sdot), sdot))
+            ok, phi_ed, v_o = t_dynamic_orientation(
+                R_d,
+                omega_d,
+                omegadot_d,
+                Re,
+                omega_e,
+                phi_pd,
+                dphi_pd,
+                ddphi_pd,
+                P[P_A1, 3],
+                P[P_A2, 3],
+            )
+            for i in range(3):
+                tel[TEL_PHI_ED + i] = phi_ed[i]
+            if not ok:
+                return STATUS_RELATIVE_EULER_SINGULAR
+            phi_ep = (0.0, 0.0, 0.0)
+        else:
+            phi_ed = t_euler(t_mtm(R_d, Re))
+            phi_ep, v_o = t_kinematic_orientation(R_d, omega_d, Re, phi_pd, dphi_pd, P[P_A1, 3])
+        for i in range(3):
+            j = 3 + i
+            v[j] = v_o[i]
+            tel[TEL_XP + j] = phi_pd[i]
+            tel[TEL_VP + j] = dphi_pd[i]
+            tel[TEL_AP + j] = ddphi_pd[i]
+            tel[TEL_XD + j] = sig[i]
+            tel[TEL_VD + j] = sdot[i]
+            tel[TEL_FORCE + j] = mu[i]
+            tel[TEL_E + j] = phi_ed[i] - phi_pd[i]
+            tel[TEL_PHI_ED + i] = phi_ed[i]
+            tel[TEL_PHI_EP + i] = phi_ep[i]
+            if hard:
+                S[S_XP, j] = 0.0
+                S[S_VP, j] = 0.0
+            else:
+                S[S_XP, j] = phi_pd[i] + dt * dphi_pd[i]
+                S[S_VP, j] = dphi_pd[i] + dt * ddphi_pd[i]
+    for i in range(6):
+        tel[TEL_V + i] = v[i]
+    # Feedback transformation: (17)/(39) or (29)/(43).
+    cmd = tel[TEL_CMD : TEL_CMD + J_g.shape[1]]
+    if dynamic:
+        return nb_feedback_torque(J_hat, v, jdhq, J_g, D, nle, wrench, cmd)
+    return nb_feedback_velocity(J_hat, v, cmd)
+
+
+@njit(cache=True)
+def nb_command_status(cmd: np.ndarray) -> int:
+    """STATUS_OK, or STATUS_NONFINITE_COMMAND if any entry of ``cmd`` is not finite."""
+    for i in range(cmd.shape[0]):
+        if not math.isfinite(cmd[i]):
+            return STATUS_NONFINITE_COMMAND
+    return STATUS_OK
+
+
+@njit(cache=True)
+def nb_feedback_torque(
+    J_hat: np.ndarray,
+    v: np.ndarray,
+    jdhq: np.ndarray,
+    J_g: np.ndarray,
+    D: np.ndarray,
+    nle: np.ndarray,
+    wrench: np.ndarray,
+    cmd: np.ndarray,
+) -> int:
+    """Dynamic feedback transformation (17)/(39): τ_d = n − J_gᵀ f_op + D Ĵ⁻¹ (v − J̇̂ q̇).
+
+    ``v`` (6,) the new input of the linearized system (overwritten with v − J̇̂ q̇), ``cmd``
+    (n,) receives τ_d [N m]. Returns STATUS_JHAT_SINGULAR if Ĵ is singular,
+    STATUS_NONFINITE_COMMAND if τ_d is not finite, else STATUS_OK.
+    """
+    for i in range(v.shape[0]):
+        v[i] -= jdhq[i]
+    n = J_g.shape[1]
+    x = np.empty(n)
+    if not nb_solve(J_hat, v, x):
+        return STATUS_JHAT_SINGULAR
+    for i in range(n):
+        s = nle[i]
+        for j in range(6):
+            s -= J_g[j, i] * wrench[j]
+        for j in range(n):
+            s += D[i, j] * x[j]
+        cmd[i] = s
+    return nb_command_status(cmd)
+
+
+@njit(cache=True)
+def nb_feedback_velocity(J_hat: np.ndarray, v: np.ndarray, cmd: np.ndarray) -> int:
+    """Kinematic feedback transformation (29)/(43): q̇_ref = Ĵ⁻¹ v.
+
+    ``v`` (6,) the new input of the linearized system, ``cmd`` (n,) receives q̇_ref [rad/s].
+    Returns STATUS_JHAT_SINGULAR if Ĵ is singular, STATUS_NONFINITE_COMMAND if q̇_ref is not
+    finite, else STATUS_OK.
+    """
+    if not nb_solve(J_hat, v, cmd):
+        return STATUS_JHAT_SINGULAR
+    return nb_command_status(cmd)
+
+
+@njit(cache=True)
+def nb_torque_stage(
+    J_hat: np.ndarray,
+    J_g: np.ndarray,
+    D: np.ndarray,
+    nle: np.ndarray,
+    wrench: np.ndarray,
+    dq: np.ndarray,
+    euler_mode: bool,
+    fc: np.ndarray,
+    dt: float,
+    tel: np.ndarray,
+) -> int:
+    """Friction handling of the dynamic laws on the torque ``tel[TEL_CMD:]`` of (17)/(39).
+
+    With τ_f(q̇) the model's friction inside n (``nle``), n_rb = n − τ_f(q̇) and the command
+    of :func:`nb_law_step` τ = n − J_gᵀ f + D x, the new command is
+    ``τ_d = τ − τ_f(q̇) + τ_ff + b̂ + ĉ ⊙ s`` (docs/equations.md, "Friction"): τ_ff the
+    feedforward (``FC_MODE``: the model's friction at q̇_r = Ĵ⁻¹ ŷ̇^p, at q̇, or none),
+    s = tanh(q̇_r / v_ff) and (b̂, ĉ) the disturbance estimate. Over the period [t_{k−1}, t_k]
+    the plant obeys ∫ D q̈ = ∫ (τ_d + J_gᵀ f − n_rb − τ_f,plant); with D̄ = (D_{k−1} + D_k)/2 the
+    momentum balance gives the unexplained torque
+    ``d_k = u_{k−1} − (n_rb,k−1 + n_rb,k)/2 − D̄ (q̇_k − q̇_{k−1})/dt``,
+    u = sat(τ_d) + J_gᵀ f − τ_ff (the measured operator torque is part of the model), and with
+    r = d_k − b̂ − ĉ ⊙ s_{k−1}: ``b̂ += α r``, ``ĉ += α_c s_{k−1} r`` (α = 1 − exp(−K_O dt),
+    α_c = 1 − exp(−K_C dt)), |b̂_i| <= limit_i, −τ_c,i <= ĉ_i <= limit_i. Writes the new
+    command, the state and ``fc[FC_FF]`` (τ_ff + ĉ ⊙ s), ``fc[FC_DHAT]`` (b̂), ``fc[FC_QDR]``.
+    """
+    inv_vs = fc[FC_INV_VS_MODEL]
+    mode = int(fc[FC_MODE])
+    nrb = np.empty(6)
+    for i in range(6):
+        f_m = 0.0
+        if inv_vs > 0.0:
+            f_m = fc[FC_VISC + i] * dq[i] + fc[FC_COUL + i] * math.tanh(dq[i] * inv_vs)
+        nrb[i] = nle[i] - f_m
+        fc[FC_FF + i] = f_m if mode == FF_MEASURED else 0.0
+        fc[FC_QDR + i] = 0.0
+    if mode == FF_REFERENCE and inv_vs > 0.0:
+        # ŷ̇^p: translational rows and (Euler mode) the Euler-rate rows as used by the law;
+        # geometric orientation: ω_p = ω_d + R_d T(φ_pd) φ̇_pd
+        yr = np.empty(6)
+        for i in range(6):
+            yr[i] = tel[TEL_VP + i]
+        if not euler_mode:
+            R_d = t_rot(t_vec(tel, TEL_XD + 3))
+            w_pd = t_mv(R_d, t_mv(t_T(t_vec(tel, TEL_XP + 3)), t_vec(tel, TEL_VP + 3)))
+            for i in range(3):
+                yr[3 + i] = tel[TEL_OMEGA_D + i] + w_pd[i]
+        qr = np.empty(6)
+        if nb_solve(J_hat, yr, qr):
+            inv_ff = fc[FC_INV_VS_FF]
+            for i in range(6):
+                fc[FC_QDR + i] = qr[i]
+                fc[FC_FF + i] = fc[FC_VISC + i] * qr[i] + fc[FC_COUL + i] * math.tanh(
+                    qr[i] * inv_ff
+                )
+    alpha = fc[FC_ALPHA]
+    alpha_c = fc[FC_ALPHA_C]
+    if alpha > 0.0:
+        inv_ff = fc[FC_INV_VS_FF]
+        if fc[FC_PRIMED] > 0.5:
+            inv_dt = 1.0 / dt
+            for i in range(6):
+                acc = 0.0
+                for j in range(6):
+                    acc += (fc[FC_D_PREV + 6 * i + j] + D[i, j]) * (dq[j] - fc[FC_DQ_PREV + j])
+                d = fc[FC_U_PREV + i] - 0.5 * (fc[FC_N_PREV + i] + nrb[i]) - 0.5 * acc * inv_dt
+                # d ≈ b + c s: b (FC_DHAT) the direction-free part, c (FC_CHAT) the error of
+                # the Coulomb level along the regressor s of the previous sample
+                sp = fc[FC_S_PREV + i]
+                r = d - fc[FC_DHAT + i] - fc[FC_CHAT + i] * sp
+                lim = fc[FC_LIMIT + i]
+                dh = fc[FC_DHAT + i] + alpha * r
+                fc[FC_DHAT + i] = min(max(dh, -lim), lim)
+                if alpha_c > 0.0:
+                    ch = fc[FC_CHAT + i] + alpha_c * sp * r
+                    fc[FC_CHAT + i] = min(max(ch, -fc[FC_COUL + i]), lim)
+        for i in range(6):
+            s_i = math.tanh(fc[FC_QDR + i] * inv_ff) if alpha_c > 0.0 else 0.0
+            fc[FC_S_PREV + i] = s_i
+            fc[FC_DQ_PREV + i] = dq[i]
+            fc[FC_N_PREV + i] = nrb[i]
+            for j in range(6):
+                fc[FC_D_PREV + 6 * i + j] = D[i, j]
+        fc[FC_PRIMED] = 1.0
+    n = J_g.shape[1]
+    for i in range(n):
+        jtw = 0.0
+        for j in range(6):
+            jtw += J_g[j, i] * wrench[j]
+        f_m = nle[i] - nrb[i]
+        ff_model = fc[FC_FF + i]
+        ff = ff_model + fc[FC_CHAT + i] * fc[FC_S_PREV + i] if alpha > 0.0 else ff_model
+        tau = tel[TEL_CMD + i] - f_m + ff + fc[FC_DHAT + i]
+        tel[TEL_CMD + i] = tau
+        tm = fc[FC_TAU_MAX + i]
+        fc[FC_U_PREV + i] = min(max(tau, -tm), tm) + jtw - ff_model
+        fc[FC_FF + i] = ff  # telemetry: the whole feedforward (model + adapted level)
+    return nb_command_status(tel[TEL_CMD : TEL_CMD + n])
