@@ -863,6 +863,7 @@ class ManifoldController:
         theta0: Any = None,
         eta0: Any = None,
         eta_dot: Any = None,
+        dq_ref: Any = None,
     ) -> None:
         """Initialise all references from the measured state (Sec. V-D hand-over rule).
 
@@ -880,6 +881,11 @@ class ManifoldController:
             theta0: warm start for the closest-point search, or None for a cold start.
             eta0: tangential coordinate value to start from, (k,) [m], or None.
             eta_dot: tangential reference velocity to start from, (k,) [m/s], or None.
+            dq_ref: joint velocity (6,) [rad/s] the reference velocities start from (e.g. the
+                q̇_ref a previous law commanded, for a bumpless hand-over), or None: the
+                measured ``dq``. The reset sample is still marked by the measured (t, q, q̇),
+                so the first :meth:`step` at that sample does not integrate twice; ŷ̇ at
+                ``dq_ref`` is Ĵ q̇_ref.
         """
         q = as_vector(q, "q", self.nq)
         dq = as_vector(dq, "dq", self.nq)
@@ -893,11 +899,15 @@ class ManifoldController:
         self.coordinates.reset(theta0=theta0, eta0=eta0)
         rs, ms = self._measure(q, dq)
         self._rs, self._ms = rs, ms
+        if dq_ref is None:
+            ydh = ms.y_hat_dot
+        else:
+            ydh = np.asarray(ms.J_hat, dtype=np.float64) @ as_vector(dq_ref, "dq_ref", self.nq)
         k = self.k
         S = self.state.buffer
         S[:] = 0.0
         S[S_XP, :k] = ms.eta
-        S[S_VP, :k] = ms.y_hat_dot[:k] if eta_dot is None else as_vector(eta_dot, "eta_dot", k)
+        S[S_VP, :k] = ydh[:k] if eta_dot is None else as_vector(eta_dot, "eta_dot", k)
         S[S_XD, :k] = ms.eta
         dev = self.deviation(t)
         S[S_XD, k:3] = dev.value
@@ -905,15 +915,15 @@ class ManifoldController:
         S[S_AD, k:3] = dev.accel
         if self.transversal == "soft":
             S[S_XP, k:3] = ms.xi
-            S[S_VP, k:3] = ms.y_hat_dot[k:3]
+            S[S_VP, k:3] = ydh[k:3]
         else:
             S[S_XP, k:3] = dev.value
             S[S_VP, k:3] = dev.rate
-        self._reset_ends(ms, dev, t)
+        self._reset_ends(ms, ydh, dev, t)
         self.orientation_ref.reset(rs.R)
-        sigma, S_r, _ = self.orientation_ref.terms(ms.theta, ms.y_hat_dot[:k])
+        sigma, S_r, _ = self.orientation_ref.terms(ms.theta, ydh[:k])
         if self.orientation == "soft":
-            self._init_soft_orientation(rs, ms, sigma, S_r[:, :k] @ ms.y_hat_dot[:k])
+            self._init_soft_orientation(rs, ydh, sigma, S_r[:, :k] @ ydh[:k])
         self._tel[:] = 0.0
         self._wbuf[:] = 0.0
         self._fc[FC_PRIMED] = 0.0
@@ -932,7 +942,7 @@ class ManifoldController:
         )
         logger.debug("%s reset at t=%g: eta=%s xi=%s", self.name, t, ms.eta, ms.xi)
 
-    def _reset_ends(self, ms: Any, dev: Any, t: float) -> None:
+    def _reset_ends(self, ms: Any, y_hat_dot: np.ndarray, dev: Any, t: float) -> None:
         """End state and pull-in offsets at :meth:`reset` (see :mod:`vfix.control.ends`)."""
         e, k = self._end, self.k
         e[E_STATE] = 0.0
@@ -951,7 +961,7 @@ class ManifoldController:
         if dist <= pin.tolerance:
             return
         e[E_OFF + k : E_OFF + 3] = off
-        e[E_OFFD + k : E_OFFD + 3] = np.asarray(ms.y_hat_dot[k:3]) - np.asarray(dev.rate)
+        e[E_OFFD + k : E_OFFD + 3] = np.asarray(y_hat_dot[k:3]) - np.asarray(dev.rate)
         e[E_PULL_ON] = 1.0
         log = logger.warning if dist > pin.warn else logger.info
         log(
@@ -962,12 +972,12 @@ class ManifoldController:
         )  # fmt: skip
 
     def _init_soft_orientation(
-        self, rs: Any, ms: Any, sigma: np.ndarray, sigma_dot: np.ndarray
+        self, rs: Any, y_hat_dot: np.ndarray, sigma: np.ndarray, sigma_dot: np.ndarray
     ) -> None:
         S = self.state.buffer
         if self.euler_mode:
             S[S_XP, 3:] = rs.euler_zyx
-            S[S_VP, 3:] = ms.y_hat_dot[3:]
+            S[S_VP, 3:] = y_hat_dot[3:]
             return
         R_d = matrix_from_euler_zyx(sigma)
         phi = euler_zyx_from_matrix(R_d.T @ rs.R)
@@ -981,7 +991,7 @@ class ManifoldController:
             )
         omega_d = euler_rate_matrix_zyx(sigma) @ sigma_dot
         S[S_XP, 3:] = phi
-        S[S_VP, 3:] = Ti @ (R_d.T @ (ms.y_hat_dot[3:] - omega_d))
+        S[S_VP, 3:] = Ti @ (R_d.T @ (y_hat_dot[3:] - omega_d))
 
     def set_reference_state(
         self,
