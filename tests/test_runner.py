@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from vfix.control.contract import ControllerBase
 from vfix.errors import ConfigurationError, SimulationError
 from vfix.geometry import Circle, Plane
 from vfix.report.metrics import (
@@ -127,8 +128,9 @@ def test_runner_stacks_telemetry_and_extracts_mode(robot):
     assert ctrl.resets == 1
 
 
-class FlatJointPD(JointPD):
-    """JointPD offering the flat telemetry API and the sensor-frame step (runner fast paths)."""
+class FlatJointPD(JointPD, ControllerBase):
+    """JointPD declaring the controller contract with its own flat telemetry and sensor-frame
+    step (the runner's fast paths; a duck-typed class's own fast methods are not looked for)."""
 
     def telemetry_spec(self):
         return (("mode", (), "i"), ("err", (6,), "f"), ("count", (), "i"), ("flag", (), "b"))

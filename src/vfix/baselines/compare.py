@@ -57,6 +57,7 @@ from typing import Any
 
 import numpy as np
 
+from vfix.control.contract import ControllerBase, ForwardingController
 from vfix.errors import ConfigurationError, MissingDependency, VfixError
 
 __all__ = ["MethodResult", "compare", "run_comparison"]
@@ -109,20 +110,26 @@ class MethodResult:
     note: str = ""
 
 
-class _TimedController:
-    """Controller proxy that records the wall time of every ``step`` [ns]."""
+class _TimedController(ForwardingController):
+    """Controller proxy that records the wall time of every ``step`` [ns].
+
+    Only ``step`` is timed, on the wrench converted to world axes (the contract's default
+    ``step_sensor``), so every method is timed on the same work; the telemetry (flat row
+    included) is forwarded.
+    """
+
+    step_sensor = ControllerBase.step_sensor
+    last_wrench = ControllerBase.last_wrench
 
     def __init__(self, inner: Any, capacity: int) -> None:
-        self.inner = inner
-        self.command_mode = inner.command_mode
-        self.mode_names = tuple(getattr(inner, "mode_names", ()))
+        super().__init__(inner)
         self.times = np.zeros(max(int(capacity), 1), dtype=np.int64)
         self.count = 0
-        self._step = inner.step
+        self._step = self._inner.step
         self._clock = time.perf_counter_ns
 
     def reset(self, q: np.ndarray, dq: np.ndarray, t: float = 0.0) -> None:
-        self.inner.reset(q, dq, t)
+        self._inner.reset(q, dq, t)
         self.count = 0
 
     def step(self, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray, t: float) -> np.ndarray:
@@ -135,9 +142,6 @@ class _TimedController:
             self.times[k] = dt
         self.count = k + 1
         return u
-
-    def telemetry(self) -> dict[str, Any]:
-        return self.inner.telemetry()
 
 
 # --------------------------------------------------------------------------- building blocks

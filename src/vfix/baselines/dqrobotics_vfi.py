@@ -83,6 +83,7 @@ from vfix.baselines._common import (
     region_patches,
     step_wrench,
 )
+from vfix.control.contract import ControllerBase
 from vfix.control.gains import KinematicGains
 from vfix.errors import ConfigurationError, MissingDependency
 
@@ -238,7 +239,7 @@ class _Primitive(NamedTuple):
     name: str
 
 
-class DQRoboticsFixture:
+class DQRoboticsFixture(ControllerBase):
     """DQ Robotics' vector-field inequalities as a virtual fixture, velocity command.
 
     Args:

@@ -37,6 +37,7 @@ from vfix.baselines._common import (
     constraint_kind,
     step_wrench,
 )
+from vfix.control.contract import ControllerBase
 from vfix.errors import ConfigurationError
 
 __all__ = ["ProximitySpringFixture"]
@@ -71,7 +72,7 @@ class _HeldRobot:
         return getattr(self._robot, name)
 
 
-class ProximitySpringFixture:
+class ProximitySpringFixture(ControllerBase):
     """Spring–damper on the constraint distance on top of an admittance law (method (i)).
 
     Args:

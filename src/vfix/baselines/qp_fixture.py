@@ -49,6 +49,7 @@ from vfix.baselines._common import (
     nb_qp_terms,
     step_wrench,
 )
+from vfix.control.contract import ControllerBase
 from vfix.control.gains import KinematicGains
 from vfix.errors import ConfigurationError, MissingDependency
 
@@ -90,7 +91,7 @@ class QPConstraints(NamedTuple):
     ub: np.ndarray
 
 
-class QPFixture:
+class QPFixture(ControllerBase):
     """Constrained joint-velocity optimization fixture (method (iv)), velocity command.
 
     Args:

@@ -44,6 +44,7 @@ from vfix.baselines._common import (
     nb_twist_solve,
     step_wrench,
 )
+from vfix.control.contract import ControllerBase
 from vfix.control.gains import KinematicGains
 from vfix.errors import ConfigurationError, SingularityError
 
@@ -52,7 +53,7 @@ __all__ = ["ReferenceDirectionFixture"]
 logger = logging.getLogger(__name__)
 
 
-class ReferenceDirectionFixture:
+class ReferenceDirectionFixture(ControllerBase):
     """Reference-direction guidance fixture (method (v) of Sec. I), velocity command.
 
     Args:

@@ -41,6 +41,10 @@ __getattr__, __all__ = lazy_exports(
         "ZeroDeviation": ".references",
         # controllers
         "Controller": ".controller",
+        "ControllerBase": ".contract",
+        "ControllerAdapter": ".contract",
+        "ForwardingController": ".contract",
+        "as_controller": ".contract",
         "ManifoldController": ".controller",
         "DynamicManifoldController": ".controller",
         "KinematicManifoldController": ".controller",

@@ -29,6 +29,7 @@ import numpy as np
 from numba import njit
 
 from vfix._validate import as_positive, as_vector
+from vfix.control.contract import ControllerBase
 from vfix.control.controller import (
     F_BAD_INPUT,
     P_A1,
@@ -147,7 +148,7 @@ def nb_admittance_sample(q, dq, w, sensor, chain, params, ws):  # type: ignore[n
     return nb_admittance_law(ws, w, sensor)
 
 
-class AdmittanceController:
+class AdmittanceController(ControllerBase):
     """Kinematic Cartesian admittance controller (velocity command).
 
     Args:

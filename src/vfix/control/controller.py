@@ -54,12 +54,13 @@ from __future__ import annotations
 
 import logging
 import math
-from typing import Any, ClassVar, Literal, Protocol, runtime_checkable
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 from numba import njit
 
 from vfix._validate import as_positive, as_vector
+from vfix.control.contract import ControllerBase
 from vfix.control.gains import (
     DynamicGains,
     FrictionCompensation,
@@ -1180,29 +1181,9 @@ def ws_index(ws: np.ndarray, view: np.ndarray) -> np.ndarray:
 # ======================================================================== Python classes ===
 
 
-@runtime_checkable
-class Controller(Protocol):
-    """What :mod:`vfix.sim` needs from a controller.
-
-    The manifold laws and the admittance controller also offer the optional fast I/O
-    ``step_sensor(q, dq, wrench_sensor, t)`` with ``last_wrench``, ``telemetry_spec()`` and
-    ``telemetry_into(out)`` (not part of this protocol: look them up on the controller's class,
-    since wrappers that forward attributes to an inner law would expose the inner's).
-
-    Attributes:
-        command_mode: ``"torque"`` (``step`` returns τ_d [N m]) or ``"velocity"`` (q̇_ref
-            [rad/s]).
-        mode_names: names of the control states ``telemetry()["mode"]`` indexes.
-    """
-
-    command_mode: str
-    mode_names: tuple[str, ...]
-
-    def reset(self, q: np.ndarray, dq: np.ndarray, t: float = 0.0) -> None: ...
-
-    def step(self, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray, t: float) -> np.ndarray: ...
-
-    def telemetry(self) -> dict[str, Any]: ...
+Controller = ControllerBase
+"""The controller contract, :class:`vfix.control.contract.ControllerBase` (kept importable
+under its old name)."""
 
 
 class ReferenceState:
@@ -1306,7 +1287,7 @@ def _choice(value: Any, name: str, allowed: tuple[str, ...]) -> str:
     return str(value)
 
 
-class ManifoldController:
+class ManifoldController(ControllerBase):
     """Base of the four manifold laws; subclasses fix ``dynamic`` and the coordinates class.
 
     Args:

@@ -26,6 +26,7 @@ import numpy as np
 from numba import njit
 
 from vfix._validate import as_positive, as_vector
+from vfix.control.contract import ControllerBase
 from vfix.control.gains import Impedance, KinematicGains
 from vfix.control.orientation import CompliantOrientation
 from vfix.errors import ConfigurationError, SingularityError
@@ -129,7 +130,7 @@ def _setpoint_kernel(
     return True
 
 
-class SetpointController:
+class SetpointController(ControllerBase):
     """Kinematic set-point controller (velocity command), law (32) with a position set point.
 
     Args:

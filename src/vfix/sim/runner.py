@@ -3,11 +3,15 @@
 One iteration k (t_k = k · dt):
 
 1. ``meas = plant.measure()`` (q, q̇, F/T reading at t_k);
-2. ``w = robot.wrench_sensor_to_world_tcp(meas.q, meas.wrench_sensor)`` (what the controller
-   gets: world axes about the TCP);
-3. ``u = controller.step(meas.q, meas.dq, w, t_k)`` (τ_d or q̇_ref, (6,));
-4. ``w_op = operator.wrench(t_k, p, R, v, ω)`` from the plant's TRUE TCP pose and twist;
-5. ``plant.step(u, w_op)`` (one period, operator wrench held).
+2. ``u = controller.step_sensor(meas.q, meas.dq, meas.wrench_sensor, t_k)`` (τ_d or q̇_ref,
+   (6,)): ``step`` on the reading converted to world axes about the TCP
+   (``robot.wrench_sensor_to_world_tcp``, or the law's own compiled conversion), logged from
+   ``controller.last_wrench``;
+3. ``w_op = operator.wrench(t_k, p, R, v, ω)`` from the plant's TRUE TCP pose and twist;
+4. ``plant.step(u, w_op)`` (one period, operator wrench held).
+
+The controller is used only through the contract of :mod:`vfix.control.contract` (a duck-typed
+one is adapted once at the start); the runner never looks at its class.
 
 The sensor therefore sees the operator wrench of the previous period (one sample of latency,
 as a real sampled sensor chain has). Row k of the log holds the values of iteration k, and
@@ -25,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from vfix._validate import as_positive
+from vfix.control.contract import as_controller
 from vfix.errors import ConfigurationError, SimulationError, VfixError
 from vfix.sim import _kernels
 from vfix.sim.log import SimLog
@@ -93,9 +98,13 @@ def run(
 
     Args:
         plant: a :class:`vfix.sim.plant.MujocoPlant` (already ``reset``).
-        controller: Controller protocol (docs/architecture.md): ``command_mode``,
-            ``reset(q, dq, t)``, ``step(q, dq, wrench, t) -> (6,)``, ``telemetry() -> dict``,
-            optional ``mode_names``.
+        controller: a :class:`vfix.control.contract.ControllerBase` (docs/architecture.md,
+            "Controller contract"), or any object with ``command_mode``, ``reset(q, dq, t)``,
+            ``step(q, dq, wrench, t) -> (6,)``, ``telemetry() -> dict`` and optional
+            ``mode_names``, which is adapted once (:func:`~vfix.control.contract.as_controller`).
+            The runner calls ``step_sensor`` with the raw F/T reading and logs ``last_wrench``;
+            with ``telemetry_spec()`` not None it records ``telemetry_into`` rows, else the
+            ``telemetry()`` dicts.
         operator: an operator (``wrench(t, p, R, v, omega) -> (6,)``) or None (no operator).
         duration: simulated time [s] (> 0); N = round(duration / dt) samples are recorded.
         robot: the :class:`vfix.robot.Robot` whose ``wrench_sensor_to_world_tcp`` converts the
@@ -133,7 +142,8 @@ def run(
             name="duration",
             value=duration,
         )
-    mode = getattr(controller, "command_mode", None)
+    ctl = as_controller(controller, robot)
+    mode = ctl.command_mode
     if mode != plant.command_mode:
         raise ConfigurationError(
             f"controller.command_mode {mode!r} does not match the plant's command mode "
@@ -158,7 +168,7 @@ def run(
     if reset:
         meas0 = plant.measure()
         try:
-            controller.reset(meas0.q, meas0.dq, meas0.t)
+            ctl.reset(meas0.q, meas0.dq, meas0.t)
         except (ArithmeticError, np.linalg.LinAlgError) as exc:
             raise SimulationError(
                 f"numerical failure in controller.reset at t={meas0.t:.6f} s: "
@@ -168,17 +178,15 @@ def run(
             operator.reset()
     op_wrench = operator.wrench if operator is not None else None
     zero6 = np.zeros(6)
-    # the controller converts the sensor reading itself if it can (it has the kinematics of
-    # the sample anyway), else the runner does it with the robot model
-    step_sensor = _own_method(controller, "step_sensor")
-    convert = robot.wrench_sensor_to_world_tcp
-    ctrl_step = controller.step
+    # the controller converts the sensor reading (the manifold laws inside their compiled
+    # sample, the contract's default with the robot model)
+    step_sensor = ctl.step_sensor
     measure, plant_step = plant.measure, plant.step
     joint_torque = plant.joint_torque
     fill_truth, truth = _truth_source(plant)
     p, R, v, om = truth[0:3], truth[3:12].reshape(3, 3), truth[12:15], truth[15:18]
-    tel = _fast_telemetry(controller, n) if telemetry else None
-    ctrl_tm = controller.telemetry if telemetry and tel is None else None
+    tel = _flat_telemetry(ctl, n) if telemetry else None
+    ctrl_tm = ctl.telemetry if telemetry and tel is None else None
     tel_into, tel_rows = (tel[0], tel[1]) if tel is not None else (None, None)
     every = max(1, n // 100)
     asarray, float64 = np.asarray, np.float64
@@ -188,19 +196,15 @@ def run(
 
     def partial(k_done: int) -> SimLog:
         return _make_log(
-            rows, L_tau, L_mode, tm, tel, k_done, controller, plant, robot, wall0, describe
+            rows, L_tau, L_mode, tm, tel, k_done, controller, ctl, plant, robot, wall0, describe
         )
 
     try:
         for k in range(n):
             meas = measure()
             t = meas.t
-            if step_sensor is not None:
-                cmd = step_sensor(meas.q, meas.dq, meas.wrench_sensor, t)
-                w_ctrl = controller.last_wrench
-            else:
-                w_ctrl = convert(meas.q, meas.wrench_sensor)
-                cmd = ctrl_step(meas.q, meas.dq, w_ctrl, t)
+            cmd = step_sensor(meas.q, meas.dq, meas.wrench_sensor, t)
+            w_ctrl = ctl.last_wrench
             if cmd.__class__ is not np.ndarray or cmd.dtype is not _F64 or cmd.shape != (6,):
                 cmd = asarray(cmd, dtype=float64)
                 if cmd.shape != (6,):
@@ -251,18 +255,6 @@ def run(
     return partial(n)
 
 
-def _own_method(obj: Any, name: str) -> Callable[..., Any] | None:
-    """``obj.name`` bound, if the method is defined by obj's class itself.
-
-    Not through an instance ``__getattr__``: a wrapper that forwards unknown attributes to an
-    inner controller (e.g. a sensorless fixture with an observer) must not have its inner law's
-    fast paths used in place of its own ``step`` / ``telemetry``.
-    """
-    if getattr(type(obj), name, None) is None:
-        return None
-    return getattr(obj, name)
-
-
 def _truth_source(plant: Any) -> tuple[Callable[[], None] | None, np.ndarray]:
     """The plant's TCP truth as an (18,) vector [p, R row-major, v, ω] and how to refresh it.
 
@@ -285,20 +277,19 @@ def _truth_source(plant: Any) -> tuple[Callable[[], None] | None, np.ndarray]:
     return fill, buf
 
 
-def _fast_telemetry(controller: Any, n: int) -> tuple[Any, np.ndarray, tuple] | None:
-    """(``telemetry_into``, (n, m) rows, spec) if the controller offers the flat telemetry API.
+def _flat_telemetry(controller: Any, n: int) -> tuple[Any, np.ndarray, tuple] | None:
+    """(``telemetry_into``, (n, m) rows, spec) if the controller has a fixed telemetry layout.
 
-    The API (docs/architecture.md): ``telemetry_spec()`` -> ((key, shape, kind), ...) with kind
-    'f', 'i' or 'b', fixed after ``reset``; ``telemetry_into(out)`` writes the last sample's
-    values flattened in spec order into a float64 row.
+    The contract (:class:`vfix.control.contract.ControllerBase`): ``telemetry_spec()`` ->
+    ((key, shape, kind), ...) with kind 'f', 'i' or 'b', fixed after ``reset``, or None (no
+    fixed layout: the runner records ``telemetry()`` dicts); ``telemetry_into(out)`` writes the
+    last sample's values flattened in spec order into a float64 row.
     """
-    spec_fn = _own_method(controller, "telemetry_spec")
-    into = _own_method(controller, "telemetry_into")
-    if spec_fn is None or into is None:
+    raw = controller.telemetry_spec()
+    if raw is None:
         return None
-    spec = tuple(
-        (str(key), tuple(int(x) for x in shape), str(kind)) for key, shape, kind in spec_fn()
-    )
+    into = controller.telemetry_into
+    spec = tuple((str(key), tuple(int(x) for x in shape), str(kind)) for key, shape, kind in raw)
     width = sum(math.prod(shape) for _key, shape, _kind in spec)
     return into, np.full((n, width), np.nan), spec
 
@@ -311,12 +302,13 @@ def _make_log(
     tel: tuple[Any, np.ndarray, tuple] | None,
     n: int,
     controller: Any,
+    ctl: Any,
     plant: Any,
     robot: Any,
     wall0: float,
     describe: bool = True,
 ) -> SimLog:
-    names = [str(s) for s in getattr(controller, "mode_names", None) or []]
+    names = [str(s) for s in ctl.mode_names or []]
     info = plant.info() if describe and hasattr(plant, "info") else {}
     wall = time.perf_counter() - wall0
     meta = {
