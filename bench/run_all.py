@@ -382,7 +382,7 @@ def bench_run() -> list[Row]:
     from numba's on-disk cache (~0.1-0.3 s, on the first calls); the second run of the same
     scenario in the same process shows the steady per-sample cost.
     """
-    from vfix.cli.main import run_scenario
+    from vfix.scenarios.run import run_scenario
 
     rows: list[Row] = []
     for name in ("paper-ex2", "paper-sec4", "paper-ex1", "paper-ex3", "paper-ex4"):

@@ -211,7 +211,7 @@ def _short(exc: BaseException, limit: int = 400) -> str:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from vfix.report.reproduction import write_report
+    from vfix.scenarios.reproduce import write_report
 
     path = write_report(args.runs, args.output, reuse=args.reuse, seed=args.seed)
     if args.campaigns:
@@ -280,7 +280,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from vfix.baselines.compare import compare
+    from vfix.scenarios.compare import compare
 
     table = compare(args.scenario, out=args.out, seed=args.seed)
     print(table)

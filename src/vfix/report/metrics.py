@@ -241,15 +241,22 @@ def compute_metrics(
     """All applicable metrics in one flat dict (floats and ints only).
 
     Args:
-        log: a SimLog, or a path to a ``log.npz`` / run directory.
+        log: a :class:`vfix.sim.log.SimLog` (a ``log.npz`` on disk: ``vfix.sim.load_log(path)``;
+            this package reads logs it is given and imports nothing of the simulator).
         manifold: guidance Curve/Surface for :func:`transversal_deviation` (optional).
         signed_distance: forbidden-region signed distance for :func:`penetration` (optional).
         t_start, t_end, stride: sample selection.
+
+    Raises:
+        ConfigurationError: ``log`` is a path (load it first).
     """
     if isinstance(log, str | Path):
-        from vfix.sim.log import SimLog
-
-        log = SimLog.load(log)
+        raise ConfigurationError(
+            f"compute_metrics needs a loaded log, got the path {str(log)!r}: pass "
+            "vfix.sim.load_log(path)",
+            name="log",
+            value=str(log),
+        )
     out: dict[str, Any] = {
         "samples": len(log.t),
         "duration": float(len(log.t) * log.dt),

@@ -9,5 +9,9 @@ __getattr__, __all__ = lazy_exports(
         "BuiltScenario": ".scenario",
         "load_scenario": ".scenario",
         "builtin_scenario_names": ".scenario",
+        "run_scenario": ".run",
+        "compare": ".compare",
+        "run_comparison": ".compare",
+        "write_report": ".reproduce",
     },
 )
