@@ -31,7 +31,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from vfix.errors import ConfigurationError, VfixError
-from vfix.report.summary import (
+from vfix.report.series import (
     ManifoldSeries,
     _matrices_from_euler,
     deviation_series,
