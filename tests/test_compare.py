@@ -9,14 +9,14 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from vfix.baselines.compare import (
+from vfix.errors import ConfigurationError
+from vfix.scenarios.compare import (
     GUIDANCE_METHODS,
     _completion_time,
     _TimedController,
     compare,
     run_comparison,
 )
-from vfix.errors import ConfigurationError
 
 
 class _Ramp:

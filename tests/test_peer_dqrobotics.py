@@ -187,7 +187,7 @@ def test_moving_patches_and_curved_guidance_are_rejected(robot: Robot) -> None:
 
 # ------------------------------------------------------------------------- in the arena
 def test_compare_runs_the_peer_where_it_applies_and_says_where_it_does_not() -> None:
-    from vfix.baselines.compare import run_comparison
+    from vfix.scenarios.compare import run_comparison
 
     ex2 = run_comparison("paper-ex2", duration=0.005, methods=None)
     assert "dqrobotics" not in [r.key for r in ex2.methods]
@@ -199,7 +199,7 @@ def test_compare_runs_the_peer_where_it_applies_and_says_where_it_does_not() -> 
 def test_short_plane_compare_peer_row_holds_the_plane_like_the_sfc(tmp_path) -> None:
     import json
 
-    from vfix.baselines.compare import compare
+    from vfix.scenarios.compare import compare
 
     # 3.6 s: the hand drags the tool along the plane and presses it in with 60 N from 3.0 s
     compare(
@@ -224,7 +224,7 @@ def test_short_plane_compare_peer_row_holds_the_plane_like_the_sfc(tmp_path) -> 
 
 
 def test_short_ex4_peer_keeps_out_of_the_dome_and_brakes_smoothly() -> None:
-    from vfix.baselines.compare import run_comparison
+    from vfix.scenarios.compare import run_comparison
 
     # Example 4 up to 8.5 s: the hand aims into the dome (A) and drags the tool over it (B)
     cmp = run_comparison("paper-ex4", duration=8.5, methods=["dqrobotics"])

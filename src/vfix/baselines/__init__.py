@@ -1,5 +1,5 @@
 """Baseline virtual-fixture methods of the paper's Sec. I taxonomy, behind the same Controller
-protocol as the PFC/SFC laws (velocity command), and the side-by-side comparison.
+protocol as the PFC/SFC laws (velocity command).
 
 * :class:`ProximitySpringFixture` — (i) a spring–damper on the constraint distance on top of a
   Cartesian admittance (soft only);
@@ -10,7 +10,10 @@ protocol as the PFC/SFC laws (velocity command), and the side-by-side comparison
 * :class:`DQRoboticsFixture` — a peer implementation: DQ Robotics' vector-field inequalities
   with the peer's kinematics, distance Jacobians and quadprog solver (needs
   ``pip install 'vfix[peers]'``);
-* :func:`compare` — the scenario's PFC/SFC fixture against every applicable baseline.
+
+The side-by-side comparison of a scenario's fixture with these (``vfix compare``) runs
+scenarios: :func:`vfix.scenarios.compare.compare` (this package imports nothing above
+control, geometry and robot; docs/architecture.md).
 
 See ``docs/baselines.md``.
 """
@@ -21,11 +24,11 @@ __getattr__, __all__ = lazy_exports(
     __name__,
     {
         "DQRoboticsFixture": ".dqrobotics_vfi",
+        "ManifoldTracker": "._common",
+        "RegionTracker": "._common",
         "ProximitySpringFixture": ".proximity_spring",
         "QPConstraints": ".qp_fixture",
         "QPFixture": ".qp_fixture",
         "ReferenceDirectionFixture": ".reference_direction",
-        "compare": ".compare",
-        "run_comparison": ".compare",
     },
 )

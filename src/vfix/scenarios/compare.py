@@ -43,6 +43,9 @@ Figures of merit, all from plant truth (:mod:`vfix.report.metrics`):
 
 Outputs: ``<out>/compare.json``, ``compare.md`` (the table) and ``compare.png`` (deviation or
 penetration over time per method); default ``out/<scenario>-compare``.
+
+This arena runs scenarios, so it lives in :mod:`vfix.scenarios` (until issue 12 it was
+``vfix.baselines.compare``); the baselines themselves import nothing above the control layer.
 """
 
 from __future__ import annotations
@@ -304,7 +307,7 @@ def _guidance_series(
     """Per sample from plant truth: the transversal error ‖ξ − Δσ(t)‖ [m] at interior samples
     (NaN where the closest point is not interior, e.g. beyond the end of an open path), the
     normal force ‖N f_op‖ [N], and the interior mask."""
-    from vfix.baselines._common import ManifoldTracker
+    from vfix.baselines import ManifoldTracker
 
     tracker = ManifoldTracker(manifold)
     t = np.asarray(log.t)
@@ -327,7 +330,7 @@ def _guidance_series(
 
 def _region_series(log: Any, region: Any) -> tuple[np.ndarray, np.ndarray]:
     """(signed distance d (N,) [m], push into the nearest patch (N,) [N]) from plant truth."""
-    from vfix.baselines._common import RegionTracker
+    from vfix.baselines import RegionTracker
 
     t = np.asarray(log.t)
     p = np.asarray(log.p_tcp)

@@ -73,7 +73,7 @@ def build_manifold(t: Table) -> Any:
     if kind == "fit":
         from vfix.scenarios.fit import build_fit
 
-        return build_fit(t)
+        return build_fit(t, build_manifold)
     for key in _PATCH_KEYS[1:]:
         if key in t:
             t.raw(key)

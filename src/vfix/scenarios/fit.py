@@ -29,7 +29,7 @@ import hashlib
 import json
 import logging
 import tomllib
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextvars import ContextVar
 from pathlib import Path
 from typing import Any
@@ -145,8 +145,14 @@ def _mesh_points(path: Path, t: Table | None, scale: float, samples: int, seed: 
     return sample_faces(mesh, faces, samples, seed)[0]
 
 
-def build_fit(t: Table) -> Any:
-    """The manifold of a ``type = "fit"`` table (fitted now, or read from the cache)."""
+def build_fit(t: Table, build_manifold: Callable[[Table], Any]) -> Any:
+    """The manifold of a ``type = "fit"`` table (fitted now, or read from the cache).
+
+    Args:
+        t: the ``[[manifold]]`` table.
+        build_manifold: builds the cached fit's own manifold table (a fitted type, never
+            ``"fit"``): :func:`vfix.scenarios.factories.build_manifold`, which calls this.
+    """
     fns = _fit_functions()
     kind = t.str("fit", choices=FIT_KINDS)
     data = Path(t.str("data"))
@@ -169,8 +175,6 @@ def build_fit(t: Table) -> Any:
         h.update(json.dumps([spec, _VERSION], sort_keys=True, default=str).encode())
         cached = Path(cache_dir) / f"fit-{h.hexdigest()[:16]}.toml"
         if cached.is_file():
-            from vfix.scenarios.factories import build_manifold
-
             with cached.open("rb") as fh:
                 table = tomllib.load(fh)["manifold"][0]
             for key in opts:  # consumed by the cached fit
