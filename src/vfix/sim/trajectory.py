@@ -36,8 +36,7 @@ from numba import njit
 
 from vfix._validate import as_array, as_finite_float, as_nonnegative, as_positive, as_vector
 from vfix.errors import ConfigurationError
-from vfix.geometry import _curve_kernels as ck
-from vfix.geometry import _surface_kernels as sk
+from vfix.geometry import kernels as gk
 
 __all__ = [
     "CircleTrajectory",
@@ -585,21 +584,21 @@ def _waypoints_target(tw, t):
 
 @njit(cache=True)
 def _curve_target(par, knots, coef, tw, kind, closed, lo, hi, t):
-    """(σ(θ(t)), σ'(θ(t)) θ̇(t)) as 6 floats for a built-in curve (``_curve_kernels`` arrays)."""
+    """(σ(θ(t)), σ'(θ(t)) θ̇(t)) as 6 floats for a built-in curve (``gk.curve_arrays``)."""
     th, dth = _param_state(tw, t, 1)
     d = np.empty((4, 3))
-    ck.derivs_into(kind, par, knots, coef, closed, lo, hi, th[0], d)
+    gk.curve_derivs_into(kind, par, knots, coef, closed, lo, hi, th[0], d)
     w = dth[0]
     return d[0, 0], d[0, 1], d[0, 2], d[1, 0] * w, d[1, 1] * w, d[1, 2] * w
 
 
 @njit(cache=True)
 def _surface_target(prm, kind, tw, t):
-    """(σ(θ(t)), Σ θ̇(t)) as 6 floats for a built-in surface (``_surface_kernels`` data)."""
+    """(σ(θ(t)), Σ θ̇(t)) as 6 floats for a built-in surface (``gk.surface_arrays``)."""
     th, dth = _param_state(tw, t, 2)
     jet = np.empty((15, 3))
-    wk = np.empty(sk.WK_SIZE)
-    sk.eval_jet(prm, kind, th[0], th[1], 3, jet, wk)  # order 3 as Surface.derivatives
+    wk = np.empty(gk.SURFACE_WK_SIZE)
+    gk.surface_eval_jet(prm, kind, th[0], th[1], 3, jet, wk)  # order 3 as Surface.derivatives
     a = dth[0]
     b = dth[1]
     return (
@@ -622,18 +621,16 @@ def compiled_manifold_target(manifold: Any, param: WaypointTrajectory) -> Compil
     product differently, within an ulp). Returns None for geometry that is not backed by the
     compiled kernels (user subclasses written in Python): use ``manifold.derivatives`` then.
     """
-    from vfix.geometry.curve import KernelCurve
-    from vfix.geometry.surface import Surface
-
     tw = np.ascontiguousarray(param._packed, dtype=np.float64)
-    if isinstance(manifold, KernelCurve):
+    curve = gk.curve_arrays(manifold)
+    if curve is not None:
         # the curve's arrays unpacked once here (views into its packed data; unpacking inside
         # the kernel would cost a few reshapes per call)
-        kind, closed, lo, hi, _t, _m, par, knots, coef, *_ = ck.unpack.py_func(
-            manifold._meta, manifold._data
-        )
+        kind, closed, lo, hi, _t, _m, par, knots, coef, *_ = gk.curve_unpack.py_func(*curve)
         args = (par, knots, coef, tw, int(kind), bool(closed), float(lo), float(hi))
         return CompiledTarget(TARGET_CURVE, args)
-    if isinstance(manifold, Surface) and getattr(manifold, "_kind", -1) >= 0:
-        return CompiledTarget(TARGET_SURFACE, (manifold._prm, int(manifold._kind), tw))
+    surface = gk.surface_arrays(manifold)
+    if surface is not None:
+        prm, kind, _bounds = surface
+        return CompiledTarget(TARGET_SURFACE, (prm, kind, tw))
     return None

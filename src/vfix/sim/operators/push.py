@@ -1,0 +1,334 @@
+"""A scripted force push along a world direction or a direction of the manifold frame.
+
+f(t) = magnitude · w(t) · d with the C¹ window w of :func:`smooth_window`. A manifold-frame push
+on a built-in curve or surface runs the warm-started projection and the frame at the closest
+point in one compiled call (:mod:`vfix.geometry.kernels`, the same kernels as
+``closest_point``); otherwise, and when the warm start does not converge, it goes through
+``closest_point``. A manifold-frame direction that is not a single axis may round a sum
+differently from numpy's BLAS by an ulp.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from typing import Any, Literal
+
+import numpy as np
+from numba import njit
+
+from vfix._validate import as_finite_float, as_nonnegative, as_positive, as_vector
+from vfix.errors import ConfigurationError
+from vfix.geometry import kernels as gk
+from vfix.sim.operators.base import Operator
+from vfix.sim.sensors import _cross
+
+__all__ = ["ScriptedPush", "smooth_window"]
+
+
+def smooth_window(t: float, start: float, duration: float, ramp: float) -> float:
+    """Window in [0, 1]: 0 outside [start, start + duration], 1 on the plateau, cosine ramps.
+
+    The ramps (each ``ramp`` [s] long, inside the window) are w = (1 − cos(π τ/ramp))/2, so the
+    window is C¹.
+    """
+    tl = t - start
+    if tl <= 0.0 or tl >= duration:
+        return 0.0
+    if ramp <= 0.0:
+        return 1.0
+    if tl < ramp:
+        return 0.5 * (1.0 - math.cos(math.pi * tl / ramp))
+    tr = duration - tl
+    if tr < ramp:
+        return 0.5 * (1.0 - math.cos(math.pi * tr / ramp))
+    return 1.0
+
+
+# push state: θ (2), warm, direction coefficients (3); surfaces add bounds (4), res, jet, wk
+_P_TH, _P_WARM, _P_C, _P_BOUNDS, _P_RES = 0, 2, 3, 6, 10
+_P_JET = _P_RES + gk.SURFACE_RES_SIZE
+_P_WK = _P_JET + 45
+_P_SIZE_SURFACE = _P_WK + gk.SURFACE_WK_SIZE
+_P_SIZE = 6
+_PUSH_WORLD, _PUSH_CURVE, _PUSH_SURFACE, _PUSH_PY = 0, 1, 2, 3
+
+
+@njit(cache=True)
+def _push_out(out, scale, d0, d1, d2):
+    """out[:3] += scale · (d0, d1, d2)."""
+    out[0] += scale * d0
+    out[1] += scale * d1
+    out[2] += scale * d2
+
+
+@njit(cache=True)
+def _push_curve(meta, data, st, p, out, scale):
+    """Manifold-frame push on a built-in curve: warm-started closest point (cold on the first
+    call), frame (e_∥, e_⊥, e_⋔) there, out[:3] += scale · F c. Returns the status."""
+    kind, closed, lo, hi, _t, maxstep, par, knots, coef, fgrid, fcoef, _c, samp_t, samp_p = (
+        gk.curve_unpack(meta, data)
+    )
+    theta, status, d = gk.curve_project(
+        kind, par, knots, coef, samp_t, samp_p, closed, lo, hi, maxstep, p, st[_P_TH],
+        st[_P_WARM] != 0.0,
+    )  # fmt: skip
+    if status == gk.CURVE_NONFINITE:
+        return status
+    F = np.empty((3, 3, 3))
+    gk.curve_frame_into(kind, par, fgrid, fcoef, closed, lo, hi, theta, d, F)
+    st[_P_TH] = theta
+    st[_P_WARM] = 1.0
+    c0 = st[_P_C]
+    c1 = st[_P_C + 1]
+    c2 = st[_P_C + 2]
+    _push_out(
+        out,
+        scale,
+        F[0, 0, 0] * c0 + F[0, 0, 1] * c1 + F[0, 0, 2] * c2,
+        F[0, 1, 0] * c0 + F[0, 1, 1] * c1 + F[0, 1, 2] * c2,
+        F[0, 2, 0] * c0 + F[0, 2, 1] * c1 + F[0, 2, 2] * c2,
+    )
+    return status
+
+
+@njit(cache=True)
+def _push_surface(prm, kind, st, p, out, scale):
+    """Manifold-frame push on a built-in surface from the warm start in st: frame
+    (t1, t2, e_⊥), out[:3] += scale · F c. Returns the projection status; above PINNED
+    nothing is written (the caller falls back to ``Surface.closest_point``, which also does
+    the global search of a cold start: without a warm start this returns NOT_CONVERGED)."""
+    if st[_P_WARM] == 0.0:
+        return gk.SURFACE_NOT_CONVERGED
+    res = st[_P_RES : _P_RES + gk.SURFACE_RES_SIZE]
+    jet = st[_P_JET : _P_JET + 45].reshape((15, 3))
+    wk = st[_P_WK : _P_WK + gk.SURFACE_WK_SIZE]
+    status = gk.surface_project(
+        prm, kind, p, st[_P_TH : _P_TH + 2], st[_P_BOUNDS : _P_BOUNDS + 4], gk.SURFACE_MAX_ITER,
+        res, jet, wk,
+    )  # fmt: skip
+    if status > gk.SURFACE_PINNED:
+        return status
+    t1 = res[0]
+    t2 = res[1]
+    st[_P_TH] = t1
+    st[_P_TH + 1] = t2
+    gk.surface_eval_jet(prm, kind, t1, t2, 3, jet, wk)
+    u0 = jet[1, 0]
+    u1 = jet[1, 1]
+    u2 = jet[1, 2]
+    nu = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+    a0 = u0 / nu
+    a1 = u1 / nu
+    a2 = u2 / nu
+    n0 = res[5]
+    n1 = res[6]
+    n2 = res[7]
+    b0 = n1 * a2 - n2 * a1  # t2 = e_⊥ × t1
+    b1 = n2 * a0 - n0 * a2
+    b2 = n0 * a1 - n1 * a0
+    c0 = st[_P_C]
+    c1 = st[_P_C + 1]
+    c2 = st[_P_C + 2]
+    _push_out(
+        out,
+        scale,
+        a0 * c0 + b0 * c1 + n0 * c2,
+        a1 * c0 + b1 * c1 + n1 * c2,
+        a2 * c0 + b2 * c1 + n2 * c2,
+    )
+    return status
+
+
+_CURVE_AXES = {"tangent": 0, "normal": 1, "binormal": 2}
+_SURFACE_AXES = {"tangent": 0, "tangent1": 0, "tangent2": 1, "normal": 2}
+
+
+class ScriptedPush(Operator):
+    """A scripted force push: f(t) = magnitude · w(t) · d, no moment.
+
+    w(t) is :func:`smooth_window` (0 outside [start, start + duration], 1 on the plateau,
+    cosine ramps of ``ramp`` s inside the window).
+
+    Args:
+        start: push start time [s].
+        duration: total push duration [s] (> 0), ramps included (2·ramp <= duration).
+        direction: ``frame="world"``: a (3,) world direction (normalized internally).
+            ``frame="manifold"``: a name or a (3,) vector of coefficients in the manifold frame
+            at the closest point of the TCP. Curve frame (e_∥, e_⊥, e_⋔): names ``"tangent"``,
+            ``"normal"`` (e_⊥), ``"binormal"`` (e_⋔). Surface frame (t1, t2, e_⊥) with
+            t1 = σ_θ1/‖σ_θ1‖, t2 = e_⊥ × t1: names ``"tangent1"`` (or ``"tangent"``),
+            ``"tangent2"``, ``"normal"`` (e_⊥ of (9)).
+        magnitude: force magnitude [N] (negative flips the direction).
+        frame: ``"world"`` or ``"manifold"``.
+        ramp: ramp time [s] (>= 0).
+        manifold: a vfix.geometry Curve or Surface (needed for ``frame="manifold"``).
+
+    The closest point is warm-started from the previous call's θ* (a global search on the
+    first call in the window and after ``reset()``); on the built-in curves and surfaces the
+    projection and the frame run in one compiled call (the same kernels as
+    ``closest_point``), falling back to ``closest_point`` when the warm start does not converge.
+    """
+
+    def __init__(
+        self,
+        start: float,
+        duration: float,
+        direction: Any,
+        magnitude: float,
+        *,
+        frame: Literal["world", "manifold"] = "world",
+        ramp: float = 0.0,
+        manifold: Any = None,
+    ) -> None:
+        self.start = as_finite_float(start, "start")
+        self.duration = as_positive(duration, "duration")
+        self.magnitude = as_finite_float(magnitude, "magnitude")
+        self.ramp = as_nonnegative(ramp, "ramp")
+        if 2.0 * self.ramp > self.duration:
+            raise ConfigurationError(
+                f"ramp must be <= duration/2 = {self.duration / 2}, got {ramp!r}",
+                name="ramp",
+                value=ramp,
+            )
+        if frame not in ("world", "manifold"):
+            raise ConfigurationError(
+                f"frame must be 'world' or 'manifold', got {frame!r}", name="frame", value=frame
+            )
+        self.frame = frame
+        self.manifold = manifold
+        self._st = np.zeros(_P_SIZE)
+        self._mode = _PUSH_WORLD
+        curve = surface = None  # the compiled arrays of a built-in manifold
+        if frame == "world":
+            if isinstance(direction, str):
+                raise ConfigurationError(
+                    f"a named direction needs frame='manifold', got direction={direction!r}",
+                    name="direction",
+                    value=direction,
+                )
+            self._coeffs = self._unit(direction)
+            self._k = 0
+        else:
+            if manifold is None or getattr(manifold, "k", None) not in (1, 2):
+                raise ConfigurationError(
+                    "frame='manifold' needs a vfix.geometry Curve (k=1) or Surface (k=2), got "
+                    f"{manifold!r}",
+                    name="manifold",
+                    value=manifold,
+                )
+            self._k = int(manifold.k)
+            axes = _CURVE_AXES if self._k == 1 else _SURFACE_AXES
+            if isinstance(direction, str):
+                if direction not in axes:
+                    raise ConfigurationError(
+                        f"direction must be one of {sorted(axes)} for this manifold, got "
+                        f"{direction!r}",
+                        name="direction",
+                        value=direction,
+                    )
+                c = np.zeros(3)
+                c[axes[direction]] = 1.0
+                self._coeffs = c
+            else:
+                self._coeffs = self._unit(direction)
+            self._mode = _PUSH_PY
+            curve = gk.curve_arrays(manifold)
+            surface = gk.surface_arrays(manifold)
+            if curve is not None:
+                self._mode = _PUSH_CURVE
+            elif surface is not None:
+                self._mode = _PUSH_SURFACE
+                self._st = np.zeros(_P_SIZE_SURFACE)
+                self._st[_P_BOUNDS : _P_BOUNDS + 4] = surface[2]
+        self._st[_P_C : _P_C + 3] = self._coeffs
+        self._cw = tuple(self._coeffs.tolist())
+        # compiled frame: call(p, acc, scale) -> status; acc was added to if status <= _ok_max
+        self._kcall: Any = None
+        self._ok_max = -1
+        if self._mode == _PUSH_CURVE:
+            self._kcall = functools.partial(_push_curve, *curve, self._st)
+            self._ok_max = gk.CURVE_NONFINITE - 1
+        elif self._mode == _PUSH_SURFACE:
+            prm, kind, _bounds = surface
+            self._kcall = functools.partial(_push_surface, prm, kind, self._st)
+            self._ok_max = gk.SURFACE_PINNED
+
+    @property
+    def _theta(self) -> Any:
+        """Warm start θ* of the closest point (float for a curve, (2,) for a surface) or None."""
+        st = self._st
+        if st[_P_WARM] == 0.0:
+            return None
+        return float(st[_P_TH]) if self._k == 1 else st[_P_TH : _P_TH + 2].copy()
+
+    @_theta.setter
+    def _theta(self, value: Any) -> None:
+        st = self._st
+        if value is None:
+            st[_P_WARM] = 0.0
+            return
+        st[_P_TH : _P_TH + self._k] = value
+        st[_P_WARM] = 1.0
+
+    @staticmethod
+    def _unit(direction: Any) -> np.ndarray:
+        d = as_vector(direction, "direction", 3)
+        n = float(np.linalg.norm(d))
+        if n < 1e-12:
+            raise ConfigurationError(
+                f"direction must be non-zero, got {direction!r}", name="direction", value=direction
+            )
+        return d / n
+
+    def reset(self) -> None:
+        """Forget the closest-point warm start."""
+        self._theta = None
+
+    def manifold_frame(self, p: np.ndarray) -> np.ndarray:
+        """Manifold frame (3, 3) (columns) at the closest point of p (see class docstring)."""
+        m = self.manifold
+        proj = m.closest_point(p, self._theta)
+        self._theta = proj.theta
+        if self._k == 1:
+            return np.asarray(proj.frame)
+        n = np.asarray(proj.normal, dtype=np.float64)
+        d1 = np.asarray(m.derivatives(proj.theta).d1[0], dtype=np.float64)
+        t1 = d1 / np.linalg.norm(d1)
+        t2 = _cross(n, t1)
+        return np.column_stack((t1, t2, n))
+
+    def add_wrench(
+        self,
+        t: float,
+        p: np.ndarray,
+        R: np.ndarray,
+        v: np.ndarray,
+        omega: np.ndarray,
+        acc: np.ndarray,
+    ) -> None:
+        """acc[:3] += the push force [N] (no moment; see the class docstring)."""
+        tl = t - self.start
+        if tl <= 0.0 or tl >= self.duration:  # outside the window (smooth_window's test)
+            return
+        w = smooth_window(t, self.start, self.duration, self.ramp)
+        if w == 0.0:
+            return
+        scale = self.magnitude * w
+        call = self._kcall
+        if call is not None and p.__class__ is np.ndarray and p.shape == (3,):
+            if call(p, acc, scale) <= self._ok_max:
+                return
+        if self._mode == _PUSH_WORLD:
+            c0, c1, c2 = self._cw
+            acc[0] += scale * c0
+            acc[1] += scale * c1
+            acc[2] += scale * c2
+            return
+        self._push_py(p, acc, scale)
+
+    def _push_py(self, p: Any, acc: np.ndarray, scale: float) -> None:
+        """acc[:3] += scale · (manifold frame at the closest point of p) · coefficients by
+        ``manifold_frame`` (cold start of a surface, fallback, Python geometry, p not a (3,)
+        array); raises like ``closest_point`` on a bad p."""
+        acc[:3] += scale * (self.manifold_frame(p) @ self._coeffs)
