@@ -308,23 +308,18 @@ class ScriptedPush(Operator):
         acc: np.ndarray,
     ) -> None:
         """acc[:3] += the push force [N] (no moment; see the class docstring)."""
-        tl = t - self.start
-        if tl <= 0.0 or tl >= self.duration:  # outside the window (smooth_window's test)
-            return
         w = smooth_window(t, self.start, self.duration, self.ramp)
         if w == 0.0:
             return
         scale = self.magnitude * w
+        if self._mode == _PUSH_WORLD:
+            c0, c1, c2 = self._cw
+            _push_out(acc, scale, c0, c1, c2)
+            return
         call = self._kcall
         if call is not None and p.__class__ is np.ndarray and p.shape == (3,):
             if call(p, acc, scale) <= self._ok_max:
                 return
-        if self._mode == _PUSH_WORLD:
-            c0, c1, c2 = self._cw
-            acc[0] += scale * c0
-            acc[1] += scale * c1
-            acc[2] += scale * c2
-            return
         self._push_py(p, acc, scale)
 
     def _push_py(self, p: Any, acc: np.ndarray, scale: float) -> None:
