@@ -47,19 +47,9 @@ def write_report(
     reuse: bool = False,
     seed: int | None = None,
 ) -> Path:
-    """Run (or reuse) the five paper scenarios and write the reproduction report.
-
-    Args:
-        runs_dir: root of the run directories; scenario ``<name>`` runs into ``runs_dir/<name>``.
-        output_md: the markdown file to write (e.g. ``docs/reproduction.md``); figures are copied
-            to ``<its directory>/figures/<name>/`` and embedded with relative paths.
-        reuse: reuse ``runs_dir/<name>/metrics.json`` (and its PNGs) where it exists instead of
-            running again.
-        seed: random seed for the runs (None: each scenario file's seed).
-
-    Returns:
-        The path of the written report.
-    """
+    """Run (or reuse) the five paper scenarios and write the reproduction report: the
+    arguments and the result of :func:`vfix.report.reproduction.write_report`, with this
+    module's runner and scenario descriptions."""
     return _write_report(
         runs_dir, output_md, reuse, seed, run=run_paper_scenario, describe=describe_scenario
     )

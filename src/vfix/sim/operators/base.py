@@ -18,7 +18,10 @@ import numpy as np
 
 from vfix.errors import ConfigurationError
 
-__all__ = ["CompositeOperator", "Operator", "ZeroOperator"]
+__all__ = ["CompositeOperator", "Operator", "Vec", "ZeroOperator"]
+
+Vec = np.ndarray
+"""A float64 array: p (3,), R (3, 3), v (3,), ω (3,) or a wrench accumulator (6,)."""
 
 
 class Operator:
@@ -41,9 +44,7 @@ class Operator:
     def reset(self) -> None:
         """Clear internal state before a run (default: nothing)."""
 
-    def wrench(
-        self, t: float, p: np.ndarray, R: np.ndarray, v: np.ndarray, omega: np.ndarray
-    ) -> np.ndarray:
+    def wrench(self, t: float, p: Vec, R: Vec, v: Vec, omega: Vec) -> Vec:
         """Operator wrench [f; m] (6,) [N, Nm] in world axes about the TCP point.
 
         Args:
@@ -57,15 +58,7 @@ class Operator:
         self.add_wrench(t, p, R, v, omega, out)
         return out
 
-    def add_wrench(
-        self,
-        t: float,
-        p: np.ndarray,
-        R: np.ndarray,
-        v: np.ndarray,
-        omega: np.ndarray,
-        acc: np.ndarray,
-    ) -> None:
+    def add_wrench(self, t: float, p: Vec, R: Vec, v: Vec, omega: Vec, acc: Vec) -> None:
         """acc (6,) += :meth:`wrench` (t, p, R, v, omega) [N, Nm] (arguments as there)."""
         acc += self.wrench(t, p, R, v, omega)
 
@@ -76,15 +69,7 @@ class Operator:
 class ZeroOperator(Operator):
     """No operator: the wrench is always zero."""
 
-    def add_wrench(
-        self,
-        t: float,
-        p: np.ndarray,
-        R: np.ndarray,
-        v: np.ndarray,
-        omega: np.ndarray,
-        acc: np.ndarray,
-    ) -> None:
+    def add_wrench(self, t: float, p: Vec, R: Vec, v: Vec, omega: Vec, acc: Vec) -> None:
         """Add nothing."""
         return
 
@@ -137,15 +122,7 @@ class CompositeOperator(Operator):
             self._adders, self._adders_for = adders, list(self.operators)
         return self._adders
 
-    def add_wrench(
-        self,
-        t: float,
-        p: np.ndarray,
-        R: np.ndarray,
-        v: np.ndarray,
-        omega: np.ndarray,
-        acc: np.ndarray,
-    ) -> None:
+    def add_wrench(self, t: float, p: Vec, R: Vec, v: Vec, omega: Vec, acc: Vec) -> None:
         """acc (6,) += the members' wrenches, in order."""
         for add in self._members():
             add(t, p, R, v, omega, acc)

@@ -5,11 +5,9 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import numpy as np
-
 from vfix._validate import as_finite_float, as_vector
 from vfix.errors import ConfigurationError
-from vfix.sim.operators.base import Operator
+from vfix.sim.operators.base import Operator, Vec
 
 __all__ = ["ConstantWrench"]
 
@@ -32,15 +30,7 @@ class ConstantWrench(Operator):
                 f"stop must be > start = {self.start}, got {stop!r}", name="stop", value=stop
             )
 
-    def add_wrench(
-        self,
-        t: float,
-        p: np.ndarray,
-        R: np.ndarray,
-        v: np.ndarray,
-        omega: np.ndarray,
-        acc: np.ndarray,
-    ) -> None:
+    def add_wrench(self, t: float, p: Vec, R: Vec, v: Vec, omega: Vec, acc: Vec) -> None:
         """acc += the constant wrench inside [start, stop) (nothing outside)."""
         if self.start <= t < self.stop:
             acc += self.value

@@ -23,7 +23,7 @@ from numba import njit
 from vfix._validate import as_finite_float, as_nonnegative, as_positive, as_vector
 from vfix.errors import ConfigurationError
 from vfix.sim import trajectory as tj
-from vfix.sim.operators.base import Operator
+from vfix.sim.operators.base import Operator, Vec
 from vfix.sim.operators.noise import _N_K, _N_SIZE, NOISE_BLOCK, _Noise, _noise_draw
 from vfix.sim.trajectory import ConstantTarget, Trajectory
 
@@ -94,6 +94,17 @@ def _rotvec(M):
 
 
 @njit(cache=True, inline="always")
+def _saturate(x, y, z, limit):
+    """(x, y, z) scaled to the norm ``limit`` if longer (limit = inf: unchanged)."""
+    if limit < math.inf:
+        n = math.sqrt(x * x + y * y + z * z)
+        if n > limit:
+            sc = limit / n
+            return x * sc, y * sc, z * sc
+    return x, y, z
+
+
+@njit(cache=True, inline="always")
 def _hand_core(ws, p, R, v, omega, out, pdx, pdy, pdz, vdx, vdy, vdz):
     """out (6,) += the HandOperator wrench for the target (p_d, ṗ_d).
 
@@ -115,14 +126,7 @@ def _hand_core(ws, p, R, v, omega, out, pdx, pdy, pdz, vdx, vdy, vdz):
         fz = fz + n2
         if ws[_H_SIZE + _N_K] >= NOISE_BLOCK:
             refill = 1
-    fmax = ws[_H_FMAX]
-    if fmax < math.inf:
-        nf = math.sqrt(fx * fx + fy * fy + fz * fz)
-        if nf > fmax:
-            sc = fmax / nf
-            fx = fx * sc
-            fy = fy * sc
-            fz = fz * sc
+    fx, fy, fz = _saturate(fx, fy, fz, ws[_H_FMAX])
     m0 = 0.0
     m1 = 0.0
     m2 = 0.0
@@ -145,14 +149,7 @@ def _hand_core(ws, p, R, v, omega, out, pdx, pdy, pdz, vdx, vdy, vdz):
         m0 = ws[_H_KR] * r0 - ws[_H_DR] * omega[0]
         m1 = ws[_H_KR + 1] * r1 - ws[_H_DR + 1] * omega[1]
         m2 = ws[_H_KR + 2] * r2 - ws[_H_DR + 2] * omega[2]
-        mmax = ws[_H_MMAX]
-        if mmax < math.inf:
-            nm = math.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
-            if nm > mmax:
-                sc = mmax / nm
-                m0 = m0 * sc
-                m1 = m1 * sc
-                m2 = m2 * sc
+        m0, m1, m2 = _saturate(m0, m1, m2, ws[_H_MMAX])
     out[0] += fx
     out[1] += fy
     out[2] += fz
@@ -331,15 +328,7 @@ class HandOperator(Operator):
         if self._noise is not None:
             self._noise.reset()
 
-    def add_wrench(
-        self,
-        t: float,
-        p: np.ndarray,
-        R: np.ndarray,
-        v: np.ndarray,
-        omega: np.ndarray,
-        acc: np.ndarray,
-    ) -> None:
+    def add_wrench(self, t: float, p: Vec, R: Vec, v: Vec, omega: Vec, acc: Vec) -> None:
         """acc (6,) += the hand wrench [N, Nm], world axes about the TCP (class docstring)."""
         if t < self.start_time:
             return

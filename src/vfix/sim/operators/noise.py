@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 
 from vfix._validate import as_positive
-from vfix.sim.operators.base import Operator
+from vfix.sim.operators.base import Operator, Vec
 
 __all__ = ["NOISE_BLOCK", "TremorNoise"]
 
@@ -145,15 +145,7 @@ class TremorNoise(Operator):
         """Restart the generator (same seed: same sequence)."""
         self._noise.reset()
 
-    def add_wrench(
-        self,
-        t: float,
-        p: np.ndarray,
-        R: np.ndarray,
-        v: np.ndarray,
-        omega: np.ndarray,
-        acc: np.ndarray,
-    ) -> None:
+    def add_wrench(self, t: float, p: Vec, R: Vec, v: Vec, omega: Vec, acc: Vec) -> None:
         """acc[:3] += the next random force [N] (no moment)."""
         if _noise_into(self._buf, acc):
             self._noise.refill()

@@ -20,7 +20,7 @@ from numba import njit
 from vfix._validate import as_finite_float, as_nonnegative, as_positive, as_vector
 from vfix.errors import ConfigurationError
 from vfix.geometry import kernels as gk
-from vfix.sim.operators.base import Operator
+from vfix.sim.operators.base import Operator, Vec
 from vfix.sim.sensors import _cross
 
 __all__ = ["ScriptedPush", "smooth_window"]
@@ -62,6 +62,21 @@ def _push_out(out, scale, d0, d1, d2):
     out[2] += scale * d2
 
 
+@njit(cache=True, inline="always")
+def _push_frame(out, scale, st, a0, a1, a2, b0, b1, b2, n0, n1, n2):
+    """out[:3] += scale · [a b n] c: the frame's columns a, b, n times the coefficients c in st."""
+    c0 = st[_P_C]
+    c1 = st[_P_C + 1]
+    c2 = st[_P_C + 2]
+    _push_out(
+        out,
+        scale,
+        a0 * c0 + b0 * c1 + n0 * c2,
+        a1 * c0 + b1 * c1 + n1 * c2,
+        a2 * c0 + b2 * c1 + n2 * c2,
+    )
+
+
 @njit(cache=True)
 def _push_curve(meta, data, st, p, out, scale):
     """Manifold-frame push on a built-in curve: warm-started closest point (cold on the first
@@ -79,16 +94,10 @@ def _push_curve(meta, data, st, p, out, scale):
     gk.curve_frame_into(kind, par, fgrid, fcoef, closed, lo, hi, theta, d, F)
     st[_P_TH] = theta
     st[_P_WARM] = 1.0
-    c0 = st[_P_C]
-    c1 = st[_P_C + 1]
-    c2 = st[_P_C + 2]
-    _push_out(
-        out,
-        scale,
-        F[0, 0, 0] * c0 + F[0, 0, 1] * c1 + F[0, 0, 2] * c2,
-        F[0, 1, 0] * c0 + F[0, 1, 1] * c1 + F[0, 1, 2] * c2,
-        F[0, 2, 0] * c0 + F[0, 2, 1] * c1 + F[0, 2, 2] * c2,
-    )
+    _push_frame(
+        out, scale, st, F[0, 0, 0], F[0, 1, 0], F[0, 2, 0], F[0, 0, 1], F[0, 1, 1], F[0, 2, 1],
+        F[0, 0, 2], F[0, 1, 2], F[0, 2, 2],
+    )  # fmt: skip
     return status
 
 
@@ -127,16 +136,7 @@ def _push_surface(prm, kind, st, p, out, scale):
     b0 = n1 * a2 - n2 * a1  # t2 = e_⊥ × t1
     b1 = n2 * a0 - n0 * a2
     b2 = n0 * a1 - n1 * a0
-    c0 = st[_P_C]
-    c1 = st[_P_C + 1]
-    c2 = st[_P_C + 2]
-    _push_out(
-        out,
-        scale,
-        a0 * c0 + b0 * c1 + n0 * c2,
-        a1 * c0 + b1 * c1 + n1 * c2,
-        a2 * c0 + b2 * c1 + n2 * c2,
-    )
+    _push_frame(out, scale, st, a0, a1, a2, b0, b1, b2, n0, n1, n2)
     return status
 
 
@@ -298,15 +298,7 @@ class ScriptedPush(Operator):
         t2 = _cross(n, t1)
         return np.column_stack((t1, t2, n))
 
-    def add_wrench(
-        self,
-        t: float,
-        p: np.ndarray,
-        R: np.ndarray,
-        v: np.ndarray,
-        omega: np.ndarray,
-        acc: np.ndarray,
-    ) -> None:
+    def add_wrench(self, t: float, p: Vec, R: Vec, v: Vec, omega: Vec, acc: Vec) -> None:
         """acc[:3] += the push force [N] (no moment; see the class docstring)."""
         w = smooth_window(t, self.start, self.duration, self.ramp)
         if w == 0.0:
