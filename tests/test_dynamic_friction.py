@@ -20,19 +20,17 @@ import pytest
 from vfix.control import FrictionCompensation
 from vfix.errors import SimulationError
 from vfix.fixtures import GuidanceFixture
-from vfix.geometry import BSplineSurface, Circle, CubicSplineCurve
+from vfix.geometry import Circle
 from vfix.robot import Robot
 from vfix.scenarios import load_scenario
-from vfix.scenarios.factories import ManifoldWaypoints
-from vfix.sim import (
-    CompositeOperator,
-    ForceTorqueSensor,
-    HandOperator,
-    MujocoPlant,
-    PlantConfig,
-    ScriptedPush,
-    run,
+from vfix.scenarios.setups import (
+    bspline_patch,
+    closed_spline,
+    distances,
+    friction_plant,
+    hand_and_push,
 )
+from vfix.sim import MujocoPlant, PlantConfig, run
 
 E = np.array([0.0, math.pi / 4, math.pi - 0.1])
 C = np.array([0.83, 0.0, 0.9])
@@ -50,41 +48,19 @@ def _manifold(kind: str):  # type: ignore[no-untyped-def]
     if kind == "circle":
         return Circle(C, 0.15, orientation=E), [[0.0], [math.pi]], [4.6], False
     if kind == "spline":
-        phi = np.linspace(0.0, 2.0 * math.pi, 8, endpoint=False)
-        r = 0.15 + 0.02 * np.cos(3.0 * phi)
-        pts = C + np.stack([r * np.cos(phi), r * np.sin(phi), np.zeros_like(phi)], axis=1)
-        return CubicSplineCurve(pts, closed=True, orientation=E), [[0.0], [0.5]], [4.6], True
-    u, v = np.meshgrid(np.linspace(0.0, 0.3, 5), np.linspace(-0.2, 0.2, 5), indexing="ij")
-    P = np.stack([0.72 + u, v, 0.85 + 0.3 * u * u - 0.5 * v * v + 0.1 * u * v], axis=-1)
+        return closed_spline(C), [[0.0], [0.5]], [4.6], True
     th = [[0.5, 0.5], [0.8, 0.5], [0.8, 0.8], [0.5, 0.5]]
-    return BSplineSurface(P, orientation=E), th, [1.4, 1.4, 1.8], False
+    return bspline_patch(), th, [1.4, 1.4, 1.8], False
 
 
 def _hand_guided(robot: Robot, kind: str, scale: float):  # type: ignore[no-untyped-def]
     m, theta, durs, normalized = _manifold(kind)
     ctrl = GuidanceFixture(m, level="hard", law="dynamic").controller(robot)
-    fr = robot.friction
-    cfg = (
-        PlantConfig(command_mode="torque", friction=False)
-        if scale == 0.0
-        else PlantConfig(
-            command_mode="torque", viscous=scale * fr.viscous, coulomb=scale * fr.coulomb
-        )
-    )
-    plant = MujocoPlant.from_robot(
-        robot, cfg, sensor=ForceTorqueSensor(noise_std_force=0.3, noise_std_torque=0.01, seed=2)
-    )
-    traj = ManifoldWaypoints(m, theta, durs, start_time=0.2, normalized=normalized)
+    plant = friction_plant(robot, scale, seed=2)
+    operator, traj = hand_and_push(m, theta, durs, normalized=normalized, push=(1.2, 1.6))
     plant.reset(robot.inverse_kinematics(traj.evaluate(0.0)[0], E))
-    hand = HandOperator(400.0, 25.0, traj, max_force=60.0)
-    push = ScriptedPush(1.2, 1.6, "normal", 40.0, frame="manifold", ramp=0.2, manifold=m)
-    log = run(plant, ctrl, CompositeOperator([hand, push]), 0.4 + sum(durs), robot=robot)
-    dist, th = [], None
-    for p in log.p_tcp:
-        pr = m.closest_point(p, th)
-        th = pr.theta
-        dist.append(float(np.linalg.norm(p - pr.point)))
-    return log, np.asarray(dist)
+    log = run(plant, ctrl, operator, 0.4 + sum(durs), robot=robot)
+    return log, distances(m, log.p_tcp)
 
 
 @pytest.mark.parametrize("kind", ["circle", "spline", "surface"])

@@ -13,9 +13,8 @@ import pytest
 import vfix
 from vfix.control.ends import Ends, PullIn
 from vfix.errors import ConfigurationError
-from vfix.fixtures import GuidanceFixture
-from vfix.geometry import Helix, Plane
-from vfix.sim import MujocoPlant, PlantConfig, ScriptedPush, run
+from vfix.geometry import Plane
+from vfix.scenarios.setups import helix, helix_end, pushed_run
 
 ORI = [0.0, math.pi / 4, math.pi - 0.1]
 PUSH = 40.0  # [N] along the manifold at its boundary
@@ -27,21 +26,13 @@ def robot():
 
 
 def _helix():
-    return Helix(center=[0.83, 0.0, 0.85], radius=0.15, pitch=0.1, turns=0.5, orientation=ORI)
+    return helix()
 
 
 def _simulate(robot, manifold, law, start, push_dir, duration=1.2, push=PUSH, **fixture):
-    fx = GuidanceFixture(manifold, level=fixture.pop("level", "hard"), law=law, **fixture)
-    ctl = fx.controller(robot)
-    plant = MujocoPlant(
-        robot.description_path,
-        PlantConfig(command_mode="torque" if law == "dynamic" else "velocity"),
+    return pushed_run(
+        robot, manifold, law, start, push_dir, duration=duration, force=push, **fixture
     )
-    plant.reset(robot.inverse_kinematics(start, ORI))
-    op = ScriptedPush(
-        start=0.1, duration=duration - 0.1, direction=push_dir, magnitude=push, ramp=0.15
-    )
-    return run(plant, ctl, op, duration, robot=robot)
 
 
 def _plateau(log, width=0.2):
@@ -51,13 +42,7 @@ def _plateau(log, width=0.2):
 
 
 def _helix_end(which):
-    h = _helix()
-    th = h.domain[0, 1] if which == "end" else h.domain[0, 0]
-    d = h.derivatives(th)
-    out = d[1] / np.linalg.norm(d[1])
-    if which == "start":
-        out = -out
-    return h, d[0], out
+    return helix_end(which)
 
 
 @pytest.mark.parametrize("law", ["kinematic", "dynamic"])

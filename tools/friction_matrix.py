@@ -16,9 +16,9 @@ tool through waypoints on the manifold at <= 0.2 m/s, plus a 40 N push along the
 
 Usage::
 
-    PYTHONPATH=src python tools/friction_matrix.py              # all cases × scales 0, 0.5, 1, 2
-    PYTHONPATH=src python tools/friction_matrix.py --cases circle --scales 1 2
-    PYTHONPATH=src python tools/friction_matrix.py --paper      # the printed law, for comparison
+    python tools/friction_matrix.py              # all cases × scales 0, 0.5, 1, 2
+    python tools/friction_matrix.py --cases circle --scales 1 2
+    python tools/friction_matrix.py --paper      # the printed law, for comparison
 """
 
 from __future__ import annotations
@@ -32,37 +32,20 @@ import numpy as np
 
 from vfix.control import FrictionCompensation
 from vfix.fixtures import GuidanceFixture
-from vfix.geometry import BSplineSurface, Circle, CubicSplineCurve
+from vfix.geometry import Circle
 from vfix.geometry.rotations import matrix_from_euler_zyx
 from vfix.robot import Robot
-from vfix.scenarios.factories import ManifoldWaypoints
-from vfix.sim import (
-    CompositeOperator,
-    ForceTorqueSensor,
-    HandOperator,
-    MujocoPlant,
-    PlantConfig,
-    ScriptedPush,
-    run,
+from vfix.scenarios.setups import (
+    CENTER,
+    bspline_patch,
+    closed_spline,
+    distances,
+    friction_plant,
+    hand_and_push,
 )
+from vfix.sim import run
 
 E = np.array([0.0, math.pi / 4, math.pi - 0.1])
-CENTER = np.array([0.83, 0.0, 0.9])
-
-
-def closed_spline() -> CubicSplineCurve:
-    """A closed planar spline around the circle's centre, radius 0.15 ± 0.02 m."""
-    phi = np.linspace(0.0, 2.0 * math.pi, 8, endpoint=False)
-    r = 0.15 + 0.02 * np.cos(3.0 * phi)
-    pts = CENTER + np.stack([r * np.cos(phi), r * np.sin(phi), np.zeros_like(phi)], axis=1)
-    return CubicSplineCurve(pts, closed=True, orientation=E)
-
-
-def bspline_patch() -> BSplineSurface:
-    """A 5 × 5 bicubic B-spline patch (gently curved, ~0.3 m × 0.4 m)."""
-    u, v = np.meshgrid(np.linspace(0.0, 0.3, 5), np.linspace(-0.2, 0.2, 5), indexing="ij")
-    P = np.stack([0.72 + u, v, 0.85 + 0.3 * u * u - 0.5 * v * v + 0.1 * u * v], axis=-1)
-    return BSplineSurface(P, orientation=E)
 
 
 def build_case(name: str, duration_scale: float = 1.0):  # type: ignore[no-untyped-def]
@@ -72,7 +55,7 @@ def build_case(name: str, duration_scale: float = 1.0):  # type: ignore[no-untyp
         m = Circle(CENTER, 0.15, orientation=E)
         return m, [[0.0], [1.5 * math.pi]], [7.0 * s], False, (1.5 * s, 1.5 * s)
     if name == "spline":
-        m = closed_spline()
+        m = closed_spline(CENTER)
         return m, [[0.0], [0.75]], [7.0 * s], True, (1.5 * s, 1.5 * s)
     if name == "surface":
         m = bspline_patch()
@@ -87,24 +70,13 @@ def run_case(name: str, scale: float, duration_scale: float = 1.0, **fixture_kw)
     m, theta, durs, normalized, (push_t0, push_len) = build_case(name, duration_scale)
     fx = GuidanceFixture(m, level="hard", law="dynamic", orientation="hard", **fixture_kw)
     ctrl = fx.controller(robot)
-    fr = robot.friction
-    if scale == 0.0:
-        cfg = PlantConfig(command_mode="torque", friction=False)
-    else:
-        cfg = PlantConfig(
-            command_mode="torque", viscous=fr.viscous * scale, coulomb=fr.coulomb * scale
-        )
-    sensor = ForceTorqueSensor(noise_std_force=0.3, noise_std_torque=0.01, seed=1)
-    plant = MujocoPlant.from_robot(robot, cfg, sensor=sensor)
-    traj = ManifoldWaypoints(m, theta, durs, start_time=0.2, normalized=normalized)
-    p0 = traj.evaluate(0.0)[0]
-    plant.reset(robot.inverse_kinematics(p0, E))
-    hand = HandOperator(400.0, 25.0, traj, max_force=60.0)
-    push = ScriptedPush(push_t0, push_len, "normal", 40.0, frame="manifold", ramp=0.2, manifold=m)
+    plant = friction_plant(robot, scale, seed=1)
+    operator, traj = hand_and_push(m, theta, durs, normalized=normalized, push=(push_t0, push_len))
+    plant.reset(robot.inverse_kinematics(traj.evaluate(0.0)[0], E))
     T = 0.2 + float(np.sum(durs)) + 0.3
     t0 = time.perf_counter()
     try:
-        log = run(plant, ctrl, CompositeOperator([hand, push]), T, robot=robot)
+        log = run(plant, ctrl, operator, T, robot=robot)
         status = "ok"
     except Exception as exc:  # a diverged run is a result here, not a crash of the tool
         log = getattr(exc, "log", None)
@@ -112,15 +84,10 @@ def run_case(name: str, scale: float, duration_scale: float = 1.0, **fixture_kw)
     wall = time.perf_counter() - t0
     if log is None or len(log.t) == 0:
         return {"case": name, "scale": scale, "status": status}
-    dist, ang, th = [], [], None
     R_d = matrix_from_euler_zyx(E)
-    for p, R in zip(log.p_tcp, log.R_tcp, strict=True):
-        pr = m.closest_point(p, th)
-        th = pr.theta
-        dist.append(float(np.linalg.norm(p - pr.point)))
-        c = (np.trace(R_d.T @ R) - 1.0) / 2.0
-        ang.append(math.degrees(math.acos(max(-1.0, min(1.0, c)))))
-    dist_a, ang_a = np.asarray(dist), np.asarray(ang)
+    cos = [(np.trace(R_d.T @ R) - 1.0) / 2.0 for R in log.R_tcp]
+    dist_a = distances(m, log.p_tcp)
+    ang_a = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
     speed = np.linalg.norm(log.v_tcp, axis=1)
     if status == "ok" and not (np.all(np.isfinite(dist_a)) and dist_a.max() < 0.05):
         status = "diverged"

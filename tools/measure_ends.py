@@ -16,24 +16,16 @@ import math
 import numpy as np
 
 import vfix
-from vfix.fixtures import GuidanceFixture
-from vfix.geometry import Helix, Plane
-from vfix.sim import MujocoPlant, PlantConfig, ScriptedPush, run
+from vfix.geometry import Plane
+from vfix.scenarios.setups import helix_end, pushed_run
 
 ORI = [0.0, math.pi / 4, math.pi - 0.1]
 
 
 def _run(robot, manifold, law, ends, start, direction, duration, force):
-    fx = GuidanceFixture(manifold, level="hard", law=law, ends=ends)
-    plant = MujocoPlant(
-        robot.description_path,
-        PlantConfig(command_mode="torque" if law == "dynamic" else "velocity"),
+    return pushed_run(
+        robot, manifold, law, start, direction, duration=duration, force=force, ends=ends
     )
-    plant.reset(robot.inverse_kinematics(start, ORI))
-    push = ScriptedPush(
-        start=0.1, duration=duration - 0.1, direction=direction, magnitude=force, ramp=0.15
-    )
-    return run(plant, fx.controller(robot), push, duration, robot=robot)
 
 
 def main() -> None:
@@ -43,10 +35,7 @@ def main() -> None:
     args = ap.parse_args()
     logging.basicConfig(level=logging.ERROR)
     robot = vfix.Robot.builtin()
-    helix = Helix(center=[0.83, 0.0, 0.85], radius=0.15, pitch=0.1, turns=0.5, orientation=ORI)
-    th_end = float(helix.domain[0, 1])
-    d = helix.derivatives(th_end)
-    p_end, out = d[0], d[1] / np.linalg.norm(d[1])
+    helix, p_end, out = helix_end("end")
     start = helix.point_at(float(helix.closest_point(p_end - 0.015 * out).theta))
     print(f"hard helix, {args.force:g} N along the end tangent from 15 mm before the end:")
     for law in ("kinematic", "dynamic"):
