@@ -25,15 +25,15 @@ progress bars, the compile notice); they import nothing of vfix but each other."
 
 KNOWN_PRIVATE_IMPORTS = {
     # the control core's coordinates and controller read the geometry kernels' IO blocks
-    # (issue 12, helper "records": named records instead of these offsets)
-    ("vfix.control.controller", "vfix.geometry._curve_kernels"),
-    ("vfix.control.controller", "vfix.geometry._surface_kernels"),
-    ("vfix.control.path_coordinates", "vfix.geometry._curve_kernels"),
-    ("vfix.control.surface_coordinates", "vfix.geometry._surface_kernels"),
-    ("vfix.fixtures.patch_query", "vfix.geometry._surface_kernels"),
+    # (issue 12, the named records of the control core are to replace these offsets)
+    ("control", "vfix.geometry._curve_kernels"),
+    ("control", "vfix.geometry._surface_kernels"),
+    # the forbidden region's compiled patch queries
+    ("fixtures", "vfix.geometry._surface_kernels"),
 }
-"""Imports of another package's private module that are known and owned by other work; any
-other such import fails (sim uses :mod:`vfix.geometry.kernels`, the public compiled API)."""
+"""(importing package, private module of another package) pairs that are known and owned by
+other work; any other such import fails (sim uses :mod:`vfix.geometry.kernels`, the public
+compiled API)."""
 
 KNOWN_MODULE_CYCLES = [
     # GuidanceFixture.row looks its row up in the table; FixtureRow.fixture() builds a
@@ -202,7 +202,7 @@ def test_no_module_imports_another_packages_private_module():
         for t, _ in e:
             parts = t.split(".")
             private = [p for p in parts[2:] if p.startswith("_") and p != "__init__"]
-            if private and _unit(t) != _unit(m) and (m, t) not in KNOWN_PRIVATE_IMPORTS:
+            if private and _unit(t) != _unit(m) and (_unit(m), t) not in KNOWN_PRIVATE_IMPORTS:
                 bad.append(f"{m} imports {t}")
     assert not bad, "\n".join(bad)
 

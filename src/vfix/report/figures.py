@@ -181,7 +181,7 @@ def guidance_figures(
         manifold: the guidance Curve or Surface.
         experiment: ``"sec4" | "ex1" | "ex2" | "ex3"`` (names and titles the figures after the
             paper's), or None.
-        series: precomputed :func:`~vfix.report.summary.manifold_series` (default: computed
+        series: precomputed :func:`~vfix.report.series.manifold_series` (default: computed
             with a stride of at most :data:`MAX_POINTS` samples).
         euler_reference_absolute: telemetry ``phi_pd`` holds the absolute Euler reference y_r^p
             (analytic-Jacobian laws) instead of the deviation φ_pd; it is converted.

@@ -1,7 +1,7 @@
 """Target trajectories for the simulated operator's hand (Sec. IV–V experiments).
 
 A :class:`Trajectory` maps time t [s] to a hand target position p(t) (3,) [m] and velocity
-ṗ(t) (3,) [m/s] in world axes. The hand model (:class:`vfix.sim.operator.HandOperator`) pulls the
+ṗ(t) (3,) [m/s] in world axes. The hand model (:class:`vfix.sim.operators.HandOperator`) pulls the
 tool towards it. Before its start time a trajectory holds its first point, after its end its last.
 
 Speed profiles (rest-to-rest over a segment of length L and duration T, τ = t/T ∈ [0, 1]):
@@ -16,7 +16,7 @@ Speed profiles (rest-to-rest over a segment of length L and duration T, τ = t/T
 Hot path: :meth:`Trajectory.evaluate_flat` returns the same values as :meth:`Trajectory.evaluate`
 as six plain floats (no arrays); the built-in trajectories compute it with ``math`` on floats.
 A trajectory may also describe itself to compiled code by a :class:`CompiledTarget`
-(``Trajectory.compiled``): :class:`vfix.sim.operator.HandOperator` then evaluates the target
+(``Trajectory.compiled``): :class:`vfix.sim.operators.HandOperator` then evaluates the target
 inside its own kernel (one compiled call per control sample). :class:`WaypointTrajectory` does,
 and :func:`compiled_manifold_target` builds the spec of a hand moving through waypoints in the
 parameters of a built-in curve or surface (``vfix.scenarios``' ``ManifoldWaypoints``).
@@ -121,7 +121,7 @@ class Trajectory(ABC):
     def evaluate_flat(self, t: float) -> tuple[float, float, float, float, float, float]:
         """``(p_x, p_y, p_z, v_x, v_y, v_z)`` at time t [s]: :meth:`evaluate` as plain floats.
 
-        The hot path of :class:`vfix.sim.operator.HandOperator` (one call per control sample).
+        The hot path of :class:`vfix.sim.operators.HandOperator` (one call per control sample).
         The default converts :meth:`evaluate`; the built-in trajectories compute it directly
         (same values, bit for bit).
         """
