@@ -243,3 +243,26 @@ def test_third_party_engines_are_imported_in_one_package_only(library, home):
             elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
                 names = [node.module]
             assert not any(n.split(".")[0] == library for n in names), path
+
+
+MACHINE_PATHS = re.compile(r"(/work/|/home/\w|/root/|/Users/\w|[A-Z]:\\\\Users|venv/bin/python)")
+"""Absolute paths of a developer's machine (a relative ``.venv/bin/activate`` is fine)."""
+
+
+def test_no_doc_docstring_or_example_names_a_path_of_a_developers_machine():
+    files = [ROOT / "README.md"]
+    for folder, suffixes in (
+        ("docs", (".md", ".svg")),
+        ("src", (".py", ".toml", ".md")),
+        ("examples", (".py", ".md")),
+        ("bench", (".py", ".md")),
+        ("tools", (".py",)),
+    ):
+        files += [p for p in (ROOT / folder).rglob("*") if p.suffix in suffixes]
+    bad = [
+        f"{p.relative_to(ROOT)}:{i}: {line.strip()[:80]}"
+        for p in files
+        for i, line in enumerate(p.read_text(errors="replace").splitlines(), 1)
+        if MACHINE_PATHS.search(line)
+    ]
+    assert not bad, "\n".join(bad)
