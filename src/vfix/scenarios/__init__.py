@@ -10,7 +10,6 @@ __getattr__, __all__ = lazy_exports(
         "load_scenario": ".scenario",
         "builtin_scenario_names": ".scenario",
         "run_scenario": ".run",
-        "compare": ".compare",
         "run_comparison": ".compare",
         "write_report": ".reproduce",
     },
