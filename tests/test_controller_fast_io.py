@@ -34,7 +34,7 @@ from vfix.geometry.orientation import FunctionOrientation
 from vfix.robot import Robot
 from vfix.robot.builtin import builtin_description_path
 from vfix.robot.friction import JointFriction
-from vfix.robot.robot import OUT_SIZE, _chain_kinematics_into, _wrench_transform
+from vfix.robot.robot import _chain_kinematics_into, _wrench_transform
 
 DT = 1e-3
 SIG = np.array([0.0, math.pi / 4, math.pi - 0.1])
@@ -429,9 +429,8 @@ def test_fused_sample_recovers_a_failed_coordinates_stage_in_python(robot) -> No
     u = a.step(q, dq, w, 3 * DT)
     # b: only the robot stage of the fused kernel, then the recovery
     _none, _m, _d, (chain, params) = robot._hot_kit(False)
-    ws = b._ws
-    assert not _chain_kinematics_into(chain, q, dq, params, ws[ctlmod.W_ROBOT :][:OUT_SIZE])
-    ctlmod.nb_wrench_ws(w, False, ws)
+    assert not _chain_kinematics_into(chain, q, dq, params, b._wsr[0]["robot"])
+    ctlmod.nb_wrench_ws(w, False, b._wsr)
     code = b._fused_recover(ctlmod.F_COORDS, q, dq)
     assert code == ctlmod.STATUS_OK
     np.testing.assert_array_equal(b._cmd, u)

@@ -22,6 +22,7 @@ robots (proxies) go through ``robot.compute``.
 
 from __future__ import annotations
 
+import functools
 import logging
 from typing import Any, ClassVar
 
@@ -30,9 +31,9 @@ from numba import njit
 
 from vfix._validate import as_positive, as_vector
 from vfix.control.contract import ControllerBase
-from vfix.control.controller import OrientationMode, ReferenceState
+from vfix.control.controller import OrientationMode, ReferenceState, _choice
 from vfix.control.gains import AdmittanceGains, Impedance
-from vfix.control.law_kernels import nb_law_step
+from vfix.control.law_kernels import nb_law_step, nb_law_step_array
 from vfix.control.telemetry import (
     fill_telemetry_row,
     nb_gather,
@@ -41,27 +42,10 @@ from vfix.control.telemetry import (
 )
 from vfix.control.workspace import (
     F_BAD_INPUT,
-    P_A1,
-    P_D,
-    P_HARD,
-    P_K,
-    P_M,
-    S_VP,
-    S_XD,
-    S_XP,
     STATUS_BAD_WRENCH,
     STATUS_OK,
-    TEL_AP,
-    TEL_CMD,
-    TEL_FORCE,
-    TEL_OMEGA_D,
-    TEL_PHI_ED,
-    TEL_PHI_EP,
-    TEL_SIZE,
-    TEL_V,
-    TEL_VP,
-    TEL_XD,
-    TEL_XP,
+    field_offset,
+    law_dtype,
 )
 from vfix.errors import ConfigurationError, SingularityError
 from vfix.geometry.primitives import nb_sensor_wrench, nb_T_inv
@@ -86,64 +70,67 @@ logger = logging.getLogger(__name__)
 _F64 = np.dtype(np.float64)
 _SHAPE6 = (6,)
 
-# One float64 workspace per admittance controller (the kernel reads everything from it):
-A_P = 0  # (7, 6) law parameters (P_* rows)
-A_S = A_P + 42  # (6, 6) reference state (ReferenceState.buffer)
-A_TEL = A_S + 36  # (TEL_SIZE) telemetry, the command at TEL_CMD
-A_ORI = A_TEL + TEL_SIZE  # (5, 3) orientation reference: σ_r = R_d's ZYX angles, S_r = c_r = 0
-A_ROBOT = A_ORI + 15  # robot block, vfix.robot.robot.OUT_* layout (OUT_SIZE)
-A_WRENCH = A_ROBOT + OUT_SIZE  # (6) the wrench [f; m] (world axes, about the TCP) last used
-A_SENSOR = A_WRENCH + 6  # (12) sensor pose in TCP coordinates: R_ts (9, row-major), p_ts (3)
-A_EYE = A_SENSOR + 12  # (3, 3) identity: the manifold map E of free motion
-A_ZERO6 = A_EYE + 9  # (6) zeros: J̇̂q̇ (not used by the kinematic law)
-A_DT = A_ZERO6 + 6  # sample time [s]
-A_ZERO = A_DT + 1  # constant 0.0 (telemetry gather)
-A_ONE = A_ZERO + 1  # constant 1.0 (telemetry gather)
-A_SIZE = A_ONE + 1
+
+@functools.cache
+def admittance_workspace_dtype(n: int) -> np.dtype:
+    """The workspace of an admittance controller with n joints (one record, read by name)."""
+    f8 = np.float64
+    return np.dtype(
+        [
+            ("law", law_dtype(n)),  # parameters, reference state, telemetry, dt of the law
+            ("ori", f8, (5, 3)),  # orientation reference: σ_r = R_d's ZYX angles, S_r = c_r = 0
+            ("robot", f8, (OUT_SIZE,)),  # robot block, vfix.robot.robot OUT_* layout
+            ("wrench", f8, (6,)),  # the wrench [f; m] (world, about the TCP) last used
+            ("sensor_pose", f8, (12,)),  # sensor in TCP coordinates: R_ts (9, row-major), p_ts
+            ("eye", f8, (3, 3)),  # identity: the manifold map E of free motion
+            ("zeros", f8, (6,)),  # zeros: J̇̂q̇ (not used by the kinematic law)
+            ("zero", f8),  # constant 0.0 (telemetry gather)
+            ("one", f8),  # constant 1.0 (telemetry gather)
+        ]
+    )
 
 
 @njit(cache=True)
-def nb_admittance_law(ws: np.ndarray, w: np.ndarray, sensor: bool) -> int:
+def nb_admittance_law(ws: np.ndarray, w_in: np.ndarray, sensor: bool) -> int:
     """The wrench (``sensor``: converted from sensor axes) and one sample of the law on the
-    workspace (``A_*`` layout, robot block filled). Returns a STATUS_* code."""
-    rb = ws[A_ROBOT : A_ROBOT + OUT_SIZE]
+    workspace (its (1,) array, robot block filled). Returns a LawStatus int."""
+    a = ws[0]
+    n = a.law.tel.cmd.shape[0]
+    rb = a.robot
     R = rb[OUT_R : OUT_R + 9].reshape((3, 3))
-    wo = ws[A_WRENCH : A_WRENCH + 6]
+    wo = a.wrench
     if sensor:
-        nb_sensor_wrench(R, ws[A_SENSOR : A_SENSOR + 12], w, wo)
+        nb_sensor_wrench(R, a.sensor_pose, w_in, wo)
     else:
         for i in range(6):
-            wo[i] = w[i]
-    J = rb[OUT_J : OUT_J + 36].reshape((6, 6))
-    zero6 = ws[A_ZERO6 : A_ZERO6 + 6]
+            wo[i] = w_in[i]
+    J = rb[OUT_J : OUT_J + 6 * n].reshape((6, n))
+    zeros = a.zeros
     return nb_law_step(
         False,
         False,
         J,
-        zero6,
+        zeros,
         J,
         J,  # D: not read by the kinematic law
-        zero6,  # n: not read
+        zeros,  # n: not read
         rb[OUT_P : OUT_P + 3],
-        zero6[:0],
+        zeros[:0],
         rb[OUT_EULER : OUT_EULER + 3],
         rb[OUT_YDOT : OUT_YDOT + 6],
-        ws[A_EYE : A_EYE + 9].reshape((3, 3)),
+        a.eye,
         R,
-        ws[A_ORI : A_ORI + 15].reshape((5, 3)),
+        a.ori,
         wo,
-        ws[A_P : A_P + 42].reshape((7, 6)),
-        ws[A_S : A_S + 36].reshape((6, 6)),
-        ws[A_DT],
-        ws[A_TEL : A_TEL + TEL_SIZE],
+        a.law,
     )
 
 
 @njit(cache=True)
 def nb_admittance_sample(q, dq, w, sensor, chain, params, ws):  # type: ignore[no-untyped-def]
     """One sample: the robot's compiled forward kinematics into the workspace's robot block,
-    then :func:`nb_admittance_law`. Returns a STATUS_* code or F_BAD_INPUT."""
-    if _chain_kinematics_into(chain, q, dq, params, ws[A_ROBOT : A_ROBOT + OUT_SIZE]):
+    then :func:`nb_admittance_law`. Returns a LawStatus int or F_BAD_INPUT."""
+    if _chain_kinematics_into(chain, q, dq, params, ws[0].robot):
         return F_BAD_INPUT
     return nb_admittance_law(ws, w, sensor)
 
@@ -180,7 +167,12 @@ class AdmittanceController(ControllerBase):
         orientation: OrientationMode = "soft",
         orientation_reference: Any = None,
     ) -> None:
-        ws = self._ws = np.zeros(A_SIZE)
+        nq = int(getattr(robot, "nq", 6))
+        self.nq = nq
+        self._wsr = np.zeros(1, dtype=admittance_workspace_dtype(nq))
+        self._ws = self._wsr.view(np.float64)  # flat view (telemetry gather)
+        a = self._wsr[0]
+        law = a["law"]
         self.robot = robot
         self.dt = dt
         self.impedance = Impedance.paper() if impedance is None else impedance
@@ -193,20 +185,14 @@ class AdmittanceController(ControllerBase):
             raise ConfigurationError(
                 f"gains must be an AdmittanceGains, got {gains!r}", name="gains", value=gains
             )
-        if orientation not in ("hard", "soft"):
-            raise ConfigurationError(
-                f"orientation must be 'hard' or 'soft', got {orientation!r}",
-                name="orientation",
-                value=orientation,
-            )
-        self.orientation = orientation
+        self.orientation = _choice(orientation, "orientation", ("hard", "soft"))
         self._fixed_sigma = (
             None
             if orientation_reference is None
             else as_vector(orientation_reference, "orientation_reference", 3)
         )
         self.mode_names: tuple[str, ...] = (self.name,)
-        self.state = ReferenceState(3, ws[A_S : A_S + 36].reshape(6, 6))
+        self.state = ReferenceState(3, self._wsr["law"]["S"].view(np.float64).reshape(6, 6))
         tr, rot = self.impedance.tangential, self.impedance.rotational
         if tr.nonlinear or rot.nonlinear:
             raise ConfigurationError(
@@ -214,31 +200,35 @@ class AdmittanceController(ControllerBase):
                 name="impedance",
                 value=self.impedance,
             )
-        P = ws[A_P : A_P + 42].reshape(7, 6)
-        P[P_M, :3], P[P_D, :3], P[P_K, :3] = tr.m, tr.d, tr.stiffness(0.0)
-        P[P_M, 3:], P[P_D, 3:], P[P_K, 3:] = rot.m, rot.d, rot.stiffness(0.0)
-        P[P_A1, :3] = self.gains.a_t
-        P[P_A1, 3:] = self.gains.a_r
-        P[P_HARD, 3:] = 1.0 if orientation == "hard" else 0.0
+        P = law["P"]
+        P["m"][:3], P["d"][:3], P["k"][:3] = tr.m, tr.d, tr.stiffness(0.0)
+        P["m"][3:], P["d"][3:], P["k"][3:] = rot.m, rot.d, rot.stiffness(0.0)
+        P["a1"][:3] = self.gains.a_t
+        P["a1"][3:] = self.gains.a_r
+        P["hard"][3:] = 1.0 if orientation == "hard" else 0.0
         self._P = P
-        self._ori = ws[A_ORI : A_ORI + 15].reshape(5, 3)  # kernel layout: σ_r, S_r = 0, c_r = 0
+        self._S = law["S"]
+        self._law_arr = self._wsr["law"]  # (1,) view: the law record for nb_law_step_array
+        self._ori = a["ori"]  # kernel layout: σ_r, S_r = 0, c_r = 0
         self._sigma = self._ori[0]
-        self._tel = ws[A_TEL : A_TEL + TEL_SIZE]
-        self._cmd = self._tel[TEL_CMD : TEL_CMD + 6]
-        ws[A_EYE : A_EYE + 9] = np.eye(3).ravel()
-        ws[A_ONE] = 1.0
-        self._wbuf = ws[A_WRENCH : A_WRENCH + 6]
+        self._tel = law["tel"]
+        self._cmd = self._tel["cmd"]
+        self._zeros = a["zeros"]
+        self._eye = a["eye"]
+        self._eye[:] = np.eye(3)
+        a["one"] = 1.0
+        self._wbuf = a["wrench"]
         self._wbuf_ro = self._wbuf.view()
         self._wbuf_ro.flags.writeable = False
-        rb = ws[A_ROBOT : A_ROBOT + OUT_SIZE]
+        rb = a["robot"]
         self._rbuf = rb
         self._ws_rs = RobotState(
             rb[OUT_P : OUT_P + 3],
             rb[OUT_R : OUT_R + 9].reshape(3, 3),
             rb[OUT_EULER : OUT_EULER + 3],
-            rb[OUT_J : OUT_J + 36].reshape(6, 6),
+            rb[OUT_J : OUT_J + 6 * nq].reshape(6, nq),
             rb[OUT_JDQ : OUT_JDQ + 6],
-            np.zeros((6, 6)),  # D, n: not computed by the kinematic pass
+            np.zeros((nq, nq)),  # D, n: not computed by the kinematic pass
             rb[OUT_N : OUT_N + 6],
         )
         self._sensor_local = self._load_sensor_pose()
@@ -251,11 +241,11 @@ class AdmittanceController(ControllerBase):
     @property
     def dt(self) -> float:
         """Sample time T_s > 0 [s] (reference integration)."""
-        return float(self._ws[A_DT])
+        return float(self._wsr["law"]["dt"][0])
 
     @dt.setter
     def dt(self, value: float) -> None:
-        self._ws[A_DT] = as_positive(value, "dt")
+        self._wsr["law"]["dt"] = as_positive(value, "dt")
 
     def _load_sensor_pose(self) -> bool:
         """R_ts, p_ts into the workspace if the sensor frame is fixed to the TCP's link."""
@@ -265,8 +255,9 @@ class AdmittanceController(ControllerBase):
         pose = robot.sensor_to_tcp()
         if pose is None:
             return False
-        self._ws[A_SENSOR : A_SENSOR + 9] = np.asarray(pose[0], dtype=np.float64).ravel()
-        self._ws[A_SENSOR + 9 : A_SENSOR + 12] = np.asarray(pose[1], dtype=np.float64)
+        sensor_pose = self._wsr[0]["sensor_pose"]
+        sensor_pose[:9] = np.asarray(pose[0], dtype=np.float64).ravel()
+        sensor_pose[9:] = np.asarray(pose[1], dtype=np.float64)
         return True
 
     def _hot_path(self) -> tuple[Any, ...] | None:
@@ -291,8 +282,8 @@ class AdmittanceController(ControllerBase):
         """Start from the measured pose: x^p = p, ẋ^p = ṗ (or ``velocity``), x^d = p (or
         ``x_desired`` [m]); R_d = the measured orientation unless fixed; soft orientation starts
         at φ_pd = ZYX(R_dᵀ R_e) with the measured rate (no jump)."""
-        q = as_vector(q, "q", 6)
-        dq = as_vector(dq, "dq", 6)
+        q = as_vector(q, "q", self.nq)
+        dq = as_vector(dq, "dq", self.nq)
         self._hot = self._hot_path()
         if self._hot is not None:
             self.robot._pass_into(q, dq, self._rbuf, False)
@@ -301,11 +292,11 @@ class AdmittanceController(ControllerBase):
             rs = self.robot.compute(q, dq)
         self._rs = rs
         ydot = rs.J @ dq
-        S = self.state.buffer
-        S[:] = 0.0
-        S[S_XP, :3] = rs.p
-        S[S_VP, :3] = ydot[:3] if velocity is None else as_vector(velocity, "velocity", 3)
-        S[S_XD, :3] = rs.p if x_desired is None else as_vector(x_desired, "x_desired", 3)
+        self.state.buffer[:] = 0.0
+        S = self._S
+        S["x_p"][:3] = rs.p
+        S["v_p"][:3] = ydot[:3] if velocity is None else as_vector(velocity, "velocity", 3)
+        S["x_d"][:3] = rs.p if x_desired is None else as_vector(x_desired, "x_desired", 3)
         if self._fixed_sigma is None:
             self._sigma[:] = euler_zyx_from_matrix(rs.R)
         else:
@@ -319,9 +310,9 @@ class AdmittanceController(ControllerBase):
                     f"relative orientation to the reference has ZYX theta = {float(phi[1])!r} rad",
                     value=float(phi[1]),
                 )
-            S[S_XP, 3:] = phi
-            S[S_VP, 3:] = Ti @ (R_d.T @ ydot[3:])
-        self._tel[:] = 0.0
+            S["x_p"][3:] = phi
+            S["v_p"][3:] = Ti @ (R_d.T @ ydot[3:])
+        self._wsr["law"]["tel"] = 0
         self._wbuf[:] = 0.0
         self._tel_spec = None
         self._tel_index = None
@@ -329,7 +320,7 @@ class AdmittanceController(ControllerBase):
 
     def set_desired_position(self, x_desired: Any) -> None:
         """Move the spring anchor x^d (3,) [m]."""
-        self.state.buffer[S_XD, :3] = as_vector(x_desired, "x_desired", 3)
+        self._S["x_d"][:3] = as_vector(x_desired, "x_desired", 3)
 
     def step(self, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray, t: float) -> np.ndarray:
         """One sample: q̇_ref (6,) [rad/s] from the operator wrench [f; m] (world, about TCP).
@@ -379,18 +370,18 @@ class AdmittanceController(ControllerBase):
                 and q.shape == _SHAPE6
                 and dq.shape == _SHAPE6
             ):
-                q = as_vector(q, "q", 6)
-                dq = as_vector(dq, "dq", 6)
+                q = as_vector(q, "q", self.nq)
+                dq = as_vector(dq, "dq", self.nq)
             if w.__class__ is not np.ndarray or w.dtype is not _F64 or w.shape != _SHAPE6:
                 w = self._as_wrench(w, name)
             if views is not None:
-                status = nb_admittance_sample(q, dq, w, sensor, *views, self._ws)
+                status = nb_admittance_sample(q, dq, w, sensor, *views, self._wsr)
                 if status == F_BAD_INPUT:
-                    as_vector(q, "q", 6)  # raises with the offending value
-                    as_vector(dq, "dq", 6)
+                    as_vector(q, "q", self.nq)  # raises with the offending value
+                    as_vector(dq, "dq", self.nq)
             else:
                 self.robot._pass_into(q, dq, self._rbuf, False)
-                status = nb_admittance_law(self._ws, w, sensor)
+                status = nb_admittance_law(self._wsr, w, sensor)
             self._rs = self._ws_rs
         else:
             rs = self.robot.compute(q, dq)
@@ -401,26 +392,23 @@ class AdmittanceController(ControllerBase):
             wb = self._wbuf
             wb[:] = w
             J = rs.J
-            status = nb_law_step(
+            status = nb_law_step_array(
                 False,
                 False,
                 J,
-                self._ws[A_ZERO6 : A_ZERO6 + 6],
+                self._zeros,
                 J,
                 rs.D,
                 rs.n,
                 rs.p,
-                self._ws[A_ZERO6:A_ZERO6],
+                self._zeros[:0],
                 rs.euler_zyx,
                 J @ dq,
-                self._ws[A_EYE : A_EYE + 9].reshape(3, 3),
+                self._eye,
                 rs.R,
                 self._ori,
                 wb,
-                self._P,
-                self.state.buffer,
-                self.dt,
-                self._tel,
+                self._law_arr,
             )
         if status == STATUS_BAD_WRENCH:
             wc = self._wbuf.copy()
@@ -453,26 +441,27 @@ class AdmittanceController(ControllerBase):
         ``phi_ed``/``phi_pd``/``phi_pd_dot``/``phi_ep`` (3,) [rad], ``v`` (6,), ``command`` (6,),
         ``feasible`` (always True)."""
         rs = self._rs
-        return dict(self._telemetry_items(self._tel.copy(), None if rs is None else np.array(rs.p)))
+        tel = self._wsr["law"]["tel"].copy()[0]
+        return dict(self._telemetry_items(tel, None if rs is None else np.array(rs.p)))
 
     @staticmethod
     def _telemetry_items(tel: np.ndarray, p: Any) -> list[tuple[str, Any]]:
         return [
             ("mode", 0),
             ("p", p),
-            ("p_ref", tel[TEL_XP : TEL_XP + 3]),
-            ("p_dot_ref", tel[TEL_VP : TEL_VP + 3]),
-            ("p_ddot_ref", tel[TEL_AP : TEL_AP + 3]),
-            ("p_desired", tel[TEL_XD : TEL_XD + 3]),
-            ("force", tel[TEL_FORCE : TEL_FORCE + 3]),
-            ("mu", tel[TEL_FORCE + 3 : TEL_FORCE + 6]),
-            ("phi_pd", tel[TEL_XP + 3 : TEL_XP + 6]),
-            ("phi_pd_dot", tel[TEL_VP + 3 : TEL_VP + 6]),
-            ("phi_ed", tel[TEL_PHI_ED : TEL_PHI_ED + 3]),
-            ("phi_ep", tel[TEL_PHI_EP : TEL_PHI_EP + 3]),
-            ("omega_d", tel[TEL_OMEGA_D : TEL_OMEGA_D + 3]),
-            ("v", tel[TEL_V : TEL_V + 6]),
-            ("command", tel[TEL_CMD : TEL_CMD + 6]),
+            ("p_ref", tel["x_p"][:3]),
+            ("p_dot_ref", tel["v_p"][:3]),
+            ("p_ddot_ref", tel["a_p"][:3]),
+            ("p_desired", tel["x_d"][:3]),
+            ("force", tel["force"][:3]),
+            ("mu", tel["force"][3:]),
+            ("phi_pd", tel["x_p"][3:]),
+            ("phi_pd_dot", tel["v_p"][3:]),
+            ("phi_ed", tel["phi_ed"]),
+            ("phi_ep", tel["phi_ep"]),
+            ("omega_d", tel["omega_d"]),
+            ("v", tel["v"]),
+            ("command", tel["cmd"]),
             ("feasible", True),
         ]
 
@@ -493,7 +482,10 @@ class AdmittanceController(ControllerBase):
             spec = self._tel_spec = telemetry_spec_of(self.telemetry())
             if self._hot is not None:
                 items = self._telemetry_items(self._tel, self._ws_rs.p)
-                self._tel_index = workspace_index_table(self._ws, items, spec, A_ZERO, A_ONE)
+                dtype = self._wsr.dtype
+                self._tel_index = workspace_index_table(
+                    self._ws, items, spec, field_offset(dtype, "zero"), field_offset(dtype, "one")
+                )
         return spec
 
     def telemetry_into(self, out: np.ndarray) -> None:

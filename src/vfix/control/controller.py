@@ -33,29 +33,38 @@ For a non-constant σ_r the rates use θ̇* = Υ⁻¹ η̇ (exact by (7)) and, i
 θ̈* = Υ⁻¹(v_η − Υ̇ θ̇*) with the tangential input v_η (exact because η̈ = v_η after (17)); the
 kinematic law uses η̇ = v_η (exact after (29)). See :mod:`vfix.control.references`.
 
+Where things are. This module holds the controller classes; the arithmetic of one sample is
+in :mod:`vfix.control.law_kernels` (one kernel per equation: the feedback transformations
+``nb_feedback_torque`` (17)/(39) and ``nb_feedback_velocity`` (29)/(43), the position law and
+impedance of a row ``nb_row`` (19)/(31)/(23), the orientation laws ``t_dynamic_orientation``
+(26) and ``t_kinematic_orientation`` (32), friction ``nb_torque_stage``), the whole-sample
+kernels in :mod:`vfix.control.sample_kernels`, the workspace record types in
+:mod:`vfix.control.workspace` and the telemetry rows in :mod:`vfix.control.telemetry`.
+
 Hot path. With a :class:`vfix.robot.Robot`, the built-in ``PathCoordinates``/
 ``SurfaceCoordinates`` on compiled manifolds and a constant σ_r, one sample after the first is
 one numba call (``nb_sample_*``): the robot kernel (kinematic laws: the robot's compiled forward
 kinematics, no Pinocchio call; dynamic laws: after one ``computeAllTerms``), J_a for the
 analytic-Jacobian laws, the wrench (``step_sensor``: converted from sensor axes with the TCP
-rotation and the constant sensor pose on the TCP's link), the coordinates' kernel and
-:func:`nb_law_step_ws`, all on one persistent workspace per controller (``W_*`` layout: robot
-and coordinates blocks, parameters, reference state, telemetry, wrench). Where that does not
-apply (σ_r(θ*), Python manifolds, ``strict`` path coordinates, other joints) the same stages run
-as separate kernels on the same workspace (the split path, :meth:`ManifoldController._fast_path`);
-other robots or coordinates (proxies, wrappers) go through ``robot.compute`` and
-``coordinates.update``. The values are the same, except that on the hot path of a kinematic law
-the coordinates get J̇q̇ = 0 (only their J̇̂q̇ changes, which (29)/(43) do not use) and the
-compiled kinematics agree with Pinocchio to round-off. ``telemetry_into`` gathers the
-:meth:`~ManifoldController.telemetry` values from the workspace with one precomputed index table.
+rotation and the constant sensor pose on the TCP's link), the coordinates' kernel and the law,
+all on one persistent workspace record per controller
+(:func:`~vfix.control.workspace.manifold_workspace_dtype`: the law's parameters, reference
+state, telemetry and boundary law by name, the friction compensation, the robot and
+coordinates blocks, the wrench). Where that does not apply (σ_r(θ*), Python manifolds,
+``strict`` path coordinates, other joints) the same stages run as separate kernels on the same
+workspace (the split path, :class:`FastPath`); other robots or coordinates (proxies, wrappers)
+go through ``robot.compute`` and ``coordinates.update``. The values are the same, except that
+on the hot path of a kinematic law the coordinates get J̇q̇ = 0 (only their J̇̂q̇ changes, which
+(29)/(43) do not use) and the compiled kinematics agree with Pinocchio to round-off.
+``telemetry_into`` gathers the :meth:`~ManifoldController.telemetry` values from the
+workspace with one precomputed index table.
 """
 
 from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Callable
-from typing import Any, ClassVar, Literal, NamedTuple
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 
@@ -68,23 +77,29 @@ from vfix.control.gains import (
     ImpedanceParams,
     KinematicGains,
 )
+from vfix.control.hot_path import (
+    CoordinateIO,
+    FastPath,
+    FusedPath,
+    build_fast_path,
+    build_fused_path,
+    coordinates_block_size,
+)
 from vfix.control.law_kernels import (  # noqa: F401 - re-exported
     nb_analytic_terms,
     nb_analytic_terms_ydot,
     nb_dynamic_orientation_input,
     nb_kinematic_orientation_input,
     nb_law_step,
+    nb_law_step_array,
     nb_torque_stage,
+    nb_torque_stage_array,
 )
-from vfix.control.manifold_state import ManifoldState
+from vfix.control.reference_state import ReferenceState
 from vfix.control.references import Deviation, OrientationReference, ZeroDeviation, as_deviation
 from vfix.control.sample_kernels import (
     nb_law_step_ws,
     nb_law_ws,
-    nb_sample_path_dyn,
-    nb_sample_path_kin,
-    nb_sample_surface_dyn,
-    nb_sample_surface_kin,
     nb_torque_stage_ws,
     nb_wrench_ws,  # noqa: F401 - re-exported (tests)
 )
@@ -98,139 +113,40 @@ from vfix.control.telemetry import (  # noqa: F401 - re-exported
     ws_index,
 )
 from vfix.control.workspace import (
-    E_AMAX,
-    E_D,
-    E_DMAP,
-    E_HI,
-    E_HYST,
-    E_K,
-    E_LO,
-    E_MODE,
-    E_OFF,
-    E_OFFD,
-    E_PULL_A,
-    E_PULL_ON,
-    E_PULL_RATE,
-    E_PULL_V,
-    E_RATE,
-    E_RELEASED,
-    E_SIZE,
-    E_STATE,
-    E_VMAX,
     END_MODES,
     F_ANALYTIC,
     F_BAD_INPUT,
     F_COORDS,  # noqa: F401 - re-exported (tests)
     F_INFEASIBLE,
-    FC_ALPHA,
-    FC_ALPHA_C,
-    FC_CHAT,
-    FC_COUL,
-    FC_DHAT,
-    FC_DQ_PREV,
-    FC_FF,
-    FC_INV_VS_FF,
-    FC_INV_VS_MODEL,
-    FC_LIMIT,
-    FC_MODE,
-    FC_PRIMED,
-    FC_SIZE,
-    FC_TAU_MAX,
-    FC_VISC,
     FF_MEASURED,
     FF_NONE,
     FF_REFERENCE,
-    L_DMAP,
-    L_DYNAMIC,
-    L_E,
-    L_EULER,
-    L_J,
-    L_JHAT,
-    L_K,
-    L_MARGIN,
-    L_R,
-    L_SIZE,
     LAW_STATUS_MASK,
-    P_A0,
-    P_A1,
-    P_A2,
-    P_D,
-    P_HARD,
-    P_K,
-    P_M,
-    S_AD,
-    S_VD,
-    S_VP,
-    S_XD,
-    S_XP,
-    S_Z,
     STATUS_BAD_WRENCH,
     STATUS_E_SINGULAR,
     STATUS_JHAT_SINGULAR,
     STATUS_NONFINITE_COMMAND,
     STATUS_OK,
-    TEL_AP,
-    TEL_CMD,
-    TEL_E,
-    TEL_FORCE,
-    TEL_OMEGA_D,
-    TEL_PHI_ED,
-    TEL_PHI_EP,
-    TEL_SIZE,
-    TEL_V,
-    TEL_VP,
-    TEL_XD,
-    TEL_XP,
-    W_COORDS,
-    W_COORDS_SIZE,
-    W_DT,
-    W_END,
-    W_FC,
-    W_JA,
-    W_JDQA,
-    W_ONE,
-    W_P,
-    W_ROBOT,
-    W_ROBOT_SIZE,
-    W_S,
-    W_SENSOR,
-    W_SIZE,
-    W_TEL,
-    W_WRENCH,
-    W_YDOTA,
+    field_offset,
+    manifold_workspace_dtype,
+    new_workspace,
 )
 from vfix.errors import ConfigurationError, NumericalError, SingularityError
 from vfix.geometry.primitives import MIN_COS as _MIN_COS
-from vfix.geometry.primitives import (  # noqa: F401 - re-exported for the law modules
+from vfix.geometry.primitives import (  # noqa: F401 - re-exported (old import paths)
     nb_euler_from_matrix,
     nb_matrix_from_euler,
     nb_sensor_wrench,
     nb_solve,
     nb_T,
     nb_T_inv,
-    nb_wrap,
-    t_add,
-    t_cross,
-    t_euler,
-    t_mat,
-    t_mm,
-    t_mtm,
-    t_mtv,
-    t_mv,
-    t_rot,
-    t_scale,
-    t_solve3t,
-    t_sub,
-    t_T,
-    t_T_dot,
-    t_T_inv,
-    t_vec,
 )
 from vfix.geometry.rotations import (
     euler_rate_matrix_zyx,
     euler_zyx_from_matrix,
     matrix_from_euler_zyx,
 )
+from vfix.robot.robot import OUT_SIZE
 
 __all__ = [
     "Controller",
@@ -250,50 +166,6 @@ _SHAPE6 = (6,)
 _new_tuple = tuple.__new__
 
 
-class CoordinateIO(NamedTuple):
-    """The coordinates' inputs and output as views of the workspace (``_update_ws``'s arrays)."""
-
-    p: np.ndarray  # (3,) TCP position [m]
-    y_dot: np.ndarray  # (6,) ẏ = J q̇ (J_a q̇ for the analytic-Jacobian laws)
-    J: np.ndarray  # (6, n) J_g or J_a
-    Jdot_qdot: np.ndarray  # (6,) J̇ q̇
-    out: np.ndarray  # the coordinates' output block
-
-
-class FastPath(NamedTuple):
-    """The split hot path of one sample (:meth:`ManifoldController._fast_path`)."""
-
-    robot: Any
-    coordinates: Any
-    pass_into: Callable[..., np.ndarray]  # Robot._pass_into(q, q̇, robot_block, full)
-    robot_block: np.ndarray  # the workspace's robot block
-    full_pass: bool  # the full computeAllTerms pass (dynamic laws)
-    robot_state: Any  # RobotState of views of robot_block
-    update_ws: Callable[..., bool]  # coordinates._update_ws(ws, io, arrays) -> feasible
-    io: np.ndarray  # the coordinates' IO_* offsets into the workspace
-    arrays: CoordinateIO
-    ms_feasible: ManifoldState  # ManifoldState of views of the coordinates block
-    ms_infeasible: ManifoldState  # the same with feasible=False
-    layout: np.ndarray  # the law layout (L_* offsets, then io)
-
-
-class FusedPath(NamedTuple):
-    """The one-kernel sample (:meth:`ManifoldController._fused_path`)."""
-
-    robot: Any
-    coordinates: Any
-    kernel: Callable[..., int]  # nb_sample_*(q, q̇, w, sensor, *args) -> LawStatus + SampleFlag
-    pin_pass: Callable[..., Any]  # computeAllTerms (dynamic laws)
-    model: Any
-    data: Any
-    full_pass: bool
-    args: tuple[Any, ...]  # the kernel's arguments after (q, q̇, w, sensor)
-    ms_feasible: ManifoldState
-    ms_infeasible: ManifoldState
-    path_out: np.ndarray | None  # the path coordinates' output block (None for a surface)
-    robot_state: Any
-
-
 TransversalMode = Literal["hard", "soft"]
 OrientationMode = Literal["hard", "soft"]
 OrientationJacobian = Literal["geometric", "analytic"]
@@ -305,99 +177,6 @@ OrientationJacobian = Literal["geometric", "analytic"]
 Controller = ControllerBase
 """The controller contract, :class:`vfix.control.contract.ControllerBase` (kept importable
 under its old name)."""
-
-
-class ReferenceState:
-    """The persistent reference state of a manifold controller (explicit, inspectable, settable).
-
-    All attributes are *views* into one (6, 6) buffer the kernel updates in place; rows 0..k−1
-    are tangential (η), rows k..2 transversal (ξ), rows 3..5 rotational (geometric laws:
-    φ_pd of (25); analytic-Jacobian laws: the Euler reference y_r^p). Values are the references
-    for the *next* sample (see the module docstring for the Euler ordering).
-
-    Args:
-        k: number of tangential coordinates.
-        buffer: the (6, 6) float64 array to use as :attr:`buffer` (a controller passes a view
-            of its workspace; it is zeroed), or None for a new one.
-
-    Attributes:
-        buffer: (6, 6) rows ``x^p, ẋ^p, x^d, ẋ^d, ẍ^d, ∫e``.
-        k: number of tangential coordinates (2 surface, 1 path).
-    """
-
-    def __init__(self, k: int, buffer: np.ndarray | None = None) -> None:
-        self.k = int(k)
-        if buffer is None:
-            buffer = np.zeros((6, 6))
-        elif buffer.shape != (6, 6) or buffer.dtype != np.float64:
-            raise ConfigurationError(
-                f"buffer must be a (6, 6) float64 array, got {buffer.dtype} {buffer.shape}",
-                name="buffer",
-            )
-        else:
-            buffer[:] = 0.0
-        self.buffer = buffer
-
-    # tangential
-    @property
-    def eta_ref(self) -> np.ndarray:
-        """η^p, (k,) [m]."""
-        return self.buffer[S_XP, : self.k]
-
-    @property
-    def eta_dot_ref(self) -> np.ndarray:
-        """η̇^p, (k,) [m/s]."""
-        return self.buffer[S_VP, : self.k]
-
-    @property
-    def eta_desired(self) -> np.ndarray:
-        """η^d, (k,) [m] (the tangential spring's anchor)."""
-        return self.buffer[S_XD, : self.k]
-
-    # transversal
-    @property
-    def xi_ref(self) -> np.ndarray:
-        """ξ^p, (3 − k,) [m]."""
-        return self.buffer[S_XP, self.k : 3]
-
-    @property
-    def xi_dot_ref(self) -> np.ndarray:
-        """ξ̇^p, (3 − k,) [m/s]."""
-        return self.buffer[S_VP, self.k : 3]
-
-    @property
-    def xi_desired(self) -> np.ndarray:
-        """ξ^d (soft) or the hard reference Δσ(t), (3 − k,) [m]."""
-        return self.buffer[S_XD, self.k : 3]
-
-    # rotational
-    @property
-    def phi_pd(self) -> np.ndarray:
-        """φ_pd of (25) [rad] (analytic-Jacobian laws: y_r^p)."""
-        return self.buffer[S_XP, 3:]
-
-    @property
-    def phi_pd_dot(self) -> np.ndarray:
-        """φ̇_pd [rad/s]."""
-        return self.buffer[S_VP, 3:]
-
-    @property
-    def error_integral(self) -> np.ndarray:
-        """∫e of the dynamic position law, (6,) [m s]."""
-        return self.buffer[S_Z]
-
-    def copy(self) -> ReferenceState:
-        """A detached copy (for logging or a later :meth:`ManifoldController.restore`)."""
-        out = ReferenceState(self.k)
-        out.buffer[:] = self.buffer
-        return out
-
-    def __repr__(self) -> str:
-        return (
-            f"ReferenceState(eta_ref={self.eta_ref.tolist()}, "
-            f"eta_dot_ref={self.eta_dot_ref.tolist()}, xi_ref={self.xi_ref.tolist()}, "
-            f"phi_pd={self.phi_pd.tolist()})"
-        )
 
 
 def _choice(value: Any, name: str, allowed: tuple[str, ...]) -> str:
@@ -458,7 +237,6 @@ class ManifoldController(ControllerBase):
         ends: Any = None,
         pull_in: Any = None,
     ) -> None:
-        self._ws = np.zeros(W_SIZE)  # see W_*; the law kernel reads it
         self.robot = robot
         self.manifold = manifold
         self.coordinates = coordinates
@@ -474,6 +252,25 @@ class ManifoldController(ControllerBase):
         nq = int(getattr(robot, "nq", 6))
         self.nq = nq
         self._shape_q = (nq,)
+        # the workspace (vfix.control.workspace): one record the kernels read by name, and its
+        # flat float64 view (the coordinates' kernels and the telemetry gather index it)
+        self._wsr, self._ws = new_workspace(
+            manifold_workspace_dtype(nq, OUT_SIZE, coordinates_block_size(nq))
+        )
+        w = self._wsr[0]
+        law = w["law"]
+        self._law_arr = self._wsr["law"]  # (1,) view: the law record for nb_law_step_array
+        self._P = law["P"]
+        self._S = law["S"]
+        self._tel = law["tel"]
+        self._end = law["end"]
+        self._fc = w["fc"]
+        self._cmd = self._tel["cmd"]
+        self._J_a = w["J_a"]
+        self._jdq_a = w["Jdot_a_qdot"]
+        self._ydot_a = w["y_dot_a"]
+        self._wbuf = w["wrench"]
+        law["dt"] = self._dt
         if nq != 6:
             raise ConfigurationError(
                 f"the manifold laws need a 6-DOF robot (square J), got nq = {nq}",
@@ -498,22 +295,12 @@ class ManifoldController(ControllerBase):
         self._constant_orientation = self.orientation_ref.constant
 
         self.mode_names: tuple[str, ...] = (self.name,)
-        self.state = ReferenceState(k, self._ws[W_S : W_S + 36].reshape(6, 6))
-        self._ws[W_ONE] = 1.0
-        self._P = self._ws[W_P : W_P + 42].reshape(7, 6)
+        self.state = ReferenceState(k, self._wsr["law"]["S"].view(np.float64).reshape(6, 6))
         self._nonlinear_rows: list[tuple[int, ImpedanceParams]] = []
         self._fill_impedance()
         self._fill_gains()
-        self._end = self._ws[W_END : W_END + E_SIZE]
         self._configure_ends(ends, pull_in)
 
-        self._tel = self._ws[W_TEL : W_TEL + TEL_SIZE]
-        self._cmd = self._tel[TEL_CMD : TEL_CMD + 6]
-        self._J_a = self._ws[W_JA : W_JA + 36].reshape(6, 6)
-        self._jdq_a = self._ws[W_JDQA : W_JDQA + 6]
-        self._ydot_a = self._ws[W_YDOTA : W_YDOTA + 6]
-        self._wbuf = self._ws[W_WRENCH : W_WRENCH + 6]
-        self._fc = self._ws[W_FC : W_FC + FC_SIZE]
         self._wbuf_ro = self._wbuf.view()
         self._wbuf_ro.flags.writeable = False
         self._ms: Any = None
@@ -541,7 +328,9 @@ class ManifoldController(ControllerBase):
     @dt.setter
     def dt(self, value: float) -> None:
         self._dt = as_positive(value, "dt")
-        self._ws[W_DT] = self._dt
+        wsr = getattr(self, "_wsr", None)
+        if wsr is not None:
+            wsr["law"]["dt"] = self._dt
 
     def _fill_impedance(self) -> None:
         P, k = self._P, self.k
@@ -551,51 +340,52 @@ class ManifoldController(ControllerBase):
         )
         rows += [self.impedance.rotational] * 3
         for i, par in enumerate(rows):
-            P[P_M, i] = par.m
-            P[P_D, i] = par.d
+            P["m"][i] = par.m
+            P["d"][i] = par.d
             if par.nonlinear:
                 self._nonlinear_rows.append((i, par))
-                P[P_K, i] = 0.0
+                P["k"][i] = 0.0
             else:
-                P[P_K, i] = par.stiffness(0.0)
-        P[P_HARD, :] = 0.0
+                P["k"][i] = par.stiffness(0.0)
+        hard = P["hard"]
+        hard[:] = 0.0
         if self.transversal == "hard":
-            P[P_HARD, k:3] = 1.0
+            hard[k:3] = 1.0
         if self.orientation == "hard":
-            P[P_HARD, 3:] = 1.0
+            hard[3:] = 1.0
 
     def _fill_gains(self) -> None:  # pragma: no cover - overridden
         raise NotImplementedError
 
     def _configure_ends(self, ends: Any, pull_in: Any) -> None:
-        """The E_* block from :class:`~vfix.control.ends.Ends` and :class:`PullIn`."""
+        """The ``end`` record from :class:`~vfix.control.ends.Ends` and :class:`PullIn`."""
         from vfix.control.ends import as_ends, as_pull_in
         from vfix.control.path_coordinates import PathCoordinates
 
         self.ends = as_ends(ends)
         self.pull_in = as_pull_in(pull_in)
         e = self._end
-        e[:] = 0.0
-        e[E_LO : E_LO + 2] = math.inf
-        e[E_HI : E_HI + 2] = math.inf
-        e[E_DMAP : E_DMAP + 4] = (1.0, 0.0, 0.0, 1.0)
+        self._wsr["law"]["end"] = 0
+        e["lo"][:] = math.inf
+        e["hi"][:] = math.inf
+        e["dmap"][:] = (1.0, 0.0, 0.0, 1.0)
         mode = "none" if self.ends is None else self.ends.mode
         if self.ends is not None and mode != "none":
             tan = self.impedance.tangential
             self.ends.check(self.dt, tan.m, tan.d, 0.0 if tan.nonlinear else tan.stiffness(0.0))
-            e[E_MODE] = END_MODES[mode]
-            e[E_RATE] = self.ends.rate
-            e[E_AMAX] = self.ends.max_deceleration
-            e[E_VMAX] = self.ends.return_speed
-            e[E_K] = self.ends.stiffness
-            e[E_D] = self.ends.damping
-            e[E_HYST] = self.ends.hysteresis
+            e["mode"] = END_MODES[mode]
+            e["rate"] = self.ends.rate
+            e["a_max"] = self.ends.max_deceleration
+            e["v_max"] = self.ends.return_speed
+            e["k"] = self.ends.stiffness
+            e["d"] = self.ends.damping
+            e["hyst"] = self.ends.hysteresis
             if isinstance(self.coordinates, PathCoordinates):
                 self.coordinates.extend = True
         if self.pull_in is not None:
-            e[E_PULL_V] = self.pull_in.speed
-            e[E_PULL_RATE] = self.pull_in.rate
-            e[E_PULL_A] = self.pull_in.acceleration
+            e["pull_v"] = self.pull_in.speed
+            e["pull_rate"] = self.pull_in.rate
+            e["pull_a"] = self.pull_in.acceleration
         self._ends_mode = mode
         if mode == "release":
             self.mode_names = (self.name, "released")
@@ -609,17 +399,17 @@ class ManifoldController(ControllerBase):
         m = np.asarray(m, dtype=np.float64).ravel()
         k = self.k
         if m.shape == (2 * k,):
-            self._end[E_LO : E_LO + k] = m[:k]
-            self._end[E_HI : E_HI + k] = m[k:]
+            self._end["lo"][:k] = m[:k]
+            self._end["hi"][:k] = m[k:]
 
     def _watch_ends(self, t: float) -> None:
         """Log the mode changes of a release fixture (called after each sample)."""
-        released = self._end[E_RELEASED] != 0.0
+        released = self._end["released"] != 0.0
         if released != self._released:
             self._released = released
             k = self.k
-            lo = self._end[E_LO : E_LO + k].tolist()
-            hi = self._end[E_HI : E_HI + k].tolist()
+            lo = self._end["lo"][:k].tolist()
+            hi = self._end["hi"][:k].tolist()
             if released:
                 logger.warning(
                     "%s: mode change at t=%.3f s: released (the TCP left the %s through its "
@@ -654,92 +444,8 @@ class ManifoldController(ControllerBase):
         return rs, ms
 
     def _fast_path(self) -> FastPath | None:
-        """Views of the allocation-free sample, or None if robot/coordinates are not ours.
-
-        Used when the robot is a :class:`vfix.robot.Robot` and the coordinates are a
-        ``PathCoordinates``/``SurfaceCoordinates`` (exact types: wrappers and proxies take the
-        general path through ``robot.compute`` and ``coordinates.update``). One sample then is
-        ``Robot._pass_into`` into the workspace's robot block (kinematic laws: joint Jacobians
-        only, no D, n, J̇q̇ — the coordinates get J̇q̇ = 0, their J̇̂q̇ is not used by
-        (29)/(43)), ``coordinates._update_ws`` from that block into the coordinates block and
-        :func:`nb_law_step_ws` on the workspace: the same arithmetic as the general path.
-
-        Returns:
-            A :class:`FastPath`.
-        """
-        from vfix.control import path_coordinates as pcm
-        from vfix.control import surface_coordinates as scm
-        from vfix.robot import robot as rob
-
-        robot, coords = self.robot, self.coordinates
-        if type(robot) is not rob.Robot or rob.OUT_SIZE > W_ROBOT_SIZE:
-            return None
-        ws = self._ws
-        cbuf = ws[W_COORDS : W_COORDS + W_COORDS_SIZE]
-        if type(coords) is pcm.PathCoordinates:
-            km = pcm.ck
-            size = km.PC_SIZE0 + 36
-            views = pcm._views(cbuf[:size], 6)
-            offs = (km.PC_JHAT, km.PC_JDHQ, km.PC_ETA, km.PC_XI, km.PC_YHD, km.PC_E)
-            margin, dmap = W_COORDS + km.PC_MARGIN, -1
-        elif type(coords) is scm.SurfaceCoordinates:
-            km = scm.kern
-            size = km.C_JHAT + 36
-            views = scm._views(cbuf[:size], 6)
-            offs = (km.C_JHAT, km.C_JDHQ, km.C_ETA, km.C_XI, km.C_YHD, km.C_E)
-            margin, dmap = W_COORDS + km.C_MARGIN, W_COORDS + km.C_DMAP
-        else:
-            return None
-        if size > W_COORDS_SIZE:
-            return None
-        rbuf = ws[W_ROBOT : W_ROBOT + rob.OUT_SIZE]
-        rs = rob.RobotState(
-            rbuf[rob.OUT_P : rob.OUT_P + 3],
-            rbuf[rob.OUT_R : rob.OUT_R + 9].reshape(3, 3),
-            rbuf[rob.OUT_EULER : rob.OUT_EULER + 3],
-            rbuf[rob.OUT_J : rob.OUT_J + 36].reshape(6, 6),
-            rbuf[rob.OUT_JDQ : rob.OUT_JDQ + 6],
-            rbuf[rob.OUT_D : rob.OUT_D + 36].reshape(6, 6),
-            rbuf[rob.OUT_N : rob.OUT_N + 6],
-        )
-        if self.euler_mode:
-            ydot, J, jdq = self._ydot_a, self._J_a, self._jdq_a
-        else:
-            ydot, J, jdq = rbuf[rob.OUT_YDOT : rob.OUT_YDOT + 6], rs.J, rs.Jdot_qdot
-        lay = np.zeros(L_SIZE + km.IO_SIZE, dtype=np.int64)
-        lay[L_DYNAMIC] = int(self.dynamic)
-        lay[L_EULER] = int(self.euler_mode)
-        lay[L_K] = self.k
-        lay[L_JHAT : L_E + 1] = [W_COORDS + o for o in offs]
-        lay[L_J : L_R + 1] = [
-            W_ROBOT + o for o in (rob.OUT_J, rob.OUT_D, rob.OUT_N, rob.OUT_EULER, rob.OUT_R)
-        ]
-        lay[L_MARGIN] = margin if self._end[E_MODE] != 0.0 else -1
-        lay[L_DMAP] = dmap if self._end[E_MODE] != 0.0 else -1
-        io = lay[L_SIZE:]  # offsets of the coordinates' inputs/output (their IO_* layout)
-        io[km.IO_P] = W_ROBOT + rob.OUT_P
-        if self.euler_mode:
-            io[km.IO_YDOT], io[km.IO_JDQ], io[km.IO_J] = W_YDOTA, W_JDQA, W_JA
-        else:
-            io[km.IO_YDOT] = W_ROBOT + rob.OUT_YDOT
-            io[km.IO_JDQ] = W_ROBOT + rob.OUT_JDQ
-            io[km.IO_J] = W_ROBOT + rob.OUT_J
-        io[km.IO_N] = 6
-        io[km.IO_OUT] = W_COORDS
-        return FastPath(
-            robot=robot,
-            coordinates=coords,
-            pass_into=robot._pass_into,
-            robot_block=rbuf,
-            full_pass=self.dynamic,
-            robot_state=rs,
-            update_ws=coords._update_ws,
-            io=io,
-            arrays=CoordinateIO(rs.p, ydot, J, jdq, cbuf[:size]),
-            ms_feasible=_new_tuple(ManifoldState, (*views, True)),
-            ms_infeasible=_new_tuple(ManifoldState, (*views, False)),
-            layout=lay,
-        )
+        """:func:`vfix.control.hot_path.build_fast_path` of this controller."""
+        return build_fast_path(self)
 
     def _measure_fast(self, fast: FastPath, q: Any, dq: Any) -> tuple[Any, Any]:
         """:meth:`_measure` into the workspace (see :meth:`_fast_path`); same values."""
@@ -772,67 +478,14 @@ class ManifoldController(ControllerBase):
         if pose is None:
             return False
         R_ts, p_ts = pose
-        self._ws[W_SENSOR : W_SENSOR + 9] = np.asarray(R_ts, dtype=np.float64).ravel()
-        self._ws[W_SENSOR + 9 : W_SENSOR + 12] = np.asarray(p_ts, dtype=np.float64)
+        pose = self._wsr[0]["sensor_pose"]
+        pose[:9] = np.asarray(R_ts, dtype=np.float64).ravel()
+        pose[9:] = np.asarray(p_ts, dtype=np.float64)
         return True
 
     def _fused_path(self) -> FusedPath | None:
-        """The one-kernel sample (``nb_sample_*``), or None where the split path must run.
-
-        Needs :meth:`_fast_path`, a constant σ_r (no Python between the coordinates and the
-        law), for the kinematic laws the robot's compiled forward kinematics, and compiled
-        coordinates: a ``PathCoordinates`` on a compiled curve (not
-        ``strict``: that raises between the coordinates and the law) or a
-        ``SurfaceCoordinates`` on a compiled surface (per sample it also needs a warm
-        projection; a lost one is redone in Python). The kernel then does
-        ``Robot._pass_into``'s kernel, the analytic terms, the wrench, the coordinates'
-        ``_update_ws`` kernel and :func:`nb_law_step_ws` on the workspace: the same
-        arithmetic as the split path. Built at :meth:`reset` (it snapshots the coordinates'
-        arrays and the surface coordinates' dt).
-
-        Returns:
-            A :class:`FusedPath`.
-        """
-        from vfix.control import path_coordinates as pcm
-
-        fast = self._fast
-        if fast is None or not self._constant_orientation:
-            return None
-        robot, coords = self.robot, self.coordinates
-        kit = robot._hot_kit(self.dynamic)
-        if kit is None:  # joints the compiled forward kinematics does not cover
-            return None
-        pin_pass, m, d, views = kit
-        ori, ws, lay = self.orientation_ref.packed, self._ws, fast.layout
-        cbuf = None
-        if type(coords) is pcm.PathCoordinates:
-            if not coords._fused or coords.strict:
-                return None
-            c = coords.curve
-            kernel = nb_sample_path_dyn if self.dynamic else nb_sample_path_kin
-            cargs: tuple[Any, ...] = (c._meta, c._data, coords._st)
-            cbuf = fast.arrays.out
-        else:  # SurfaceCoordinates (checked by _fast_path)
-            if not coords._kernel:
-                return None
-            srf = coords.surface
-            kernel = nb_sample_surface_dyn if self.dynamic else nb_sample_surface_kin
-            cargs = (srf._prm, int(srf._kind), coords._state, float(coords.dt))
-        static = (*views, *cargs, ori, ws, lay)
-        return FusedPath(
-            robot=robot,
-            coordinates=coords,
-            kernel=kernel,
-            pin_pass=pin_pass,
-            model=m,
-            data=d,
-            full_pass=self.dynamic,
-            args=static,
-            ms_feasible=fast.ms_feasible,
-            ms_infeasible=fast.ms_infeasible,
-            path_out=cbuf,
-            robot_state=fast.robot_state,
-        )
+        """:func:`vfix.control.hot_path.build_fused_path` of this controller."""
+        return build_fused_path(self)
 
     # ------------------------------------------------------------------ reset / handover
     def reset(
@@ -885,31 +538,42 @@ class ManifoldController(ControllerBase):
         else:
             ydh = np.asarray(ms.J_hat, dtype=np.float64) @ as_vector(dq_ref, "dq_ref", self.nq)
         k = self.k
-        S = self.state.buffer
-        S[:] = 0.0
-        S[S_XP, :k] = ms.eta
-        S[S_VP, :k] = ydh[:k] if eta_dot is None else as_vector(eta_dot, "eta_dot", k)
-        S[S_XD, :k] = ms.eta
+        self.state.buffer[:] = 0.0
+        S = self._S
+        S["x_p"][:k] = ms.eta
+        S["v_p"][:k] = ydh[:k] if eta_dot is None else as_vector(eta_dot, "eta_dot", k)
+        S["x_d"][:k] = ms.eta
         dev = self.deviation(t)
-        S[S_XD, k:3] = dev.value
-        S[S_VD, k:3] = dev.rate
-        S[S_AD, k:3] = dev.accel
+        S["x_d"][k:3] = dev.value
+        S["v_d"][k:3] = dev.rate
+        S["a_d"][k:3] = dev.accel
         if self.transversal == "soft":
-            S[S_XP, k:3] = ms.xi
-            S[S_VP, k:3] = ydh[k:3]
+            S["x_p"][k:3] = ms.xi
+            S["v_p"][k:3] = ydh[k:3]
         else:
-            S[S_XP, k:3] = dev.value
-            S[S_VP, k:3] = dev.rate
+            S["x_p"][k:3] = dev.value
+            S["v_p"][k:3] = dev.rate
         self._reset_ends(ms, ydh, dev, t)
         self.orientation_ref.reset(rs.R)
         sigma, S_r, _ = self.orientation_ref.terms(ms.theta, ydh[:k])
         if self.orientation == "soft":
             self._init_soft_orientation(rs, ydh, sigma, S_r[:, :k] @ ydh[:k])
-        self._tel[:] = 0.0
+        self._wsr["law"]["tel"] = 0
         self._wbuf[:] = 0.0
-        self._fc[FC_PRIMED] = 0.0
-        self._fc[FC_DQ_PREV:FC_ALPHA_C] = 0.0  # observer state (FC_ALPHA_C is a parameter)
-        self._fc[FC_CHAT:] = 0.0
+        fc = self._fc
+        fc["primed"] = 0.0
+        for name in (
+            "dq_prev",
+            "n_prev",
+            "u_prev",
+            "D_prev",
+            "dhat",
+            "ff",
+            "qdr",
+            "chat",
+            "s_prev",
+        ):
+            fc[name][...] = 0.0  # the observer's state (the rest are parameters)
         self._primed = (t, q.copy(), dq.copy())
         self._is_reset = True
         self._running = False
@@ -926,11 +590,11 @@ class ManifoldController(ControllerBase):
     def _reset_ends(self, ms: Any, y_hat_dot: np.ndarray, dev: Any, t: float) -> None:
         """End state and pull-in offsets at :meth:`reset` (see :mod:`vfix.control.ends`)."""
         e, k = self._end, self.k
-        e[E_STATE] = 0.0
-        e[E_RELEASED] = 0.0
-        e[E_PULL_ON] = 0.0
-        e[E_OFF : E_OFF + 3] = 0.0
-        e[E_OFFD : E_OFFD + 3] = 0.0
+        e["state"] = 0.0
+        e["released"] = 0.0
+        e["pull_on"] = 0.0
+        e["off"][:] = 0.0
+        e["offd"][:] = 0.0
         self._released = False
         if self._ends_mode != "none" and self._fast is None:
             self._general_margins()
@@ -941,9 +605,9 @@ class ManifoldController(ControllerBase):
         dist = float(np.linalg.norm(off))
         if dist <= pin.tolerance:
             return
-        e[E_OFF + k : E_OFF + 3] = off
-        e[E_OFFD + k : E_OFFD + 3] = np.asarray(y_hat_dot[k:3]) - np.asarray(dev.rate)
-        e[E_PULL_ON] = 1.0
+        e["off"][k:3] = off
+        e["offd"][k:3] = np.asarray(y_hat_dot[k:3]) - np.asarray(dev.rate)
+        e["pull_on"] = 1.0
         log = logger.warning if dist > pin.warn else logger.info
         log(
             "%s: hard fixture started %.2f mm off its %s at t=%.3f s (xi = %s mm): pulling in "
@@ -955,10 +619,10 @@ class ManifoldController(ControllerBase):
     def _init_soft_orientation(
         self, rs: Any, y_hat_dot: np.ndarray, sigma: np.ndarray, sigma_dot: np.ndarray
     ) -> None:
-        S = self.state.buffer
+        S = self._S
         if self.euler_mode:
-            S[S_XP, 3:] = rs.euler_zyx
-            S[S_VP, 3:] = y_hat_dot[3:]
+            S["x_p"][3:] = rs.euler_zyx
+            S["v_p"][3:] = y_hat_dot[3:]
             return
         R_d = matrix_from_euler_zyx(sigma)
         phi = euler_zyx_from_matrix(R_d.T @ rs.R)
@@ -971,8 +635,8 @@ class ManifoldController(ControllerBase):
                 value=float(phi[1]),
             )
         omega_d = euler_rate_matrix_zyx(sigma) @ sigma_dot
-        S[S_XP, 3:] = phi
-        S[S_VP, 3:] = Ti @ (R_d.T @ (y_hat_dot[3:] - omega_d))
+        S["x_p"][3:] = phi
+        S["v_p"][3:] = Ti @ (R_d.T @ (y_hat_dot[3:] - omega_d))
 
     def set_reference_state(
         self,
@@ -987,21 +651,21 @@ class ManifoldController(ControllerBase):
     ) -> None:
         """Overwrite parts of the reference state (hand-over between laws); None = keep."""
         k = self.k
-        S = self.state.buffer
+        S = self._S
         if eta_ref is not None:
-            S[S_XP, :k] = as_vector(eta_ref, "eta_ref", k)
+            S["x_p"][:k] = as_vector(eta_ref, "eta_ref", k)
         if eta_dot_ref is not None:
-            S[S_VP, :k] = as_vector(eta_dot_ref, "eta_dot_ref", k)
+            S["v_p"][:k] = as_vector(eta_dot_ref, "eta_dot_ref", k)
         if eta_desired is not None:
-            S[S_XD, :k] = as_vector(eta_desired, "eta_desired", k)
+            S["x_d"][:k] = as_vector(eta_desired, "eta_desired", k)
         if xi_ref is not None:
-            S[S_XP, k:3] = as_vector(xi_ref, "xi_ref", 3 - k)
+            S["x_p"][k:3] = as_vector(xi_ref, "xi_ref", 3 - k)
         if xi_dot_ref is not None:
-            S[S_VP, k:3] = as_vector(xi_dot_ref, "xi_dot_ref", 3 - k)
+            S["v_p"][k:3] = as_vector(xi_dot_ref, "xi_dot_ref", 3 - k)
         if phi_pd is not None:
-            S[S_XP, 3:] = as_vector(phi_pd, "phi_pd", 3)
+            S["x_p"][3:] = as_vector(phi_pd, "phi_pd", 3)
         if phi_pd_dot is not None:
-            S[S_VP, 3:] = as_vector(phi_pd_dot, "phi_pd_dot", 3)
+            S["v_p"][3:] = as_vector(phi_pd_dot, "phi_pd_dot", 3)
 
     def set_deviation(self, deviation: Any = None) -> None:
         """Replace the transversal reference Δσ(t) (34)/(35) of a running law, e.g. a landing
@@ -1018,10 +682,10 @@ class ManifoldController(ControllerBase):
         self.deviation = ZeroDeviation(n_tr) if deviation is None else as_deviation(deviation, n_tr)
         self._static_deviation = isinstance(self.deviation, ZeroDeviation)
         if self._static_deviation:
-            S = self.state.buffer
-            S[S_XD, self.k : 3] = 0.0
-            S[S_VD, self.k : 3] = 0.0
-            S[S_AD, self.k : 3] = 0.0
+            S = self._S
+            S["x_d"][self.k : 3] = 0.0
+            S["v_d"][self.k : 3] = 0.0
+            S["a_d"][self.k : 3] = 0.0
         if self._is_reset:
             self._plain = (
                 self._static_deviation and not self._nonlinear_rows and self._constant_orientation
@@ -1109,7 +773,41 @@ class ManifoldController(ControllerBase):
         if fz is not None and fz.robot is self.robot and fz.coordinates is self.coordinates:
             path_out = fz.path_out
             if path_out is not None or fz.coordinates._warm:  # path, or a warm projection
-                return self._sample_fused(fz, path_out, q, dq, w, t, sensor)
+                # the whole sample in one kernel (dynamic laws: after computeAllTerms)
+                shape_q = self._shape_q
+                if not (
+                    q.__class__ is np.ndarray
+                    and dq.__class__ is np.ndarray
+                    and q.dtype is _F64
+                    and dq.dtype is _F64
+                    and q.shape == shape_q
+                    and dq.shape == shape_q
+                ):
+                    q = as_vector(q, "q", self.nq)
+                    dq = as_vector(dq, "dq", self.nq)
+                if w.__class__ is not np.ndarray or w.dtype is not _F64 or w.shape != _SHAPE6:
+                    w = self._as_wrench(w, "wrench_sensor" if sensor else "wrench")
+                if not self._plain:
+                    self._update_references(None, t)
+                if fz.full_pass:
+                    fz.pin_pass(fz.model, fz.data, q, dq)
+                code = fz.kernel(q, dq, w, sensor, *fz.args)
+                if path_out is not None:  # PathCoordinates._update_ws bookkeeping
+                    coords = fz.coordinates
+                    coords._last = path_out
+                    coords._state = None
+                self._rs = fz.robot_state
+                if code == 0:  # LawStatus.OK, feasible
+                    self._ms = fz.ms_feasible
+                    return self._cmd.copy()
+                if code >= F_BAD_INPUT:
+                    code = self._fused_recover(code, q, dq)
+                ms = fz.ms_infeasible if code & F_INFEASIBLE else fz.ms_feasible
+                self._ms = ms
+                status = code & LAW_STATUS_MASK
+                if status != STATUS_OK:
+                    self._raise_status(status, ms)
+                return self._cmd.copy()
         hot = self._hot
         if hot is not None and hot.robot is self.robot and hot.coordinates is self.coordinates:
             # the split hot path (see _fast_path): _measure_fast inlined
@@ -1121,13 +819,15 @@ class ManifoldController(ControllerBase):
             ms = hot.ms_feasible if feasible else hot.ms_infeasible
             self._rs, self._ms = rs, ms
             if not self._plain:
-                self._update_references(self.state.buffer, ms, t)
+                self._update_references(ms, t)
             if w.__class__ is not np.ndarray or w.dtype is not _F64 or w.shape != _SHAPE6:
                 w = self._as_wrench(w, "wrench_sensor" if sensor else "wrench")
-            status = self._law_on_workspace(hot.layout, w, sensor, dq)
+            status = nb_law_ws(self._wsr, hot.layout, self.orientation_ref.packed, w, sensor)
+            if self.dynamic and status == STATUS_OK:
+                status = nb_torque_stage_ws(self._wsr, hot.layout, dq)
         else:
             rs, ms = self._measure_general(q, dq, t)
-            self._update_references(self.state.buffer, ms, t)
+            self._update_references(ms, t)
             w = self._as_wrench(w, "wrench_sensor" if sensor else "wrench")
             if rs is self._fast_rs:  # measured into the workspace
                 dq = as_vector(dq, "dq", self.nq)
@@ -1138,50 +838,11 @@ class ManifoldController(ControllerBase):
             self._raise_status(status, ms)
         return self._cmd.copy()
 
-    def _sample_fused(
-        self, fz: FusedPath, path_out: Any, q: Any, dq: Any, w: Any, t: float, sensor: bool
-    ) -> np.ndarray:
-        """The whole sample in one kernel (dynamic laws: after computeAllTerms)."""
-        shape_q = self._shape_q
-        if not (
-            q.__class__ is np.ndarray
-            and dq.__class__ is np.ndarray
-            and q.dtype is _F64
-            and dq.dtype is _F64
-            and q.shape == shape_q
-            and dq.shape == shape_q
-        ):
-            q = as_vector(q, "q", self.nq)
-            dq = as_vector(dq, "dq", self.nq)
-        if w.__class__ is not np.ndarray or w.dtype is not _F64 or w.shape != _SHAPE6:
-            w = self._as_wrench(w, "wrench_sensor" if sensor else "wrench")
-        if not self._plain:
-            self._update_references(self.state.buffer, None, t)
-        if fz.full_pass:
-            fz.pin_pass(fz.model, fz.data, q, dq)
-        code = fz.kernel(q, dq, w, sensor, *fz.args)
-        if path_out is not None:  # PathCoordinates._update_ws bookkeeping
-            coords = fz.coordinates
-            coords._last = path_out
-            coords._state = None
-        self._rs = fz.robot_state
-        if code == 0:  # LawStatus.OK, feasible
-            self._ms = fz.ms_feasible
-            return self._cmd.copy()
-        if code >= F_BAD_INPUT:
-            code = self._fused_recover(code, q, dq)
-        ms = fz.ms_infeasible if code & F_INFEASIBLE else fz.ms_feasible
-        self._ms = ms
-        status = code & LAW_STATUS_MASK
-        if status != STATUS_OK:
-            self._raise_status(status, ms)
-        return self._cmd.copy()
-
     def _law_on_workspace(self, lay: np.ndarray, w: np.ndarray, sensor: bool, dq: Any) -> int:
         """The wrench, the law and (dynamic laws) the friction stage on the workspace."""
-        status = nb_law_ws(self._ws, lay, self.orientation_ref.packed, w, sensor)
+        status = nb_law_ws(self._wsr, lay, self.orientation_ref.packed, w, sensor)
         if self.dynamic and status == STATUS_OK:
-            status = nb_torque_stage_ws(self._ws, lay, dq)
+            status = nb_torque_stage_ws(self._wsr, lay, dq)
         return status
 
     def _law_general(self, rs: Any, ms: Any, q: Any, dq: Any, w: np.ndarray, sensor: bool) -> int:
@@ -1192,7 +853,7 @@ class ManifoldController(ControllerBase):
         wb[:] = w
         if self._ends_mode != "none":
             self._general_margins()
-        status = nb_law_step(
+        status = nb_law_step_array(
             self.dynamic,
             self.euler_mode,
             ms.J_hat,
@@ -1208,14 +869,10 @@ class ManifoldController(ControllerBase):
             rs.R,
             self.orientation_ref.packed,
             wb,
-            self._P,
-            self.state.buffer,
-            self.dt,
-            self._tel,
-            self._end,
+            self._law_arr,
         )
         if self.dynamic and status == STATUS_OK:
-            status = nb_torque_stage(
+            status = nb_torque_stage_array(
                 ms.J_hat,
                 rs.J,
                 rs.D,
@@ -1223,9 +880,7 @@ class ManifoldController(ControllerBase):
                 wb,
                 as_vector(dq, "dq", self.nq),
                 self.euler_mode,
-                self._fc,
-                self.dt,
-                self._tel,
+                self._wsr,
             )
         return status
 
@@ -1244,22 +899,24 @@ class ManifoldController(ControllerBase):
             self._analytic_terms_fast(fast.robot_state, dq, fast.arrays)  # raises
         # COORDS_FAILED: robot block, J_a and the wrench are in the workspace
         feasible = fast.update_ws(self._ws, fast.io, fast.arrays)
-        S = self.state.buffer
-        status = nb_law_step_ws(self._ws, fast.layout, self.orientation_ref.packed, self._wbuf, S)
+        status = nb_law_step_ws(self._wsr, fast.layout, self.orientation_ref.packed)
         if self.dynamic and status == STATUS_OK:
-            status = nb_torque_stage_ws(self._ws, fast.layout, dq)
+            status = nb_torque_stage_ws(self._wsr, fast.layout, dq)
         return status + (0 if feasible else F_INFEASIBLE)
 
-    def _update_references(self, S: np.ndarray, ms: Any, t: float) -> None:
+    def _update_references(self, ms: Any, t: float) -> None:
         """The Python-side references of one sample: Δσ(t), nonlinear stiffnesses, σ_r(θ*)."""
+        S = self._S
         if not self._static_deviation:
             k = self.k
             dev = self.deviation(t)
-            S[S_XD, k:3] = dev.value
-            S[S_VD, k:3] = dev.rate
-            S[S_AD, k:3] = dev.accel
-        for i, par in self._nonlinear_rows:
-            self._P[P_K, i] = par.stiffness(float(S[S_XP, i] - S[S_XD, i]))
+            S["x_d"][k:3] = dev.value
+            S["v_d"][k:3] = dev.rate
+            S["a_d"][k:3] = dev.accel
+        if self._nonlinear_rows:
+            x_p, x_d, stiffness = S["x_p"], S["x_d"], self._P["k"]
+            for i, par in self._nonlinear_rows:
+                stiffness[i] = par.stiffness(float(x_p[i] - x_d[i]))
         if not self._constant_orientation:
             self.orientation_ref.terms(ms.theta, ms.y_hat_dot[: self.k])
 
@@ -1331,17 +988,22 @@ class ManifoldController(ControllerBase):
             cmd = self._cmd.copy()
             raise NumericalError(
                 f"{self.name}: the command came out non-finite, {cmd.tolist()} (wrench "
-                f"{self._wbuf.tolist()}, v = {self._tel[TEL_V : TEL_V + 6].tolist()})",
+                f"{self._wbuf.tolist()}, v = {self._tel['v'].tolist()})",
                 value=cmd,
             )
         raise SingularityError(
             f"{self.name}: the tool's orientation relative to sigma_r reached ZYX "
-            f"theta_ed = ±pi/2 (phi_ed = {self._tel[TEL_PHI_ED : TEL_PHI_ED + 3].tolist()}); "
+            f"theta_ed = ±pi/2 (phi_ed = {self._tel['phi_ed'].tolist()}); "
             "the relative rotation must stay below 90 deg",
-            value=self._tel[TEL_PHI_ED : TEL_PHI_ED + 3].tolist(),
+            value=self._tel["phi_ed"].tolist(),
         )
 
     # ------------------------------------------------------------------ telemetry
+    def _flat_field(self, *path: str) -> np.ndarray:
+        """A (1,) view of the scalar workspace field ``path`` (for the telemetry gather)."""
+        o = field_offset(self._wsr.dtype, *path)
+        return self._ws[o : o + 1]
+
     def telemetry(self) -> dict[str, Any]:
         """Signals of the last sample (copies). Keys and shapes (k tangential, 3 − k transversal):
 
@@ -1354,48 +1016,46 @@ class ManifoldController(ControllerBase):
         ``feasible`` bool, ``point`` (3,) σ_t(θ*), ``frame`` (3, 3) the manifold frame at θ*
         (columns: surface (t1, t2, e_⊥), path (e_∥, e_⊥, e_⋔)).
         """
-        return dict(self._telemetry_items(self._tel.copy(), self._ms, True))
+        return dict(self._telemetry_items(self._wsr["law"]["tel"].copy()[0], self._ms, True))
 
-    def _telemetry_items(self, tel: np.ndarray, ms: Any, copy: bool) -> list[tuple[str, Any]]:
+    def _telemetry_items(self, tel: Any, ms: Any, copy: bool) -> list[tuple[str, Any]]:
         """(key, value) pairs of :meth:`telemetry` in order; ``tel`` the telemetry block (a
         copy, or the workspace's for the index tables); ``copy``: copy the state's arrays."""
         k = self.k
         items: list[tuple[str, Any]] = [
             ("mode", 0),
-            ("eta_ref", tel[TEL_XP : TEL_XP + k]),
-            ("eta_dot_ref", tel[TEL_VP : TEL_VP + k]),
-            ("eta_ddot_ref", tel[TEL_AP : TEL_AP + k]),
-            ("eta_desired", tel[TEL_XD : TEL_XD + k]),
-            ("xi_ref", tel[TEL_XP + k : TEL_XP + 3]),
-            ("xi_dot_ref", tel[TEL_VP + k : TEL_VP + 3]),
-            ("xi_ddot_ref", tel[TEL_AP + k : TEL_AP + 3]),
-            ("xi_desired", tel[TEL_XD + k : TEL_XD + 3]),
-            ("tau_manifold", tel[TEL_FORCE : TEL_FORCE + 3]),
-            ("mu", tel[TEL_FORCE + 3 : TEL_FORCE + 6]),
-            ("phi_pd", tel[TEL_XP + 3 : TEL_XP + 6]),
-            ("phi_pd_dot", tel[TEL_VP + 3 : TEL_VP + 6]),
-            ("phi_ed", tel[TEL_PHI_ED : TEL_PHI_ED + 3]),
-            ("phi_ep", tel[TEL_PHI_EP : TEL_PHI_EP + 3]),
-            ("omega_d", tel[TEL_OMEGA_D : TEL_OMEGA_D + 3]),
-            ("v", tel[TEL_V : TEL_V + 6]),
-            ("error", tel[TEL_E : TEL_E + 6]),
-            ("command", tel[TEL_CMD : TEL_CMD + 6]),
+            ("eta_ref", tel["x_p"][:k]),
+            ("eta_dot_ref", tel["v_p"][:k]),
+            ("eta_ddot_ref", tel["a_p"][:k]),
+            ("eta_desired", tel["x_d"][:k]),
+            ("xi_ref", tel["x_p"][k:3]),
+            ("xi_dot_ref", tel["v_p"][k:3]),
+            ("xi_ddot_ref", tel["a_p"][k:3]),
+            ("xi_desired", tel["x_d"][k:3]),
+            ("tau_manifold", tel["force"][:3]),
+            ("mu", tel["force"][3:]),
+            ("phi_pd", tel["x_p"][3:]),
+            ("phi_pd_dot", tel["v_p"][3:]),
+            ("phi_ed", tel["phi_ed"]),
+            ("phi_ep", tel["phi_ep"]),
+            ("omega_d", tel["omega_d"]),
+            ("v", tel["v"]),
+            ("error", tel["e"]),
+            ("command", tel["cmd"]),
         ]
         if self._ends_mode == "release":
-            rel = self._ws[W_END + E_RELEASED : W_END + E_RELEASED + 1].reshape(())
+            rel = self._flat_field("law", "end", "released").reshape(())
             items[0] = ("mode", int(rel) if copy else rel)
         if self._ends_mode != "none" or self.pull_in is not None:
-            e = self._ws[W_END : W_END + E_SIZE]
+            state = self._flat_field("law", "end", "state")
+            lo, hi = self._end["lo"][:k], self._end["hi"][:k]
             items += [
-                (
-                    "end_state",
-                    e[E_STATE : E_STATE + 1].copy() if copy else e[E_STATE : E_STATE + 1],
-                ),
-                ("end_margin_lo", e[E_LO : E_LO + k].copy() if copy else e[E_LO : E_LO + k]),
-                ("end_margin_hi", e[E_HI : E_HI + k].copy() if copy else e[E_HI : E_HI + k]),
+                ("end_state", state.copy() if copy else state),
+                ("end_margin_lo", lo.copy() if copy else lo),
+                ("end_margin_hi", hi.copy() if copy else hi),
             ]
         if self.dynamic:  # the friction feedforward τ_ff and the disturbance estimate d̂
-            ff, dh = self._fc[FC_FF : FC_FF + 6], self._fc[FC_DHAT : FC_DHAT + 6]
+            ff, dh = self._fc["ff"], self._fc["dhat"]
             items += [
                 ("tau_friction", ff.copy() if copy else ff),
                 ("tau_disturbance", dh.copy() if copy else dh),
@@ -1463,7 +1123,13 @@ class ManifoldController(ControllerBase):
         out: list[Any] = []
         for ms in (fast.ms_feasible, fast.ms_infeasible):
             items = self._telemetry_items(self._tel, ms, False)
-            idx = workspace_index_table(self._ws, items, spec)
+            idx = workspace_index_table(
+                self._ws,
+                items,
+                spec,
+                zero=field_offset(self._wsr.dtype, "zero"),
+                one=field_offset(self._wsr.dtype, "one"),
+            )
             out += [ms, idx]
         return tuple(out)
 
@@ -1548,33 +1214,33 @@ class DynamicManifoldController(ManifoldController):
         self._fill_friction()
 
     def _fill_friction(self) -> None:
-        """The FC_* parameters from :attr:`friction_compensation` and the robot model."""
+        """The ``fc`` record from :attr:`friction_compensation` and the robot model."""
         fc, fcomp = self._fc, self.friction_compensation
-        fc[:] = 0.0
-        fc[FC_ALPHA] = -math.expm1(-fcomp.observer_gain * self.dt)
-        fc[FC_MODE] = {"reference": FF_REFERENCE, "measured": FF_MEASURED, "none": FF_NONE}[
+        self._wsr["fc"] = 0
+        fc["alpha"] = -math.expm1(-fcomp.observer_gain * self.dt)
+        fc["mode"] = {"reference": FF_REFERENCE, "measured": FF_MEASURED, "none": FF_NONE}[
             fcomp.feedforward
         ]
         fr = getattr(self.robot, "friction", None)
         if fr is not None:
-            fc[FC_VISC : FC_VISC + 6] = fr.viscous
-            fc[FC_COUL : FC_COUL + 6] = fr.coulomb
-            fc[FC_INV_VS_MODEL] = 1.0 / fr.v_smooth
-        fc[FC_INV_VS_FF] = 1.0 / fcomp.v_smooth
-        fc[FC_ALPHA_C] = -math.expm1(-fcomp.coulomb_gain * self.dt)
-        tau_max = np.asarray(getattr(self.robot, "tau_max", np.full(6, np.inf)), dtype=float)
-        fc[FC_TAU_MAX : FC_TAU_MAX + 6] = tau_max
+            fc["visc"][:] = fr.viscous
+            fc["coul"][:] = fr.coulomb
+            fc["inv_vs_model"] = 1.0 / fr.v_smooth
+        fc["inv_vs_ff"] = 1.0 / fcomp.v_smooth
+        fc["alpha_c"] = -math.expm1(-fcomp.coulomb_gain * self.dt)
+        tau_max = np.asarray(getattr(self.robot, "tau_max", np.full(self.nq, np.inf)), dtype=float)
+        fc["tau_max"][:] = tau_max
         lim = fcomp.limit * tau_max
-        fc[FC_LIMIT : FC_LIMIT + 6] = np.where(np.isfinite(lim), lim, 1e300)
+        fc["limit"][:] = np.where(np.isfinite(lim), lim, 1e300)
 
     def _fill_gains(self) -> None:
         P, k, g = self._P, self.k, self.gains
+        a0, a1, a2 = P["a0"], P["a1"], P["a2"]
         for i in range(3):
-            a0, a1, a2 = g.a_eta if i < k else g.a_xi
-            P[P_A0, i], P[P_A1, i], P[P_A2, i] = a0, a1, a2
-        P[P_A0, 3:] = 0.0
-        P[P_A1, 3:] = g.a_o[0]
-        P[P_A2, 3:] = g.a_o[1]
+            a0[i], a1[i], a2[i] = g.a_eta if i < k else g.a_xi
+        a0[3:] = 0.0
+        a1[3:] = g.a_o[0]
+        a2[3:] = g.a_o[1]
 
 
 class KinematicManifoldController(ManifoldController):
@@ -1597,8 +1263,9 @@ class KinematicManifoldController(ManifoldController):
 
     def _fill_gains(self) -> None:
         P, k, g = self._P, self.k, self.gains
-        P[P_A0, :] = 0.0
-        P[P_A2, :] = 0.0
+        P["a0"][:] = 0.0
+        P["a2"][:] = 0.0
+        a1 = P["a1"]
         for i in range(3):
-            P[P_A1, i] = g.a_eta if i < k else g.a_xi
-        P[P_A1, 3:] = g.a_r
+            a1[i] = g.a_eta if i < k else g.a_xi
+        a1[3:] = g.a_r

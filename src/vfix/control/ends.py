@@ -4,7 +4,7 @@ An open path has two ends and a bounded surface patch has edges; beyond them the
 point is the end point (the edge), so the transversal coordinates ξ alone do not notice a tool
 that slides off the manifold through its end. :class:`Ends` chooses the behaviour there, per
 fixture; the law acts in the tangential coordinates η (the kernel is
-:func:`vfix.control.controller.nb_ends_rows`):
+:func:`vfix.control.law_kernels.nb_ends_rows`):
 
 * ``"stop"``: an end stop. The tangential reference η^p of the impedance (23a)/(42a) is
   limited, at every sample, to a speed toward the end of at most

@@ -21,84 +21,23 @@ instead of raising: the controller turns it into a :mod:`vfix.errors` exception.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numba import njit
 
 from vfix.control.workspace import (
-    E_AMAX,
-    E_D,
-    E_DMAP,
-    E_HI,
-    E_HYST,
-    E_K,
-    E_LO,
-    E_MODE,
-    E_OFF,
-    E_OFFD,
-    E_PULL_A,
-    E_PULL_ON,
-    E_PULL_RATE,
-    E_PULL_V,
-    E_RATE,
-    E_RELEASED,
-    E_STATE,
-    E_VMAX,
     END_RELEASE,
     END_SPRING,
     END_STOP,
-    FC_ALPHA,
-    FC_ALPHA_C,
-    FC_CHAT,
-    FC_COUL,
-    FC_D_PREV,
-    FC_DHAT,
-    FC_DQ_PREV,
-    FC_FF,
-    FC_INV_VS_FF,
-    FC_INV_VS_MODEL,
-    FC_LIMIT,
-    FC_MODE,
-    FC_N_PREV,
-    FC_PRIMED,
-    FC_QDR,
-    FC_S_PREV,
-    FC_TAU_MAX,
-    FC_U_PREV,
-    FC_VISC,
     FF_MEASURED,
     FF_REFERENCE,
-    P_A0,
-    P_A1,
-    P_A2,
-    P_D,
-    P_HARD,
-    P_K,
-    P_M,
-    S_AD,
-    S_VD,
-    S_VP,
-    S_XD,
-    S_XP,
-    S_Z,
     STATUS_BAD_WRENCH,
     STATUS_E_SINGULAR,
     STATUS_JHAT_SINGULAR,
     STATUS_NONFINITE_COMMAND,
     STATUS_OK,
     STATUS_RELATIVE_EULER_SINGULAR,
-    TEL_AP,
-    TEL_CMD,
-    TEL_E,
-    TEL_FORCE,
-    TEL_OMEGA_D,
-    TEL_PHI_ED,
-    TEL_PHI_EP,
-    TEL_V,
-    TEL_VD,
-    TEL_VP,
-    TEL_XD,
-    TEL_XP,
 )
 from vfix.geometry.primitives import (
     nb_solve,
@@ -186,10 +125,10 @@ def nb_analytic_terms_ydot(
 @njit(cache=True, inline="always")
 def nb_impedance_accel(i: int, tau: float, wrap: bool, P: np.ndarray, S: np.ndarray) -> float:
     """ẍ^p of a soft row from the impedance (23)/(42): ẍ^d + (τ − d ė^pd − k e^pd)/m."""
-    epd = S[S_XP, i] - S[S_XD, i]
+    epd = S.x_p[i] - S.x_d[i]
     if wrap:
         epd = nb_wrap(epd)
-    return S[S_AD, i] + (tau - P[P_D, i] * (S[S_VP, i] - S[S_VD, i]) - P[P_K, i] * epd) / P[P_M, i]
+    return S.a_d[i] + (tau - P.d[i] * (S.v_p[i] - S.v_d[i]) - P.k[i] * epd) / P.m[i]
 
 
 @njit(cache=True, inline="always")
@@ -221,38 +160,38 @@ def nb_row(
     elif how == 2:
         hard = True
     else:
-        hard = P[P_HARD, i] > 0.5
+        hard = P.hard[i] > 0.5
     if hard:
         if how == 2:
-            S[S_XP, i] = S[S_XD, i] + x_off
-            S[S_VP, i] = S[S_VD, i] + v_off
-            a_p = S[S_AD, i] + a_in
+            S.x_p[i] = S.x_d[i] + x_off
+            S.v_p[i] = S.v_d[i] + v_off
+            a_p = S.a_d[i] + a_in
         else:
-            S[S_XP, i] = S[S_XD, i]
-            S[S_VP, i] = S[S_VD, i]
-            a_p = S[S_AD, i]
+            S.x_p[i] = S.x_d[i]
+            S.v_p[i] = S.v_d[i]
+            a_p = S.a_d[i]
     elif how == 1:
         a_p = a_in
     else:
         a_p = nb_impedance_accel(i, tau, wrap, P, S)
-    e = yi - S[S_XP, i]
+    e = yi - S.x_p[i]
     if wrap:
         e = nb_wrap(e)
-    ed = ydi - S[S_VP, i]
+    ed = ydi - S.v_p[i]
     if dynamic:
-        v[i] = a_p - P[P_A2, i] * ed - P[P_A1, i] * e - P[P_A0, i] * S[S_Z, i]
-        S[S_Z, i] += dt * e
+        v[i] = a_p - P.a2[i] * ed - P.a1[i] * e - P.a0[i] * S.z[i]
+        S.z[i] += dt * e
     else:
-        v[i] = S[S_VP, i] - P[P_A1, i] * e
-    tel[TEL_XP + i] = S[S_XP, i]
-    tel[TEL_VP + i] = S[S_VP, i]
-    tel[TEL_AP + i] = a_p
-    tel[TEL_XD + i] = S[S_XD, i]
-    tel[TEL_VD + i] = S[S_VD, i]
-    tel[TEL_E + i] = e
+        v[i] = S.v_p[i] - P.a1[i] * e
+    tel.x_p[i] = S.x_p[i]
+    tel.v_p[i] = S.v_p[i]
+    tel.a_p[i] = a_p
+    tel.x_d[i] = S.x_d[i]
+    tel.v_d[i] = S.v_d[i]
+    tel.e[i] = e
     if not hard:
-        S[S_XP, i] += dt * S[S_VP, i]
-        S[S_VP, i] += dt * a_p
+        S.x_p[i] += dt * S.v_p[i]
+        S.v_p[i] += dt * a_p
 
 
 @njit(cache=True, inline="always")
@@ -287,7 +226,7 @@ def nb_ends_rows(
     """The translational rows of :func:`nb_law_step` with the domain-boundary law and pull-in.
 
     Tangential rows (k): the impedance (23a)/(42a) gives ẍ^p; then, with w = D (x^p − η) the
-    reference's position relative to the TCP in edge coordinates (``E_DMAP`` D; 1 for a path)
+    reference's position relative to the TCP in edge coordinates (``end.dmap`` D; 1 for a path)
     and the TCP's distances ``lo``, ``hi`` to the ends:
 
     * stop: the reference velocity in edge coordinates is limited to
@@ -299,18 +238,18 @@ def nb_ends_rows(
       coordinates), mapped by Dᵀ into the impedance (a soft end).
     * release: once the TCP is beyond an end the transversal rows become free (soft, k = 0,
       the tangential m and d), with ξ^p, ξ̇^p taken over from the measurement (bumpless);
-      they are re-captured, through the pull-in, when the TCP is ``E_HYST`` inside again.
+      they are re-captured, through the pull-in, when the TCP is ``end.hyst`` inside again.
 
-    Hard transversal rows with a pull-in offset o = x^p − x^d (``E_OFF``, set when a hard
-    fixture starts off its manifold): ȯ follows −λ_p o limited to ``E_PULL_V`` in norm, with
-    |ö| ≤ ``E_PULL_A``, until o = 0 (then x^p = x^d exactly as without pull-in).
+    Hard transversal rows with a pull-in offset o = x^p − x^d (``end.off``, set when a hard
+    fixture starts off its manifold): ȯ follows −λ_p o limited to ``end.pull_v`` in norm, with
+    |ö| ≤ ``end.pull_a``, until o = 0 (then x^p = x^d exactly as without pull-in).
     """
-    mode = int(end[E_MODE])
-    dm = end[E_DMAP : E_DMAP + 4]
+    mode = int(end.mode)
+    dm = end.dmap
     at = np.zeros(2)
     for i in range(k):
         at[i] = nb_impedance_accel(i, tau_t[i], False, P, S)
-    released = end[E_STATE] == 2.0
+    released = end.state == 2.0
     active = False
     if mode == END_STOP or mode == END_SPRING:
         w = np.zeros(2)
@@ -319,23 +258,23 @@ def nb_ends_rows(
         for j in range(k):
             for i in range(k):
                 if stop:
-                    w[j] += dm[2 * j + i] * (S[S_XP, i] + dt * S[S_VP, i] - eta[i])
-                    u[j] += dm[2 * j + i] * (S[S_VP, i] + dt * at[i])
+                    w[j] += dm[2 * j + i] * (S.x_p[i] + dt * S.v_p[i] - eta[i])
+                    u[j] += dm[2 * j + i] * (S.v_p[i] + dt * at[i])
                 else:
-                    w[j] += dm[2 * j + i] * (S[S_XP, i] - eta[i])
-                    u[j] += dm[2 * j + i] * S[S_VP, i]
+                    w[j] += dm[2 * j + i] * (S.x_p[i] - eta[i])
+                    u[j] += dm[2 * j + i] * S.v_p[i]
         if stop:
             changed = False
             for j in range(k):
-                lo = end[E_LO + j]
-                hi = end[E_HI + j]
+                lo = end.lo[j]
+                hi = end.hi[j]
                 if math.isfinite(hi):
-                    ub = nb_end_speed(hi - w[j], end[E_RATE], end[E_AMAX], end[E_VMAX])
+                    ub = nb_end_speed(hi - w[j], end.rate, end.a_max, end.v_max)
                     if u[j] > ub:
                         u[j] = ub
                         changed = True
                 if math.isfinite(lo):
-                    lb = -nb_end_speed(lo + w[j], end[E_RATE], end[E_AMAX], end[E_VMAX])
+                    lb = -nb_end_speed(lo + w[j], end.rate, end.a_max, end.v_max)
                     if u[j] < lb:
                         u[j] = lb
                         changed = True
@@ -344,100 +283,100 @@ def nb_ends_rows(
                 # D is unit upper triangular: back-substitution gives ẋ^p = D⁻¹ u
                 vn1 = u[1] if k == 2 else 0.0
                 vn0 = u[0] - dm[1] * vn1 if k == 2 else u[0]
-                at[0] = (vn0 - S[S_VP, 0]) / dt
+                at[0] = (vn0 - S.v_p[0]) / dt
                 if k == 2:
-                    at[1] = (vn1 - S[S_VP, 1]) / dt
+                    at[1] = (vn1 - S.v_p[1]) / dt
         else:
             f = np.zeros(2)
             for j in range(k):
-                pen = w[j] - end[E_HI + j]
+                pen = w[j] - end.hi[j]
                 if pen > 0.0:
-                    f[j] = -end[E_K] * pen - end[E_D] * u[j]
+                    f[j] = -end.k * pen - end.d * u[j]
                     active = True
-                pen = -(end[E_LO + j] + w[j])
+                pen = -(end.lo[j] + w[j])
                 if pen > 0.0:
-                    f[j] = end[E_K] * pen - end[E_D] * u[j]
+                    f[j] = end.k * pen - end.d * u[j]
                     active = True
             if active:
                 for i in range(k):
                     fi = 0.0
                     for j in range(k):
                         fi += dm[2 * j + i] * f[j]
-                    at[i] += fi / P[P_M, i]
+                    at[i] += fi / P.m[i]
     elif mode == END_RELEASE:
         beyond = False
         inside = True
         for j in range(k):
-            m = min(end[E_LO + j], end[E_HI + j])
+            m = min(end.lo[j], end.hi[j])
             if m < 0.0:
                 beyond = True
-            if not m > end[E_HYST]:
+            if not m > end.hyst:
                 inside = False
         if not released and beyond:
             released = True
             for i in range(k, 3):
-                S[S_XP, i] = xi[i - k]
-                S[S_VP, i] = ydh[i]
-                end[E_OFF + i] = 0.0
-                end[E_OFFD + i] = 0.0
+                S.x_p[i] = xi[i - k]
+                S.v_p[i] = ydh[i]
+                end.off[i] = 0.0
+                end.offd[i] = 0.0
         elif released and inside:
             released = False
             for i in range(k, 3):
-                if P[P_HARD, i] > 0.5 and end[E_PULL_V] > 0.0:
-                    end[E_OFF + i] = S[S_XP, i] - S[S_XD, i]
-                    end[E_OFFD + i] = S[S_VP, i] - S[S_VD, i]
-                    end[E_PULL_ON] = 1.0
-    end[E_STATE] = 2.0 if released else (1.0 if active else 0.0)
-    end[E_RELEASED] = 1.0 if released else 0.0
+                if P.hard[i] > 0.5 and end.pull_v > 0.0:
+                    end.off[i] = S.x_p[i] - S.x_d[i]
+                    end.offd[i] = S.v_p[i] - S.v_d[i]
+                    end.pull_on = 1.0
+    end.state = 2.0 if released else (1.0 if active else 0.0)
+    end.released = 1.0 if released else 0.0
     for i in range(k):
         nb_row(i, eta[i], ydh[i], tau_t[i], dynamic, False, P, S, dt, v, tel, 1, at[i])
     if released:
         for i in range(k, 3):
-            a_free = (tau_t[i] - P[P_D, 0] * S[S_VP, i]) / P[P_M, 0]
+            a_free = (tau_t[i] - P.d[0] * S.v_p[i]) / P.m[0]
             nb_row(i, xi[i - k], ydh[i], tau_t[i], dynamic, False, P, S, dt, v, tel, 1, a_free)
         return
-    if end[E_PULL_ON] != 0.0:
+    if end.pull_on != 0.0:
         # rate-limited pull-in of the hard rows: ȯ -> sat(−λ_p o), |ö| <= a_p
-        rate = end[E_PULL_RATE]
+        rate = end.pull_rate
         target = np.zeros(3)
         nt = 0.0
         for i in range(k, 3):
-            target[i] = -rate * end[E_OFF + i]
+            target[i] = -rate * end.off[i]
             nt += target[i] * target[i]
         nt = math.sqrt(nt)
-        if nt > end[E_PULL_V]:
+        if nt > end.pull_v:
             for i in range(k, 3):
-                target[i] *= end[E_PULL_V] / nt
+                target[i] *= end.pull_v / nt
         step = np.zeros(3)
         ns = 0.0
         for i in range(k, 3):
-            step[i] = target[i] - end[E_OFFD + i]
+            step[i] = target[i] - end.offd[i]
             ns += step[i] * step[i]
         ns = math.sqrt(ns)
-        amax = end[E_PULL_A] * dt
+        amax = end.pull_a * dt
         if ns > amax:
             for i in range(k, 3):
                 step[i] *= amax / ns
         done = True
         for i in range(k, 3):
-            o = end[E_OFF + i]
-            od = end[E_OFFD + i]
-            if P[P_HARD, i] > 0.5:
+            o = end.off[i]
+            od = end.offd[i]
+            if P.hard[i] > 0.5:
                 nb_row(
                     i, xi[i - k], ydh[i], tau_t[i], dynamic, False, P, S, dt, v, tel, 2,
                     step[i] / dt, o, od,
                 )  # fmt: skip
             else:
                 nb_row(i, xi[i - k], ydh[i], tau_t[i], dynamic, False, P, S, dt, v, tel)
-            end[E_OFF + i] = o + dt * od
-            end[E_OFFD + i] = od + step[i]
-            if abs(end[E_OFF + i]) > 1e-9 or abs(end[E_OFFD + i]) > 1e-7:
+            end.off[i] = o + dt * od
+            end.offd[i] = od + step[i]
+            if abs(end.off[i]) > 1e-9 or abs(end.offd[i]) > 1e-7:
                 done = False
         if done:
-            end[E_PULL_ON] = 0.0
+            end.pull_on = 0.0
             for i in range(k, 3):
-                end[E_OFF + i] = 0.0
-                end[E_OFFD + i] = 0.0
+                end.off[i] = 0.0
+                end.offd[i] = 0.0
         return
     for i in range(k, 3):
         nb_row(i, xi[i - k], ydh[i], tau_t[i], dynamic, False, P, S, dt, v, tel)
@@ -558,18 +497,21 @@ def nb_law_step(
     R_e: np.ndarray,
     ori: np.ndarray,
     wrench: np.ndarray,
-    P: np.ndarray,
-    S: np.ndarray,
-    dt: float,
-    tel: np.ndarray,
-    end: np.ndarray | None = None,
+    law: Any,
 ) -> int:
-    """One sample of a manifold law (see the module docstring). Returns a STATUS_* code.
+    """One sample of a manifold law (see the module docstring). Returns a LawStatus int.
 
     ``ori`` (5, 3) packs the orientation reference: row 0 σ_r, rows 1..3 S_r, row 4 c_r.
-    The command is written to ``tel[TEL_CMD:TEL_CMD + 6]``. ``end`` (E_SIZE,): the
-    domain-boundary law and pull-in (:func:`nb_ends_rows`), None or all off: none.
+    ``law`` is the law's record (:func:`vfix.control.workspace.law_dtype`): parameters ``P``,
+    reference state ``S`` (updated for the next sample), telemetry ``tel`` (the command in
+    ``tel.cmd``), the domain-boundary law ``end`` (:func:`nb_ends_rows`; mode 0 and no pull-in:
+    none) and the sample time ``dt``.
     """
+    P = law.P
+    S = law.S
+    tel = law.tel
+    end = law.end
+    dt = law.dt
     k = eta.shape[0]
     for i in range(6):
         if not math.isfinite(wrench[i]):
@@ -581,15 +523,15 @@ def nb_law_step(
     if not ok:
         return STATUS_E_SINGULAR
     v = np.zeros(6)
-    if end is not None and (end[E_MODE] != 0.0 or end[E_PULL_ON] != 0.0):
+    if end.mode != 0.0 or end.pull_on != 0.0:
         nb_ends_rows(k, eta, xi, ydh, tau_t, dynamic, P, S, dt, v, tel, end)
         for i in range(3):
-            tel[TEL_FORCE + i] = tau_t[i]
+            tel.force[i] = tau_t[i]
     else:
         for i in range(3):
             yi = eta[i] if i < k else xi[i - k]
             nb_row(i, yi, ydh[i], tau_t[i], dynamic, False, P, S, dt, v, tel)
-            tel[TEL_FORCE + i] = tau_t[i]
+            tel.force[i] = tau_t[i]
     # σ_r rates: σ̇_r = S_r η̇ (measured η̇ in the dynamic law, commanded v_η in the kinematic
     # law), σ̈_r = S_r v_η + c_r (dynamic law only).
     sig = t_vec(ori[0])
@@ -608,37 +550,37 @@ def nb_law_step(
     T_s = t_T(sig)
     omega_d = t_mv(T_s, sdot)
     for i in range(3):
-        tel[TEL_OMEGA_D + i] = omega_d[i]
+        tel.omega_d[i] = omega_d[i]
     if euler_mode:
         # Rows 3..5 of (19)/(31) in ZYX angles; τ_r = Tᵀ(φ_e) m_op (rows of Ĵ_a⁻ᵀ τ_ext).
         tau_r = t_mtv(t_T(t_vec(euler_e)), m_op)
         for i in range(3):
-            S[S_XD, 3 + i] = sig[i]
-            S[S_VD, 3 + i] = sdot[i]
-            S[S_AD, 3 + i] = sddot[i]
-            tel[TEL_PHI_ED + i] = nb_wrap(euler_e[i] - sig[i])
-            tel[TEL_PHI_EP + i] = 0.0
+            S.x_d[3 + i] = sig[i]
+            S.v_d[3 + i] = sdot[i]
+            S.a_d[3 + i] = sddot[i]
+            tel.phi_ed[i] = nb_wrap(euler_e[i] - sig[i])
+            tel.phi_ep[i] = 0.0
             nb_row(3 + i, euler_e[i], ydh[3 + i], tau_r[i], dynamic, True, P, S, dt, v, tel)
-            tel[TEL_FORCE + 3 + i] = tau_r[i]
+            tel.force[3 + i] = tau_r[i]
     else:
         R_d = t_rot(sig)
         Re = t_mat(R_e)
-        hard = P[P_HARD, 3] > 0.5
+        hard = P.hard[3] > 0.5
         if hard:
             phi_pd = (0.0, 0.0, 0.0)
             dphi_pd = (0.0, 0.0, 0.0)
         else:
-            phi_pd = t_vec(S[S_XP], 3)
-            dphi_pd = t_vec(S[S_VP], 3)
+            phi_pd = t_vec(S.x_p, 3)
+            dphi_pd = t_vec(S.v_p, 3)
         # (25): μ^d = Tᵀ(φ_pd) R_dᵀ m_op
         mu = t_mtv(t_T(phi_pd), t_mtv(R_d, m_op))
         if hard:
             ddphi_pd = (0.0, 0.0, 0.0)
         else:
             ddphi_pd = (
-                (mu[0] - P[P_D, 3] * dphi_pd[0] - P[P_K, 3] * phi_pd[0]) / P[P_M, 3],
-                (mu[1] - P[P_D, 4] * dphi_pd[1] - P[P_K, 4] * phi_pd[1]) / P[P_M, 4],
-                (mu[2] - P[P_D, 5] * dphi_pd[2] - P[P_K, 5] * phi_pd[2]) / P[P_M, 5],
+                (mu[0] - P.d[3] * dphi_pd[0] - P.k[3] * phi_pd[0]) / P.m[3],
+                (mu[1] - P.d[4] * dphi_pd[1] - P.k[4] * phi_pd[1]) / P.m[4],
+                (mu[2] - P.d[5] * dphi_pd[2] - P.k[5] * phi_pd[2]) / P.m[5],
             )
         omega_e = t_vec(ydh, 3)
         if dynamic:
@@ -652,39 +594,39 @@ def nb_law_step(
                 phi_pd,
                 dphi_pd,
                 ddphi_pd,
-                P[P_A1, 3],
-                P[P_A2, 3],
+                P.a1[3],
+                P.a2[3],
             )
             for i in range(3):
-                tel[TEL_PHI_ED + i] = phi_ed[i]
+                tel.phi_ed[i] = phi_ed[i]
             if not ok:
                 return STATUS_RELATIVE_EULER_SINGULAR
             phi_ep = (0.0, 0.0, 0.0)
         else:
             phi_ed = t_euler(t_mtm(R_d, Re))
-            phi_ep, v_o = t_kinematic_orientation(R_d, omega_d, Re, phi_pd, dphi_pd, P[P_A1, 3])
+            phi_ep, v_o = t_kinematic_orientation(R_d, omega_d, Re, phi_pd, dphi_pd, P.a1[3])
         for i in range(3):
             j = 3 + i
             v[j] = v_o[i]
-            tel[TEL_XP + j] = phi_pd[i]
-            tel[TEL_VP + j] = dphi_pd[i]
-            tel[TEL_AP + j] = ddphi_pd[i]
-            tel[TEL_XD + j] = sig[i]
-            tel[TEL_VD + j] = sdot[i]
-            tel[TEL_FORCE + j] = mu[i]
-            tel[TEL_E + j] = phi_ed[i] - phi_pd[i]
-            tel[TEL_PHI_ED + i] = phi_ed[i]
-            tel[TEL_PHI_EP + i] = phi_ep[i]
+            tel.x_p[j] = phi_pd[i]
+            tel.v_p[j] = dphi_pd[i]
+            tel.a_p[j] = ddphi_pd[i]
+            tel.x_d[j] = sig[i]
+            tel.v_d[j] = sdot[i]
+            tel.force[j] = mu[i]
+            tel.e[j] = phi_ed[i] - phi_pd[i]
+            tel.phi_ed[i] = phi_ed[i]
+            tel.phi_ep[i] = phi_ep[i]
             if hard:
-                S[S_XP, j] = 0.0
-                S[S_VP, j] = 0.0
+                S.x_p[j] = 0.0
+                S.v_p[j] = 0.0
             else:
-                S[S_XP, j] = phi_pd[i] + dt * dphi_pd[i]
-                S[S_VP, j] = dphi_pd[i] + dt * ddphi_pd[i]
+                S.x_p[j] = phi_pd[i] + dt * dphi_pd[i]
+                S.v_p[j] = dphi_pd[i] + dt * ddphi_pd[i]
     for i in range(6):
-        tel[TEL_V + i] = v[i]
+        tel.v[i] = v[i]
     # Feedback transformation: (17)/(39) or (29)/(43).
-    cmd = tel[TEL_CMD : TEL_CMD + J_g.shape[1]]
+    cmd = tel.cmd
     if dynamic:
         return nb_feedback_torque(J_hat, v, jdhq, J_g, D, nle, wrench, cmd)
     return nb_feedback_velocity(J_hat, v, cmd)
@@ -754,16 +696,19 @@ def nb_torque_stage(
     wrench: np.ndarray,
     dq: np.ndarray,
     euler_mode: bool,
-    fc: np.ndarray,
+    fc: Any,
     dt: float,
-    tel: np.ndarray,
+    tel: Any,
 ) -> int:
-    """Friction handling of the dynamic laws on the torque ``tel[TEL_CMD:]`` of (17)/(39).
+    """Friction handling of the dynamic laws on the torque ``tel.cmd`` of (17)/(39).
+
+    ``fc`` is the friction record (:func:`vfix.control.workspace.friction_dtype`), ``tel``
+    the law's telemetry record. Returns STATUS_OK, or STATUS_NONFINITE_COMMAND.
 
     With τ_f(q̇) the model's friction inside n (``nle``), n_rb = n − τ_f(q̇) and the command
     of :func:`nb_law_step` τ = n − J_gᵀ f + D x, the new command is
     ``τ_d = τ − τ_f(q̇) + τ_ff + b̂ + ĉ ⊙ s`` (docs/equations.md, "Friction"): τ_ff the
-    feedforward (``FC_MODE``: the model's friction at q̇_r = Ĵ⁻¹ ŷ̇^p, at q̇, or none),
+    feedforward (``fc.mode``: the model's friction at q̇_r = Ĵ⁻¹ ŷ̇^p, at q̇, or none),
     s = tanh(q̇_r / v_ff) and (b̂, ĉ) the disturbance estimate. Over the period [t_{k−1}, t_k]
     the plant obeys ∫ D q̈ = ∫ (τ_d + J_gᵀ f − n_rb − τ_f,plant); with D̄ = (D_{k−1} + D_k)/2 the
     momentum balance gives the unexplained torque
@@ -771,77 +716,118 @@ def nb_torque_stage(
     u = sat(τ_d) + J_gᵀ f − τ_ff (the measured operator torque is part of the model), and with
     r = d_k − b̂ − ĉ ⊙ s_{k−1}: ``b̂ += α r``, ``ĉ += α_c s_{k−1} r`` (α = 1 − exp(−K_O dt),
     α_c = 1 − exp(−K_C dt)), |b̂_i| <= limit_i, −τ_c,i <= ĉ_i <= limit_i. Writes the new
-    command, the state and ``fc[FC_FF]`` (τ_ff + ĉ ⊙ s), ``fc[FC_DHAT]`` (b̂), ``fc[FC_QDR]``.
+    command, the state and ``fc.ff`` (τ_ff + ĉ ⊙ s), ``fc.dhat`` (b̂), ``fc.qdr``.
     """
-    inv_vs = fc[FC_INV_VS_MODEL]
-    mode = int(fc[FC_MODE])
-    nrb = np.empty(6)
-    for i in range(6):
+    inv_vs = fc.inv_vs_model
+    mode = int(fc.mode)
+    n = J_g.shape[1]
+    nrb = np.empty(n)
+    for i in range(n):
         f_m = 0.0
         if inv_vs > 0.0:
-            f_m = fc[FC_VISC + i] * dq[i] + fc[FC_COUL + i] * math.tanh(dq[i] * inv_vs)
+            f_m = fc.visc[i] * dq[i] + fc.coul[i] * math.tanh(dq[i] * inv_vs)
         nrb[i] = nle[i] - f_m
-        fc[FC_FF + i] = f_m if mode == FF_MEASURED else 0.0
-        fc[FC_QDR + i] = 0.0
+        fc.ff[i] = f_m if mode == FF_MEASURED else 0.0
+        fc.qdr[i] = 0.0
     if mode == FF_REFERENCE and inv_vs > 0.0:
         # ŷ̇^p: translational rows and (Euler mode) the Euler-rate rows as used by the law;
         # geometric orientation: ω_p = ω_d + R_d T(φ_pd) φ̇_pd
         yr = np.empty(6)
         for i in range(6):
-            yr[i] = tel[TEL_VP + i]
+            yr[i] = tel.v_p[i]
         if not euler_mode:
-            R_d = t_rot(t_vec(tel, TEL_XD + 3))
-            w_pd = t_mv(R_d, t_mv(t_T(t_vec(tel, TEL_XP + 3)), t_vec(tel, TEL_VP + 3)))
+            R_d = t_rot(t_vec(tel.x_d, 3))
+            w_pd = t_mv(R_d, t_mv(t_T(t_vec(tel.x_p, 3)), t_vec(tel.v_p, 3)))
             for i in range(3):
-                yr[3 + i] = tel[TEL_OMEGA_D + i] + w_pd[i]
-        qr = np.empty(6)
+                yr[3 + i] = tel.omega_d[i] + w_pd[i]
+        qr = np.empty(n)
         if nb_solve(J_hat, yr, qr):
-            inv_ff = fc[FC_INV_VS_FF]
-            for i in range(6):
-                fc[FC_QDR + i] = qr[i]
-                fc[FC_FF + i] = fc[FC_VISC + i] * qr[i] + fc[FC_COUL + i] * math.tanh(
-                    qr[i] * inv_ff
-                )
-    alpha = fc[FC_ALPHA]
-    alpha_c = fc[FC_ALPHA_C]
+            inv_ff = fc.inv_vs_ff
+            for i in range(n):
+                fc.qdr[i] = qr[i]
+                fc.ff[i] = fc.visc[i] * qr[i] + fc.coul[i] * math.tanh(qr[i] * inv_ff)
+    alpha = fc.alpha
+    alpha_c = fc.alpha_c
     if alpha > 0.0:
-        inv_ff = fc[FC_INV_VS_FF]
-        if fc[FC_PRIMED] > 0.5:
+        inv_ff = fc.inv_vs_ff
+        if fc.primed > 0.5:
             inv_dt = 1.0 / dt
-            for i in range(6):
+            for i in range(n):
                 acc = 0.0
-                for j in range(6):
-                    acc += (fc[FC_D_PREV + 6 * i + j] + D[i, j]) * (dq[j] - fc[FC_DQ_PREV + j])
-                d = fc[FC_U_PREV + i] - 0.5 * (fc[FC_N_PREV + i] + nrb[i]) - 0.5 * acc * inv_dt
-                # d ≈ b + c s: b (FC_DHAT) the direction-free part, c (FC_CHAT) the error of
+                for j in range(n):
+                    acc += (fc.D_prev[i, j] + D[i, j]) * (dq[j] - fc.dq_prev[j])
+                d = fc.u_prev[i] - 0.5 * (fc.n_prev[i] + nrb[i]) - 0.5 * acc * inv_dt
+                # d ≈ b + c s: b (fc.dhat) the direction-free part, c (fc.chat) the error of
                 # the Coulomb level along the regressor s of the previous sample
-                sp = fc[FC_S_PREV + i]
-                r = d - fc[FC_DHAT + i] - fc[FC_CHAT + i] * sp
-                lim = fc[FC_LIMIT + i]
-                dh = fc[FC_DHAT + i] + alpha * r
-                fc[FC_DHAT + i] = min(max(dh, -lim), lim)
+                sp = fc.s_prev[i]
+                r = d - fc.dhat[i] - fc.chat[i] * sp
+                lim = fc.limit[i]
+                dh = fc.dhat[i] + alpha * r
+                fc.dhat[i] = min(max(dh, -lim), lim)
                 if alpha_c > 0.0:
-                    ch = fc[FC_CHAT + i] + alpha_c * sp * r
-                    fc[FC_CHAT + i] = min(max(ch, -fc[FC_COUL + i]), lim)
-        for i in range(6):
-            s_i = math.tanh(fc[FC_QDR + i] * inv_ff) if alpha_c > 0.0 else 0.0
-            fc[FC_S_PREV + i] = s_i
-            fc[FC_DQ_PREV + i] = dq[i]
-            fc[FC_N_PREV + i] = nrb[i]
-            for j in range(6):
-                fc[FC_D_PREV + 6 * i + j] = D[i, j]
-        fc[FC_PRIMED] = 1.0
-    n = J_g.shape[1]
+                    ch = fc.chat[i] + alpha_c * sp * r
+                    fc.chat[i] = min(max(ch, -fc.coul[i]), lim)
+        for i in range(n):
+            s_i = math.tanh(fc.qdr[i] * inv_ff) if alpha_c > 0.0 else 0.0
+            fc.s_prev[i] = s_i
+            fc.dq_prev[i] = dq[i]
+            fc.n_prev[i] = nrb[i]
+            for j in range(n):
+                fc.D_prev[i, j] = D[i, j]
+        fc.primed = 1.0
     for i in range(n):
         jtw = 0.0
         for j in range(6):
             jtw += J_g[j, i] * wrench[j]
         f_m = nle[i] - nrb[i]
-        ff_model = fc[FC_FF + i]
-        ff = ff_model + fc[FC_CHAT + i] * fc[FC_S_PREV + i] if alpha > 0.0 else ff_model
-        tau = tel[TEL_CMD + i] - f_m + ff + fc[FC_DHAT + i]
-        tel[TEL_CMD + i] = tau
-        tm = fc[FC_TAU_MAX + i]
-        fc[FC_U_PREV + i] = min(max(tau, -tm), tm) + jtw - ff_model
-        fc[FC_FF + i] = ff  # telemetry: the whole feedforward (model + adapted level)
-    return nb_command_status(tel[TEL_CMD : TEL_CMD + n])
+        ff_model = fc.ff[i]
+        ff = ff_model + fc.chat[i] * fc.s_prev[i] if alpha > 0.0 else ff_model
+        tau = tel.cmd[i] - f_m + ff + fc.dhat[i]
+        tel.cmd[i] = tau
+        tm = fc.tau_max[i]
+        fc.u_prev[i] = min(max(tau, -tm), tm) + jtw - ff_model
+        fc.ff[i] = ff  # telemetry: the whole feedforward (model + adapted level)
+    return nb_command_status(tel.cmd)
+
+
+@njit(cache=True)
+def nb_law_step_array(
+    dynamic: bool,
+    euler_mode: bool,
+    J_hat: np.ndarray,
+    jdhq: np.ndarray,
+    J_g: np.ndarray,
+    D: np.ndarray,
+    nle: np.ndarray,
+    eta: np.ndarray,
+    xi: np.ndarray,
+    euler_e: np.ndarray,
+    ydh: np.ndarray,
+    E: np.ndarray,
+    R_e: np.ndarray,
+    ori: np.ndarray,
+    wrench: np.ndarray,
+    law: np.ndarray,
+) -> int:
+    """:func:`nb_law_step` with the law record passed as its (1,) array (Python callers)."""
+    return nb_law_step(
+        dynamic, euler_mode, J_hat, jdhq, J_g, D, nle, eta, xi, euler_e, ydh, E, R_e, ori,
+        wrench, law[0],
+    )  # fmt: skip
+
+
+@njit(cache=True)
+def nb_torque_stage_array(
+    J_hat: np.ndarray,
+    J_g: np.ndarray,
+    D: np.ndarray,
+    nle: np.ndarray,
+    wrench: np.ndarray,
+    dq: np.ndarray,
+    euler_mode: bool,
+    ws: np.ndarray,
+) -> int:
+    """:func:`nb_torque_stage` on a manifold workspace's friction and law records (its (1,)
+    array, :func:`vfix.control.workspace.manifold_workspace_dtype`)."""
+    w = ws[0]
+    return nb_torque_stage(J_hat, J_g, D, nle, wrench, dq, euler_mode, w.fc, w.law.dt, w.law.tel)

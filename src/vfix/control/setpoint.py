@@ -27,6 +27,7 @@ from numba import njit
 
 from vfix._validate import as_positive, as_vector
 from vfix.control.contract import ControllerBase
+from vfix.control.controller import _choice
 from vfix.control.gains import Impedance, KinematicGains
 from vfix.control.orientation import CompliantOrientation
 from vfix.errors import ConfigurationError, SingularityError
@@ -175,13 +176,7 @@ class SetpointController(ControllerBase):
             raise ConfigurationError(
                 f"impedance must be an Impedance, got {impedance!r}", name="impedance"
             )
-        if orientation not in ("hard", "soft"):
-            raise ConfigurationError(
-                f"orientation must be 'hard' or 'soft', got {orientation!r}",
-                name="orientation",
-                value=orientation,
-            )
-        self.orientation = orientation
+        self.orientation = _choice(orientation, "orientation", ("hard", "soft"))
         self._fixed_sigma = (
             None
             if orientation_reference is None

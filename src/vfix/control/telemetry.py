@@ -14,7 +14,6 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from vfix.control.workspace import W_ONE, W_ZERO
 from vfix.errors import ConfigurationError
 
 TelemetrySpec = tuple[tuple[str, tuple[int, ...], str], ...]
@@ -103,8 +102,8 @@ def workspace_index_table(
     ws: np.ndarray,
     items: list[tuple[str, Any]],
     spec: tuple[tuple[str, tuple[int, ...], str], ...],
-    zero: int = W_ZERO,
-    one: int = W_ONE,
+    zero: int,
+    one: int,
 ) -> np.ndarray:
     """Gather indices into ``ws`` for telemetry ``items`` (views of ``ws``; ints/bools 0 or 1
     map to the slots ``zero``/``one`` holding those constants), checked against ``spec``."""

@@ -1,12 +1,24 @@
-"""The compiled state of a manifold controller: one float64 workspace and its layouts.
+"""The compiled state of a manifold controller: one structured workspace with named fields.
 
-Every manifold law keeps its whole per-sample state in one flat float64 array (the kernels of
-:mod:`vfix.control.law_kernels` and :mod:`vfix.control.sample_kernels` read and write it in
-place, so a sample allocates nothing): the law parameters ``P`` (rows ``P_*``), the reference
-state ``S`` (rows ``S_*``, :class:`vfix.control.controller.ReferenceState`), the telemetry
-block (``TEL_*``, the command at ``TEL_CMD``), the robot block (:mod:`vfix.robot.robot`'s
-``OUT_*`` layout), the coordinates block (their ``PC_*``/``C_*`` layout), the domain-boundary
-block (``E_*``) and the friction-compensation block (``FC_*``).
+Every manifold law keeps its whole per-sample state in one numpy structured array of one
+element (the kernels of :mod:`vfix.control.law_kernels` and :mod:`vfix.control.sample_kernels`
+read and write it in place, so a sample allocates nothing). Its record types are built per
+joint count ``n`` by the factories below; the kernels read them by name::
+
+    law = ws[0].law
+    law.P.m[i], law.P.a1[i]          # impedance and gains of row i        (Table III/IV/VI)
+    law.S.x_p[i], law.S.v_p[i]       # the reference state x^p, ẋ^p         (ReferenceState)
+    law.tel.v[i], law.tel.cmd[j]     # the sample's signals, the command    (telemetry)
+    law.end.mode, law.end.lo[j]      # domain-boundary law and pull-in      (vfix.control.ends)
+    ws[0].fc.dhat[j]                 # friction compensation of the dynamic laws
+
+Rows ``i`` are the 6 task-space rows of every law (0..k−1 tangential η, k..2 transversal ξ,
+3..5 rotational); ``j`` runs over the n joints.
+
+What is still addressed by offsets: the robot block (``robot``, :mod:`vfix.robot.robot`'s
+``OUT_*`` layout) and the coordinates block (``coords``, their ``PC_*``/``C_*`` layout), which
+the robot's and the coordinates' kernels fill; the law finds its inputs there through the
+int64 layout vector of :func:`nb_law_step_ws` (``L_*``).
 
 The results of the kernels are :class:`LawStatus` (the law itself) and :class:`SampleFlag`
 (the stages before it, and the coordinates' feasibility); the kernels return plain ints made
@@ -16,97 +28,193 @@ of the module-level constants below, which are generated from the two enums.
 from __future__ import annotations
 
 import enum
+import functools
 
-# --- parameter / state / telemetry layouts (shared with the kernels) --------------------------
-P_M, P_D, P_K, P_A0, P_A1, P_A2, P_HARD = range(7)
-S_XP, S_VP, S_XD, S_VD, S_AD, S_Z = range(6)
-TEL_XP = 0  # (6) reference positions used: [η^p, ξ^p, φ_pd or y_r^p]
-TEL_VP = 6  # (6) reference velocities used
-TEL_AP = 12  # (6) reference accelerations used
-TEL_XD = 18  # (6) external references used: [η^d, ξ^d, σ_r]
-TEL_VD = 24  # (6)
-TEL_FORCE = 30  # (6) projected operator wrench: [τ_∥, τ_⊥ (τ_⋔), μ^d or τ_r]
-TEL_V = 36  # (6) new input v of the linearized system
-TEL_E = 42  # (6) position errors e^p = y − y^p (rotational: φ_ed − φ_pd or wrapped Euler)
-TEL_PHI_ED = 48  # (3) φ_ed = ZYX(R_dᵀ R_e) (Euler mode: wrap(φ_e − σ_r))
-TEL_PHI_EP = 51  # (3) φ_ep = ZYX(R_pᵀ R_e) (kinematic geometric law)
-TEL_OMEGA_D = 54  # (3) ω_d [rad/s]
-TEL_CMD = 57  # (6) the command τ_d [N m] or q̇_ref [rad/s]
-TEL_SIZE = 63
+import numpy as np
 
-# One float64 workspace per manifold controller (the law kernel reads everything from it):
-W_P = 0  # (7, 6) law parameters (P_* rows)
-W_TEL = W_P + 42  # (TEL_SIZE) telemetry, the command at TEL_CMD
-W_DT = W_TEL + TEL_SIZE  # sample time [s]
-W_JA = W_DT + 1  # (6, 6) J_a (analytic-Jacobian laws)
-W_JDQA = W_JA + 36  # (6) J̇_a q̇
-W_YDOTA = W_JDQA + 6  # (6) J_a q̇
-W_ROBOT = W_YDOTA + 6  # robot buffer, vfix.robot.robot.OUT_* layout (OUT_SIZE)
-W_ROBOT_SIZE = 106  # >= OUT_SIZE (checked in _fast_path)
-W_COORDS = W_ROBOT + W_ROBOT_SIZE  # coordinates buffer (path ck.PC_* or surface kern.C_*)
-W_COORDS_SIZE = 49 + 36  # >= both layouts for n = 6 (checked in _fast_path)
-W_S = W_COORDS + W_COORDS_SIZE  # (6, 6) the reference state (ReferenceState.buffer)
-W_WRENCH = W_S + 36  # (6) the wrench [f; m] (world axes, about the TCP) the last sample used
-W_SENSOR = W_WRENCH + 6  # (12) sensor pose in TCP coordinates: R_ts (9, row-major), p_ts (3)
-W_ZERO = W_SENSOR + 12  # constant 0.0 (telemetry gather)
-W_ONE = W_ZERO + 1  # constant 1.0 (telemetry gather)
-W_END = W_ONE + 1  # (E_SIZE) ends of the domain and pull-in (E_* layout)
+ROWS = 6  # task-space rows of every law: 3 translational (k tangential, 3 − k transversal) + 3
+_F8 = np.float64
 
-# The E_* block: behaviour at the domain boundary (ends of an open path, edges of a bounded
-# surface) and the rate-limited pull-in of hard transversal rows (nb_ends_rows).
+
+def _rows(*names: str) -> list[tuple[str, type, tuple[int, ...]]]:
+    return [(name, _F8, (ROWS,)) for name in names]
+
+
+# --- the law's records --------------------------------------------------------------------
+LAW_PARAMS = np.dtype(
+    _rows(
+        "m",  # impedance mass [kg] / inertia [kg m²] per row, (23)/(25)/(42)
+        "d",  # impedance damping
+        "k",  # impedance stiffness (nonlinear rows: updated per sample)
+        "a0",  # integral gain of the dynamic position law (19)/(41) (Table III a_0)
+        "a1",  # proportional gain ((19)/(41) a_1; kinematic (31)/(45) a)
+        "a2",  # derivative gain of the dynamic law (a_2)
+        "hard",  # 1.0: the row tracks its external reference directly (x^p = x^d)
+    )
+)
+"""Law parameters per row (:class:`ManifoldController`'s impedance and gains)."""
+
+REFERENCE_STATE = np.dtype(
+    _rows(
+        "x_p",  # x^p: the reference the position law tracks (η^p, ξ^p, φ_pd or y_r^p)
+        "v_p",  # ẋ^p
+        "x_d",  # x^d: the external reference (η^d, Δσ(t), σ_r)
+        "v_d",  # ẋ^d
+        "a_d",  # ẍ^d
+        "z",  # ∫e of the dynamic position law [m s]
+    )
+)
+"""The reference state for the *next* sample (:class:`ReferenceState` views it as (6, 6))."""
+
+ENDS = np.dtype(
+    [
+        ("mode", _F8),  # END_* code
+        ("rate", _F8),  # λ_e [1/s]: stop: approach the end at most at λ_e·(distance)
+        ("a_max", _F8),  # a_e [m/s²]: stop: the largest deceleration of the reference
+        ("v_max", _F8),  # v_e [m/s]: stop: the largest speed back into the domain
+        ("k", _F8),  # spring: end stiffness [N/m]
+        ("d", _F8),  # spring: end damping [N s/m]
+        ("lo", _F8, (2,)),  # distances of the TCP to the lower ends/edges [m] (< 0 beyond)
+        ("hi", _F8, (2,)),  # distances to the upper ends/edges [m]
+        ("dmap", _F8, (4,)),  # (2, 2) row-major: η increments -> edge coordinates
+        ("state", _F8),  # 0 inside, 1 the end law acts, 2 released
+        ("hyst", _F8),  # release: re-capture when the TCP is this far inside again [m]
+        ("pull_v", _F8),  # pull-in speed limit [m/s] (0: no pull-in)
+        ("pull_rate", _F8),  # λ_p [1/s]
+        ("pull_a", _F8),  # pull-in acceleration limit [m/s²]
+        ("pull_on", _F8),  # 1.0 while a pull-in offset is non-zero
+        ("off", _F8, (3,)),  # pull-in offset o = x^p − x^d of the translational rows [m]
+        ("offd", _F8, (3,)),  # its rate ȯ [m/s]
+        ("released", _F8),  # 1.0 while released (the ``mode`` telemetry)
+    ]
+)
+"""Behaviour at the domain boundary and rate-limited pull-in (:func:`nb_ends_rows`)."""
+
 END_NONE, END_STOP, END_RELEASE, END_SPRING = 0, 1, 2, 3
 END_MODES = {"none": END_NONE, "stop": END_STOP, "release": END_RELEASE, "spring": END_SPRING}
-E_MODE = 0  # END_* code
-E_RATE = 1  # λ_e [1/s]: stop: the reference approaches the end at most at λ_e·(distance)
-E_AMAX = 2  # a_e [m/s²]: stop: the largest deceleration of the reference
-E_VMAX = 3  # v_e [m/s]: stop: the largest speed of the reference back into the domain
-E_K = 4  # spring: end stiffness [N/m]
-E_D = 5  # spring: end damping [N s/m]
-E_LO = 6  # (2) distances of the TCP to the lower ends/edges [m] (< 0 beyond), per η row
-E_HI = 8  # (2) distances to the upper ends/edges [m]
-E_DMAP = 10  # (2, 2) row-major: η increments -> edge coordinates (1 for a path)
-E_STATE = 14  # 0 inside, 1 the end law acts (stop limits / spring compressed), 2 released
-E_HYST = 15  # release: re-capture when the TCP is this far inside again [m]
-E_PULL_V = 16  # pull-in speed limit [m/s] (0: no pull-in)
-E_PULL_RATE = 17  # λ_p [1/s]: pull-in x^p − x^d decays at λ_p below the speed limit
-E_PULL_A = 18  # pull-in acceleration limit [m/s²]
-E_PULL_ON = 19  # 1.0 while a pull-in offset is non-zero
-E_OFF = 20  # (3) pull-in offset o = x^p − x^d of the translational rows [m] (transversal)
-E_OFFD = 23  # (3) its rate ȯ [m/s]
-E_RELEASED = 26  # 1.0 while released (the ``mode`` telemetry of a release fixture)
-E_SIZE = 27
-W_FC = W_END + E_SIZE  # (FC_SIZE = 114) friction compensation of the dynamic laws (FC_*)
-W_SIZE = W_FC + 114
-# int64 layout vector of nb_law_step_ws: flags and absolute offsets into the workspace,
-# followed by the coordinates' IO_* offsets (lay[L_SIZE:], the ``io`` of their kernels)
-L_DYNAMIC, L_EULER, L_K = 0, 1, 2
-L_JHAT, L_JDHQ, L_ETA, L_XI, L_YHD, L_E = 3, 4, 5, 6, 7, 8  # coordinates fields
-L_J, L_D, L_N, L_EUL, L_R = 9, 10, 11, 12, 13  # robot fields
-L_MARGIN, L_DMAP = 14, 15  # coordinates' edge margins and map (-1: none / constant)
-L_SIZE = 16
-
-# Friction compensation block (dynamic laws; nb_torque_stage): parameters, then state.
-FC_ALPHA = 0  # observer step 1 − exp(−K_O dt) (0: no observer)
-FC_MODE = 1  # feedforward: FF_REFERENCE, FF_MEASURED or FF_NONE
-FC_INV_VS_MODEL = 2  # 1 / v_s of the model's friction inside n (0: the model has none)
-FC_INV_VS_FF = 3  # 1 / v_s of the reference feedforward
-FC_PRIMED = 4  # 1.0 once the observer has a previous sample
-FC_VISC = 5  # (6) model viscous coefficients [N m s/rad]
-FC_COUL = 11  # (6) model Coulomb torques [N m]
-FC_TAU_MAX = 17  # (6) drive torque limits [N m] (inf: none)
-FC_LIMIT = 23  # (6) bound on |d̂| [N m]
-FC_DQ_PREV = 29  # (6) q̇ of the previous sample
-FC_N_PREV = 35  # (6) n_rb of the previous sample
-FC_U_PREV = 41  # (6) sat(τ_d) + J_gᵀ f_op − τ_ff of the previous sample
-FC_D_PREV = 47  # (36) D of the previous sample (row-major)
-FC_DHAT = 83  # (6) disturbance estimate d̂ [N m]
-FC_FF = 89  # (6) friction feedforward τ_ff [N m]
-FC_QDR = 95  # (6) reference joint velocity q̇_r [rad/s]
-FC_ALPHA_C = 101  # Coulomb-level adaptation step 1 − exp(−K_C dt) (0: none)
-FC_CHAT = 102  # (6) adapted Coulomb level offset ĉ [N m] (τ_c + ĉ >= 0)
-FC_S_PREV = 108  # (6) regressor s = tanh(q̇_r / v_s) of the previous sample
-FC_SIZE = 114
 FF_REFERENCE, FF_MEASURED, FF_NONE = 0, 1, 2
+
+
+@functools.cache
+def law_telemetry_dtype(n: int) -> np.dtype:
+    """The signals of one law sample (the values :meth:`telemetry` reports), n joints."""
+    return np.dtype(
+        [
+            *_rows(
+                "x_p",  # reference positions used: [η^p, ξ^p, φ_pd or y_r^p]
+                "v_p",  # reference velocities used
+                "a_p",  # reference accelerations used
+                "x_d",  # external references used: [η^d, ξ^d, σ_r]
+                "v_d",
+                "force",  # projected operator wrench: [τ_∥, τ_⊥ (τ_⋔), μ^d or τ_r] (22)
+                "v",  # the new input v of the linearized system
+                "e",  # position errors e^p (rotational: φ_ed − φ_pd or wrapped Euler)
+            ),
+            ("phi_ed", _F8, (3,)),  # φ_ed = ZYX(R_dᵀ R_e) (Euler mode: wrap(φ_e − σ_r))
+            ("phi_ep", _F8, (3,)),  # φ_ep = ZYX(R_pᵀ R_e) (kinematic geometric law)
+            ("omega_d", _F8, (3,)),  # ω_d [rad/s]
+            ("cmd", _F8, (n,)),  # the command τ_d [N m] or q̇_ref [rad/s]
+        ]
+    )
+
+
+@functools.cache
+def law_dtype(n: int) -> np.dtype:
+    """One law's parameters, reference state, telemetry, boundary law and sample time."""
+    return np.dtype(
+        [
+            ("P", LAW_PARAMS),
+            ("S", REFERENCE_STATE),
+            ("tel", law_telemetry_dtype(n)),
+            ("end", ENDS),
+            ("dt", _F8),  # sample time T_s [s]
+        ]
+    )
+
+
+@functools.cache
+def friction_dtype(n: int) -> np.dtype:
+    """Friction compensation of the dynamic laws (:func:`nb_torque_stage`): parameters, state."""
+    vec = (n,)
+    return np.dtype(
+        [
+            ("alpha", _F8),  # observer step 1 − exp(−K_O dt) (0: no observer)
+            ("mode", _F8),  # feedforward: FF_REFERENCE, FF_MEASURED or FF_NONE
+            ("inv_vs_model", _F8),  # 1 / v_s of the model's friction inside n (0: none)
+            ("inv_vs_ff", _F8),  # 1 / v_s of the reference feedforward
+            ("primed", _F8),  # 1.0 once the observer has a previous sample
+            ("alpha_c", _F8),  # Coulomb-level adaptation step 1 − exp(−K_C dt) (0: none)
+            ("visc", _F8, vec),  # model viscous coefficients [N m s/rad]
+            ("coul", _F8, vec),  # model Coulomb torques [N m]
+            ("tau_max", _F8, vec),  # drive torque limits [N m] (inf: none)
+            ("limit", _F8, vec),  # bound on |d̂| [N m]
+            ("dq_prev", _F8, vec),  # q̇ of the previous sample
+            ("n_prev", _F8, vec),  # n_rb of the previous sample
+            ("u_prev", _F8, vec),  # sat(τ_d) + J_gᵀ f_op − τ_ff of the previous sample
+            ("D_prev", _F8, (n, n)),  # D of the previous sample
+            ("dhat", _F8, vec),  # disturbance estimate d̂ [N m]
+            ("ff", _F8, vec),  # friction feedforward τ_ff [N m]
+            ("qdr", _F8, vec),  # reference joint velocity q̇_r [rad/s]
+            ("chat", _F8, vec),  # adapted Coulomb level offset ĉ [N m] (τ_c + ĉ >= 0)
+            ("s_prev", _F8, vec),  # regressor s = tanh(q̇_r / v_s) of the previous sample
+        ]
+    )
+
+
+@functools.cache
+def manifold_workspace_dtype(n: int, robot_size: int, coords_size: int) -> np.dtype:
+    """The whole workspace of a manifold controller with n joints.
+
+    Args:
+        n: number of joints (columns of J).
+        robot_size: length of the robot block (:data:`vfix.robot.robot.OUT_SIZE`).
+        coords_size: length of the coordinates block (the larger of the path and surface
+            coordinates' output layouts for n joints).
+    """
+    return np.dtype(
+        [
+            ("law", law_dtype(n)),
+            ("fc", friction_dtype(n)),
+            ("J_a", _F8, (ROWS, n)),  # J_a = blockdiag(I, T⁻¹) J_g (50), analytic laws
+            ("Jdot_a_qdot", _F8, (ROWS,)),  # J̇_a q̇
+            ("y_dot_a", _F8, (ROWS,)),  # J_a q̇
+            ("robot", _F8, (robot_size,)),  # robot block, vfix.robot.robot OUT_* layout
+            ("coords", _F8, (coords_size,)),  # coordinates block (PC_* or C_* layout)
+            ("wrench", _F8, (6,)),  # the wrench [f; m] (world, about the TCP) last used
+            ("sensor_pose", _F8, (12,)),  # sensor in TCP coordinates: R_ts (9, row-major), p_ts
+            ("zero", _F8),  # constant 0.0 (telemetry gather)
+            ("one", _F8),  # constant 1.0 (telemetry gather)
+        ]
+    )
+
+
+def new_workspace(dtype: np.dtype) -> tuple[np.ndarray, np.ndarray]:
+    """A zeroed workspace of ``dtype`` (shape (1,), the kernels' argument) and its flat float64
+    view (the same memory; the coordinates' kernels and the telemetry gather index it)."""
+    ws = np.zeros(1, dtype=dtype)
+    ws["one"] = 1.0
+    return ws, ws.view(np.float64)
+
+
+def field_offset(dtype: np.dtype, *path: str) -> int:
+    """The float64 index of the (nested) field ``path`` in the flat view of ``dtype``."""
+    off = 0
+    dt = dtype
+    for name in path:
+        sub, o = dt.fields[name][:2]
+        off += o
+        dt = sub
+    return off // 8
+
+
+# --- the int64 layout vector of nb_law_step_ws ----------------------------------------------
+# flags, then the offsets of the law's inputs inside the coordinates block (their PC_*/C_*
+# layout differs between path and surface), then the coordinates' IO_* offsets into the flat
+# workspace (lay[L_SIZE:], the ``io`` of their kernels)
+L_DYNAMIC, L_EULER, L_K = 0, 1, 2
+L_JHAT, L_JDHQ, L_ETA, L_XI, L_YHD, L_E = 3, 4, 5, 6, 7, 8  # in the coordinates block
+L_MARGIN, L_DMAP = 9, 10  # coordinates' edge margins and map in their block (-1: none)
+L_SIZE = 11
 
 
 class LawStatus(enum.IntEnum):
