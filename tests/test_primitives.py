@@ -92,3 +92,26 @@ def test_wrap_is_into_minus_pi_to_pi():
     assert np.all(w >= -np.pi) and np.all(w < np.pi)
     np.testing.assert_allclose(np.cos(w), np.cos(a), atol=1e-12)
     np.testing.assert_allclose(np.sin(w), np.sin(a), atol=1e-12)
+
+
+@pytest.mark.parametrize("flat", [False, True])
+def test_wrench_sensor_world_transforms_are_inverse_and_conserve_virtual_work(flat):
+    R_s = rot.matrix_from_euler_zyx(ANGLES[32])
+    p_s = RNG.normal(size=3)
+    p = p_s + RNG.normal(size=3) * 0.1
+    w_s = RNG.normal(size=6) * 10
+    R_arg = R_s.ravel() if flat else R_s
+    w = np.empty(6)
+    pr.nb_wrench_sensor_to_world(R_arg, p_s, p, w_s, w)
+    # the rigid-body formula, written out with numpy
+    f = R_s @ w_s[:3]
+    np.testing.assert_allclose(w, np.concatenate([f, R_s @ w_s[3:] + np.cross(p_s - p, f)]),
+                               atol=1e-12)  # fmt: skip
+    # the same twist (v at p, ω) does the same work on both wrenches
+    v_p, omega = RNG.normal(size=3), RNG.normal(size=3)
+    v_s = v_p + np.cross(omega, p_s - p)
+    work_s = w_s[:3] @ (R_s.T @ v_s) + w_s[3:] @ (R_s.T @ omega)
+    np.testing.assert_allclose(w[:3] @ v_p + w[3:] @ omega, work_s, rtol=1e-12)
+    back = np.empty(6)
+    pr.nb_wrench_world_to_sensor(R_arg, p_s, p, w, back)
+    np.testing.assert_allclose(back, w_s, atol=1e-12)

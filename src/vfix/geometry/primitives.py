@@ -37,6 +37,8 @@ __all__ = [
     "nb_sensor_wrench",
     "nb_solve",
     "nb_wrap",
+    "nb_wrench_sensor_to_world",
+    "nb_wrench_world_to_sensor",
     "t_T",
     "t_T_dot",
     "t_T_inv",
@@ -53,6 +55,8 @@ __all__ = [
     "t_solve3t",
     "t_sub",
     "t_vec",
+    "t_wrench_to_sensor",
+    "t_wrench_to_world",
 ]
 
 MIN_COS = 1e-6  # |cos ϑ| below which T⁻¹(φ_e) of (47) is treated as singular
@@ -339,9 +343,60 @@ def nb_sensor_wrench(R_t: np.ndarray, sens: np.ndarray, w: np.ndarray, out: np.n
         sens[6] * w[3] + sens[7] * w[4] + sens[8] * w[5],
     )
     R = t_mat(R_t)
-    f = t_mv(R, a)
-    r = t_mv(R, (sens[9], sens[10], sens[11]))
-    m = t_add(t_mv(R, b), t_cross(r, f))
+    f, m = t_wrench_to_world(R, t_mv(R, (sens[9], sens[10], sens[11])), a, b)
+    for i in range(3):
+        out[i] = f[i]
+        out[3 + i] = m[i]
+
+
+@njit(cache=True)
+def t_wrench_to_world(R_s: tuple, r: tuple, f_s: tuple, m_s: tuple) -> tuple:
+    """A wrench in sensor axes about the sensor origin → world axes about a point p.
+
+    f = R_s f_s, m = R_s m_s + r × f with r = p_s − p (world) [m]: J_sᵀ [f; R_s m_s] = J_pᵀ
+    [f; m] (virtual work). ``R_s`` row-major 9-tuple (sensor to world). Returns ``(f, m)``
+    3-tuples [N], [Nm].
+    """
+    f = t_mv(R_s, f_s)
+    return f, t_add(t_mv(R_s, m_s), t_cross(r, f))
+
+
+@njit(cache=True)
+def t_wrench_to_sensor(R_s: tuple, r: tuple, f: tuple, m: tuple) -> tuple:
+    """Inverse of :func:`t_wrench_to_world`: f_s = R_sᵀ f, m_s = R_sᵀ (m − r × f).
+
+    ``(f, m)``: world axes, moment about p; r = p_s − p [m]. Returns ``(f_s, m_s)`` in sensor
+    axes about the sensor origin.
+    """
+    return t_mtv(R_s, f), t_mtv(R_s, t_sub(m, t_cross(r, f)))
+
+
+@njit(cache=True)
+def nb_wrench_sensor_to_world(
+    R_s: np.ndarray, p_s: np.ndarray, p: np.ndarray, w: np.ndarray, out: np.ndarray
+) -> None:
+    """:func:`t_wrench_to_world` on arrays: ``w`` = [f_s; m_s] (6,) → ``out`` (6,) [N; Nm].
+
+    ``R_s`` (3, 3) or row-major (9,) (MuJoCo's ``xmat``), C-contiguous; ``p_s``, ``p`` (3,)
+    [m] in world.
+    """
+    R = t_mat(R_s.reshape(3, 3))
+    f, m = t_wrench_to_world(R, t_sub(t_vec(p_s), t_vec(p)), t_vec(w), t_vec(w, 3))
+    for i in range(3):
+        out[i] = f[i]
+        out[3 + i] = m[i]
+
+
+@njit(cache=True)
+def nb_wrench_world_to_sensor(
+    R_s: np.ndarray, p_s: np.ndarray, p: np.ndarray, w: np.ndarray, out: np.ndarray
+) -> None:
+    """:func:`t_wrench_to_sensor` on arrays: ``w`` = [f; m] (6,) (world, about p) → ``out`` (6,).
+
+    ``R_s`` (3, 3) or row-major (9,), C-contiguous; ``p_s``, ``p`` (3,) [m] in world.
+    """
+    R = t_mat(R_s.reshape(3, 3))
+    f, m = t_wrench_to_sensor(R, t_sub(t_vec(p_s), t_vec(p)), t_vec(w), t_vec(w, 3))
     for i in range(3):
         out[i] = f[i]
         out[3 + i] = m[i]

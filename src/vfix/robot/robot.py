@@ -30,6 +30,18 @@ from numba import njit
 
 from vfix._validate import as_array, as_nonnegative, as_vector
 from vfix.errors import ConfigurationError, InvalidRobotModel
+from vfix.geometry.primitives import (
+    nb_wrench_sensor_to_world,
+    nb_wrench_world_to_sensor,
+    t_add,
+    t_mat,
+    t_mtv,
+    t_mv,
+    t_sub,
+    t_vec,
+    t_wrench_to_sensor,
+    t_wrench_to_world,
+)
 from vfix.geometry.rotations import (
     GIMBAL_TOL,
     euler_rate_matrix_zyx_dot,
@@ -431,29 +443,15 @@ def _wrench_transform(Hs, Ht, w, to_tcp):  # pragma: no cover - compiled by numb
     """Sensor wrench (sensor axes, about the sensor origin) <-> world wrench about the TCP.
 
     to_tcp: f = R_s f_s, m = R_s m_s + (p_s − p_t) × f. Otherwise the inverse. ``Hs``, ``Ht``:
-    the frames' homogeneous placements (the reference formula; the methods use
+    the frames' homogeneous placements (from the frame placements; the methods use
     :func:`_wrench_fk`, which reads the joint placements directly).
     """
     out = np.empty(6)
-    rx = Hs[0, 3] - Ht[0, 3]
-    ry = Hs[1, 3] - Ht[1, 3]
-    rz = Hs[2, 3] - Ht[2, 3]
+    R_s = np.ascontiguousarray(Hs[:3, :3])
     if to_tcp:
-        for i in range(3):
-            out[i] = Hs[i, 0] * w[0] + Hs[i, 1] * w[1] + Hs[i, 2] * w[2]
-            out[3 + i] = Hs[i, 0] * w[3] + Hs[i, 1] * w[4] + Hs[i, 2] * w[5]
-        out[3] += ry * out[2] - rz * out[1]
-        out[4] += rz * out[0] - rx * out[2]
-        out[5] += rx * out[1] - ry * out[0]
+        nb_wrench_sensor_to_world(R_s, Hs[:3, 3], Ht[:3, 3], w, out)
     else:
-        f0, f1, f2 = w[0], w[1], w[2]
-        # moment about the sensor origin in world axes: m_t − (p_s − p_t) × f
-        m0 = w[3] - (ry * f2 - rz * f1)
-        m1 = w[4] - (rz * f0 - rx * f2)
-        m2 = w[5] - (rx * f1 - ry * f0)
-        for i in range(3):
-            out[i] = Hs[0, i] * f0 + Hs[1, i] * f1 + Hs[2, i] * f2
-            out[3 + i] = Hs[0, i] * m0 + Hs[1, i] * m1 + Hs[2, i] * m2
+        nb_wrench_world_to_sensor(R_s, Hs[:3, 3], Ht[:3, 3], w, out)
     return out
 
 
@@ -464,57 +462,26 @@ def _wrench_fk(Rs_i, ts_i, Rt_i, tt_i, pl, w, to_tcp):  # pragma: no cover - com
     ``Rs_i``, ``ts_i`` (``Rt_i``, ``tt_i``): ``data.oMi`` of the sensor's (TCP's) parent joint
     after ``forwardKinematics``; ``pl`` (24,): the sensor frame's placement in its joint
     (rotation row-major (9), translation (3)), then the TCP frame's. Same formulas as
-    ``updateFramePlacement`` (oMf = oMi · placement) and :func:`_wrench_transform`.
+    ``updateFramePlacement`` (oMf = oMi · placement); the wrench transform is
+    :func:`vfix.geometry.primitives.t_wrench_to_world` with R_s = Rs_i R_pl applied as two
+    rotations.
     """
+    Rs = t_mat(Rs_i)
+    R_pl = (pl[0], pl[1], pl[2], pl[3], pl[4], pl[5], pl[6], pl[7], pl[8])
     # p_s − p_t = (Rs_i t_pl,s + ts_i) − (Rt_i t_pl,t + tt_i)
-    rx = (Rs_i[0, 0] * pl[9] + Rs_i[0, 1] * pl[10] + Rs_i[0, 2] * pl[11] + ts_i[0]) - (
-        Rt_i[0, 0] * pl[21] + Rt_i[0, 1] * pl[22] + Rt_i[0, 2] * pl[23] + tt_i[0]
+    r = t_sub(
+        t_add(t_mv(Rs, (pl[9], pl[10], pl[11])), t_vec(ts_i)),
+        t_add(t_mv(t_mat(Rt_i), (pl[21], pl[22], pl[23])), t_vec(tt_i)),
     )
-    ry = (Rs_i[1, 0] * pl[9] + Rs_i[1, 1] * pl[10] + Rs_i[1, 2] * pl[11] + ts_i[1]) - (
-        Rt_i[1, 0] * pl[21] + Rt_i[1, 1] * pl[22] + Rt_i[1, 2] * pl[23] + tt_i[1]
-    )
-    rz = (Rs_i[2, 0] * pl[9] + Rs_i[2, 1] * pl[10] + Rs_i[2, 2] * pl[11] + ts_i[2]) - (
-        Rt_i[2, 0] * pl[21] + Rt_i[2, 1] * pl[22] + Rt_i[2, 2] * pl[23] + tt_i[2]
-    )
-    out = np.empty(6)
     if to_tcp:
-        # f = Rs_i (R_pl f_s), m = Rs_i (R_pl m_s) + r × f
-        a = (
-            pl[0] * w[0] + pl[1] * w[1] + pl[2] * w[2],
-            pl[3] * w[0] + pl[4] * w[1] + pl[5] * w[2],
-            pl[6] * w[0] + pl[7] * w[1] + pl[8] * w[2],
-        )
-        b = (
-            pl[0] * w[3] + pl[1] * w[4] + pl[2] * w[5],
-            pl[3] * w[3] + pl[4] * w[4] + pl[5] * w[5],
-            pl[6] * w[3] + pl[7] * w[4] + pl[8] * w[5],
-        )
-        for i in range(3):
-            out[i] = Rs_i[i, 0] * a[0] + Rs_i[i, 1] * a[1] + Rs_i[i, 2] * a[2]
-            out[3 + i] = Rs_i[i, 0] * b[0] + Rs_i[i, 1] * b[1] + Rs_i[i, 2] * b[2]
-        out[3] += ry * out[2] - rz * out[1]
-        out[4] += rz * out[0] - rx * out[2]
-        out[5] += rx * out[1] - ry * out[0]
+        f, m = t_wrench_to_world(Rs, r, t_mv(R_pl, t_vec(w)), t_mv(R_pl, t_vec(w, 3)))
     else:
-        f0, f1, f2 = w[0], w[1], w[2]
-        # moment about the sensor origin in world axes: m_t − (p_s − p_t) × f
-        m0 = w[3] - (ry * f2 - rz * f1)
-        m1 = w[4] - (rz * f0 - rx * f2)
-        m2 = w[5] - (rx * f1 - ry * f0)
-        # f_s = R_plᵀ Rs_iᵀ f, m_s = R_plᵀ Rs_iᵀ m
-        a = (
-            Rs_i[0, 0] * f0 + Rs_i[1, 0] * f1 + Rs_i[2, 0] * f2,
-            Rs_i[0, 1] * f0 + Rs_i[1, 1] * f1 + Rs_i[2, 1] * f2,
-            Rs_i[0, 2] * f0 + Rs_i[1, 2] * f1 + Rs_i[2, 2] * f2,
-        )
-        b = (
-            Rs_i[0, 0] * m0 + Rs_i[1, 0] * m1 + Rs_i[2, 0] * m2,
-            Rs_i[0, 1] * m0 + Rs_i[1, 1] * m1 + Rs_i[2, 1] * m2,
-            Rs_i[0, 2] * m0 + Rs_i[1, 2] * m1 + Rs_i[2, 2] * m2,
-        )
-        for i in range(3):
-            out[i] = pl[i] * a[0] + pl[3 + i] * a[1] + pl[6 + i] * a[2]
-            out[3 + i] = pl[i] * b[0] + pl[3 + i] * b[1] + pl[6 + i] * b[2]
+        f, m = t_wrench_to_sensor(Rs, r, t_vec(w), t_vec(w, 3))
+        f, m = t_mtv(R_pl, f), t_mtv(R_pl, m)
+    out = np.empty(6)
+    for i in range(3):
+        out[i] = f[i]
+        out[3 + i] = m[i]
     return out
 
 

@@ -11,7 +11,6 @@ __all__ = [
     "ROW_SIZE",
     "check_state",
     "record_row",
-    "sensor_from_world",
     "servo_substep",
     "servo_torque",
     "torque_apply",
@@ -124,24 +123,6 @@ def check_state(
         if r > ratio:
             ratio = r
     return ratio
-
-
-@njit(cache=True)
-def sensor_from_world(
-    w: np.ndarray, p_tcp: np.ndarray, p_s: np.ndarray, R_s: np.ndarray, out: np.ndarray
-) -> None:  # pragma: no cover - compiled
-    """out = [R_sᵀ f; R_sᵀ (m + (p_tcp − p_s) × f)], R_s given row-major flat (9,) or (3, 3)."""
-    fx, fy, fz = w[0], w[1], w[2]
-    rx = p_tcp[0] - p_s[0]
-    ry = p_tcp[1] - p_s[1]
-    rz = p_tcp[2] - p_s[2]
-    mx = w[3] + ry * fz - rz * fy
-    my = w[4] + rz * fx - rx * fz
-    mz = w[5] + rx * fy - ry * fx
-    R = R_s.reshape(3, 3)
-    for j in range(3):
-        out[j] = R[0, j] * fx + R[1, j] * fy + R[2, j] * fz
-        out[3 + j] = R[0, j] * mx + R[1, j] * my + R[2, j] * mz
 
 
 # columns of the runner's per-sample row (see vfix.sim.runner)

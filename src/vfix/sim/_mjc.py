@@ -31,9 +31,9 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
+from vfix.geometry.primitives import nb_wrench_world_to_sensor
 from vfix.sim._kernels import (
     check_state,
-    sensor_from_world,
     servo_substep,
     servo_torque,
     torque_apply,
@@ -203,8 +203,9 @@ def period(
     ``ip`` holds the I_* integers, ``ws`` the plant's W_* workspace; MuJoCo arrays are the
     bindings' views of ``mjData``/``mjModel``. Afterwards ``ws`` holds the applied torque
     (W_TAU, mean over the substeps), the TCP truth (W_P, W_R, W_V, W_OMEGA) of the new state and
-    the transmitted sensor wrench (W_WS, :func:`vfix.sim._kernels.sensor_from_world`), and
-    ``mj_step1`` of the new state has run (the next period starts with ``mj_step2``).
+    the transmitted sensor wrench (W_WS,
+    :func:`vfix.geometry.primitives.nb_wrench_world_to_sensor`), and ``mj_step1`` of the new
+    state has run (the next period starts with ``mj_step2``).
     """
     for i in range(6):
         if not (math.isfinite(cmd[i]) and math.isfinite(w[i])):
@@ -263,5 +264,5 @@ def period(
         ws[W_OMEGA + j] = tw[j]
     for j in range(9):
         ws[W_R + j] = tcp_mat[j]
-    sensor_from_world(w_op, tcp_pos, sensor_pos, sensor_mat, ws[W_WS : W_WS + 6])
+    nb_wrench_world_to_sensor(sensor_mat, sensor_pos, tcp_pos, w_op, ws[W_WS : W_WS + 6])
     return check_state(qpos, qvel, ws[W_DQ_MAX : W_DQ_MAX + 6])

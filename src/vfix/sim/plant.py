@@ -63,6 +63,7 @@ import numpy as np
 
 from vfix._validate import as_finite_float, as_nonnegative, as_positive, as_vector
 from vfix.errors import ConfigurationError, InvalidRobotModel, SimulationError
+from vfix.geometry.primitives import nb_wrench_world_to_sensor
 from vfix.sim import _kernels, _mjc
 from vfix.sim.sensors import ForceTorqueSensor
 
@@ -815,7 +816,7 @@ class MujocoPlant:
         self._truth_v[:] = self._twist[3:]
         self._truth_omega[:] = self._twist[:3]
         sf = self._sensor_frame
-        _kernels.sensor_from_world(self._w_op, tcp.pos, sf.pos, sf.mat, self._w_sensor)
+        nb_wrench_world_to_sensor(sf.mat, sf.pos, tcp.pos, self._w_op, self._w_sensor)
 
     def _check(self, ratio: float) -> None:
         """Act on the state check of a period (−1: diverged; else max |q̇|/q̇_max)."""
@@ -913,7 +914,7 @@ class MujocoPlant:
         """Noise-free transmitted wrench (6,) at the sensor (sensor axes), current pose."""
         sf = self._sensor_frame
         out = np.zeros(6)
-        _kernels.sensor_from_world(self._w_op, self._tcp.pos, sf.pos, sf.mat, out)
+        nb_wrench_world_to_sensor(sf.mat, sf.pos, self._tcp.pos, self._w_op, out)
         return out
 
     def info(self) -> dict[str, Any]:

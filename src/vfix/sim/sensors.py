@@ -32,6 +32,7 @@ from numba import njit
 
 from vfix._validate import as_finite_float, as_nonnegative, as_positive, as_vector
 from vfix.errors import ConfigurationError
+from vfix.geometry.primitives import nb_wrench_sensor_to_world, nb_wrench_world_to_sensor
 
 __all__ = [
     "FaultKind",
@@ -98,11 +99,13 @@ def _sensor_kernel(st, w, t, out):
     return refill
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b for 3-vectors (np.cross costs tens of µs on tiny arrays)."""
-    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
-    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
-    return np.array((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0))
+def _wrench_args(w: Any, p_tcp: Any, p_sensor: Any, R_sensor: Any) -> tuple[np.ndarray, ...]:
+    return (
+        np.ascontiguousarray(w, dtype=np.float64).reshape(6),
+        np.ascontiguousarray(p_tcp, dtype=np.float64).reshape(3),
+        np.ascontiguousarray(p_sensor, dtype=np.float64).reshape(3),
+        np.ascontiguousarray(R_sensor, dtype=np.float64).reshape(3, 3),
+    )
 
 
 def sensor_wrench_from_world(
@@ -110,7 +113,8 @@ def sensor_wrench_from_world(
 ) -> np.ndarray:
     """Transmitted wrench in sensor axes about the sensor origin, (6,) [N, Nm].
 
-    f_s = R_sᵀ f_w, m_s = R_sᵀ (m_w + (p_tcp − p_s) × f_w).
+    f_s = R_sᵀ f_w, m_s = R_sᵀ (m_w + (p_tcp − p_s) × f_w)
+    (:func:`vfix.geometry.primitives.nb_wrench_world_to_sensor`).
 
     Args:
         wrench_world_tcp: [f_w; m_w] (6,), world axes, about the TCP point.
@@ -118,24 +122,20 @@ def sensor_wrench_from_world(
         p_sensor: sensor origin (3,) [m], world.
         R_sensor: sensor orientation (3, 3) (sensor-to-world).
     """
-    f = wrench_world_tcp[:3]
-    r = p_tcp - p_sensor
-    m = wrench_world_tcp[3:] + _cross(r, f)
+    w, p, p_s, R_s = _wrench_args(wrench_world_tcp, p_tcp, p_sensor, R_sensor)
     out = np.empty(6)
-    out[:3] = R_sensor.T @ f
-    out[3:] = R_sensor.T @ m
+    nb_wrench_world_to_sensor(R_s, p_s, p, w, out)
     return out
 
 
 def world_wrench_from_sensor(
     wrench_sensor: np.ndarray, p_tcp: np.ndarray, p_sensor: np.ndarray, R_sensor: np.ndarray
 ) -> np.ndarray:
-    """Inverse of :func:`sensor_wrench_from_world`: world axes about the TCP, (6,) [N, Nm]."""
-    f = R_sensor @ wrench_sensor[:3]
-    m = R_sensor @ wrench_sensor[3:] - _cross(p_tcp - p_sensor, f)
+    """Inverse of :func:`sensor_wrench_from_world`: world axes about the TCP, (6,) [N, Nm]
+    (:func:`vfix.geometry.primitives.nb_wrench_sensor_to_world`)."""
+    w, p, p_s, R_s = _wrench_args(wrench_sensor, p_tcp, p_sensor, R_sensor)
     out = np.empty(6)
-    out[:3] = f
-    out[3:] = m
+    nb_wrench_sensor_to_world(R_s, p_s, p, w, out)
     return out
 
 
