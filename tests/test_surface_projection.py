@@ -19,6 +19,7 @@ from vfix.geometry import (
     Surface,
     SurfaceJet,
 )
+from vfix.geometry import _surface_kernels as kern
 
 N_POINTS = 1000
 
@@ -413,3 +414,34 @@ def test_user_subclass_gets_generic_newton_and_global_search() -> None:
         np.testing.assert_allclose(warm.theta, cold.theta, atol=1e-9)
     # the centre circle of the tube (ρ = R) is beyond the centre of curvature: infeasible
     assert not t.closest_point([0.3, 0.0, 0.0], [0.0, 0.5]).feasible
+
+
+class _PythonParaboloid(Surface):
+    """Paraboloid.paper() served by the generic (Python-evaluator) path: no kernel kind."""
+
+    def __init__(self) -> None:
+        self._inner = Paraboloid.paper()
+        super().__init__(self._inner.domain, self._inner.closed)
+
+    def derivatives(self, theta) -> SurfaceJet:
+        return self._inner.derivatives(theta)
+
+
+def test_kernel_and_python_evaluator_paths_share_one_newton() -> None:
+    """The compiled kind and a Python evaluator of the same surface run the same Newton: same
+    θ* and status from the same warm starts, and both report NONFINITE (not NOT_CONVERGED)
+    where σ is not finite at the start (the twins used to disagree there)."""
+    par, py = Paraboloid.paper(), _PythonParaboloid()
+    rng = np.random.default_rng(41)
+    for t, x in zip(rng.uniform(-0.25, 0.25, size=(40, 2)), rng.uniform(-0.1, 0.01, 40),
+                    strict=True):  # fmt: skip
+        y = par.point_at(t) + x * par.normal_at(t)
+        th0 = np.ascontiguousarray(t + rng.normal(size=2) * 0.05)
+        sa, a = par._local(y, th0)
+        sb, b = py._local(y, th0)
+        assert sa == sb
+        np.testing.assert_allclose(b.theta, a.theta, atol=1e-12)
+        assert abs(a.distance - b.distance) < 1e-12
+    y = np.array([0.0, 0.0, 0.1])
+    far = np.array([1e200, 0.0])  # σ = inf there
+    assert par._local(y, far)[0] == py._local(y, far)[0] == kern.NONFINITE

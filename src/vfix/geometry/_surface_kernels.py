@@ -551,14 +551,34 @@ def _fval(y0, y1, y2, jet):
 
 
 @njit(cache=True)
-def newton(prm, kind, y0, y1, y2, t1, t2, lo1, hi1, lo2, hi2, max_iter, jet, wk):
-    """Safeguarded Newton for (4) on the box [lo1, hi1] × [lo2, hi2] (closed flags in prm).
+def eval2_kind(ctx, t1, t2, jet):
+    """The order-2 evaluator of a compiled kind for :func:`newton_with`: ``ctx`` = (prm,
+    kind, wk)."""
+    eval_jet(ctx[0], ctx[1], t1, t2, np.int64(2), jet, ctx[2])
 
-    Leaves the order-2 jet of the returned θ in ``jet``. Returns (t1, t2, code) with code
-    ``OK`` (converged) or ``NOT_CONVERGED``.
+
+@njit(cache=True)
+def newton(prm, kind, y0, y1, y2, t1, t2, lo1, hi1, lo2, hi2, max_iter, jet, wk):
+    """Safeguarded Newton for (4) on the box [lo1, hi1] × [lo2, hi2] of a compiled kind
+    (closed flags in prm): :func:`newton_with` and :func:`eval2_kind`."""
+    return newton_with(
+        eval2_kind, (prm, kind, wk), y0, y1, y2, t1, t2, lo1, hi1, lo2, hi2,
+        prm[4] > 0.5, prm[5] > 0.5, max_iter, jet,
+    )  # fmt: skip
+
+
+@njit(cache=True, inline="always")
+def newton_with(ev, ctx, y0, y1, y2, t1, t2, lo1, hi1, lo2, hi2, c1, c2, max_iter, jet):
+    """Safeguarded Newton for the closest point (4) on the box [lo1, hi1] × [lo2, hi2].
+
+    The one implementation, for every surface: ``ev(ctx, t1, t2, jet)`` writes the order-2
+    jet (rows 0–6 of the packed (15, 3) layout) at (t1, t2); compiled kinds pass
+    :func:`eval2_kind`, a surface given by Python callables runs this function's ``py_func``
+    with a Python evaluator (:meth:`vfix.geometry.surface.Surface._local`). ``c1``, ``c2``:
+    closed (wrap-around) directions. Leaves the order-2 jet of the returned θ in ``jet``.
+    Returns (t1, t2, code) with code ``OK`` (converged), ``NOT_CONVERGED`` or ``NONFINITE``
+    (σ is not finite at the start).
     """
-    c1 = prm[4] > 0.5
-    c2 = prm[5] > 0.5
     if c1:
         t1 = _wrap(t1, lo1, hi1)
     else:
@@ -567,10 +587,10 @@ def newton(prm, kind, y0, y1, y2, t1, t2, lo1, hi1, lo2, hi2, max_iter, jet, wk)
         t2 = _wrap(t2, lo2, hi2)
     else:
         t2 = _clip(t2, lo2, hi2)
-    eval_jet(prm, kind, t1, t2, np.int64(2), jet, wk)
+    ev(ctx, t1, t2, jet)
     f = _fval(y0, y1, y2, jet)
     if not math.isfinite(f):
-        return t1, t2, NOT_CONVERGED
+        return t1, t2, NONFINITE
     for _it in range(max_iter):
         g1, g2, G11, G12, G22, H11, H12, H22 = _grad_hess(y0, y1, y2, jet)
         d1, d2, is_newton = newton_direction(
@@ -606,7 +626,7 @@ def newton(prm, kind, y0, y1, y2, t1, t2, lo1, hi1, lo2, hi2, max_iter, jet, wk)
                 for sgn in (1.0, -1.0):
                     n1 = _clamp(t1 + sgn * ell * v1, lo1, hi1, c1)
                     n2 = _clamp(t2 + sgn * ell * v2, lo2, hi2, c2)
-                    eval_jet(prm, kind, n1, n2, np.int64(2), jet, wk)
+                    ev(ctx, n1, n2, jet)
                     fn = _fval(y0, y1, y2, jet)
                     if math.isfinite(fn) and fn < f * (1.0 - 1e-12):
                         moved = True
@@ -615,7 +635,7 @@ def newton(prm, kind, y0, y1, y2, t1, t2, lo1, hi1, lo2, hi2, max_iter, jet, wk)
                     break
                 ell *= 0.5
             if not moved:
-                eval_jet(prm, kind, t1, t2, np.int64(2), jet, wk)
+                ev(ctx, t1, t2, jet)
                 return t1, t2, OK
             t1 = _wrap(n1, lo1, hi1) if c1 else n1
             t2 = _wrap(n2, lo2, hi2) if c2 else n2
@@ -629,7 +649,7 @@ def newton(prm, kind, y0, y1, y2, t1, t2, lo1, hi1, lo2, hi2, max_iter, jet, wk)
                 t1 = _wrap(t1, lo1, hi1)
             if c2:
                 t2 = _wrap(t2, lo2, hi2)
-            eval_jet(prm, kind, t1, t2, np.int64(2), jet, wk)
+            ev(ctx, t1, t2, jet)
             f = _fval(y0, y1, y2, jet)
             continue
         alpha = 1.0
@@ -640,14 +660,14 @@ def newton(prm, kind, y0, y1, y2, t1, t2, lo1, hi1, lo2, hi2, max_iter, jet, wk)
         for _ls in range(60):
             n1 = t1 + alpha * D1
             n2 = t2 + alpha * D2
-            eval_jet(prm, kind, n1, n2, np.int64(2), jet, wk)
+            ev(ctx, n1, n2, jet)
             fn = _fval(y0, y1, y2, jet)
             if math.isfinite(fn) and fn <= f + 1e-4 * alpha * slope + slack:
                 accepted = True
                 break
             alpha *= 0.5
         if not accepted:
-            eval_jet(prm, kind, t1, t2, np.int64(2), jet, wk)
+            ev(ctx, t1, t2, jet)
             if step < 1e-7:
                 return t1, t2, OK
             return t1, t2, NOT_CONVERGED

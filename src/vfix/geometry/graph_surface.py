@@ -11,20 +11,12 @@ import numpy as np
 from vfix.errors import InvalidGeometry
 from vfix.geometry import _surface_kernels as kern
 from vfix.geometry.surface import (
-    EPS_PD,
-    MAX_ITER,
-    QUAD_TOL,
-    STEP_TOL,
     Surface,
     SurfaceJet,
     SurfaceProjection,
     _as_vec3,
-    _clamp,
-    _direction,
-    _safeguarded_step,
     as_domain,
     as_theta,
-    escape_saddle,
 )
 
 __all__ = ["GraphSurface"]
@@ -47,7 +39,8 @@ class GraphSurface(Surface):
     * ``d3f(x, y) -> (2, 2, 2)`` nested, ``d3f[i][j][k] = ∂³f/∂θi∂θj∂θk``
 
     Returning plain floats/tuples is fastest (the warm projection calls f, df, d2f a few times
-    per sample). Values are checked at construction on a grid over the (finite part of the)
+    per sample). Python callables run the generic Newton of :class:`Surface` as Python (~20 µs
+    per warm projection); :meth:`polynomial` is compiled (~4 µs). Values are checked at construction on a grid over the (finite part of the)
     domain, and at every :meth:`derivatives` call: a function returning NaN/inf or a wrong
     shape raises :class:`InvalidGeometry`.
 
@@ -243,128 +236,6 @@ class GraphSurface(Surface):
             ox + t1, oy + t2, oz + z, 1.0, 0.0, g[0], 0.0, 1.0, g[1],
             0.0, 0.0, h0[0], 0.0, 0.0, h0[1], 0.0, 0.0, h[1][1],
         )  # fmt: skip
-
-    def _local_py(
-        self, y: np.ndarray, th: np.ndarray, box: tuple[float, float, float, float]
-    ) -> tuple[int, SurfaceProjection | None]:
-        """Newton for (4) specialized to graphs: σ_1 = [1, 0, f_x], σ_2 = [0, 1, f_y],
-        σ_ij = [0, 0, f_ij]; same safeguards as :func:`vfix.geometry.surface.newton_py`."""
-        ox, oy, oz = self._o
-        Y0, Y1, Y2 = y.tolist()
-        Y0 -= ox
-        Y1 -= oy
-        Y2 -= oz
-        t1, t2 = th.tolist()
-        if not (math.isfinite(Y0 + Y1 + Y2) and math.isfinite(t1 + t2)):
-            return kern.NONFINITE, None
-        lo1, hi1, lo2, hi2 = box
-        free = self._unbounded and box == self._box
-        if not free:
-            t1 = _clamp(t1, lo1, hi1, False)
-            t2 = _clamp(t2, lo2, hi2, False)
-        f, df, d2f = self._f, self._df, self._d2f
-        z = f(t1, t2)
-        g = df(t1, t2)
-        h = d2f(t1, t2)
-        fx, fy = g[0], g[1]
-        h0 = h[0]
-        fxx, fxy, fyy = h0[0], h0[1], h[1][1]
-        r0, r1, r2 = Y0 - t1, Y1 - t2, Y2 - z
-        F = 0.5 * (r0 * r0 + r1 * r1 + r2 * r2)
-        if not math.isfinite(F + fx + fy + fxx + fxy + fyy):
-            return kern.NONFINITE, None
-        code = kern.NOT_CONVERGED
-        for _ in range(MAX_ITER):
-            g1 = -(r0 + fx * r2)
-            g2 = -(r1 + fy * r2)
-            G11 = 1.0 + fx * fx
-            G12 = fx * fy
-            G22 = 1.0 + fy * fy
-            H11 = G11 - fxx * r2
-            H12 = G12 - fxy * r2
-            H22 = G22 - fyy * r2
-            if free:
-                detH = H11 * H22 - H12 * H12
-                detG = G11 * G22 - G12 * G12
-                if H11 > EPS_PD * G11 and detH > EPS_PD * detG:
-                    d1 = -(H22 * g1 - H12 * g2) / detH
-                    d2 = -(H11 * g2 - H12 * g1) / detH
-                    is_newton = True
-                else:
-                    d1 = -(G22 * g1 - G12 * g2) / detG
-                    d2 = -(G11 * g2 - G12 * g1) / detG
-                    is_newton = False
-            else:
-                d1, d2, is_newton = _direction(
-                    g1, g2, G11, G12, G22, H11, H12, H22, t1, t2, lo1, hi1, lo2, hi2,
-                    False, False,
-                )  # fmt: skip
-            # unbounded domain (free): the clamps inside are the identity
-            D1, D2, slope, step, is_newton = _safeguarded_step(
-                g1, g2, G11, G12, G22, t1, t2, d1, d2, is_newton, lo1, hi1, lo2, hi2, False, False
-            )
-            if step <= STEP_TOL:
-                moved = None
-                if not is_newton:  # H not positive definite: saddle or maximum?
-                    moved = escape_saddle(
-                        self._eval2, y[0], y[1], y[2], t1, t2, F,
-                        (G11, G12, G22, H11, H12, H22), box, (False, False),
-                    )  # fmt: skip
-                if moved is None:
-                    code = kern.OK
-                    break
-                t1, t2, e, F = moved
-                z = e[2] - oz
-                r0, r1, r2 = Y0 - t1, Y1 - t2, Y2 - z
-                fx, fy, fxx, fxy, fyy = e[5], e[8], e[11], e[14], e[17]
-                continue
-            alpha = 1.0
-            slack = 4.0 * 2.3e-16 * math.sqrt(2.0 * F) * (abs(Y0) + abs(Y1) + abs(Y2) + 1.0)
-            quad = is_newton and step <= QUAD_TOL
-            for _ls in range(60):
-                n1 = t1 + alpha * D1
-                n2 = t2 + alpha * D2
-                zn = f(n1, n2)
-                q0, q1, q2 = Y0 - n1, Y1 - n2, Y2 - zn
-                Fn = 0.5 * (q0 * q0 + q1 * q1 + q2 * q2)
-                if quad or (math.isfinite(Fn) and Fn <= F + 1e-4 * alpha * slope + slack):
-                    break
-                alpha *= 0.5
-            else:
-                code = kern.OK if step < 1e-7 else kern.NOT_CONVERGED
-                break
-            t1, t2, z, F = n1, n2, zn, Fn
-            r0, r1, r2 = q0, q1, q2
-            g = df(t1, t2)
-            h = d2f(t1, t2)
-            fx, fy = g[0], g[1]
-            h0 = h[0]
-            fxx, fxy, fyy = h0[0], h0[1], h[1][1]
-        cn = math.sqrt(1.0 + fx * fx + fy * fy)
-        nx, ny, nz = -fx / cn, -fy / cn, 1.0 / cn
-        H11 = 1.0 + fx * fx - fxx * r2
-        H12 = fx * fy - fxy * r2
-        H22 = 1.0 + fy * fy - fyy * r2
-        detH = H11 * H22 - H12 * H12
-        dist = nx * r0 + ny * r1 + nz * r2
-        if not math.isfinite(dist + detH):
-            return kern.NONFINITE, None
-        status = code
-        if status == kern.OK:
-            b = self._box
-            if t1 <= b[0] or t1 >= b[1] or t2 <= b[2] or t2 >= b[3]:
-                status = kern.PINNED
-            elif not (H11 > EPS_PD * (1.0 + fx * fx) and detH > EPS_PD * cn * cn):
-                status = kern.INFEASIBLE
-        proj = _new_tuple(
-            SurfaceProjection,
-            (
-                np.array((t1, t2)), np.array((ox + t1, oy + t2, oz + z)), dist,
-                np.array((nx, ny, nz)), H11, detH, np.array(((H11, H12), (H12, H22))),
-                status == kern.OK,
-            ),
-        )  # fmt: skip
-        return status, proj
 
     def point_at(self, theta: Any) -> np.ndarray:
         """σ(θ), (3,) [m]."""

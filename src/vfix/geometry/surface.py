@@ -244,226 +244,20 @@ def as_radius(value: Any, name: str = "radius") -> float:
     return r
 
 
-# ----------------------------------------------------------------------------- Python Newton
+# ----------------------------------------------------------------------------- Python surfaces
 EvalFn = Callable[[float, float], tuple[float, ...]]
 """Order-2 evaluator (t1, t2) -> 18 floats: σ, σ_1, σ_2, σ_11, σ_12, σ_22 (3 each)."""
 
-_direction = kern.newton_direction.py_func
-_negative_curvature = kern.negative_curvature_direction.py_func
+_newton_py = kern.newton_with.py_func
+"""The compiled Newton of (4), :func:`vfix.geometry._surface_kernels.newton_with`, run as
+Python: the one algorithm for a surface whose evaluation is a Python callable (its helpers stay
+compiled: each iteration costs their dispatch, a few µs, plus the user's evaluations)."""
 
 
-def _grad_hess_py(y0: float, y1: float, y2: float, e: tuple[float, ...]) -> tuple[float, ...]:
-    r0 = y0 - e[0]
-    r1 = y1 - e[1]
-    r2 = y2 - e[2]
-    g1 = -(e[3] * r0 + e[4] * r1 + e[5] * r2)
-    g2 = -(e[6] * r0 + e[7] * r1 + e[8] * r2)
-    G11 = e[3] * e[3] + e[4] * e[4] + e[5] * e[5]
-    G12 = e[3] * e[6] + e[4] * e[7] + e[5] * e[8]
-    G22 = e[6] * e[6] + e[7] * e[7] + e[8] * e[8]
-    H11 = G11 - (e[9] * r0 + e[10] * r1 + e[11] * r2)
-    H12 = G12 - (e[12] * r0 + e[13] * r1 + e[14] * r2)
-    H22 = G22 - (e[15] * r0 + e[16] * r1 + e[17] * r2)
-    return g1, g2, G11, G12, G22, H11, H12, H22
-
-
-def _clamp(t: float, lo: float, hi: float, closed: bool) -> float:
-    if closed:
-        return t
-    return lo if t < lo else (hi if t > hi else t)
-
-
-def _wrap(t: float, lo: float, hi: float) -> float:
-    return lo + (t - lo) % (hi - lo)
-
-
-def _safeguarded_step(
-    g1: float,
-    g2: float,
-    G11: float,
-    G12: float,
-    G22: float,
-    t1: float,
-    t2: float,
-    d1: float,
-    d2: float,
-    is_newton: bool,
-    lo1: float,
-    hi1: float,
-    lo2: float,
-    hi2: float,
-    c1: bool,
-    c2: bool,
-) -> tuple[float, float, float, float, bool]:
-    """Safeguard a proposed step (d1, d2) of the closest-point search (4).
-
-    Clamps the target to the domain (a clamped step is no longer a Newton step), falls back to a
-    scaled gradient step when the result is not a descent direction, and measures the step in
-    the metric G = ΣᵀΣ. Returns ``(D1, D2, slope, step, is_newton)``.
-    """
-    n1 = t1 + d1
-    n2 = t2 + d2
-    m1 = _clamp(n1, lo1, hi1, c1)
-    m2 = _clamp(n2, lo2, hi2, c2)
-    if m1 != n1 or m2 != n2:
-        is_newton = False
-    D1 = m1 - t1
-    D2 = m2 - t2
-    slope = g1 * D1 + g2 * D2
-    if slope > 0.0:
-        D1 = _clamp(t1 - g1 / G11, lo1, hi1, c1) - t1
-        D2 = _clamp(t2 - g2 / G22, lo2, hi2, c2) - t2
-        slope = g1 * D1 + g2 * D2
-        is_newton = False
-    step = math.sqrt(max(G11 * D1 * D1 + 2.0 * G12 * D1 * D2 + G22 * D2 * D2, 0.0))
-    return D1, D2, slope, step, is_newton
-
-
-def newton_py(
-    ev: EvalFn,
-    y0: float,
-    y1: float,
-    y2: float,
-    t1: float,
-    t2: float,
-    box: tuple[float, float, float, float],
-    closed: tuple[bool, bool],
-    max_iter: int = MAX_ITER,
-) -> tuple[float, float, int, tuple[float, ...]]:
-    """Pure-Python twin of the numba ``newton`` kernel for surfaces given by Python callables.
-
-    Returns (t1, t2, code, e) with ``e`` the order-2 evaluation at the returned θ and code
-    ``kern.OK`` or ``kern.NOT_CONVERGED`` (``kern.NONFINITE`` if σ is not finite at the start).
-    """
-    lo1, hi1, lo2, hi2 = box
-    c1, c2 = closed
-    t1 = _wrap(t1, lo1, hi1) if c1 else _clamp(t1, lo1, hi1, False)
-    t2 = _wrap(t2, lo2, hi2) if c2 else _clamp(t2, lo2, hi2, False)
-    e = ev(t1, t2)
-    f = 0.5 * ((y0 - e[0]) ** 2 + (y1 - e[1]) ** 2 + (y2 - e[2]) ** 2)
-    if not math.isfinite(f):
-        return t1, t2, kern.NONFINITE, e
-    for _ in range(max_iter):
-        g1, g2, G11, G12, G22, H11, H12, H22 = _grad_hess_py(y0, y1, y2, e)
-        d1, d2, is_newton = _direction(
-            g1, g2, G11, G12, G22, H11, H12, H22, t1, t2, lo1, hi1, lo2, hi2, c1, c2
-        )
-        D1, D2, slope, step, is_newton = _safeguarded_step(
-            g1, g2, G11, G12, G22, t1, t2, d1, d2, is_newton, lo1, hi1, lo2, hi2, c1, c2
-        )
-        if step <= STEP_TOL:
-            moved = None
-            if not is_newton:  # H not positive definite: saddle or maximum?
-                moved = escape_saddle(ev, y0, y1, y2, t1, t2, f, (G11, G12, G22, H11, H12, H22),
-                                      box, closed)  # fmt: skip
-            if moved is None:
-                return t1, t2, kern.OK, e
-            t1, t2, e, f = moved
-            continue
-        if is_newton and step <= QUAD_TOL:
-            t1 = _wrap(t1 + D1, lo1, hi1) if c1 else t1 + D1
-            t2 = _wrap(t2 + D2, lo2, hi2) if c2 else t2 + D2
-            e = ev(t1, t2)
-            f = 0.5 * ((y0 - e[0]) ** 2 + (y1 - e[1]) ** 2 + (y2 - e[2]) ** 2)
-            continue
-        alpha = 1.0
-        slack = 4.0 * 2.3e-16 * math.sqrt(2.0 * f) * (abs(y0) + abs(y1) + abs(y2) + 1.0)
-        for _ls in range(60):
-            n1 = t1 + alpha * D1
-            n2 = t2 + alpha * D2
-            en = ev(n1, n2)
-            fn = 0.5 * ((y0 - en[0]) ** 2 + (y1 - en[1]) ** 2 + (y2 - en[2]) ** 2)
-            if math.isfinite(fn) and fn <= f + 1e-4 * alpha * slope + slack:
-                break
-            alpha *= 0.5
-        else:
-            return t1, t2, (kern.OK if step < 1e-7 else kern.NOT_CONVERGED), e
-        t1 = _wrap(n1, lo1, hi1) if c1 else n1
-        t2 = _wrap(n2, lo2, hi2) if c2 else n2
-        e = en
-        f = fn
-    return t1, t2, kern.NOT_CONVERGED, e
-
-
-def escape_saddle(
-    ev: EvalFn,
-    y0: float,
-    y1: float,
-    y2: float,
-    t1: float,
-    t2: float,
-    f: float,
-    GH: tuple[float, ...],
-    box: tuple[float, float, float, float],
-    closed: tuple[bool, bool],
-) -> tuple[float, float, tuple[float, ...], float] | None:
-    """At a stationary θ with negative curvature of f, a point along the most negative
-    curvature direction with smaller f: (t1, t2, e, f), or None if H is semidefinite."""
-    v1, v2, _ = _negative_curvature(*GH)
-    if v1 == 0.0 and v2 == 0.0:
-        return None
-    lo1, hi1, lo2, hi2 = box
-    c1, c2 = closed
-    ell = math.sqrt(2.0 * f) + 1e-9
-    for _ in range(60):
-        for sgn in (1.0, -1.0):
-            n1 = _clamp(t1 + sgn * ell * v1, lo1, hi1, c1)
-            n2 = _clamp(t2 + sgn * ell * v2, lo2, hi2, c2)
-            en = ev(n1, n2)
-            fn = 0.5 * ((y0 - en[0]) ** 2 + (y1 - en[1]) ** 2 + (y2 - en[2]) ** 2)
-            if math.isfinite(fn) and fn < f * (1.0 - 1e-12):
-                n1 = _wrap(n1, lo1, hi1) if c1 else n1
-                n2 = _wrap(n2, lo2, hi2) if c2 else n2
-                return n1, n2, en, fn
-        ell *= 0.5
-    return None
-
-
-def result_py(
-    y0: float,
-    y1: float,
-    y2: float,
-    t1: float,
-    t2: float,
-    code: int,
-    e: tuple[float, ...],
-    box: tuple[float, float, float, float],
-    closed: tuple[bool, bool],
-) -> tuple[int, SurfaceProjection]:
-    """Status and :class:`SurfaceProjection` from an order-2 evaluation ``e`` at θ*."""
-    r0 = y0 - e[0]
-    r1 = y1 - e[1]
-    r2 = y2 - e[2]
-    cx = e[4] * e[8] - e[5] * e[7]
-    cy = e[5] * e[6] - e[3] * e[8]
-    cz = e[3] * e[7] - e[4] * e[6]
-    cn = math.sqrt(cx * cx + cy * cy + cz * cz)
-    _, _, G11, G12, G22, H11, H12, H22 = _grad_hess_py(y0, y1, y2, e)
-    detG = G11 * G22 - G12 * G12
-    detH = H11 * H22 - H12 * H12
-    if cn > 0.0:
-        nx, ny, nz = cx / cn, cy / cn, cz / cn
-    else:
-        nx = ny = nz = 0.0
-    status = code
-    if status == kern.OK:
-        if (not closed[0]) and (t1 <= box[0] or t1 >= box[1]):
-            status = kern.PINNED
-        elif (not closed[1]) and (t2 <= box[2] or t2 >= box[3]):
-            status = kern.PINNED
-        elif not (cn > 0.0 and H11 > EPS_PD * G11 and detH > EPS_PD * detG):
-            status = kern.INFEASIBLE
-    proj = SurfaceProjection(
-        np.array((t1, t2)),
-        np.array((e[0], e[1], e[2])),
-        nx * r0 + ny * r1 + nz * r2,
-        np.array((nx, ny, nz)),
-        H11,
-        detH,
-        np.array(((H11, H12), (H12, H22))),
-        status == kern.OK,
-    )
-    return status, proj
+def _eval2_into(srf: Surface, t1: float, t2: float, jet: np.ndarray) -> None:
+    """The evaluator :func:`_newton_py` calls: ``srf._eval2`` into rows 0–6 of ``jet``."""
+    e = srf._eval2(t1, t2)
+    jet.reshape(45)[0:21] = e[0:15] + e[12:18]  # rows σ, σ_1, σ_2, σ_11, σ_12, σ_21, σ_22
 
 
 def projection_from_res(res: np.ndarray) -> SurfaceProjection:
@@ -488,11 +282,16 @@ class Surface:
     """Abstract regular surface σ_t(θ) of class C³ (paper Sec. II-A.1).
 
     A user surface subclasses this, calls ``super().__init__(domain, closed, orientation)`` and
-    implements :meth:`derivatives`; projection (generic Python Newton), the KD-tree global search
-    (on a grid over the domain, which must then be finite) and :meth:`check_regular` come for
-    free. Optional speed-ups: ``points`` (vectorized σ), ``_eval2`` (order-2 evaluator returning
-    18 floats), ``_global_search``. The built-in surfaces are backed by numba kernels
-    (``_kind >= 0``).
+    implements :meth:`derivatives`; projection, the KD-tree global search (on a grid over the
+    domain, which must then be finite) and :meth:`check_regular` come for free. The built-in
+    surfaces are backed by numba kernels (``_kind >= 0``). A surface given by Python callables
+    cannot be compiled: it runs the same Newton
+    (:func:`~vfix.geometry._surface_kernels.newton_with`) as Python, with its order-2
+    evaluation from :meth:`derivatives` (or ``_eval2``, 18 floats, if the subclass gives one).
+    Cost: ~5–10× a compiled kind per warm projection (e.g. 22 µs for
+    :class:`~vfix.geometry.GraphSurface` callables vs 4 µs for its ``polynomial`` form on the
+    bench machine), mostly the dispatch of the compiled helpers and the user's evaluations.
+    Optional speed-ups: ``points`` (vectorized σ), ``_eval2``, ``_global_search``.
 
     Args:
         domain: parameter box (2, 2) [[lo1, hi1], [lo2, hi2]], ±inf for unbounded directions;
@@ -532,16 +331,19 @@ class Surface:
         d.setflags(write=False)
         self.domain = d
         self._box = (float(d[0, 0]), float(d[0, 1]), float(d[1, 0]), float(d[1, 1]))
+        # the kernels' header: domain box and closed flags (fill_result reads it)
+        self._hdr = np.array([*self._box, float(self.closed[0]), float(self.closed[1])])
         self.orientation = as_orientation(orientation)
         self._tree: Any = None
         self._grid_theta: np.ndarray | None = None
 
     # -- kernel plumbing (kernel-backed subclasses call this from __init__)
     def _set_kernel(self, kind: int, data: np.ndarray) -> None:
-        hdr = np.array([*self._box, 1.0 if self.closed[0] else 0.0, 1.0 if self.closed[1] else 0.0])
         # (kept writable: a read-only array is a different numba type and would compile the
         # kernels a second time)
-        prm = np.ascontiguousarray(np.concatenate([hdr, np.asarray(data, np.float64).ravel()]))
+        prm = np.ascontiguousarray(
+            np.concatenate([self._hdr, np.asarray(data, np.float64).ravel()])
+        )
         self._kind = int(kind)
         self._prm = prm
         self._bounds = prm[0:4].copy()
@@ -734,19 +536,26 @@ class Surface:
     def _local_py(
         self, y: np.ndarray, th: np.ndarray, box: tuple[float, float, float, float]
     ) -> tuple[int, SurfaceProjection | None]:
+        """:meth:`_local` for a surface without a kernel: the compiled Newton run as Python."""
         y0, y1, y2 = float(y[0]), float(y[1]), float(y[2])
         if not (math.isfinite(y0) and math.isfinite(y1) and math.isfinite(y2)):
             return kern.NONFINITE, None
         t1, t2 = float(th[0]), float(th[1])
         if not (math.isfinite(t1) and math.isfinite(t2)):
             return kern.NONFINITE, None
-        t1, t2, code, e = newton_py(self._eval2, y0, y1, y2, t1, t2, box, self.closed)
+        jet = np.empty((15, 3))
+        lo1, hi1, lo2, hi2 = box
+        c1, c2 = self.closed
+        t1, t2, code = _newton_py(
+            _eval2_into, self, y0, y1, y2, t1, t2, lo1, hi1, lo2, hi2, c1, c2, MAX_ITER, jet
+        )
         if code == kern.NONFINITE:
             return code, None
-        st, proj = result_py(y0, y1, y2, t1, t2, code, e, self._box, self.closed)
-        if not math.isfinite(proj.distance):
+        res = np.empty(kern.RES_SIZE)
+        st = int(kern.fill_result(self._hdr, y0, y1, y2, t1, t2, code, jet, res))
+        if not math.isfinite(res[8]):
             return kern.NONFINITE, None
-        return st, proj
+        return st, projection_from_res(res)
 
     def _local(
         self, y: np.ndarray, th: np.ndarray, box: tuple[float, float, float, float] | None = None
