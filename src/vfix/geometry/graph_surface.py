@@ -40,9 +40,10 @@ class GraphSurface(Surface):
 
     Returning plain floats/tuples is fastest (the warm projection calls f, df, d2f a few times
     per sample). Python callables run the generic Newton of :class:`Surface` as Python (~20 µs
-    per warm projection); :meth:`polynomial` is compiled (~4 µs). Values are checked at construction on a grid over the (finite part of the)
-    domain, and at every :meth:`derivatives` call: a function returning NaN/inf or a wrong
-    shape raises :class:`InvalidGeometry`.
+    per warm projection); :meth:`polynomial` is compiled (~4 µs). Values are checked at
+    construction on a grid over the (finite part of the) domain, and at every
+    :meth:`derivatives` call: a function returning NaN/inf or a wrong shape raises
+    :class:`InvalidGeometry`.
 
     Cold start: with θv = [y_x, y_y] − origin_xy (the vertical foot) and d_v = ‖y − σ(θv)‖,
     every closer point has |θ − θv| ≤ d_v, so the global minimizer lies in the square
