@@ -115,3 +115,14 @@ def test_wrench_sensor_world_transforms_are_inverse_and_conserve_virtual_work(fl
     back = np.empty(6)
     pr.nb_wrench_world_to_sensor(R_arg, p_s, p, w, back)
     np.testing.assert_allclose(back, w_s, atol=1e-12)
+
+
+def test_batch_rotations_match_the_per_sample_reference_and_pass_nan_through():
+    e = np.array([*ANGLES[:10], [0.4, np.pi / 2, -0.3]])
+    R = pr.nb_matrices_from_euler(e)
+    for k in range(10):
+        np.testing.assert_allclose(R[k], rot.matrix_from_euler_zyx(e[k]), atol=1e-15)
+    back = pr.nb_euler_from_matrices(R)
+    for k in range(11):
+        np.testing.assert_allclose(back[k], rot.euler_zyx_from_matrix(R[k]), atol=1e-12)
+    assert np.all(np.isnan(pr.nb_euler_from_matrices(np.full((1, 3, 3), np.nan))))

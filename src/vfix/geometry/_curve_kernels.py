@@ -436,18 +436,35 @@ def _f_g_h(d, y):
 
 
 @njit(cache=True)
+def derivs_ctx(ctx, theta, d):
+    """The evaluator of a compiled kind for :func:`newton_with`: ``ctx`` = (kind, par, knots,
+    coef, closed, lo, hi) of :func:`derivs_into`."""
+    derivs_into(ctx[0], ctx[1], ctx[2], ctx[3], ctx[4], ctx[5], ctx[6], theta, d)
+
+
+@njit(cache=True)
 def newton(kind, par, knots, coef, closed, lo, hi, y, theta, maxstep, d):
+    """:func:`newton_with` for a compiled kind. Returns (θ, status)."""
+    ctx = (kind, par, knots, coef, closed, lo, hi)
+    return newton_with(derivs_ctx, ctx, closed, lo, hi, y, theta, maxstep, d)
+
+
+@njit(cache=True, inline="always")
+def newton_with(ev, ctx, closed, lo, hi, y, theta, maxstep, d):
     """Safeguarded Newton on f(θ) = ½‖y − σ(θ)‖² from θ; d <- derivatives at the result.
 
-    Newton step −f'/f'' where f'' = h > 0, otherwise a descent step of length ``maxstep``;
-    steps are limited to ``maxstep`` and backtracked until f decreases (Armijo). Open curves
-    clamp to [lo, hi]; closed curves wrap. Returns (θ, status).
+    The one implementation for every curve: ``ev(ctx, θ, d)`` writes σ and its derivatives
+    (4, 3) at θ (compiled kinds: :func:`derivs_ctx`; a curve given by Python callables runs
+    this function's ``py_func`` with a Python evaluator, :meth:`vfix.geometry.curve.Curve.
+    _project_jet`). Newton step −f'/f'' where f'' = h > 0, otherwise a descent step of length
+    ``maxstep``; steps are limited to ``maxstep`` and backtracked until f decreases (Armijo).
+    Open curves clamp to [lo, hi]; closed curves wrap. Returns (θ, status).
     """
     if closed:
         theta = _wrap(theta, lo, hi)
     else:
         theta = min(max(theta, lo), hi)
-    derivs_into(kind, par, knots, coef, closed, lo, hi, theta, d)
+    ev(ctx, theta, d)
     f, g, h = _f_g_h(d, y)
     dn = np.empty((4, 3))
     for _ in range(MAX_ITER):
@@ -480,7 +497,7 @@ def newton(kind, par, knots, coef, closed, lo, hi, y, theta, maxstep, d):
                 tn = _wrap(tn, lo, hi)
             else:
                 tn = min(max(tn, lo), hi)
-            derivs_into(kind, par, knots, coef, closed, lo, hi, tn, dn)
+            ev(ctx, tn, dn)
             fn, gn, hn = _f_g_h(dn, y)
             if small or fn <= f + 1e-4 * alpha * step * g:
                 moved = True
@@ -504,8 +521,18 @@ def newton(kind, par, knots, coef, closed, lo, hi, y, theta, maxstep, d):
 
 @njit(cache=True)
 def cold_start(kind, par, knots, coef, samp_t, samp_p, closed, lo, hi, y, maxstep, d):
-    """Global search: Newton from the best discrete local minima of the sampled distance."""
-    n = samp_t.shape[0]
+    """:func:`cold_start_with` for a compiled kind. Returns (θ, status)."""
+    ctx = (kind, par, knots, coef, closed, lo, hi)
+    best_i, nc = cold_candidates(samp_p, closed, y)
+    return cold_start_with(newton_with, derivs_ctx, ctx, samp_t, best_i, nc, closed, lo, hi, y,
+                           maxstep, d)  # fmt: skip
+
+
+@njit(cache=True)
+def cold_candidates(samp_p, closed, y):
+    """The N_CANDIDATES best discrete local minima of the sampled distance ‖y − σ(θ_i)‖:
+    (indices (N_CANDIDATES,), sorted best first; how many there are)."""
+    n = samp_p.shape[0]
     dist2 = np.empty(n)
     for i in range(n):
         a = y[0] - samp_p[i, 0]
@@ -533,13 +560,21 @@ def cold_start(kind, par, knots, coef, samp_t, samp_p, closed, lo, hi, y, maxste
             best_d[k] = di
             best_i[k] = i
             nc = min(nc + 1, N_CANDIDATES)
+    return best_i, nc
+
+
+@njit(cache=True, inline="always")
+def cold_start_with(newton_fn, ev, ctx, samp_t, best_i, nc, closed, lo, hi, y, maxstep, d):
+    """Global search: ``newton_fn`` (:func:`newton_with`, or its Python function for a Python
+    evaluator) from the candidates of :func:`cold_candidates`; the best result wins (a converged
+    one on a tie). Returns (θ, status); d <- derivatives at θ."""
     best_f = np.inf
     best_t = samp_t[best_i[0]]
     best_s = STATUS_NOT_CONVERGED
     dd = np.empty((4, 3))
     for jj in range(nc):
         t0 = samp_t[best_i[jj]]
-        t, s = newton(kind, par, knots, coef, closed, lo, hi, y, t0, maxstep, dd)
+        t, s = newton_fn(ev, ctx, closed, lo, hi, y, t0, maxstep, dd)
         f, _g, _h = _f_g_h(dd, y)
         better = f < best_f * (1.0 - 1e-12) - 1e-30
         tie = abs(f - best_f) <= 1e-12 * best_f + 1e-30

@@ -70,6 +70,18 @@ _GRID_INTERVALS = 512
 """Dense transport-frame grid of a generic curve: intervals over the domain."""
 
 
+_newton_py = ck.newton_with.py_func
+"""The compiled Newton of (4) for curves, :func:`vfix.geometry._curve_kernels.newton_with`, run
+as Python: the one algorithm for a curve whose evaluation is a Python callable (its helpers stay
+compiled)."""
+_cold_start_py = ck.cold_start_with.py_func
+
+
+def _derivs_into(crv: Curve, theta: float, d: np.ndarray) -> None:
+    """The evaluator :func:`_newton_py` calls: ``crv.derivatives(θ)`` into ``d`` (4, 3)."""
+    d[:] = crv.derivatives(theta)
+
+
 class CurveProjection(NamedTuple):
     """Solution of the closest-point problem (4) on a curve.
 
@@ -548,50 +560,6 @@ class Curve(abc.ABC):
     def _max_step(self) -> float:
         return self.period / 16.0
 
-    def _clip(self, t: float) -> float:
-        if self._closed:
-            p = self.period
-            t = t - p * math.floor((t - self._lo) / p)
-            return self._lo if (t >= self._hi or t < self._lo) else t
-        return min(max(t, self._lo), self._hi)
-
-    def _fgh(self, t: float, y: np.ndarray) -> tuple[np.ndarray, float, float, float]:
-        d = np.asarray(self.derivatives(t), dtype=np.float64)
-        r = y - d[0]
-        return d, 0.5 * float(r @ r), -float(d[1] @ r), float(d[1] @ d[1] - d[2] @ r)
-
-    def _newton(self, y: np.ndarray, theta: float) -> tuple[float, int]:
-        """Python twin of :func:`vfix.geometry._curve_kernels.newton` (generic curves)."""
-        lo, hi, closed, maxstep = self._lo, self._hi, self._closed, self._max_step()
-        theta = self._clip(theta)
-        d, f, g, h = self._fgh(theta, y)
-        for _ in range(ck.MAX_ITER):
-            if not closed and ((theta <= lo and g >= 0.0) or (theta >= hi and g <= 0.0)):
-                return theta, ck.STATUS_ENDPOINT
-            if h > 0.0:
-                step = -g / h
-            elif g != 0.0:
-                step = -math.copysign(maxstep, g)
-            else:
-                step = 1e-3 * maxstep
-            step = min(max(step, -maxstep), maxstep)
-            speed = math.sqrt(float(d[1] @ d[1]))
-            small = abs(step) * speed < ck._NO_LS_STEP
-            alpha = 1.0
-            for _ls in range(60):
-                tn = self._clip(theta + alpha * step)
-                dn, fn, gn, hn = self._fgh(tn, y)
-                if small or fn <= f + 1e-4 * alpha * step * g:
-                    break
-                alpha *= 0.5
-            else:
-                return theta, ck.STATUS_OK if h > 0.0 else ck.STATUS_NOT_CONVERGED
-            taken = abs(alpha * step)
-            theta, d, f, g, h = tn, dn, fn, gn, hn
-            if taken * speed <= ck._STEP_TOL and (closed or lo < theta < hi):
-                return theta, ck.STATUS_OK
-        return theta, ck.STATUS_NOT_CONVERGED
-
     def _project_jet(
         self, y: np.ndarray, theta0: float | None
     ) -> tuple[float, int, np.ndarray, np.ndarray, np.ndarray, float, float]:
@@ -599,29 +567,15 @@ class Curve(abc.ABC):
         if not np.all(np.isfinite(y)):
             d, F = self._jet(self._lo)
             return self._lo, ck.STATUS_NONFINITE, d, F, np.zeros(2), math.nan, math.nan
+        lo, hi, closed, maxstep = self._lo, self._hi, self._closed, self._max_step()
+        d = np.empty((4, 3))
         if theta0 is not None:
-            theta, status = self._newton(y, theta0)
+            theta, status = _newton_py(_derivs_into, self, closed, lo, hi, y, theta0, maxstep, d)
         else:
             tr = self._ensure_transport()
-            dist2 = np.sum((tr.samp_p - y) ** 2, axis=1)
-            if self._closed:
-                left, right = np.roll(dist2, 1), np.roll(dist2, -1)
-            else:
-                left = np.concatenate(([np.inf], dist2[:-1]))
-                right = np.concatenate((dist2[1:], [np.inf]))
-            cand = np.flatnonzero((dist2 <= left) & (dist2 <= right))
-            cand = cand[np.argsort(dist2[cand])][: ck.N_CANDIDATES]
-            best = (math.inf, float(tr.samp_t[cand[0]]), ck.STATUS_NOT_CONVERGED)
-            for i in cand:
-                t, s = self._newton(y, float(tr.samp_t[i]))
-                r = y - np.asarray(self.derivatives(t))[0]
-                f = 0.5 * float(r @ r)
-                tie = abs(f - best[0]) <= 1e-12 * best[0] + 1e-30
-                if f < best[0] * (1.0 - 1e-12) - 1e-30 or (
-                    tie and s == ck.STATUS_OK and best[2] != ck.STATUS_OK
-                ):
-                    best = (f, t, s)
-            theta, status = best[1], best[2]
+            best_i, nc = ck.cold_candidates(tr.samp_p, closed, y)
+            theta, status = _cold_start_py(_newton_py, _derivs_into, self, tr.samp_t, best_i, nc,
+                                           closed, lo, hi, y, maxstep, d)  # fmt: skip
         d, F = self._jet(theta)
         r = y - d[0]
         xi = np.array([F[0, :, 1] @ r, F[0, :, 2] @ r])

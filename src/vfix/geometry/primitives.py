@@ -32,7 +32,9 @@ __all__ = [
     "MIN_COS",
     "nb_T",
     "nb_T_inv",
+    "nb_euler_from_matrices",
     "nb_euler_from_matrix",
+    "nb_matrices_from_euler",
     "nb_matrix_from_euler",
     "nb_sensor_wrench",
     "nb_solve",
@@ -400,3 +402,28 @@ def nb_wrench_world_to_sensor(
     for i in range(3):
         out[i] = f[i]
         out[3 + i] = m[i]
+
+
+@njit(cache=True)
+def nb_matrices_from_euler(e: np.ndarray) -> np.ndarray:
+    """:func:`t_rot` per row: ``e`` (n, 3) ZYX angles [rad] → R (n, 3, 3)."""
+    n = e.shape[0]
+    out = np.empty((n, 3, 3))
+    for k in range(n):
+        R = t_rot((e[k, 0], e[k, 1], e[k, 2]))
+        for i in range(3):
+            for j in range(3):
+                out[k, i, j] = R[3 * i + j]
+    return out
+
+
+@njit(cache=True)
+def nb_euler_from_matrices(R: np.ndarray) -> np.ndarray:
+    """:func:`t_euler` per matrix: ``R`` (n, 3, 3) → ZYX angles (n, 3) [rad] (NaN in, NaN out)."""
+    n = R.shape[0]
+    out = np.empty((n, 3))
+    for k in range(n):
+        e = t_euler(t_mat(R[k]))
+        for i in range(3):
+            out[k, i] = e[i]
+    return out

@@ -42,6 +42,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from vfix.errors import ConfigurationError, VfixError
+from vfix.geometry.primitives import nb_euler_from_matrices, nb_matrices_from_euler
 from vfix.report import metrics as _metrics
 
 __all__ = [
@@ -214,20 +215,7 @@ def _orientation_series(manifold: Any, theta: np.ndarray) -> np.ndarray:
 
 def _matrices_from_euler(e: np.ndarray) -> np.ndarray:
     """R = Rz(φ) Ry(ϑ) Rx(ψ) for (n, 3) angles. Returns (n, 3, 3)."""
-    cf, sf = np.cos(e[:, 0]), np.sin(e[:, 0])
-    ct, st = np.cos(e[:, 1]), np.sin(e[:, 1])
-    cp, sp = np.cos(e[:, 2]), np.sin(e[:, 2])
-    R = np.empty((e.shape[0], 3, 3))
-    R[:, 0, 0] = cf * ct
-    R[:, 0, 1] = cf * st * sp - sf * cp
-    R[:, 0, 2] = cf * st * cp + sf * sp
-    R[:, 1, 0] = sf * ct
-    R[:, 1, 1] = sf * st * sp + cf * cp
-    R[:, 1, 2] = sf * st * cp - cf * sp
-    R[:, 2, 0] = -st
-    R[:, 2, 1] = ct * sp
-    R[:, 2, 2] = ct * cp
-    return R
+    return nb_matrices_from_euler(np.ascontiguousarray(e, dtype=np.float64).reshape(-1, 3))
 
 
 def relative_euler_series(euler_ref: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -250,11 +238,8 @@ def relative_euler_series(euler_ref: np.ndarray, R: np.ndarray) -> tuple[np.ndar
         )
     Rd = _matrices_from_euler(e)
     M = np.einsum("nji,njk->nik", Rd, R)
-    phi = np.arctan2(M[:, 1, 0], M[:, 0, 0])
-    th = np.arctan2(-M[:, 2, 0], np.hypot(M[:, 0, 0], M[:, 1, 0]))
-    psi = np.arctan2(M[:, 2, 1], M[:, 2, 2])
     tr = np.clip((np.trace(M, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
-    return np.column_stack([phi, th, psi]), np.arccos(tr)
+    return nb_euler_from_matrices(np.ascontiguousarray(M)), np.arccos(tr)
 
 
 # ========================================================================== small pieces

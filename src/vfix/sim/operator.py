@@ -46,8 +46,8 @@ from vfix._validate import as_finite_float, as_nonnegative, as_positive, as_vect
 from vfix.errors import ConfigurationError
 from vfix.geometry import _curve_kernels as ck
 from vfix.geometry import _surface_kernels as sk
+from vfix.geometry.primitives import t_cross
 from vfix.sim import trajectory as tj
-from vfix.sim.sensors import _cross
 from vfix.sim.trajectory import ConstantTarget, Trajectory
 
 __all__ = [
@@ -861,7 +861,7 @@ class ScriptedPush(Operator):
         n = np.asarray(proj.normal, dtype=np.float64)
         d1 = np.asarray(m.derivatives(proj.theta).d1[0], dtype=np.float64)
         t1 = d1 / np.linalg.norm(d1)
-        t2 = _cross(n, t1)
+        t2 = np.array(t_cross(tuple(n.tolist()), tuple(t1.tolist())))
         return np.column_stack((t1, t2, n))
 
     def wrench(
