@@ -528,7 +528,7 @@ class Surface:
         )
 
     def _eval2(self, t1: float, t2: float) -> tuple[float, ...]:
-        """Order-2 evaluator for :func:`newton_py` (generic: from :meth:`derivatives`)."""
+        """Order-2 evaluation for :func:`_newton_py` (generic: from :meth:`derivatives`)."""
         j = self.derivatives(np.array((t1, t2)))
         return (*j.p.tolist(), *j.d1.ravel().tolist(), *j.d2[0, 0].tolist(),
                 *j.d2[0, 1].tolist(), *j.d2[1, 1].tolist())  # fmt: skip
