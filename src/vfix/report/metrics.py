@@ -270,6 +270,7 @@ def compute_metrics(
 
 
 def _plain(obj: Any) -> Any:
+    """Plain-Python (JSON) version of numpy values; non-finite floats become None, paths str."""
     if isinstance(obj, dict):
         return {str(k): _plain(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
@@ -280,6 +281,8 @@ def _plain(obj: Any) -> Any:
         return _plain(obj.item())
     if isinstance(obj, float) and not math.isfinite(obj):
         return None  # strict JSON has no NaN/inf
+    if isinstance(obj, Path):
+        return str(obj)
     return obj
 
 

@@ -44,6 +44,7 @@ import numpy as np
 from vfix.errors import ConfigurationError, VfixError
 from vfix.geometry.primitives import nb_euler_from_matrices, nb_matrices_from_euler
 from vfix.report import metrics as _metrics
+from vfix.report.metrics import _plain
 
 __all__ = [
     "EXPERIMENTS",
@@ -517,25 +518,6 @@ def plant_effects(built: Any) -> dict[str, Any]:
             "cutoff_hz": _plain(getattr(sensor, "cutoff_hz", None)),
         }
     return out
-
-
-def _plain(obj: Any) -> Any:
-    """Plain-Python (JSON) version of numpy values; non-finite floats become None."""
-    if isinstance(obj, dict):
-        return {str(k): _plain(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_plain(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _plain(obj.tolist())
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    if isinstance(obj, np.generic):
-        return _plain(obj.item())
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, Path):
-        return str(obj)
-    return obj
 
 
 def _as2d(a: Any) -> np.ndarray | None:
