@@ -35,10 +35,18 @@ KNOWN_PRIVATE_IMPORTS = {
 other work; any other such import fails (sim uses :mod:`vfix.geometry.kernels`, the public
 compiled API)."""
 
+ONLY = {("sim", "control"): "contract"}
+"""(package, dependency) -> the one module of the dependency the package may import (the doc's
+table says "`control` (its `contract` module only)")."""
+
 KNOWN_MODULE_CYCLES = [
     # GuidanceFixture.row looks its row up in the table; FixtureRow.fixture() builds a
     # GuidanceFixture (both function-level imports)
     {"vfix.fixtures.guidance", "vfix.fixtures.table"},
+    # the contract's default telemetry_into calls controller.fill_telemetry_row (function-level)
+    # while the controller module subclasses the contract: fill_telemetry_row belongs in the
+    # contract (after the control core's module split)
+    {"vfix.control.contract", "vfix.control.controller"},
 ]
 
 
@@ -109,7 +117,7 @@ def _allowed() -> dict[str, set[str]]:
         m = re.match(r"^\|\s*`(\w+)`\s*\|\s*([^|]*)\|", line)
         if m:
             names = set(re.findall(r"`(\w+)`", m.group(2)))
-            table[m.group(1)] = names
+            table[m.group(1)] = names - {module for (_pkg, _dep), module in ONLY.items()}
     return table
 
 

@@ -28,7 +28,7 @@ PLACES = {
     "geometry": (0.0, 0),
     "robot": (0.0, 1),
     "control": (-1.6, 2),
-    "sim": (2.6, 2),
+    "sim": (2.6, 3),
     "fixtures": (-3.0, 3),
     "baselines": (-0.3, 3),
     "report": (-1.6, 4),
@@ -40,8 +40,12 @@ PLACES = {
 """Hand-placed (x, row) of the packages, so that no arrow passes behind a box; a package not
 listed here goes to the row of its rank, to the right."""
 
+MODULES_ONLY = {"contract"}
+"""Module names the table mentions for a restricted import ("`control` (its `contract` module
+only)"), not packages."""
+
 NOTES = {
-    "sim": "the only mujoco import",
+    "sim": "mujoco; of control\nonly the contract",
     "robot": "Pinocchio",
     "report": "reads logs it is given",
     "play": "viser",
@@ -54,7 +58,8 @@ def read_table(doc: Path) -> dict[str, set[str]]:
     for line in doc.read_text().splitlines():
         m = re.match(r"^\|\s*`(\w+)`\s*\|\s*([^|]*)\|", line)
         if m:
-            table[m.group(1)] = set(re.findall(r"`(\w+)`", m.group(2)))
+            names = set(re.findall(r"`(\w+)`", m.group(2)))
+            table[m.group(1)] = {n for n in names if n not in MODULES_ONLY}
     return table
 
 
