@@ -39,7 +39,8 @@ from vfix.sim._kernels import (
     torque_apply,
 )
 
-__all__ = ["FN_SIZE", "available", "function_table", "period"]
+__all__ = ["FN_SIZE", "PYTHON_CALLS", "available", "function_table", "period", "period_py",
+           "truth", "truth_py"]  # fmt: skip
 
 _log = logging.getLogger(__name__)
 
@@ -177,7 +178,141 @@ def _call_objvel(typingctx, fn, m, d, objtype, objid, res, local):  # type: igno
     return types.void(fn, m, d, objtype, objid, res, local), codegen
 
 
+# ---------------------------------------------------------------- MuJoCo calls
+# The period is written once (:func:`period_with`) over four MuJoCo operations. Compiled: the C
+# functions through the addresses in ``fn`` (ctx = (fn, model address, data address)); Python
+# (no libmujoco found, or ``MujocoPlant.compiled = False``): the bindings (ctx = (model, data)).
+@njit(cache=True)
+def _c_step1(ctx):  # pragma: no cover - compiled
+    _call_md(ctx[0][FN_STEP1], ctx[1], ctx[2])
+
+
+@njit(cache=True)
+def _c_step2(ctx):  # pragma: no cover - compiled
+    _call_md(ctx[0][FN_STEP2], ctx[1], ctx[2])
+
+
+@njit(cache=True)
+def _c_apply_ft(ctx, force, torque, point, body, qfrc):  # pragma: no cover - compiled
+    _call_applyft(ctx[0][FN_APPLYFT], ctx[1], ctx[2], force.ctypes.data, torque.ctypes.data,
+                  point.ctypes.data, body, qfrc.ctypes.data)  # fmt: skip
+
+
+@njit(cache=True)
+def _c_object_velocity(ctx, objtype, objid, res):  # pragma: no cover - compiled
+    _call_objvel(ctx[0][FN_OBJVEL], ctx[1], ctx[2], objtype, objid, res.ctypes.data, 0)
+
+
+def _py_step1(ctx: tuple) -> None:
+    mujoco.mj_step1(ctx[0], ctx[1])
+
+
+def _py_step2(ctx: tuple) -> None:
+    mujoco.mj_step2(ctx[0], ctx[1])
+
+
+def _py_apply_ft(ctx: tuple, force, torque, point, body, qfrc) -> None:  # type: ignore[no-untyped-def]
+    mujoco.mj_applyFT(ctx[0], ctx[1], force, torque, point, int(body), qfrc)
+
+
+def _py_object_velocity(ctx: tuple, objtype, objid, res) -> None:  # type: ignore[no-untyped-def]
+    mujoco.mj_objectVelocity(ctx[0], ctx[1], int(objtype), int(objid), res, 0)
+
+
+
+
 # ---------------------------------------------------------------- the period
+@njit(cache=True, inline="always")
+def truth_with(object_velocity, ctx, ip, ws, tcp_pos, tcp_mat, sensor_pos, sensor_mat):
+    """TCP truth of the current state into ``ws`` (W_P, W_R, W_V, W_OMEGA, via W_TWIST) and the
+    operator wrench W_W_OP as the sensor sees it (W_WS,
+    :func:`vfix.geometry.primitives.nb_wrench_world_to_sensor`)."""
+    tw = ws[W_TWIST : W_TWIST + 6]
+    object_velocity(ctx, ip[I_OBJTYPE], ip[I_OBJID], tw)
+    for j in range(3):
+        ws[W_P + j] = tcp_pos[j]
+        ws[W_V + j] = tw[3 + j]
+        ws[W_OMEGA + j] = tw[j]
+    for j in range(9):
+        ws[W_R + j] = tcp_mat[j]
+    w_op = ws[W_W_OP : W_W_OP + 6]
+    nb_wrench_world_to_sensor(sensor_mat, sensor_pos, tcp_pos, w_op, ws[W_WS : W_WS + 6])
+
+
+@njit(cache=True)
+def truth(fn, ma, da, ip, ws, tcp_pos, tcp_mat, sensor_pos, sensor_mat):  # pragma: no cover
+    """:func:`truth_with` through the C functions."""
+    truth_with(_c_object_velocity, (fn, ma, da), ip, ws, tcp_pos, tcp_mat, sensor_pos,
+               sensor_mat)  # fmt: skip
+
+
+@njit(cache=True, inline="always")
+def period_with(
+    step1, step2, apply_ft, object_velocity, truth_fn, ctx, ip, h, cmd, w, ws, qpos, qvel,
+    qfrc_applied, qfrc_bias, dof_damping, tcp_pos, tcp_mat, sensor_pos, sensor_mat,
+):  # fmt: skip
+    """Advance one control period; returns the state check (−2: non-finite input, −1:
+    non-finite state, else max |q̇|/q̇_max).
+
+    The one implementation of the plant period: ``step1(ctx)``, ``step2(ctx)``,
+    ``apply_ft(ctx, force, torque, point, body, qfrc)``, ``object_velocity(ctx, objtype, objid,
+    res)`` are MuJoCo's ``mj_step1``, ``mj_step2``, ``mj_applyFT``, ``mj_objectVelocity``
+    (:func:`period`: compiled C calls; :func:`period_py`: the bindings), ``truth_fn`` is
+    :func:`truth_with` (its Python function for :func:`period_py`). ``ip`` holds the I_*
+    integers, ``ws`` the plant's W_* workspace; MuJoCo arrays are the bindings' views of
+    ``mjData``/``mjModel``. Afterwards ``ws`` holds the applied torque (W_TAU, mean over the
+    substeps) and :func:`truth_with` of the new state, and ``mj_step1`` of the new state has
+    run (the next period starts with ``mj_step2``).
+    """
+    for i in range(6):
+        if not (math.isfinite(cmd[i]) and math.isfinite(w[i])):
+            return -2.0
+    if ip[I_FRESH] == 0:
+        step1(ctx)
+    tau_op = ws[W_TAU_OP : W_TAU_OP + 6]
+    w_op = ws[W_W_OP : W_W_OP + 6]
+    for i in range(6):
+        w_op[i] = w[i]
+        tau_op[i] = 0.0
+    apply_ft(ctx, w_op[0:3], w_op[3:6], tcp_pos, ip[I_BODY], tau_op)
+    n = ip[I_SUBSTEPS]
+    tau = ws[W_TAU : W_TAU + 6]
+    tau_max = ws[W_TAU_MAX : W_TAU_MAX + 6]
+    if ip[I_VELOCITY] == 0:
+        torque_apply(cmd, tau_max, tau_op, tau, qfrc_applied)
+        step2(ctx)
+        for _ in range(n - 1):
+            step1(ctx)
+            step2(ctx)
+    else:
+        qvel_ref = ws[W_QVEL_REF : W_QVEL_REF + 6]
+        integ = ws[W_INTEG : W_INTEG + 6]
+        held = ws[W_HELD : W_HELD + 6]
+        sat = ws[W_SAT : W_SAT + 6]
+        kv = ws[W_KV : W_KV + 6]
+        ki = ws[W_KI : W_KI + 6]
+        viscous = ws[W_VISCOUS : W_VISCOUS + 6]
+        tau_sum = ws[W_TAU_SUM : W_TAU_SUM + 6]
+        use_ff = ip[I_FEEDFORWARD] != 0
+        for i in range(6):
+            qvel_ref[i] = cmd[i]
+            tau_sum[i] = 0.0
+        for s in range(n):
+            if s > 0:
+                step1(ctx)
+            servo_substep(
+                qvel, qvel_ref, integ, kv, ki, qfrc_bias, use_ff, tau_max, h, viscous, tau_op,
+                held, sat, dof_damping, qfrc_applied,
+            )  # fmt: skip
+            step2(ctx)
+            servo_torque(qvel, kv, held, sat, tau_sum)
+        for i in range(6):
+            tau[i] = tau_sum[i] / n
+    step1(ctx)
+    truth_fn(object_velocity, ctx, ip, ws, tcp_pos, tcp_mat, sensor_pos, sensor_mat)
+    return check_state(qpos, qvel, ws[W_DQ_MAX : W_DQ_MAX + 6])
+
+
 @njit(cache=True)
 def period(
     fn: np.ndarray,
@@ -198,71 +333,20 @@ def period(
     sensor_pos: np.ndarray,
     sensor_mat: np.ndarray,
 ) -> float:  # pragma: no cover - compiled
-    """Advance one control period; returns the state check (−1: non-finite, else max |q̇|/q̇_max).
+    """:func:`period_with` through MuJoCo's C functions (``fn``: their addresses, ``ma``/``da``:
+    the mjModel/mjData addresses)."""
+    return period_with(
+        _c_step1, _c_step2, _c_apply_ft, _c_object_velocity, truth_with, (fn, ma, da), ip, h,
+        cmd, w, ws,
+        qpos, qvel, qfrc_applied, qfrc_bias, dof_damping, tcp_pos, tcp_mat, sensor_pos,
+        sensor_mat,
+    )  # fmt: skip
 
-    ``ip`` holds the I_* integers, ``ws`` the plant's W_* workspace; MuJoCo arrays are the
-    bindings' views of ``mjData``/``mjModel``. Afterwards ``ws`` holds the applied torque
-    (W_TAU, mean over the substeps), the TCP truth (W_P, W_R, W_V, W_OMEGA) of the new state and
-    the transmitted sensor wrench (W_WS,
-    :func:`vfix.geometry.primitives.nb_wrench_world_to_sensor`), and ``mj_step1`` of the new
-    state has run (the next period starts with ``mj_step2``).
-    """
-    for i in range(6):
-        if not (math.isfinite(cmd[i]) and math.isfinite(w[i])):
-            return -2.0
-    if ip[I_FRESH] == 0:
-        _call_md(fn[FN_STEP1], ma, da)
-    tau_op = ws[W_TAU_OP : W_TAU_OP + 6]
-    w_op = ws[W_W_OP : W_W_OP + 6]
-    for i in range(6):
-        w_op[i] = w[i]
-        tau_op[i] = 0.0
-    wp = w_op.ctypes.data
-    _call_applyft(
-        fn[FN_APPLYFT], ma, da, wp, wp + 24, tcp_pos.ctypes.data, ip[I_BODY], tau_op.ctypes.data
-    )
-    n = ip[I_SUBSTEPS]
-    tau = ws[W_TAU : W_TAU + 6]
-    tau_max = ws[W_TAU_MAX : W_TAU_MAX + 6]
-    if ip[I_VELOCITY] == 0:
-        torque_apply(cmd, tau_max, tau_op, tau, qfrc_applied)
-        _call_md(fn[FN_STEP2], ma, da)
-        for _ in range(n - 1):
-            _call_md(fn[FN_STEP1], ma, da)
-            _call_md(fn[FN_STEP2], ma, da)
-    else:
-        qvel_ref = ws[W_QVEL_REF : W_QVEL_REF + 6]
-        integ = ws[W_INTEG : W_INTEG + 6]
-        held = ws[W_HELD : W_HELD + 6]
-        sat = ws[W_SAT : W_SAT + 6]
-        kv = ws[W_KV : W_KV + 6]
-        ki = ws[W_KI : W_KI + 6]
-        viscous = ws[W_VISCOUS : W_VISCOUS + 6]
-        tau_sum = ws[W_TAU_SUM : W_TAU_SUM + 6]
-        use_ff = ip[I_FEEDFORWARD] != 0
-        for i in range(6):
-            qvel_ref[i] = cmd[i]
-            tau_sum[i] = 0.0
-        for s in range(n):
-            if s > 0:
-                _call_md(fn[FN_STEP1], ma, da)
-            servo_substep(
-                qvel, qvel_ref, integ, kv, ki, qfrc_bias, use_ff, tau_max, h, viscous, tau_op,
-                held, sat, dof_damping, qfrc_applied,
-            )  # fmt: skip
-            _call_md(fn[FN_STEP2], ma, da)
-            servo_torque(qvel, kv, held, sat, tau_sum)
-        for i in range(6):
-            tau[i] = tau_sum[i] / n
-    _call_md(fn[FN_STEP1], ma, da)
-    # truth of the new state (== MujocoPlant.truth_into)
-    tw = ws[W_TWIST : W_TWIST + 6]
-    _call_objvel(fn[FN_OBJVEL], ma, da, ip[I_OBJTYPE], ip[I_OBJID], tw.ctypes.data, 0)
-    for j in range(3):
-        ws[W_P + j] = tcp_pos[j]
-        ws[W_V + j] = tw[3 + j]
-        ws[W_OMEGA + j] = tw[j]
-    for j in range(9):
-        ws[W_R + j] = tcp_mat[j]
-    nb_wrench_world_to_sensor(sensor_mat, sensor_pos, tcp_pos, w_op, ws[W_WS : W_WS + 6])
-    return check_state(qpos, qvel, ws[W_DQ_MAX : W_DQ_MAX + 6])
+
+period_py = period_with.py_func
+""":func:`period_with` run as Python with :data:`PYTHON_CALLS` (ctx = (model, data)): the same
+period when the C functions are not available."""
+truth_py = truth_with.py_func
+PYTHON_CALLS = (_py_step1, _py_step2, _py_apply_ft, _py_object_velocity, truth_py)
+"""The bindings' versions of the MuJoCo operations (and :func:`truth_with` as Python), the
+first arguments of :func:`period_py`."""

@@ -64,7 +64,7 @@ import numpy as np
 from vfix._validate import as_finite_float, as_nonnegative, as_positive, as_vector
 from vfix.errors import ConfigurationError, InvalidRobotModel, SimulationError
 from vfix.geometry.primitives import nb_wrench_world_to_sensor
-from vfix.sim import _kernels, _mjc
+from vfix.sim import _mjc
 from vfix.sim.sensors import ForceTorqueSensor
 
 __all__ = ["CommandMode", "Measurement", "MujocoPlant", "PlantConfig"]
@@ -597,7 +597,6 @@ class MujocoPlant:
         self._viscous_active = block(_mjc.W_VISCOUS)
         self._viscous_active[:] = self.model.dof_damping
         self._warn_badqacc = d.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]
-        self._fresh = False
         self._fn = _mjc.function_table()
         self._ip = np.zeros(_mjc.I_SIZE, dtype=np.int64)
         self._ip[_mjc.I_VELOCITY] = int(self.command_mode == "velocity")
@@ -659,7 +658,6 @@ class MujocoPlant:
         d.qpos[:] = q
         d.qvel[:] = dq
         mujoco.mj_forward(m, d)
-        self._fresh = True
         self._k = 0
         self._maddr, self._daddr = m._address, d._address
         self._tau[:] = 0.0
@@ -720,86 +718,34 @@ class MujocoPlant:
             raise SimulationError(
                 f"command and wrench_op_world must have shape (6,), got {cmd.shape} and {w.shape}"
             )
-        fn = self._fn
-        if fn is not None and self.compiled:
-            ratio = _mjc.period(
-                fn,
-                self._maddr,
-                self._daddr,
-                self._ip,
-                self.timestep,
-                cmd,
-                w,
-                self._ws,
-                self._qpos,
-                self._qvel,
-                self._qfrc_applied,
-                self._qfrc_bias,
-                self._dof_damping,
-                self._tcp.pos,
-                self._tcp.mat,
-                self._sensor_frame.pos,
-                self._sensor_frame.mat,
-            )
-            if ratio == -2.0:
-                self._raise_bad_input(cmd, w)
-            self._k += 1
-            self._check(ratio)
-            return
-        if _kernels.check_state(cmd, w, _INF6) < 0.0:
-            self._raise_bad_input(cmd, w)
-        m, d = self.model, self.data
-        if not self._fresh:
-            mujoco.mj_step1(m, d)
-        self._w_op[:] = w
-        tau_op = self._tau_op
-        tau_op[:] = 0.0
-        mujoco.mj_applyFT(
-            m, d, self._w_op[:3], self._w_op[3:], self._tcp.pos, self._tcp.body, tau_op
-        )
-        n = self.substeps
-        step1, step2 = mujoco.mj_step1, mujoco.mj_step2
-        if self.command_mode == "torque":
-            _kernels.torque_apply(cmd, self.tau_max, tau_op, self._tau, self._qfrc_applied)
-            step2(m, d)
-            for _ in range(n - 1):
-                step1(m, d)
-                step2(m, d)
+        if self._fn is not None and self.compiled:
+            ratio = _mjc.period(self._fn, self._maddr, self._daddr, *self._period_args(cmd, w))
         else:
-            self._qvel_ref[:] = cmd
-            tau_sum = self._tau_sum
-            tau_sum[:] = 0.0
-            kern, post = _kernels.servo_substep, _kernels.servo_torque
-            qvel, kv, held, sat = self._qvel, self.servo_kv, self._held, self._saturated
-            args = (
-                qvel,
-                self._qvel_ref,
-                self._integ,
-                kv,
-                self.servo_ki,
-                self._qfrc_bias,
-                self.config.servo_feedforward,
-                self.tau_max,
-                self.timestep,
-                self._viscous_active,
-                tau_op,
-                held,
-                sat,
-                self._dof_damping,
-                self._qfrc_applied,
-            )
-            for i in range(n):
-                if i > 0:
-                    step1(m, d)
-                kern(*args)
-                step2(m, d)
-                post(qvel, kv, held, sat, tau_sum)
-            self._tau[:] = tau_sum / n
-        step1(m, d)
-        self._fresh = True
+            ratio = _mjc.period_py(*_mjc.PYTHON_CALLS, (self.model, self.data),
+                                   *self._period_args(cmd, w))  # fmt: skip
+        if ratio == -2.0:
+            self._raise_bad_input(cmd, w)
         self._k += 1
-        self._truth_update()
-        self._check(_kernels.check_state(self._qpos, self._qvel, self.dq_max))
+        self._check(ratio)
+
+    def _period_args(self, cmd: np.ndarray, w: np.ndarray) -> tuple:
+        """The arguments of :func:`vfix.sim._mjc.period_with` after the MuJoCo context."""
+        return (
+            self._ip,
+            self.timestep,
+            cmd,
+            w,
+            self._ws,
+            self._qpos,
+            self._qvel,
+            self._qfrc_applied,
+            self._qfrc_bias,
+            self._dof_damping,
+            self._tcp.pos,
+            self._tcp.mat,
+            self._sensor_frame.pos,
+            self._sensor_frame.mat,
+        )
 
     def _raise_bad_input(self, cmd: np.ndarray, w: np.ndarray) -> None:
         raise SimulationError(
@@ -808,15 +754,14 @@ class MujocoPlant:
         )
 
     def _truth_update(self) -> None:
-        """TCP truth of the current state into the workspace (what the compiled period does)."""
-        tcp = self._tcp
-        mujoco.mj_objectVelocity(self.model, self.data, tcp.vel_objtype, tcp.id, self._twist, 0)
-        self._truth_p[:] = tcp.pos
-        self._truth_R[:] = tcp.mat.reshape(3, 3)
-        self._truth_v[:] = self._twist[3:]
-        self._truth_omega[:] = self._twist[:3]
-        sf = self._sensor_frame
-        nb_wrench_world_to_sensor(sf.mat, sf.pos, tcp.pos, self._w_op, self._w_sensor)
+        """TCP truth of the current state into the workspace (:func:`vfix.sim._mjc.truth_with`,
+        what the period does at its end)."""
+        tcp, sf = self._tcp, self._sensor_frame
+        args = (self._ip, self._ws, tcp.pos, tcp.mat, sf.pos, sf.mat)
+        if self._fn is not None and self.compiled:
+            _mjc.truth(self._fn, self._maddr, self._daddr, *args)
+        else:
+            _mjc.truth_py(_mjc.PYTHON_CALLS[3], (self.model, self.data), *args)
 
     def _check(self, ratio: float) -> None:
         """Act on the state check of a period (−1: diverged; else max |q̇|/q̇_max)."""
@@ -933,4 +878,3 @@ class MujocoPlant:
         }
 
 
-_INF6 = np.full(6, np.inf)
