@@ -294,24 +294,34 @@ def main(argv: list[str] | None = None) -> int:
         level=logging.WARNING - 10 * min(args.verbose, 2),
         format="%(levelname)s %(name)s: %(message)s",
     )
+    # the first run of a fresh install compiles the numba kernels: say so (quiet when cached)
+    from vfix._jit import compile_notice  # imports numba: not for `vfix --help`
+
+    quiet = bool(getattr(args, "quiet", False))
     try:
-        if args.command == "scenarios":
-            return _cmd_scenarios()
-        if args.command == "run":
-            return _cmd_run(args)
-        if args.command == "report":
-            return _cmd_report(args)
-        if args.command == "compare":
-            return _cmd_compare(args)
-        if args.command == "campaign":
-            return _cmd_campaign(args)
-        if args.command == "play":
-            return _play_cli.run(args)
-        if args.command == "fit":
-            return _fit_cli.run(args)
+        with compile_notice(enabled=not quiet):
+            return _dispatch(args)
     except VfixError as exc:
         print(f"vfix: error: {_short(exc)}", file=sys.stderr)
         return 2
+
+
+def _dispatch(args: argparse.Namespace) -> int:
+    """Run the sub-command of parsed ``args``; returns the exit code."""
+    if args.command == "scenarios":
+        return _cmd_scenarios()
+    if args.command == "run":
+        return _cmd_run(args)
+    if args.command == "report":
+        return _cmd_report(args)
+    if args.command == "compare":
+        return _cmd_compare(args)
+    if args.command == "campaign":
+        return _cmd_campaign(args)
+    if args.command == "play":
+        return _play_cli.run(args)
+    if args.command == "fit":
+        return _fit_cli.run(args)
     return 1  # pragma: no cover - argparse enforces a command
 
 

@@ -1,0 +1,118 @@
+"""The first-run compile notice (vfix._jit): said on a real compilation, silent when cached."""
+
+from __future__ import annotations
+
+import io
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+from numba import njit
+
+from vfix._jit import CompileNotice, compile_notice
+
+SRC = Path(__file__).resolve().parents[1] / "src"
+
+
+def _fresh_kernel():  # type: ignore[no-untyped-def]
+    """A newly defined numba function: its first call compiles (no cache)."""
+
+    @njit(cache=False)
+    def tiny(x):  # type: ignore[no-untyped-def]
+        return 2.0 * x + 1.0
+
+    return tiny
+
+
+def test_notice_on_a_cold_compile_and_silent_once_compiled():
+    tiny = _fresh_kernel()
+    buf = io.StringIO()
+    with compile_notice(stream=buf, interval=0.0) as notice:
+        assert tiny(1.5) == 4.0
+    text = buf.getvalue()
+    assert "compiling control kernels, once, ~" in text
+    assert text.splitlines()[-1].startswith("vfix: compiled ")
+    assert notice is not None and notice.count >= 1
+    assert any(n.endswith("tiny") for n in notice.names)
+
+    buf2 = io.StringIO()
+    with compile_notice(stream=buf2) as again:
+        assert tiny(2.5) == 6.0  # the compiled signature is reused: no compile event
+    assert buf2.getvalue() == ""
+    assert again is not None and again.count == 0
+
+
+def test_progress_is_rate_limited_and_counts_every_signature():
+    tiny = _fresh_kernel()
+    buf = io.StringIO()
+    with compile_notice(stream=buf, interval=1e9) as notice:
+        tiny(1.0)  # float64
+        tiny(np.int64(1))  # int64: a second signature
+        tiny(np.float32(1.0))  # float32: a third
+    lines = buf.getvalue().splitlines()
+    # the announcement and the summary only: progress lines wait for the (huge) interval
+    assert len(lines) == 2, lines
+    assert notice is not None and notice.count >= 3
+    assert f"compiled {notice.count} functions in" in lines[-1]
+
+
+def test_disabled_notice_installs_nothing():
+    tiny = _fresh_kernel()
+    with compile_notice(enabled=False) as notice:
+        tiny(1.0)
+    assert notice is None
+
+
+def test_listener_writes_nothing_without_events():
+    buf = io.StringIO()
+    CompileNotice(stream=buf).close()
+    assert buf.getvalue() == ""
+
+
+def test_disk_cache_hit_is_silent(tmp_path):
+    """A cache=True kernel in a fresh process: the notice on the first run, none on the second
+    (the kernel loads from the numba cache, here a temporary NUMBA_CACHE_DIR)."""
+    mod = tmp_path / "jit_probe_mod.py"
+    mod.write_text(
+        textwrap.dedent(
+            """
+            from numba import njit
+
+            @njit(cache=True)
+            def probe(x):
+                return x * x + 3.0
+            """
+        )
+    )
+    script = textwrap.dedent(
+        """
+        import sys
+        from vfix._jit import compile_notice
+        sys.path.insert(0, sys.argv[1])
+        import jit_probe_mod
+        with compile_notice(interval=0.0):
+            assert jit_probe_mod.probe(2.0) == 7.0
+        """
+    )
+    env = dict(os.environ)
+    env["NUMBA_CACHE_DIR"] = str(tmp_path / "cache")
+    env["PYTHONPATH"] = str(SRC) + os.pathsep + env.get("PYTHONPATH", "")
+
+    def run() -> str:
+        res = subprocess.run(
+            [sys.executable, "-c", script, str(tmp_path)],
+            env=env,
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        return res.stderr
+
+    first = run()
+    assert "compiling control kernels, once" in first
+    assert "compiled 1 function in" in first
+    second = run()
+    assert "compiling" not in second and "compiled" not in second
