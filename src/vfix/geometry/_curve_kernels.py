@@ -1077,11 +1077,13 @@ IO_SIZE = 6
 def k_path_step_ws(meta, data, st, ws, io):
     """:func:`k_path_step` on views of one float64 workspace (offsets ``io``, IO_* layout).
 
-    Five arguments instead of eight: a numba call costs ~0.1 µs per argument.
+    Five arguments instead of eight: a numba call costs ~0.1 µs per argument. It calls the
+    compiled :func:`k_path_step` (same argument types), not the inlined body, so the first run
+    compiles the path step once, not twice.
     """
     n = io[IO_N]
     o = io[IO_J]
-    return _path_step(
+    return k_path_step(
         meta,
         data,
         st,

@@ -375,8 +375,8 @@ def _eval_bspline(prm, t1, t2, order, jet, wk):
     po = vo + nv + 4
     su = _bspline_span(nu, t1)
     sv = _bspline_span(nv, t2)
-    du = 0  # du[a, i] at wk[du + 4 a + i]
-    dv = 16
+    du = np.int64(0)  # du[a, i] at wk[du + 4 a + i] (int64, not a literal: one signature)
+    dv = np.int64(16)
     _ders_basis(su, t1, prm, uo, order, wk, du)
     _ders_basis(sv, t2, prm, vo, order, wk, dv)
     # Q[b, i, :] = Σ_j dv[b, j] P[su-3+i, sv-3+j] at wk[96 + 12 b + 3 i + q] (48 floats)
@@ -1098,11 +1098,13 @@ IO_SIZE = 6
 def coords_step_ws(prm, kind, state, dt, ws, io):
     """:func:`coords_step` on views of one float64 workspace (offsets ``io``, IO_* layout).
 
-    Six arguments instead of nine: a numba call costs ~0.1 µs per argument.
+    Six arguments instead of nine: a numba call costs ~0.1 µs per argument. It calls the
+    compiled :func:`coords_step` (same argument types), not the inlined body, so the first run
+    compiles the step once, not twice.
     """
     n = io[IO_N]
     o = io[IO_J]
-    return _coords_step(
+    return coords_step(
         prm,
         kind,
         ws[io[IO_P] : io[IO_P] + 3],

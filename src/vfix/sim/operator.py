@@ -378,7 +378,7 @@ def _push_surface(prm, kind, st, p, out, acc, scale):
     t2 = res[1]
     st[_P_TH] = t1
     st[_P_TH + 1] = t2
-    sk.eval_jet(prm, kind, t1, t2, 3, jet, wk)
+    sk.eval_jet(prm, kind, t1, t2, np.int64(3), jet, wk)
     u0 = jet[1, 0]
     u1 = jet[1, 1]
     u2 = jet[1, 2]

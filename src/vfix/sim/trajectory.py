@@ -599,7 +599,7 @@ def _surface_target(prm, kind, tw, t):
     th, dth = _param_state(tw, t, 2)
     jet = np.empty((15, 3))
     wk = np.empty(sk.WK_SIZE)
-    sk.eval_jet(prm, kind, th[0], th[1], 3, jet, wk)  # order 3 as Surface.derivatives
+    sk.eval_jet(prm, kind, th[0], th[1], np.int64(3), jet, wk)  # order 3 as Surface.derivatives
     a = dth[0]
     b = dth[1]
     return (
