@@ -30,6 +30,7 @@ from numba import njit
 
 from vfix._validate import as_positive, as_vector
 from vfix.control.controller import (
+    E_SIZE,
     F_BAD_INPUT,
     P_A1,
     P_D,
@@ -98,7 +99,8 @@ A_ZERO6 = A_EYE + 9  # (6) zeros: J̇̂q̇ (not used by the kinematic law)
 A_DT = A_ZERO6 + 6  # sample time [s]
 A_ZERO = A_DT + 1  # constant 0.0 (telemetry gather)
 A_ONE = A_ZERO + 1  # constant 1.0 (telemetry gather)
-A_SIZE = A_ONE + 1
+A_END = A_ONE + 1  # (E_SIZE) zeros: nb_law_step's domain-end block, off (END_* mode 0)
+A_SIZE = A_END + E_SIZE
 
 
 @njit(cache=True)
@@ -115,9 +117,12 @@ def nb_admittance_law(ws: np.ndarray, w: np.ndarray, sensor: bool) -> int:
             wo[i] = w[i]
     J = rb[OUT_J : OUT_J + 36].reshape((6, 6))
     zero6 = ws[A_ZERO6 : A_ZERO6 + 6]
+    # the flags as run-time bools (False: kinematic law, geometric Jacobian) and the (off) end
+    # block: the argument types of the manifold laws, so nb_law_step compiles once, not twice
+    off = ws[A_ZERO] != 0.0
     return nb_law_step(
-        False,
-        False,
+        off,
+        off,
         J,
         zero6,
         J,
@@ -135,6 +140,7 @@ def nb_admittance_law(ws: np.ndarray, w: np.ndarray, sensor: bool) -> int:
         ws[A_S : A_S + 36].reshape((6, 6)),
         ws[A_DT],
         ws[A_TEL : A_TEL + TEL_SIZE],
+        ws[A_END : A_END + E_SIZE],
     )
 
 
@@ -420,6 +426,7 @@ class AdmittanceController:
                 self.state.buffer,
                 self.dt,
                 self._tel,
+                self._ws[A_END : A_END + E_SIZE],
             )
         if status == STATUS_BAD_WRENCH:
             wc = self._wbuf.copy()
