@@ -116,3 +116,38 @@ def test_disk_cache_hit_is_silent(tmp_path):
     assert "compiled 1 function in" in first
     second = run()
     assert "compiling" not in second and "compiled" not in second
+
+
+def test_warmup_runs_every_law_family_without_outputs(monkeypatch, tmp_path, capsys):
+    """`vfix warmup` runs the default scenarios (one per law family) without figures, into a
+    temporary directory that is gone afterwards, and leaves the current directory alone."""
+    import vfix.cli.run as run_mod
+    from vfix.cli.main import WARMUP_SCENARIOS, main
+    from vfix.scenarios import builtin_scenario_names
+
+    calls = []
+
+    def fake_run(name, out, **kw):  # type: ignore[no-untyped-def]
+        calls.append((name, Path(out), kw))
+        Path(out).mkdir(parents=True)
+        return {"status": "ok"}
+
+    monkeypatch.setattr(run_mod, "run_scenario", fake_run)
+    monkeypatch.chdir(tmp_path)
+    assert main(["warmup"]) == 0
+    assert [c[0] for c in calls] == list(WARMUP_SCENARIOS)
+    assert set(WARMUP_SCENARIOS) <= set(builtin_scenario_names())
+    assert all(c[2].get("figures") is False for c in calls)
+    assert all(not c[1].exists() for c in calls)  # the temporary directory was removed
+    assert list(tmp_path.iterdir()) == []
+    err = capsys.readouterr().err
+    assert f"[{len(WARMUP_SCENARIOS)}/{len(WARMUP_SCENARIOS)}]" in err
+    assert "kernels cached" in err
+
+
+def test_warmup_of_an_unknown_scenario_is_refused(tmp_path, monkeypatch, capsys):
+    from vfix.cli.main import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["warmup", "no-such-scenario"]) == 2
+    assert "no-such-scenario" in capsys.readouterr().err

@@ -3,6 +3,7 @@
 Examples::
 
     vfix scenarios                       # list the built-in scenarios
+    vfix warmup                          # compile (and cache) the numba kernels once
     vfix run paper-ex4 --out out/ex4     # simulate, write log.npz, metrics.json and figures
     vfix run my_fixture.toml --seed 3    # a scenario file of your own
     vfix report                          # regenerate docs/reproduction.md from the paper runs
@@ -61,6 +62,20 @@ def _parser() -> argparse.ArgumentParser:
     )
 
     sub.add_parser("scenarios", help="list the built-in scenarios")
+
+    w = sub.add_parser(
+        "warmup",
+        help="compile the numba kernels once (what a fresh install's first run would do)",
+        description=(
+            "Run the built-in scenarios that engage every law family (kinematic and dynamic "
+            "PFC/SFC, admittance, forbidden region) without outputs, so that their compiled "
+            "kernels are cached and later runs start at once. Prints which scenario it runs and "
+            "the compile progress; takes a few seconds when everything is cached."
+        ),
+    )
+    w.add_argument(
+        "scenarios", nargs="*", help=f"scenarios to run (default: {' '.join(WARMUP_SCENARIOS)})"
+    )
 
     rep = sub.add_parser(
         "report",
@@ -132,6 +147,36 @@ def _parser() -> argparse.ArgumentParser:
     _play_cli.add_parser(sub)
     _fit_cli.add_parser(sub)
     return p
+
+
+#: the built-in scenarios `vfix warmup` runs: together they engage the kinematic and dynamic
+#: laws on paths and surfaces, the admittance law and the forbidden-region controller
+WARMUP_SCENARIOS = (
+    "table1-static-hard-path-kinematic",
+    "table1-static-hard-path-dynamic",
+    "table1-static-hard-surface-kinematic",
+    "table1-static-hard-surface-dynamic",
+    "paper-ex4",
+)
+
+
+def _cmd_warmup(args: argparse.Namespace) -> int:
+    import tempfile
+    import time
+
+    from vfix.cli.run import run_scenario
+
+    names = list(args.scenarios) or list(WARMUP_SCENARIOS)
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="vfix-warmup-") as tmp:
+        for i, name in enumerate(names):
+            print(f"vfix warmup: [{i + 1}/{len(names)}] {name}", file=sys.stderr, flush=True)
+            run_scenario(name, Path(tmp) / f"run{i}", figures=False, progress=False)
+    print(
+        f"vfix warmup: done in {time.perf_counter() - t0:.0f} s; kernels cached",
+        file=sys.stderr,
+    )
+    return 0
 
 
 def _cmd_scenarios() -> int:
@@ -312,6 +357,8 @@ def _dispatch(args: argparse.Namespace) -> int:
         return _cmd_scenarios()
     if args.command == "run":
         return _cmd_run(args)
+    if args.command == "warmup":
+        return _cmd_warmup(args)
     if args.command == "report":
         return _cmd_report(args)
     if args.command == "compare":
