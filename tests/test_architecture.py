@@ -43,10 +43,6 @@ KNOWN_MODULE_CYCLES = [
     # GuidanceFixture.row looks its row up in the table; FixtureRow.fixture() builds a
     # GuidanceFixture (both function-level imports)
     {"vfix.fixtures.guidance", "vfix.fixtures.table"},
-    # the contract's default telemetry_into calls controller.fill_telemetry_row (function-level)
-    # while the controller module subclasses the contract: fill_telemetry_row belongs in the
-    # contract (after the control core's module split)
-    {"vfix.control.contract", "vfix.control.controller"},
 ]
 
 

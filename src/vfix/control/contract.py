@@ -403,7 +403,7 @@ class ControllerBase(ABC):
                 "None): read telemetry() instead",
                 name="telemetry_spec",
             )
-        from vfix.control.controller import fill_telemetry_row
+        from vfix.control.telemetry import fill_telemetry_row
 
         fill_telemetry_row(self.telemetry(), spec, out)
 
