@@ -21,12 +21,12 @@ from __future__ import annotations
 
 import logging
 import math
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from vfix.report import metrics as _metrics
+from vfix.report.metrics import _plain
 from vfix.report.outputs import write_outputs
 from vfix.report.series import (
     ManifoldSeries,
@@ -96,25 +96,6 @@ def plant_effects(built: Any) -> dict[str, Any]:
             "cutoff_hz": _plain(getattr(sensor, "cutoff_hz", None)),
         }
     return out
-
-
-def _plain(obj: Any) -> Any:
-    """Plain-Python (JSON) version of numpy values; non-finite floats become None."""
-    if isinstance(obj, dict):
-        return {str(k): _plain(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_plain(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _plain(obj.tolist())
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    if isinstance(obj, np.generic):
-        return _plain(obj.item())
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, Path):
-        return str(obj)
-    return obj
 
 
 # ========================================================================== summarize

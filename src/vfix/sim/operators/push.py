@@ -20,8 +20,8 @@ from numba import njit
 from vfix._validate import as_finite_float, as_nonnegative, as_positive, as_vector
 from vfix.errors import ConfigurationError
 from vfix.geometry import kernels as gk
+from vfix.geometry.primitives import t_cross
 from vfix.sim.operators.base import Operator, Vec
-from vfix.sim.sensors import _cross
 
 __all__ = ["ScriptedPush", "smooth_window"]
 
@@ -295,7 +295,7 @@ class ScriptedPush(Operator):
         n = np.asarray(proj.normal, dtype=np.float64)
         d1 = np.asarray(m.derivatives(proj.theta).d1[0], dtype=np.float64)
         t1 = d1 / np.linalg.norm(d1)
-        t2 = _cross(n, t1)
+        t2 = np.array(t_cross(tuple(n.tolist()), tuple(t1.tolist())))
         return np.column_stack((t1, t2, n))
 
     def add_wrench(self, t: float, p: Vec, R: Vec, v: Vec, omega: Vec, acc: Vec) -> None:
