@@ -106,9 +106,12 @@ def nb_admittance_law(ws: np.ndarray, w_in: np.ndarray, sensor: bool) -> int:
             wo[i] = w_in[i]
     J = rb[OUT_J : OUT_J + 6 * n].reshape((6, n))
     zeros = a.zeros
+    # the flags as run-time bools (False: kinematic law, geometric Jacobian): the argument
+    # types of the manifold laws, so nb_law_step compiles once, not twice
+    off = a.zero != 0.0
     return nb_law_step(
-        False,
-        False,
+        off,
+        off,
         J,
         zeros,
         J,

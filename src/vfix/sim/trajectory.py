@@ -598,7 +598,8 @@ def _surface_target(prm, kind, tw, t):
     th, dth = _param_state(tw, t, 2)
     jet = np.empty((15, 3))
     wk = np.empty(gk.SURFACE_WK_SIZE)
-    gk.surface_eval_jet(prm, kind, th[0], th[1], 3, jet, wk)  # order 3 as Surface.derivatives
+    # order 3 as Surface.derivatives; int64, not a literal: the signature the kernels use
+    gk.surface_eval_jet(prm, kind, th[0], th[1], np.int64(3), jet, wk)
     a = dth[0]
     b = dth[1]
     return (
