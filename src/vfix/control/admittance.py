@@ -44,8 +44,11 @@ from vfix.control.workspace import (
     F_BAD_INPUT,
     STATUS_BAD_WRENCH,
     STATUS_OK,
+    RecordViews,
     field_offset,
+    field_slices,
     law_dtype,
+    law_telemetry_dtype,
 )
 from vfix.errors import ConfigurationError, SingularityError
 from vfix.geometry.primitives import nb_sensor_wrench, nb_T_inv
@@ -69,6 +72,24 @@ logger = logging.getLogger(__name__)
 
 _F64 = np.dtype(np.float64)
 _SHAPE6 = (6,)
+
+
+# telemetry() keys as (key, field of the law's telemetry record, lo, hi)
+_ADMITTANCE_TELEMETRY: tuple[tuple[str, str, int, int | None], ...] = (
+    ("p_ref", "x_p", 0, 3),
+    ("p_dot_ref", "v_p", 0, 3),
+    ("p_ddot_ref", "a_p", 0, 3),
+    ("p_desired", "x_d", 0, 3),
+    ("force", "force", 0, 3),
+    ("mu", "force", 3, 6),
+    ("phi_pd", "x_p", 3, 6),
+    ("phi_pd_dot", "v_p", 3, 6),
+    ("phi_ed", "phi_ed", 0, None),
+    ("phi_ep", "phi_ep", 0, None),
+    ("omega_d", "omega_d", 0, None),
+    ("v", "v", 0, None),
+    ("command", "cmd", 0, None),
+)
 
 
 @functools.cache
@@ -174,7 +195,10 @@ class AdmittanceController(ControllerBase):
         self.nq = nq
         self._wsr = np.zeros(1, dtype=admittance_workspace_dtype(nq))
         self._ws = self._wsr.view(np.float64)  # flat view (telemetry gather)
-        a = self._wsr[0]
+        a = RecordViews(self._ws, self._wsr.dtype)  # the fields by name, as views
+        tel_at = field_offset(self._wsr.dtype, "law", "tel")
+        self._tel_flat = self._ws[tel_at : tel_at + law_telemetry_dtype(nq).itemsize // 8]
+        self._tel_keys = field_slices(law_telemetry_dtype(nq), _ADMITTANCE_TELEMETRY)
         law = a["law"]
         self.robot = robot
         self.dt = dt
@@ -444,29 +468,16 @@ class AdmittanceController(ControllerBase):
         ``phi_ed``/``phi_pd``/``phi_pd_dot``/``phi_ep`` (3,) [rad], ``v`` (6,), ``command`` (6,),
         ``feasible`` (always True)."""
         rs = self._rs
-        tel = self._wsr["law"]["tel"].copy()[0]
-        return dict(self._telemetry_items(tel, None if rs is None else np.array(rs.p)))
+        return dict(
+            self._telemetry_items(self._tel_flat.copy(), None if rs is None else np.array(rs.p))
+        )
 
-    @staticmethod
-    def _telemetry_items(tel: np.ndarray, p: Any) -> list[tuple[str, Any]]:
-        return [
-            ("mode", 0),
-            ("p", p),
-            ("p_ref", tel["x_p"][:3]),
-            ("p_dot_ref", tel["v_p"][:3]),
-            ("p_ddot_ref", tel["a_p"][:3]),
-            ("p_desired", tel["x_d"][:3]),
-            ("force", tel["force"][:3]),
-            ("mu", tel["force"][3:]),
-            ("phi_pd", tel["x_p"][3:]),
-            ("phi_pd_dot", tel["v_p"][3:]),
-            ("phi_ed", tel["phi_ed"]),
-            ("phi_ep", tel["phi_ep"]),
-            ("omega_d", tel["omega_d"]),
-            ("v", tel["v"]),
-            ("command", tel["cmd"]),
-            ("feasible", True),
-        ]
+    def _telemetry_items(self, tel: np.ndarray, p: Any) -> list[tuple[str, Any]]:
+        """(key, value) pairs of :meth:`telemetry`; ``tel`` the flat telemetry record."""
+        items: list[tuple[str, Any]] = [("mode", 0), ("p", p)]
+        items += [(key, tel[at]) for key, at in self._tel_keys]
+        items.append(("feasible", True))
+        return items
 
     def telemetry_spec(self) -> tuple[tuple[str, tuple[int, ...], str], ...]:
         """``(key, shape, kind)`` of :meth:`telemetry` in order (kind 'f', 'i' or 'b'), the
@@ -484,7 +495,7 @@ class AdmittanceController(ControllerBase):
                 )
             spec = self._tel_spec = telemetry_spec_of(self.telemetry())
             if self._hot is not None:
-                items = self._telemetry_items(self._tel, self._ws_rs.p)
+                items = self._telemetry_items(self._tel_flat, self._ws_rs.p)
                 dtype = self._wsr.dtype
                 self._tel_index = workspace_index_table(
                     self._ws, items, spec, field_offset(dtype, "zero"), field_offset(dtype, "one")

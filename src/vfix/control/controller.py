@@ -127,7 +127,10 @@ from vfix.control.workspace import (
     STATUS_JHAT_SINGULAR,
     STATUS_NONFINITE_COMMAND,
     STATUS_OK,
+    RecordViews,
     field_offset,
+    field_slices,
+    law_telemetry_dtype,
     manifold_workspace_dtype,
     new_workspace,
 )
@@ -177,6 +180,31 @@ OrientationJacobian = Literal["geometric", "analytic"]
 Controller = ControllerBase
 """The controller contract, :class:`vfix.control.contract.ControllerBase` (kept importable
 under its old name)."""
+
+
+def _law_telemetry_rows(k: int) -> tuple[tuple[str, str, int, int | None], ...]:
+    """``(telemetry key, field of the law's telemetry record, lo, hi)`` of a manifold law with k
+    tangential coordinates: rows 0..k−1 η, k..2 ξ, 3..5 the orientation."""
+    return (
+        ("eta_ref", "x_p", 0, k),
+        ("eta_dot_ref", "v_p", 0, k),
+        ("eta_ddot_ref", "a_p", 0, k),
+        ("eta_desired", "x_d", 0, k),
+        ("xi_ref", "x_p", k, 3),
+        ("xi_dot_ref", "v_p", k, 3),
+        ("xi_ddot_ref", "a_p", k, 3),
+        ("xi_desired", "x_d", k, 3),
+        ("tau_manifold", "force", 0, 3),
+        ("mu", "force", 3, 6),
+        ("phi_pd", "x_p", 3, 6),
+        ("phi_pd_dot", "v_p", 3, 6),
+        ("phi_ed", "phi_ed", 0, None),
+        ("phi_ep", "phi_ep", 0, None),
+        ("omega_d", "omega_d", 0, None),
+        ("v", "v", 0, None),
+        ("error", "e", 0, None),
+        ("command", "cmd", 0, None),
+    )
 
 
 def _choice(value: Any, name: str, allowed: tuple[str, ...]) -> str:
@@ -257,7 +285,7 @@ class ManifoldController(ControllerBase):
         self._wsr, self._ws = new_workspace(
             manifold_workspace_dtype(nq, OUT_SIZE, coordinates_block_size(nq))
         )
-        w = self._wsr[0]
+        w = RecordViews(self._ws, self._wsr.dtype)  # the fields by name, as views
         law = w["law"]
         self._law_arr = self._wsr["law"]  # (1,) view: the law record for nb_law_step_array
         self._P = law["P"]
@@ -270,7 +298,12 @@ class ManifoldController(ControllerBase):
         self._jdq_a = w["Jdot_a_qdot"]
         self._ydot_a = w["y_dot_a"]
         self._wbuf = w["wrench"]
+        self._fields = w
         law["dt"] = self._dt
+        tel_at = field_offset(self._wsr.dtype, "law", "tel")
+        self._tel_flat = self._ws[tel_at : tel_at + law_telemetry_dtype(nq).itemsize // 8]
+        # telemetry() keys as slices of the telemetry record's fields
+        self._tel_keys = field_slices(law_telemetry_dtype(nq), _law_telemetry_rows(k))
         if nq != 6:
             raise ConfigurationError(
                 f"the manifold laws need a 6-DOF robot (square J), got nq = {nq}",
@@ -999,11 +1032,6 @@ class ManifoldController(ControllerBase):
         )
 
     # ------------------------------------------------------------------ telemetry
-    def _flat_field(self, *path: str) -> np.ndarray:
-        """A (1,) view of the scalar workspace field ``path`` (for the telemetry gather)."""
-        o = field_offset(self._wsr.dtype, *path)
-        return self._ws[o : o + 1]
-
     def telemetry(self) -> dict[str, Any]:
         """Signals of the last sample (copies). Keys and shapes (k tangential, 3 − k transversal):
 
@@ -1016,38 +1044,19 @@ class ManifoldController(ControllerBase):
         ``feasible`` bool, ``point`` (3,) σ_t(θ*), ``frame`` (3, 3) the manifold frame at θ*
         (columns: surface (t1, t2, e_⊥), path (e_∥, e_⊥, e_⋔)).
         """
-        return dict(self._telemetry_items(self._wsr["law"]["tel"].copy()[0], self._ms, True))
+        return dict(self._telemetry_items(self._tel_flat.copy(), self._ms, True))
 
-    def _telemetry_items(self, tel: Any, ms: Any, copy: bool) -> list[tuple[str, Any]]:
-        """(key, value) pairs of :meth:`telemetry` in order; ``tel`` the telemetry block (a
-        copy, or the workspace's for the index tables); ``copy``: copy the state's arrays."""
+    def _telemetry_items(self, tel: np.ndarray, ms: Any, copy: bool) -> list[tuple[str, Any]]:
+        """(key, value) pairs of :meth:`telemetry` in order; ``tel`` the flat telemetry record
+        (a copy, or the workspace's for the index tables); ``copy``: copy the state's arrays."""
         k = self.k
-        items: list[tuple[str, Any]] = [
-            ("mode", 0),
-            ("eta_ref", tel["x_p"][:k]),
-            ("eta_dot_ref", tel["v_p"][:k]),
-            ("eta_ddot_ref", tel["a_p"][:k]),
-            ("eta_desired", tel["x_d"][:k]),
-            ("xi_ref", tel["x_p"][k:3]),
-            ("xi_dot_ref", tel["v_p"][k:3]),
-            ("xi_ddot_ref", tel["a_p"][k:3]),
-            ("xi_desired", tel["x_d"][k:3]),
-            ("tau_manifold", tel["force"][:3]),
-            ("mu", tel["force"][3:]),
-            ("phi_pd", tel["x_p"][3:]),
-            ("phi_pd_dot", tel["v_p"][3:]),
-            ("phi_ed", tel["phi_ed"]),
-            ("phi_ep", tel["phi_ep"]),
-            ("omega_d", tel["omega_d"]),
-            ("v", tel["v"]),
-            ("error", tel["e"]),
-            ("command", tel["cmd"]),
-        ]
+        items: list[tuple[str, Any]] = [("mode", 0)]
+        items += [(key, tel[at]) for key, at in self._tel_keys]
         if self._ends_mode == "release":
-            rel = self._flat_field("law", "end", "released").reshape(())
+            rel = self._end["released"]
             items[0] = ("mode", int(rel) if copy else rel)
         if self._ends_mode != "none" or self.pull_in is not None:
-            state = self._flat_field("law", "end", "state")
+            state = self._end["state"].reshape(1)
             lo, hi = self._end["lo"][:k], self._end["hi"][:k]
             items += [
                 ("end_state", state.copy() if copy else state),
@@ -1122,7 +1131,7 @@ class ManifoldController(ControllerBase):
             return (None, None, None, None)
         out: list[Any] = []
         for ms in (fast.ms_feasible, fast.ms_infeasible):
-            items = self._telemetry_items(self._tel, ms, False)
+            items = self._telemetry_items(self._tel_flat, ms, False)
             idx = workspace_index_table(
                 self._ws,
                 items,

@@ -260,3 +260,69 @@ F_INFEASIBLE = int(SampleFlag.INFEASIBLE)
 F_BAD_INPUT = int(SampleFlag.BAD_INPUT)
 F_ANALYTIC = int(SampleFlag.ANALYTIC_SINGULAR)
 F_COORDS = int(SampleFlag.COORDS_FAILED)
+
+
+class RecordViews(dict):  # type: ignore[type-arg]
+    """The fields of one record as numpy views by name, fast to index from Python.
+
+    ``numpy.void`` field access builds a new array on every lookup (microseconds); these views
+    are built once. Sub-array fields are views of their shape, scalar fields 0-d views, nested
+    records nested :class:`RecordViews`. Assigning a field (``views["mode"] = 3.0``) writes into
+    the record.
+
+    Args:
+        flat: the float64 memory the record lives in (a workspace's flat view, or a copy).
+        dtype: the record's dtype (all fields float64).
+        offset: the record's float64 index in ``flat``.
+    """
+
+    def __init__(self, flat: np.ndarray, dtype: np.dtype, offset: int = 0) -> None:
+        super().__init__()
+        for name, start, stop, shape, sub in _field_layout(dtype):
+            if sub is not None:
+                view: object = RecordViews(flat, sub, offset + start)
+            elif len(shape) == 1:
+                view = flat[offset + start : offset + stop]
+            else:
+                view = flat[offset + start : offset + stop].reshape(shape)
+            dict.__setitem__(self, name, view)
+
+    def __setitem__(self, name: str, value: object) -> None:
+        self[name][...] = value
+
+
+_LAYOUTS: dict[int, tuple[np.dtype, tuple]] = {}  # id(dtype) -> (dtype, layout)
+
+
+def _field_layout(
+    dtype: np.dtype,
+) -> tuple[tuple[str, int, int, tuple[int, ...], np.dtype | None], ...]:
+    """(name, start, stop, shape, nested dtype or None) of each field, in float64 units.
+
+    Cached by the dtype object's identity (hashing a structured dtype walks its fields)."""
+    hit = _LAYOUTS.get(id(dtype))
+    if hit is not None and hit[0] is dtype:
+        return hit[1]
+    out = []
+    for name in dtype.names or ():
+        sub, o = dtype.fields[name][:2]
+        start = o // 8
+        nested = sub if sub.names is not None else None
+        out.append((name, start, start + sub.itemsize // 8, sub.shape, nested))
+    layout = tuple(out)
+    _LAYOUTS[id(dtype)] = (dtype, layout)
+    return layout
+
+
+def field_slices(
+    dtype: np.dtype, rows: tuple[tuple[str, str, int, int | None], ...]
+) -> tuple[tuple[str, slice], ...]:
+    """``(key, slice)`` per ``(key, field, lo, hi)`` row: the entries ``lo:hi`` of the 1-D
+    ``field`` of a record of ``dtype`` as a slice of its flat float64 memory (hi None: to the
+    field's end). The telemetry keys of a law as slices of its telemetry record."""
+    at = {name: (start, stop) for name, start, stop, _shape, _sub in _field_layout(dtype)}
+    out = []
+    for key, field, lo, hi in rows:
+        start, stop = at[field]
+        out.append((key, slice(start + lo, stop if hi is None else start + hi)))
+    return tuple(out)
