@@ -2,8 +2,8 @@
 
 For M = 1, 3, 10, 50, 200 patches (a box corner of three planes plus M − 3 random bounded
 planes, spheres and cubic B-spline patches scattered around the workspace, none closer than
-2 cm to the corner's feasible cell), the controller is stepped on an exact kinematic plant
-(q ← q + T_s q̇_ref) in three states:
+2 cm to the corner's feasible cell, each with its feasible side facing the cell), the
+controller is stepped on an exact kinematic plant (q ← q + T_s q̇_ref) in three states:
 
 * FREE: the TCP moves freely inside the corner cell (a slow circle, no contact);
 * SURFACE: the TCP slides on the floor plane z under a downward push;
@@ -46,6 +46,13 @@ def random_patches(n: int, rng: np.random.Generator) -> list[Patch]:
     lo = np.array([0.55, -0.45, 0.55])
     hi = np.array([1.35, 0.45, 1.3])
     cell_lo, cell_hi = CORNER - 0.02, CORNER + 0.17
+    ticks = np.linspace(0.0, 1.0, 5)
+    cell_probes = [
+        cell_lo + (cell_hi - cell_lo) * np.array([a, b, c])
+        for a in ticks
+        for b in ticks
+        for c in ticks
+    ]
     while len(out) < n:
         c = rng.uniform(lo, hi)
         size = rng.uniform(0.02, 0.06)
@@ -63,7 +70,11 @@ def random_patches(n: int, rng: np.random.Generator) -> list[Patch]:
                     g[a, b] = c + size * np.array([(a - 1.5) / 1.5, (b - 1.5) / 1.5, 0.0])
                     g[a, b, 2] += 0.01 * rng.normal()
             s = BSplineSurface(g)
-        out.append(Patch(s, +1, f"r{len(out)}"))
+        # the feasible side faces the cell: a patch whose extent's forbidden side held the
+        # cell would forbid the TCP's position (docs/fixtures.md, "Bounded patches")
+        probe = Patch(s, +1)
+        side = -1 if any(probe.signed_distance(x) < 0.0 for x in cell_probes) else +1
+        out.append(Patch(s, side, f"r{len(out)}"))
     return out
 
 
