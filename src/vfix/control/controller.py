@@ -1039,6 +1039,14 @@ class ManifoldController(ControllerBase):
             )
         self.state.buffer[:] = state.buffer
 
+    def coordinate_rates(self, dq: Any) -> np.ndarray:
+        """ŷ̇ = Ĵ q̇ (3,) [η̇; ξ̇] that the joint velocity ``dq`` (n,) [rad/s] gives at the last
+        measured pose (of :meth:`reset` or :meth:`step`), e.g. the transversal rate a
+        hand-over with ``reset(..., dq_ref=dq)`` starts from."""
+        if self._ms is None:
+            raise ConfigurationError("coordinate_rates called before reset", name="reset")
+        return np.asarray(self._ms.J_hat, dtype=np.float64) @ as_vector(dq, "dq", self.nq)
+
     # ------------------------------------------------------------------ one sample
     def step(self, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray, t: float) -> np.ndarray:
         """One control sample. Returns the command (6,): τ_d [N m] or q̇_ref [rad/s].
