@@ -340,7 +340,11 @@ class Curve(abc.ABC):
     Subclasses implement :meth:`derivatives` (θ-derivatives up to third order, analytic); the
     base class provides the generic parallel-transport frame (module docstring), arc length by
     Gauss-Legendre quadrature, and the closest-point projection (safeguarded Newton, warm- or
-    cold-started). Built-in curves override all of it with compiled closed forms.
+    cold-started). Built-in curves override all of it with compiled closed forms. A curve given
+    by Python callables runs the compiled projection's own source as Python
+    (:func:`~vfix.geometry._curve_kernels.newton_with`, ``cold_start_with``) with
+    :meth:`derivatives` as the evaluator: ~50 µs per warm projection on the bench machine, vs
+    ~3 µs for a built-in curve.
 
     Args:
         domain: (θ_min, θ_max) parameter interval (the period for closed curves).
