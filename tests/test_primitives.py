@@ -126,3 +126,17 @@ def test_batch_rotations_match_the_per_sample_reference_and_pass_nan_through():
     for k in range(11):
         np.testing.assert_allclose(back[k], rot.euler_zyx_from_matrix(R[k]), atol=1e-12)
     assert np.all(np.isnan(pr.nb_euler_from_matrices(np.full((1, 3, 3), np.nan))))
+
+
+@pytest.mark.parametrize("angle", [0.0, 1e-7, 1e-3, 0.7, 2.5, np.pi - 1e-7, np.pi])
+def test_rotation_vector_inverts_rodrigues(angle):
+    for _ in range(5):
+        a = RNG.normal(size=3)
+        a /= np.linalg.norm(a)
+        K = rot.skew(a)
+        R = np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * (K @ K)
+        r = np.array(pr.t_rotvec(tuple(R.ravel())))
+        if angle < np.pi - 1e-6:
+            np.testing.assert_allclose(r, angle * a, atol=1e-8)
+        else:  # ±a: the same rotation at π
+            assert min(np.linalg.norm(r - angle * a), np.linalg.norm(r + angle * a)) < 1e-6

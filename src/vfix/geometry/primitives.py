@@ -53,6 +53,7 @@ __all__ = [
     "t_mtv",
     "t_mv",
     "t_rot",
+    "t_rotvec",
     "t_scale",
     "t_solve3t",
     "t_sub",
@@ -427,3 +428,40 @@ def nb_euler_from_matrices(R: np.ndarray) -> np.ndarray:
         for i in range(3):
             out[k, i] = e[i]
     return out
+
+
+@njit(cache=True, inline="always")
+def t_rotvec(R: tuple) -> tuple:
+    """Rotation vector (axis · angle, angle in [0, π]) of a rotation matrix, log(R)^∨ [rad].
+
+    ``R`` row-major 9-tuple. Angle from the trace (acos, clamped; NaN passes through); below
+    1e-6 rad the first order vee(R − Rᵀ)/2; within 1e-6 of π the axis from the largest
+    diagonal entry of (R + I)/2 = a aᵀ, signed by the skew part. Returns a 3-tuple.
+    """
+    c = 0.5 * (R[0] + R[4] + R[8] - 1.0)
+    c = c if c > -1.0 else -1.0  # Python's max(-1.0, c) / min(1.0, c), NaN included
+    c = c if c < 1.0 else 1.0
+    angle = math.acos(c)
+    w0 = R[7] - R[5]
+    w1 = R[2] - R[6]
+    w2 = R[3] - R[1]
+    s = math.sin(angle)
+    if angle < 1e-6:
+        return 0.5 * w0, 0.5 * w1, 0.5 * w2
+    if math.pi - angle > 1e-6:
+        f = angle / (2.0 * s)
+        return f * w0, f * w1, f * w2
+    i = 0
+    bi = 0.5 * (R[0] + 1.0)
+    for j in range(1, 3):
+        bj = 0.5 * (R[4 * j] + 1.0)
+        if bj > bi:
+            i = j
+            bi = bj
+    den = math.sqrt(1e-300 if 1e-300 > bi else bi)
+    a0 = 0.5 * (R[i] + (1.0 if i == 0 else 0.0)) / den
+    a1 = 0.5 * (R[3 + i] + (1.0 if i == 1 else 0.0)) / den
+    a2 = 0.5 * (R[6 + i] + (1.0 if i == 2 else 0.0)) / den
+    if a0 * w0 + a1 * w1 + a2 * w2 < 0.0:
+        a0, a1, a2 = -a0, -a1, -a2
+    return angle * a0, angle * a1, angle * a2

@@ -22,6 +22,7 @@ from numba import njit
 
 from vfix._validate import as_finite_float, as_nonnegative, as_positive, as_vector
 from vfix.errors import ConfigurationError
+from vfix.geometry.primitives import t_mat, t_rotvec
 from vfix.sim import trajectory as tj
 from vfix.sim.operators.base import Operator, Vec
 from vfix.sim.operators.noise import _N_K, _N_SIZE, NOISE_BLOCK, _Noise, _noise_draw
@@ -31,27 +32,13 @@ __all__ = ["HandOperator", "rotation_vector"]
 
 
 def rotation_vector(R: np.ndarray) -> np.ndarray:
-    """Rotation vector (axis · angle) of a rotation matrix, (3,) [rad], angle in [0, π].
+    """Rotation vector (axis · angle) of a rotation matrix, (3,) [rad], angle in [0, π]
+    (:func:`vfix.geometry.primitives.t_rotvec`).
 
     Args:
         R: rotation matrix (3, 3).
     """
-    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
-    c = min(1.0, max(-1.0, c))
-    angle = math.acos(c)
-    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    s = math.sin(angle)
-    if angle < 1e-6:
-        return 0.5 * w  # first order: R ≈ I + [θ]×
-    if math.pi - angle > 1e-6:
-        return (angle / (2.0 * s)) * w
-    # angle ≈ π: axis from the largest diagonal element of (R + I)/2 = a aᵀ
-    B = 0.5 * (R + np.eye(3))
-    i = int(np.argmax(np.diag(B)))
-    a = B[:, i] / math.sqrt(max(B[i, i], 1e-300))
-    if float(a @ w) < 0.0:  # the skew part 2 sin(angle) a still carries the axis sign
-        a = -a
-    return angle * a
+    return np.array(_rotvec(np.ascontiguousarray(R, dtype=np.float64)))
 
 
 # hand buffer: K (3), D (3), K_r (3), D_r (3), max force, max torque, rot on, R_d valid,
@@ -63,34 +50,8 @@ _H_K, _H_D, _H_KR, _H_DR, _H_FMAX, _H_MMAX, _H_ROT, _H_HOLD, _H_RD, _H_NOISE, _H
 
 @njit(cache=True, inline="always")
 def _rotvec(M):
-    """:func:`rotation_vector` of M (3, 3) as 3 floats (the same operations)."""
-    c = 0.5 * (M[0, 0] + M[1, 1] + M[2, 2] - 1.0)
-    c = c if c > -1.0 else -1.0  # Python's max(-1.0, c) / min(1.0, c), NaN included
-    c = c if c < 1.0 else 1.0
-    angle = math.acos(c)
-    w0 = M[2, 1] - M[1, 2]
-    w1 = M[0, 2] - M[2, 0]
-    w2 = M[1, 0] - M[0, 1]
-    s = math.sin(angle)
-    if angle < 1e-6:
-        return 0.5 * w0, 0.5 * w1, 0.5 * w2
-    if math.pi - angle > 1e-6:
-        f = angle / (2.0 * s)
-        return f * w0, f * w1, f * w2
-    i = 0
-    bi = 0.5 * (M[0, 0] + 1.0)
-    for j in range(1, 3):
-        bj = 0.5 * (M[j, j] + 1.0)
-        if bj > bi:
-            i = j
-            bi = bj
-    den = math.sqrt(1e-300 if 1e-300 > bi else bi)
-    a0 = 0.5 * (M[0, i] + (1.0 if i == 0 else 0.0)) / den
-    a1 = 0.5 * (M[1, i] + (1.0 if i == 1 else 0.0)) / den
-    a2 = 0.5 * (M[2, i] + (1.0 if i == 2 else 0.0)) / den
-    if a0 * w0 + a1 * w1 + a2 * w2 < 0.0:
-        a0, a1, a2 = -a0, -a1, -a2
-    return angle * a0, angle * a1, angle * a2
+    """:func:`vfix.geometry.primitives.t_rotvec` of M (3, 3) as 3 floats."""
+    return t_rotvec(t_mat(M))
 
 
 @njit(cache=True, inline="always")
