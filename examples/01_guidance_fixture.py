@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from vfix.fixtures import GuidanceFixture, SafetySupervisor
+from vfix.fixtures import GuidanceFixture
 from vfix.geometry import Circle
 from vfix.robot import Robot
 from vfix.sim import (
@@ -39,7 +39,7 @@ def main() -> None:
 
     fixture = GuidanceFixture(circle, level="soft", law="dynamic", orientation="soft")
     print(f"row: {fixture.row.scenario}  equations: {' '.join(fixture.equations)}")
-    controller = SafetySupervisor(fixture.controller(robot, dt=1e-3), robot)
+    controller = fixture.controller(robot, dt=1e-3)  # supervised (SafetySupervisor) by default
 
     q0 = robot.inverse_kinematics(circle.point_at(0.0), SIGMA_R)
     sensor = ForceTorqueSensor(noise_std_force=0.5, noise_std_torque=0.02, seed=1)

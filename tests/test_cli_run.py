@@ -210,10 +210,17 @@ def test_interrupt_before_and_after_simulating(tmp_path, monkeypatch):
 
 
 def test_failed_run_status_failed_and_exit_3(tmp_path, capsys):
-    # joint torques limited to 1 N m: the arm cannot hold itself against gravity; the run
-    # completes, the servo sits at its torque limit, the arm falls: a failed run
+    # joint torques limited to 1.25 x the gravity torque at the start pose (+0.5 N m): plausible
+    # before the run, but the servo cannot also overcome friction and move the arm; the run
+    # completes, the servo sits at its torque limit: a failed run
     src = Path(cli.__file__).parents[1] / "scenarios" / "builtin" / f"{SCENARIO}.toml"
-    text = src.read_text().replace("[plant]\n", "[plant]\ntorque_limits = 1.0\n")
+    from vfix.scenarios import load_scenario
+
+    built = load_scenario(src).build()
+    limits = 1.25 * np.abs(built.robot.gravity(built.q0)) + 0.5
+    text = src.read_text().replace(
+        "[plant]\n", f"[plant]\ntorque_limits = {[round(float(x), 3) for x in limits]}\n"
+    )
     f = tmp_path / "weak.toml"
     f.write_text(text)
     out = tmp_path / "a"
@@ -223,6 +230,20 @@ def test_failed_run_status_failed_and_exit_3(tmp_path, capsys):
     checks = {x["check"] for x in m["failures"]}
     assert "torque_limit" in checks
     log = SimLog.load(out)
-    assert np.all(np.abs(log.tau) <= 1.0 + 1e-9)
-    assert np.mean(np.any(np.abs(log.tau) >= 1.0 - 1e-9, axis=1)) > 0.5
+    assert np.all(np.abs(log.tau) <= limits + 1e-6)
+    assert np.mean(np.any(np.abs(log.tau) >= limits * (1 - 1e-6), axis=1)) > 0.5
     assert "FAILED" in capsys.readouterr().err
+
+
+def test_torque_limits_below_gravity_at_the_start_are_refused_before_running(tmp_path, capsys):
+    # 1 N m cannot hold the arm up at its start pose: refused (exit 2), nothing simulated
+    src = Path(cli.__file__).parents[1] / "scenarios" / "builtin" / f"{SCENARIO}.toml"
+    f = tmp_path / "weak.toml"
+    f.write_text(src.read_text().replace("[plant]\n", "[plant]\ntorque_limits = 1.0\n"))
+    out = tmp_path / "a"
+    assert run(str(f), "--out", str(out), "--duration", "0.15") == 2
+    err = capsys.readouterr().err
+    line = [ln for ln in err.splitlines() if ln.startswith("vfix:")][-1]
+    assert "weak.toml" in line and "plant.torque_limits" in line and "gravity" in line
+    assert len(line) <= 420 and "Traceback" not in err
+    assert not out.exists()

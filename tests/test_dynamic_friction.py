@@ -62,7 +62,8 @@ def _manifold(kind: str):  # type: ignore[no-untyped-def]
 
 def _hand_guided(robot: Robot, kind: str, scale: float):  # type: ignore[no-untyped-def]
     m, theta, durs, normalized = _manifold(kind)
-    ctrl = GuidanceFixture(m, level="hard", law="dynamic").controller(robot)
+    # the bare law: plant friction x0 and x2 are model errors the supervisor's residual flags
+    ctrl = GuidanceFixture(m, level="hard", law="dynamic").controller(robot, supervisor=False)
     fr = robot.friction
     cfg = (
         PlantConfig(command_mode="torque", friction=False)
@@ -126,8 +127,9 @@ def test_paper_friction_handling_is_the_printed_law_and_diverges_without_plant_f
     at standstill: the tool leaves the circle (or the run aborts) within half a second."""
     m = _manifold("circle")[0]
     paper = FrictionCompensation.paper()
+    # the bare law: the supervisor would stop the divergence this test demonstrates
     ctrl = GuidanceFixture(m, level="hard", law="dynamic", friction_compensation=paper).controller(
-        robot
+        robot, supervisor=False
     )
     plant = MujocoPlant.from_robot(robot, PlantConfig(command_mode="torque", friction=False))
     plant.reset(robot.inverse_kinematics(m.derivatives(0.0)[0], E))

@@ -30,9 +30,11 @@ def _helix():
     return Helix(center=[0.83, 0.0, 0.85], radius=0.15, pitch=0.1, turns=0.5, orientation=ORI)
 
 
-def _simulate(robot, manifold, law, start, push_dir, duration=1.2, push=PUSH, **fixture):
+def _simulate(
+    robot, manifold, law, start, push_dir, duration=1.2, push=PUSH, supervisor=True, **fixture
+):
     fx = GuidanceFixture(manifold, level=fixture.pop("level", "hard"), law=law, **fixture)
-    ctl = fx.controller(robot)
+    ctl = fx.controller(robot, supervisor=supervisor)
     plant = MujocoPlant(
         robot.description_path,
         PlantConfig(command_mode="torque" if law == "dynamic" else "velocity"),
@@ -79,7 +81,8 @@ def test_hard_path_pushed_40N_along_its_tangent_stops_at_each_open_end(robot, la
 def test_without_an_end_law_the_push_slides_the_tool_off_the_path(robot):
     h, p_end, out = _helix_end("end")
     th = float(h.closest_point(p_end - 0.015 * out).theta)
-    log = _simulate(robot, h, "kinematic", h.point_at(th), out, ends="none")
+    # the bare law (the supervisor would stop it at the end of the feasible neighbourhood)
+    log = _simulate(robot, h, "kinematic", h.point_at(th), out, ends="none", supervisor=False)
     assert ((log.p_tcp - p_end) @ out).max() >= 20e-3
 
 

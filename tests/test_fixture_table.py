@@ -142,7 +142,7 @@ def test_row_fixture_round_trips_to_its_row_and_builds_the_tables_law(row: Fixtu
     assert isinstance(fx, GuidanceFixture)
     assert fx.row is row
     assert set(row.equations) <= set(fx.equations)
-    ctrl = fx.controller(robot, dt=1e-3)
+    ctrl = fx.controller(robot, dt=1e-3, supervisor=False)  # the bare law
     law = ctrl.inner if isinstance(ctrl, SensorlessController) else ctrl
     assert isinstance(law, _LAWS[(row.manifold, row.law)])
     assert isinstance(ctrl, SensorlessController) == (row.table == "II")

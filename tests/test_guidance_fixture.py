@@ -69,7 +69,7 @@ def test_controller_is_pfc_for_curves_and_sfc_for_surfaces_per_law(
     manifold = circle if kind == "path" else paraboloid
     for level in ("hard", "soft"):
         fx = GuidanceFixture(manifold, level=level, law=law)
-        ctrl = fx.controller(robot, dt=1e-3)
+        ctrl = fx.controller(robot, dt=1e-3, supervisor=False)  # the bare law
         assert type(ctrl) is cls
         assert ctrl.command_mode == mode == fx.command_mode
         assert ctrl.transversal == level
@@ -78,7 +78,7 @@ def test_controller_is_pfc_for_curves_and_sfc_for_surfaces_per_law(
 
 def test_sensorless_fixture_wraps_a_dynamic_law_with_small_default_gains(robot, circle):
     fx = GuidanceFixture(circle, level="soft", sensor=False, orientation="soft")
-    ctrl = fx.controller(robot)
+    ctrl = fx.controller(robot, supervisor=False)  # the bare law
     assert isinstance(ctrl, SensorlessController) and isinstance(ctrl.inner, DynamicPFC)
     assert ctrl.command_mode == "torque"
     # no force estimate: the small-gain position loop is the fixture (ξ^p = Δσ, y_r^p = σ_r)
@@ -344,7 +344,7 @@ def test_sensorless_soft_fixture_with_observer_deflects_by_estimate_over_k_perp(
     robot = Robot.builtin(friction=base.friction.scaled(0.1))
     circle = Circle([0.83, 0.0, 0.9], 0.15, orientation=SIGMA_R)
     fx = GuidanceFixture(circle, level="soft", sensor=False, observer=30.0)
-    ctrl = fx.controller(robot)
+    ctrl = fx.controller(robot, supervisor=False)  # the bare law and its observer
     assert isinstance(ctrl.observer, MomentumObserver) and ctrl.inner.transversal == "soft"
     q0 = robot.inverse_kinematics(circle.point_at(0.0), SIGMA_R)
     plant = MujocoPlant.from_robot(

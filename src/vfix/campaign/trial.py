@@ -227,8 +227,13 @@ def run_trial(task: TrialTask, out_dir: str | Path | None = None, keep: bool = F
         built = sc.build()
         stage = "simulating"
         try:
+            # supervised like `vfix run` ([supervisor], on by default)
             log = run(
-                built.plant, built.controller, built.operator, built.duration, robot=built.robot
+                built.plant,
+                built.loop_controller,
+                built.operator,
+                built.duration,
+                robot=built.robot,
             )
         except VfixError as exc:
             result["status"] = "failed"

@@ -489,8 +489,8 @@ class PlayApp:
 
     def _impedance(self) -> tuple[float, float, float, float, float]:
         """(d⊥, d∥, m∥, ω_η, ω_ξ) of the current controller, for the sliders' start values."""
-        imp = getattr(self.session.controller, "impedance", None)
-        gains = getattr(self.session.controller, "gains", None)
+        imp = getattr(self.session.bare_controller, "impedance", None)
+        gains = getattr(self.session.bare_controller, "gains", None)
         d_n = float(getattr(getattr(imp, "normal", None), "d", 150.0))
         d_t = float(getattr(getattr(imp, "tangential", None), "d", 90.0))
         m_t = float(getattr(getattr(imp, "tangential", None), "m", 3.0))

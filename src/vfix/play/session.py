@@ -305,7 +305,10 @@ class PlaySession:
         self.built = built
         self.robot = built.robot
         self.plant = built.plant
-        self.controller = built.controller
+        # the supervised loop of `vfix run` ([supervisor], on by default); the bare law's
+        # gains and impedance are read from bare_controller
+        self.controller = built.loop_controller
+        self.bare_controller = built.controller
         self.dt = float(self.plant.dt)
         self.kind = self.scenario.kind
         self.manifold = built.manifolds[0] if self.kind == "guidance" else None

@@ -7,8 +7,9 @@ the supervisor telemetry) and returns one :class:`RunFailure` per violated check
 ``nonfinite``      a NaN/inf in the plant state, TCP truth, command or applied torque
 ``velocity_limit`` some |q̇_i| > q̇_max,i (the plant's count ``velocity_limit_violations``)
 ``torque_limit``   torque mode: the command asked for more than τ_max,i (the plant clipped it)
-                   for longer than ``HealthLimits.saturated_time`` [s] in all; velocity mode:
-                   the servo torque sat at τ_max,i that long
+                   in any sample (``HealthLimits.saturated_time``, default 0 s); velocity
+                   mode: the servo torque sat at τ_max,i for longer than
+                   ``HealthLimits.servo_saturated_time`` [s] in all
 ``tcp_speed``      the true TCP speed ‖v_tcp‖ exceeded ``HealthLimits.tcp_speed`` [m/s]
 ``supervisor``     the safety supervisor latched its fallback (telemetry ``supervisor`` ≠ 0)
 =================  ==========================================================================
@@ -35,13 +36,22 @@ class HealthLimits:
     Attributes:
         tcp_speed: largest acceptable true TCP speed [m/s] (hand guiding: a person's hand
             rarely exceeds 1 m/s; a fixture that moves the tool faster has run away).
-        saturated_time: total time [s] the joints may sit at their torque limits (>= 0): a
-            diverging loop saturates for good, a jolt at a mode switch for a few samples
-            (reported in ``torque_limit_samples`` of metrics.json either way).
+        saturated_time: torque mode: total time [s] a dynamic law's command may exceed the
+            torque limits (>= 0). Default 0: a law whose command the drives clip is no longer
+            the designed closed loop (the exact linearization (17)/(39) assumes τ_d is
+            applied; a clipped τ_d leaves a model error the position loop was not designed
+            for, and the supervisor's ``command_limit`` check falls back at once anyway).
+        servo_saturated_time: velocity mode: total time [s] the plant's velocity servo may
+            sit at its torque limits (>= 0). The servo is the plant's own inner PI loop
+            with conditional integration, not the law: at a step of q̇_ref (a mode switch,
+            the pull-in's start) it saturates for a few samples by design and recovers; a
+            diverging loop saturates for good (reported in ``torque_limit_samples`` of
+            metrics.json either way).
     """
 
     tcp_speed: float = 1.5
-    saturated_time: float = 0.02
+    saturated_time: float = 0.0
+    servo_saturated_time: float = 0.02
 
 
 @dataclass(frozen=True)
@@ -140,7 +150,8 @@ def assess_run(
     sat = np.any(tr > (1.0 if command_mode == "torque" else 1.0 - 1e-9), axis=1)
     nsat = int(sat.sum())
     dt = float(log.dt) if n > 1 or log.meta else math.nan
-    if nsat * dt > lim.saturated_time:
+    allowed = lim.saturated_time if command_mode == "torque" else lim.servo_saturated_time
+    if nsat * dt > allowed + 1e-12:
         k = int(np.nanargmax(np.nanmax(np.where(np.isfinite(tr), tr, 0.0), axis=1)))
         j = int(np.nanargmax(np.where(np.isfinite(tr[k]), tr[k], 0.0)))
         what = "commanded torque" if command_mode == "torque" else "servo torque"
@@ -148,7 +159,7 @@ def assess_run(
             RunFailure(
                 "torque_limit",
                 f"{what} at or beyond the joint torque limit in {nsat} samples ("
-                f"{nsat * dt:.4g} s, allowed {lim.saturated_time:g} s; peak |tau[{j}]| = "
+                f"{nsat * dt:.4g} s, allowed {allowed:g} s; peak |tau[{j}]| = "
                 f"{abs(ask[k, j]):.4g} N m, limit {tau_lim[j]:.4g} N m, at t={t[k]:.4f} s)",
                 _first_time(t, sat),
             )

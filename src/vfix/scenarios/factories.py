@@ -475,7 +475,8 @@ def build_guidance(t: Table, manifold: Any, robot: Any, plant_table: Table) -> t
         extra=extra,
     )
     dt = plant_table.float("dt", 1e-3, min=0.0, strict_min=True)
-    return fixture, fixture.controller(robot, dt=dt)
+    # the bare law: [supervisor] wraps it (build_supervisor)
+    return fixture, fixture.controller(robot, dt=dt, supervisor=False)
 
 
 def build_forbidden_region(
@@ -544,7 +545,9 @@ def build_supervisor(
     if not noisy and "stale_samples" in defaults:
         defaults["stale_samples"] = None
     config = construct(SupervisorConfig, t, skip=("enabled",), extra=defaults)
-    return supervise(controller, robot, config)
+    # the model residual compares the drives' torque with the model and the F/T reading
+    source = getattr(plant, "joint_torque", None)
+    return supervise(controller, robot, config, torque_source=source)
 
 
 def _safe_defaults() -> dict[str, Any]:

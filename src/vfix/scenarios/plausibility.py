@@ -23,10 +23,19 @@ and what to do. The checks:
 * **reach**: the start's closest point on the manifold, and for a path every point along it,
   lies within the arm's reach (:data:`REACH_MARGIN` of the farthest TCP position over the
   joint ranges, measured from the base).
-* **reference within the feasible neighbourhood** (paths): the largest deviation ‖ξ^p(t)‖ of
-  the reference over the whole run, times the largest curvature κ of the path, is at most
-  :data:`CURVATURE_MARGIN` (|ξ| stays below half the radius of curvature, where β of (6)
-  would vanish).
+* **reference within the feasible neighbourhood**: the largest deviation ‖ξ^p(t)‖ of the
+  reference over the whole run (sampled every 10 ms), times the largest curvature κ of the
+  manifold, is at most :data:`CURVATURE_MARGIN` (|ξ| stays below half the radius of curvature,
+  where β of (6) would vanish). Paths: κ = ‖σ' × σ''‖/‖σ'‖³ along the curve; surfaces: the
+  largest principal curvature |κ_1|, |κ_2| (eigenvalues of the shape operator I⁻¹ II) over the
+  bounded domain, or over ±:data:`SURFACE_NEIGHBOURHOOD` in θ about the start's closest point
+  of an unbounded one (where β_2 = (1 − κ_1 ξ)(1 − κ_2 ξ) of (6) must stay positive).
+* **model and plant the laws can survive** (:func:`check_model_plant`): the plant's gravity
+  vector within :data:`GRAVITY_RATIO` · |g| of the model's, the plant's payload the model does
+  not know at most :data:`MAX_PAYLOAD_ERROR` kg (a dynamic law compensates the model's
+  gravity only), the plant's torque limits at least :data:`TORQUE_MARGIN` times the gravity
+  torque of the plant (model plus payload) at the start pose (otherwise the arm cannot even
+  hold itself up there).
 """
 
 from __future__ import annotations
@@ -38,7 +47,7 @@ from typing import Any
 
 import numpy as np
 
-from vfix.errors import ScenarioError
+from vfix.errors import ScenarioError, VfixError
 
 __all__ = [
     "BYTES_PER_SAMPLE",
@@ -50,6 +59,7 @@ __all__ = [
     "START_FORCE",
     "START_TOLERANCE",
     "check_loop_poles",
+    "check_model_plant",
     "check_resources",
     "check_scenario",
     "log_budget_bytes",
@@ -70,7 +80,17 @@ START_FORCE = 25.0
 REACH_MARGIN = 0.98
 """Fraction of the arm's largest TCP distance from the base that counts as reachable."""
 CURVATURE_MARGIN = 0.5
-"""Largest κ·‖ξ^p‖ accepted for a path's reference deviation (1 is the border of (6))."""
+"""Largest κ·‖ξ^p‖ accepted for a reference deviation (1 is the border of (6))."""
+SURFACE_NEIGHBOURHOOD = 0.3
+"""Half-width [parameter units, m for the built-in surfaces] of the θ box about the start's
+closest point where an unbounded surface's curvature is sampled."""
+GRAVITY_RATIO = 0.1
+"""Largest ‖g_plant − g_model‖ / ‖g_model‖ accepted (the model compensates its own g only)."""
+MAX_PAYLOAD_ERROR = 2.0
+"""Largest plant payload [kg] beyond the model's (``[plant] payload_mass`` −
+``[robot] model_payload_mass``): the supervisor's model residual trips at 20 N (≈ 2 kg)."""
+TORQUE_MARGIN = 1.2
+"""The plant's torque limits must exceed its gravity torque at the start pose by this factor."""
 _SAMPLE_COST = 60e-6  # [s] controller + runner per sample (measured ~20-40 µs, margin)
 _SUBSTEP_COST = 5e-6  # [s] one MuJoCo step of the six-axis arm (~2-3 µs, margin)
 
@@ -297,24 +317,144 @@ def check_guidance_geometry(built: Any, file: str) -> None:
                 key="manifold[0]",
             )
     dev = getattr(law, "deviation", None)
-    if int(manifold.k) == 1 and dev is not None and samples.shape[0] and callable(dev):
-        t = np.arange(0.0, float(built.duration), 0.01)
-        values = np.array([np.atleast_1d(np.asarray(dev(float(ti)).value, float)) for ti in t])
-        if values.size:
-            xi_max = float(np.max(np.linalg.norm(values, axis=1)))
-            d1, d2 = samples[:, 1, :], samples[:, 2, :]
-            speed = np.linalg.norm(d1, axis=1)
-            kappa = np.linalg.norm(np.cross(d1, d2), axis=1) / np.maximum(speed, 1e-12) ** 3
-            k_max = float(np.max(kappa))
-            if xi_max * k_max > CURVATURE_MARGIN:
-                raise ScenarioError(
-                    f"the reference deviation reaches |xi| = {xi_max:.4g} m, "
-                    f"{xi_max * k_max:.2f} of the smallest radius of curvature "
-                    f"{1.0 / k_max:.4g} m (limit {CURVATURE_MARGIN:g}): the reference leaves the "
-                    "feasible neighbourhood (6); reduce the amplitude",
-                    file=file,
-                    key="fixture.deviation",
-                )
+    if dev is None or not callable(dev):
+        return
+    if int(manifold.k) == 1:
+        if not samples.shape[0]:
+            return
+        d1, d2 = samples[:, 1, :], samples[:, 2, :]
+        speed = np.linalg.norm(d1, axis=1)
+        kappa = np.linalg.norm(np.cross(d1, d2), axis=1) / np.maximum(speed, 1e-12) ** 3
+        k_max = float(np.max(kappa))
+    else:
+        k_max = _surface_curvature(manifold, np.asarray(proj.theta, dtype=np.float64))
+    if not (math.isfinite(k_max) and k_max > 0.0):
+        return
+    t = np.arange(0.0, float(built.duration), 0.01)
+    values = np.array([np.atleast_1d(np.asarray(dev(float(ti)).value, float)) for ti in t])
+    if not values.size:
+        return
+    xi_max = float(np.max(np.linalg.norm(values, axis=1)))
+    if xi_max * k_max > CURVATURE_MARGIN:
+        raise ScenarioError(
+            f"the reference deviation reaches |xi| = {xi_max:.4g} m, "
+            f"{xi_max * k_max:.2f} of the smallest radius of curvature "
+            f"{1.0 / k_max:.4g} m (limit {CURVATURE_MARGIN:g}): the reference leaves the "
+            f"feasible neighbourhood (6); keep the amplitude <= {CURVATURE_MARGIN / k_max:.4g} m",
+            file=file,
+            key="fixture.deviation",
+            value=round(xi_max, 6),
+        )
+
+
+def _surface_curvature(surface: Any, theta0: np.ndarray, n: int = 17) -> float:
+    """Largest |principal curvature| [1/m] of ``surface`` over its bounded domain, or over
+    ±:data:`SURFACE_NEIGHBOURHOOD` about ``theta0`` (2,) in unbounded directions."""
+    dom = np.asarray(surface.domain, dtype=np.float64).reshape(2, 2)
+    axes = []
+    for i in range(2):
+        lo, hi = dom[i]
+        c = float(theta0[i])
+        lo = lo if math.isfinite(lo) else c - SURFACE_NEIGHBOURHOOD
+        hi = hi if math.isfinite(hi) else c + SURFACE_NEIGHBOURHOOD
+        lo, hi = max(lo, c - 1e3), min(hi, c + 1e3)
+        axes.append(np.unique(np.append(np.linspace(lo, hi, n), c)))
+    k_max = 0.0
+    for a in axes[0]:
+        for b in axes[1]:
+            try:
+                jet = surface.derivatives(np.array([a, b]))
+            except (VfixError, ValueError, ArithmeticError):  # outside a patch: not sampled
+                continue
+            d1 = np.asarray(jet.d1, dtype=np.float64)
+            d2 = np.asarray(jet.d2, dtype=np.float64)
+            nrm = np.cross(d1[0], d1[1])
+            ln = float(np.linalg.norm(nrm))
+            if not ln > 0.0:
+                continue
+            nrm /= ln
+            first = d1 @ d1.T
+            second = np.einsum("ijk,k->ij", d2, nrm)
+            try:
+                shape_op = np.linalg.solve(first, second)
+            except np.linalg.LinAlgError:
+                continue
+            kap = np.abs(np.linalg.eigvals(shape_op))
+            if np.all(np.isfinite(kap)):
+                k_max = max(k_max, float(np.max(kap)))
+    return k_max
+
+
+def check_model_plant(built: Any, file: str) -> None:
+    """The model/plant checks of the module docstring (:data:`GRAVITY_RATIO`,
+    :data:`MAX_PAYLOAD_ERROR`, :data:`TORQUE_MARGIN`)."""
+    plant = built.plant
+    robot = built.robot
+    g_plant = _plant_gravity(plant)
+    g_model = _model_gravity(robot)
+    if g_plant is not None and g_model is not None:
+        gm = float(np.linalg.norm(g_model))
+        if float(np.linalg.norm(g_plant - g_model)) > GRAVITY_RATIO * max(gm, 1.0):
+            raise ScenarioError(
+                f"= {np.round(g_plant, 3).tolist()} m/s^2: the controller's model has "
+                f"g = {np.round(g_model, 3).tolist()} m/s^2 and compensates only that (limit "
+                f"{100 * GRAVITY_RATIO:g} % of |g|); remove the key or give the model the same",
+                file=file,
+                key="plant.gravity",
+                value=np.round(g_plant, 3).tolist(),
+            )
+    cfg = getattr(plant, "config", None)
+    m_plant = float(getattr(cfg, "payload_mass", 0.0) or 0.0)
+    m_model = float(getattr(robot, "payload_mass", 0.0) or 0.0)
+    if m_plant - m_model > MAX_PAYLOAD_ERROR:
+        raise ScenarioError(
+            f"= {m_plant:g} kg, {m_plant - m_model:g} kg more than the controller's model knows "
+            f"(robot.model_payload_mass = {m_model:g} kg; limit {MAX_PAYLOAD_ERROR:g} kg): the "
+            "laws would not hold the arm; give robot.model_payload_mass the same mass",
+            file=file,
+            key="plant.payload_mass",
+            value=m_plant,
+        )
+    tau_max = np.asarray(getattr(plant, "tau_max", np.full(6, np.inf)), dtype=np.float64)
+    q0 = np.asarray(built.q0, dtype=np.float64)
+    try:
+        g_tau = np.abs(np.asarray(robot.gravity(q0), dtype=np.float64))
+        if m_plant > m_model:
+            heavier = robot.with_payload(
+                m_plant - m_model, com=np.asarray(getattr(cfg, "payload_com", np.zeros(3)))
+            )
+            g_tau = np.maximum(g_tau, np.abs(np.asarray(heavier.gravity(q0), dtype=np.float64)))
+    except (VfixError, ValueError, ArithmeticError):  # the model cannot say: nothing to compare
+        return
+    short = np.flatnonzero(tau_max < TORQUE_MARGIN * g_tau)
+    if short.size:
+        i = int(short[0])
+        raise ScenarioError(
+            f"[{i}] = {tau_max[i]:.4g} N m is below {TORQUE_MARGIN:g} x the gravity torque "
+            f"{g_tau[i]:.4g} N m of joint {i} at the start pose: the arm cannot hold itself "
+            f"there; raise it to at least {TORQUE_MARGIN * g_tau[i]:.4g} N m",
+            file=file,
+            key="plant.torque_limits",
+            value=float(tau_max[i]),
+        )
+
+
+def _model_gravity(robot: Any) -> np.ndarray | None:
+    """The controller model's gravity vector (3,) [m/s²] (Pinocchio's), or None."""
+    try:
+        return np.asarray(robot.model.gravity.linear, dtype=np.float64).reshape(3).copy()
+    except (AttributeError, ValueError):
+        return None
+
+
+def _plant_gravity(plant: Any) -> np.ndarray | None:
+    """The plant's gravity vector (3,) [m/s²] (its MuJoCo model's), or None."""
+    model = getattr(plant, "model", None)
+    opt = getattr(model, "opt", None)
+    g = getattr(opt, "gravity", None)
+    if g is None:
+        return None
+    return np.asarray(g, dtype=np.float64).reshape(3).copy()
 
 
 def check_scenario(built: Any) -> None:
@@ -328,5 +468,6 @@ def check_scenario(built: Any) -> None:
     wc = 2.0 * math.pi * float(getattr(plant.config, "servo_bandwidth_hz", 0.0))
     wc = wc if plant.command_mode == "velocity" else 0.0
     check_loop_poles(built.controller, dt, file=file, key=key, servo_wc=wc)
+    check_model_plant(built, file)
     if kind == "guidance" and built.fixture is not None:
         check_guidance_geometry(built, file)
