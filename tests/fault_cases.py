@@ -60,7 +60,7 @@ DURATION = {
     "encoder_nan": 0.35,
     "push_300N": 0.7,
     "payload_2x": 0.6,
-    "bias_drift": 1.0,
+    "bias_drift": 1.3,
 }
 """Simulated time [s] per fault (the injection is at :data:`T_FAULT`)."""
 

@@ -32,10 +32,10 @@ EXPECTED = {
     "spike_500N": ("sensor_jump", 0),
     "encoder_nan": ("state_nonfinite", 0),
     "push_300N": ("sensor_nonfinite", 0),
-    # the residual's filter (K_O = 20/s) and threshold (10 N, 2 N m): a 3.5 kg payload error
-    # (34 N) within 0.15 s, a 50 N/s bias drift before it reaches 30 N (0.6 s)
-    "payload_2x": ("model_residual", 150),
-    "bias_drift": ("model_residual", 600),
+    # the residual's filter (K_O = 20/s), friction dead band and threshold (10 N, 2 N m): a
+    # 3.5 kg payload error (34 N) within 0.25 s, a 50 N/s bias drift before it reaches 45 N
+    "payload_2x": ("model_residual", 250),
+    "bias_drift": ("model_residual", 900),
 }
 EXACT = {"ft_nan", "ft_stale", "bias_jump_30N", "spike_500N", "encoder_nan", "push_300N"}
 # peak TCP speed after the fault [m/s]: braked (dynamic) / held (kinematic); with a 300 N push

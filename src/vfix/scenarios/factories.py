@@ -546,8 +546,11 @@ def build_supervisor(
         defaults["stale_samples"] = None
     config = construct(SupervisorConfig, t, skip=("enabled",), extra=defaults)
     # the model residual compares the drives' torque with the model and the F/T reading
+    # (and the drives' rotor inertias, which the robot model lacks)
     source = getattr(plant, "joint_torque", None)
-    return supervise(controller, robot, config, torque_source=source)
+    arm = getattr(getattr(plant, "config", None), "armature", None)
+    arm = 0.0 if arm is None else arm
+    return supervise(controller, robot, config, torque_source=source, armature=arm)
 
 
 def _safe_defaults() -> dict[str, Any]:
