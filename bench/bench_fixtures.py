@@ -81,9 +81,14 @@ def main() -> None:
     rows: list[tuple[str, float, float]] = []
     for law in ("dynamic", "kinematic"):
         fx = GuidanceFixture(circle, level="soft", law=law)
-        rows.append((f"{law} PFC step (bare law)", *_timeit(stepper(fx.controller(robot)), n)))
+        rows.append(
+            (
+                f"{law} PFC step (bare law)",
+                *_timeit(stepper(fx.controller(robot, supervisor=False)), n),
+            )
+        )
     fx = GuidanceFixture(circle, level="soft", law="kinematic")
-    sup = SafetySupervisor(fx.controller(robot), robot)
+    sup = SafetySupervisor(fx.controller(robot, supervisor=False), robot)
     rows.append(("kinematic PFC step under SafetySupervisor", *_timeit(stepper(sup), n)))
     assert not sup.latched, sup.last_fault_message  # timed in normal operation
 
@@ -106,11 +111,17 @@ def main() -> None:
     assert not sup0.latched, sup0.last_fault_message
     fx = GuidanceFixture(circle, level="soft", sensor=False)
     rows.append(
-        ("sensorless dynamic PFC step (no observer)", *_timeit(stepper(fx.controller(robot)), n))
+        (
+            "sensorless dynamic PFC step (no observer)",
+            *_timeit(stepper(fx.controller(robot, supervisor=False)), n),
+        )
     )
     fx = GuidanceFixture(circle, level="soft", sensor=False, observer=30.0)
     rows.append(
-        ("sensorless dynamic PFC step + observer", *_timeit(stepper(fx.controller(robot)), n))
+        (
+            "sensorless dynamic PFC step + observer",
+            *_timeit(stepper(fx.controller(robot, supervisor=False)), n),
+        )
     )
 
     obs = MomentumObserver(robot, 30.0, DT)
@@ -124,7 +135,7 @@ def main() -> None:
         )
     )
 
-    law = GuidanceFixture(circle, level="hard", law="kinematic").controller(robot)
+    law = GuidanceFixture(circle, level="hard", law="kinematic").controller(robot, supervisor=False)
     law.reset(*states[0], 0.0)
     a, w = 0.02, math.pi
 
