@@ -97,9 +97,16 @@ _F64 = np.dtype(np.float64)
 
 
 def as_query_point(y: Any) -> np.ndarray:
-    """Fast validation of a query point: float64, C-contiguous, shape (3,) (finiteness is
-    checked by the projection itself)."""
-    if y.__class__ is np.ndarray and y.dtype is _F64 and y.shape == (3,) and y.strides == (8,):
+    """Fast validation of a query point: float64, C-contiguous, writeable, shape (3,)
+    (finiteness is checked by the projection itself). A read-only array (e.g. the plant's TCP
+    view) is copied: the compiled projection would otherwise compile a second signature."""
+    if (
+        y.__class__ is np.ndarray
+        and y.dtype is _F64
+        and y.shape == (3,)
+        and y.strides == (8,)
+        and y.flags.writeable
+    ):
         return y
     if type(y) is not np.ndarray or y.dtype != np.float64:
         try:
@@ -108,8 +115,8 @@ def as_query_point(y: Any) -> np.ndarray:
             raise ConfigurationError(f"y must be numeric, got {y!r}", name="y", value=y) from exc
     if y.shape != (3,):
         raise ConfigurationError(f"y must have shape (3,), got shape {y.shape}", name="y", value=y)
-    if not y.flags.c_contiguous:
-        y = np.ascontiguousarray(y)
+    if not (y.flags.c_contiguous and y.flags.writeable):
+        y = np.array(y)
     return y
 
 
