@@ -80,8 +80,9 @@ def test_timing_proxy_records_one_time_per_step_and_forwards_everything() -> Non
 
     proxy = _TimedController(Inner(), 10)
     proxy.reset(np.zeros(6), np.zeros(6), 0.0)
+    z = np.zeros(6)  # (the controller contract refuses q = None)
     for k in range(7):
-        np.testing.assert_array_equal(proxy.step(None, None, None, 0.1 * k), np.full(6, 0.1 * k))
+        np.testing.assert_array_equal(proxy.step(z, z, z, 0.1 * k), np.full(6, 0.1 * k))
     assert proxy.count == 7
     assert np.all(proxy.times[:7] > 0) and np.all(proxy.times[7:] == 0)
     assert proxy.telemetry() == {"calls": 7}

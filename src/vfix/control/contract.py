@@ -199,9 +199,9 @@ def _check_step(fn: Callable[..., Any], wname: str) -> Callable[..., Any]:
             try:
                 n = self._nq
                 ok = (
-                    q.dtype is f64
-                    and dq.dtype is f64
-                    and wrench.dtype is f64
+                    (q.dtype is f64 or q.dtype == f64)  # (numba makes equal, other dtypes)
+                    and (dq.dtype is f64 or dq.dtype == f64)
+                    and (wrench.dtype is f64 or wrench.dtype == f64)
                     and q.ndim == 1
                     and dq.ndim == 1
                     and wrench.ndim == 1
@@ -224,9 +224,9 @@ def _check_step(fn: Callable[..., Any], wname: str) -> Callable[..., Any]:
             try:
                 n = self._nq
                 ok = (
-                    q.dtype is f64
-                    and dq.dtype is f64
-                    and wrench.dtype is f64
+                    (q.dtype is f64 or q.dtype == f64)  # (numba makes equal, other dtypes)
+                    and (dq.dtype is f64 or dq.dtype == f64)
+                    and (wrench.dtype is f64 or wrench.dtype == f64)
                     and q.ndim == 1
                     and dq.ndim == 1
                     and wrench.ndim == 1
