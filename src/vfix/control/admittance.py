@@ -371,18 +371,7 @@ class AdmittanceController(ControllerBase):
         hot = self._hot
         if hot is not None and hot[0] is self.robot:
             _r, views = hot
-            if not (
-                q.__class__ is np.ndarray
-                and dq.__class__ is np.ndarray
-                and q.dtype is _F64
-                and dq.dtype is _F64
-                and q.shape == _SHAPE6
-                and dq.shape == _SHAPE6
-            ):
-                q = as_vector(q, "q", 6)
-                dq = as_vector(dq, "dq", 6)
-            if w.__class__ is not np.ndarray or w.dtype is not _F64 or w.shape != _SHAPE6:
-                w = self._as_wrench(w, name)
+            # q, dq (6,) and w (6,) are float64 arrays: the controller contract checked them
             if views is not None:
                 status = nb_admittance_sample(q, dq, w, sensor, *views, self._ws)
                 if status == F_BAD_INPUT:

@@ -1978,19 +1978,8 @@ class ManifoldController(ControllerBase):
         if fz is not None and fz[0] is self.robot and fz[1] is self.coordinates:
             _r, coords, kernel, pin_pass, m, d, full, static, ms_ok, ms_bad, cbuf, rs = fz
             if cbuf is not None or coords._warm:  # path, or a warm surface projection
-                # the whole sample in one kernel (dynamic laws: after computeAllTerms)
-                if not (
-                    q.__class__ is np.ndarray
-                    and dq.__class__ is np.ndarray
-                    and q.dtype is _F64
-                    and dq.dtype is _F64
-                    and q.shape == _SHAPE6
-                    and dq.shape == _SHAPE6
-                ):
-                    q = as_vector(q, "q", 6)
-                    dq = as_vector(dq, "dq", 6)
-                if w.__class__ is not np.ndarray or w.dtype is not _F64 or w.shape != _SHAPE6:
-                    w = self._as_wrench(w, "wrench_sensor" if sensor else "wrench")
+                # the whole sample in one kernel (dynamic laws: after computeAllTerms); q, dq
+                # and w are float64 (6,) arrays: the controller contract checked them
                 if not self._plain:
                     self._update_references(self.state.buffer, None, t)
                 if full:
