@@ -30,7 +30,17 @@ from numba import njit
 
 from vfix._validate import as_positive, as_vector
 from vfix.control.contract import ControllerBase
-from vfix.control.controller import (
+from vfix.control.controller import OrientationMode, ReferenceState
+from vfix.control.gains import AdmittanceGains, Impedance
+from vfix.control.law_kernels import nb_law_step
+from vfix.control.telemetry import (
+    fill_telemetry_row,
+    nb_gather,
+    telemetry_spec_of,
+    workspace_index_table,
+)
+from vfix.control.workspace import (
+    E_SIZE,
     F_BAD_INPUT,
     P_A1,
     P_D,
@@ -53,18 +63,9 @@ from vfix.control.controller import (
     TEL_VP,
     TEL_XD,
     TEL_XP,
-    OrientationMode,
-    ReferenceState,
-    fill_telemetry_row,
-    nb_gather,
-    nb_law_step,
-    nb_sensor_wrench,
-    nb_T_inv,
-    telemetry_spec_of,
-    workspace_index_table,
 )
-from vfix.control.gains import AdmittanceGains, Impedance
 from vfix.errors import ConfigurationError, SingularityError
+from vfix.geometry.primitives import nb_sensor_wrench, nb_T_inv
 from vfix.geometry.rotations import euler_zyx_from_matrix, matrix_from_euler_zyx
 from vfix.robot.robot import (
     OUT_EULER,
@@ -99,7 +100,8 @@ A_ZERO6 = A_EYE + 9  # (6) zeros: J̇̂q̇ (not used by the kinematic law)
 A_DT = A_ZERO6 + 6  # sample time [s]
 A_ZERO = A_DT + 1  # constant 0.0 (telemetry gather)
 A_ONE = A_ZERO + 1  # constant 1.0 (telemetry gather)
-A_SIZE = A_ONE + 1
+A_END = A_ONE + 1  # (E_SIZE) zeros: nb_law_step's domain-end block, off (END_* mode 0)
+A_SIZE = A_END + E_SIZE
 
 
 @njit(cache=True)
@@ -116,9 +118,12 @@ def nb_admittance_law(ws: np.ndarray, w: np.ndarray, sensor: bool) -> int:
             wo[i] = w[i]
     J = rb[OUT_J : OUT_J + 36].reshape((6, 6))
     zero6 = ws[A_ZERO6 : A_ZERO6 + 6]
+    # the flags as run-time bools (False: kinematic law, geometric Jacobian) and the (off) end
+    # block: the argument types of the manifold laws, so nb_law_step compiles once, not twice
+    off = ws[A_ZERO] != 0.0
     return nb_law_step(
-        False,
-        False,
+        off,
+        off,
         J,
         zero6,
         J,
@@ -136,6 +141,7 @@ def nb_admittance_law(ws: np.ndarray, w: np.ndarray, sensor: bool) -> int:
         ws[A_S : A_S + 36].reshape((6, 6)),
         ws[A_DT],
         ws[A_TEL : A_TEL + TEL_SIZE],
+        ws[A_END : A_END + E_SIZE],
     )
 
 
@@ -410,6 +416,7 @@ class AdmittanceController(ControllerBase):
                 self.state.buffer,
                 self.dt,
                 self._tel,
+                self._ws[A_END : A_END + E_SIZE],
             )
         if status == STATUS_BAD_WRENCH:
             wc = self._wbuf.copy()
