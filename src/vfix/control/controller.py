@@ -1039,6 +1039,14 @@ class ManifoldController(ControllerBase):
             )
         self.state.buffer[:] = state.buffer
 
+    def coordinate_rates(self, dq: Any) -> np.ndarray:
+        """ŷ̇ = Ĵ q̇ (3,) [η̇; ξ̇] that the joint velocity ``dq`` (n,) [rad/s] gives at the last
+        measured pose (of :meth:`reset` or :meth:`step`), e.g. the transversal rate a
+        hand-over with ``reset(..., dq_ref=dq)`` starts from."""
+        if self._ms is None:
+            raise ConfigurationError("coordinate_rates called before reset", name="reset")
+        return np.asarray(self._ms.J_hat, dtype=np.float64) @ as_vector(dq, "dq", self.nq)
+
     # ------------------------------------------------------------------ one sample
     def step(self, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray, t: float) -> np.ndarray:
         """One control sample. Returns the command (6,): τ_d [N m] or q̇_ref [rad/s].
@@ -1141,20 +1149,8 @@ class ManifoldController(ControllerBase):
     def _sample_fused(
         self, fz: FusedPath, path_out: Any, q: Any, dq: Any, w: Any, t: float, sensor: bool
     ) -> np.ndarray:
-        """The whole sample in one kernel (dynamic laws: after computeAllTerms)."""
-        shape_q = self._shape_q
-        if not (
-            q.__class__ is np.ndarray
-            and dq.__class__ is np.ndarray
-            and q.dtype is _F64
-            and dq.dtype is _F64
-            and q.shape == shape_q
-            and dq.shape == shape_q
-        ):
-            q = as_vector(q, "q", self.nq)
-            dq = as_vector(dq, "dq", self.nq)
-        if w.__class__ is not np.ndarray or w.dtype is not _F64 or w.shape != _SHAPE6:
-            w = self._as_wrench(w, "wrench_sensor" if sensor else "wrench")
+        """The whole sample in one kernel (dynamic laws: after computeAllTerms); q, dq (n,) and
+        w (6,) are float64 arrays: the controller contract checked them."""
         if not self._plain:
             self._update_references(self.state.buffer, None, t)
         if fz.full_pass:
