@@ -181,6 +181,13 @@ def test_the_doc_table_is_closed_so_the_picture_reads_as_arrows_lead_to():
             assert ALLOWED[name] <= names, f"{package} -> {name} -> {ALLOWED[name] - names}"
 
 
+def test_the_picture_shows_every_package_of_the_table():
+    # docs/figures/architecture.svg is drawn from the table (python tools/architecture_figure.py)
+    svg = (ROOT / "docs" / "figures" / "architecture.svg").read_text()
+    shown = set(re.findall(r">(\w+)</text>", svg))
+    assert set(ALLOWED) <= shown, f"redraw the picture: {set(ALLOWED) - shown} missing"
+
+
 @pytest.mark.parametrize("package", sorted(ALLOWED))
 def test_package_imports_only_what_the_doc_allows(package):
     allowed = ALLOWED[package] | {package, *BASE}

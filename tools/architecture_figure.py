@@ -144,7 +144,8 @@ def draw(table: dict[str, set[str]], out: Path) -> None:
         color="#444444",
     )
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, bbox_inches="tight", metadata={"Date": None})
+    with matplotlib.rc_context({"svg.hashsalt": "vfix-architecture", "svg.fonttype": "none"}):
+        fig.savefig(out, bbox_inches="tight", metadata={"Date": None})
     plt.close(fig)
 
 
