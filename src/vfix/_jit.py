@@ -30,10 +30,12 @@ from numba.core import event as _event
 
 __all__ = ["FIRST_RUN_ESTIMATE_S", "CompileNotice", "compile_notice"]
 
-#: Typical compile time [s] of the kernels one scenario needs on a fresh install (a law family:
-#: path or surface coordinates, the law, the robot and plant kernels), measured on a quiet
-#: 2-core machine; the notice's "~N s".
-FIRST_RUN_ESTIMATE_S = 40.0
+#: Typical compile time [s] of the kernels one scenario needs on a fresh install (the notice's
+#: "~N s"): numba compiles single-threaded; measured in CPU seconds of the first run, 60-70 s for
+#: one law family (table1-static-hard-surface-dynamic: robot, plant, surface coordinates and the
+#: dynamic law), 105-120 s for paper-ex4 (admittance, forbidden region, kinematic laws on
+#: surfaces and intersection curves). A loaded machine takes longer.
+FIRST_RUN_ESTIMATE_S = 90.0
 
 
 def _name(event: Any) -> str:
