@@ -69,7 +69,7 @@ def run_case(name: str, scale: float, duration_scale: float = 1.0, **fixture_kw)
     robot = Robot.builtin()
     m, theta, durs, normalized, (push_t0, push_len) = build_case(name, duration_scale)
     fx = GuidanceFixture(m, level="hard", law="dynamic", orientation="hard", **fixture_kw)
-    ctrl = fx.controller(robot)
+    ctrl = fx.controller(robot, supervisor=False)  # the bare law under friction mismatch
     plant = friction_plant(robot, scale, seed=1)
     operator, traj = hand_and_push(m, theta, durs, normalized=normalized, push=(push_t0, push_len))
     plant.reset(robot.inverse_kinematics(traj.evaluate(0.0)[0], E))

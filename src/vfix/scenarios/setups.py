@@ -148,6 +148,7 @@ def pushed_run(
     *,
     duration: float = 1.2,
     force: float = 40.0,
+    supervisor: Any = True,
     **fixture: Any,
 ) -> Any:
     """A guidance fixture pushed by the operator along a world direction, on the MuJoCo plant.
@@ -158,6 +159,8 @@ def pushed_run(
     ``duration`` [s] with 0.15 s ramps.
 
     Args:
+        supervisor: :meth:`~vfix.fixtures.GuidanceFixture.controller`'s (True: supervised,
+            False: the bare law).
         fixture: :class:`~vfix.fixtures.GuidanceFixture` keywords (``level`` default
             ``"hard"``, ``ends``, ``pull_in``, ...).
 
@@ -165,7 +168,7 @@ def pushed_run(
         The run's :class:`~vfix.sim.log.SimLog`.
     """
     fx = GuidanceFixture(manifold, level=fixture.pop("level", "hard"), law=law, **fixture)
-    ctl = fx.controller(robot)
+    ctl = fx.controller(robot, supervisor=supervisor)
     plant = MujocoPlant(
         robot.description_path,
         PlantConfig(command_mode="torque" if law == "dynamic" else "velocity"),
