@@ -26,6 +26,8 @@ from typing import Any
 
 import numpy as np
 
+from vfix.errors import ConfigurationError
+
 __all__ = ["HealthLimits", "RunFailure", "assess_built_run", "assess_run"]
 
 
@@ -76,6 +78,21 @@ def _first_time(t: np.ndarray, mask: np.ndarray) -> float:
     return float(t[idx[0]]) if idx.size and t.size > idx[0] else math.nan
 
 
+def _joint_limits(value: Any, name: str, nj: int) -> np.ndarray:
+    """Per-joint limits as (nj,) (a scalar is broadcast); ConfigurationError on a size mismatch."""
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.ndim == 0:
+        return np.full(nj, float(arr))
+    arr = arr.reshape(-1)
+    if arr.shape != (nj,):
+        raise ConfigurationError(
+            f"{name} must have one entry per joint of the log ({nj}), got {arr.size}",
+            name=name,
+            value=arr.tolist(),
+        )
+    return arr
+
+
 def assess_run(
     log: Any,
     *,
@@ -89,8 +106,8 @@ def assess_run(
 
     Args:
         log: the :class:`~vfix.sim.log.SimLog` of the run.
-        tau_max: (6,) joint torque limits [N m] of the plant.
-        dq_max: (6,) joint velocity limits [rad/s] of the plant.
+        tau_max: (n,) joint torque limits [N m] of the plant (n: the log's joint count).
+        dq_max: (n,) joint velocity limits [rad/s] of the plant.
         command_mode: ``"torque"`` or ``"velocity"``.
         limits: :class:`HealthLimits` (default: defaults).
         fault_names: optional callable ``code -> tuple of names`` decoding the supervisor's
@@ -123,7 +140,8 @@ def assess_run(
             )
         )
     # joint velocity limits
-    dq_lim = np.asarray(dq_max, dtype=np.float64).reshape(6)
+    nj = np.asarray(log.q).shape[1]
+    dq_lim = _joint_limits(dq_max, "dq_max", nj)
     dq = np.abs(np.asarray(log.dq, dtype=np.float64))
     with np.errstate(invalid="ignore", divide="ignore"):
         ratio = dq / np.where(np.isfinite(dq_lim) & (dq_lim > 0), dq_lim, np.inf)
@@ -142,7 +160,7 @@ def assess_run(
             )
         )
     # torque limits
-    tau_lim = np.asarray(tau_max, dtype=np.float64).reshape(6)
+    tau_lim = _joint_limits(tau_max, "tau_max", nj)
     ask = np.asarray(log.command if command_mode == "torque" else log.tau, dtype=np.float64)
     with np.errstate(invalid="ignore", divide="ignore"):
         tr = np.abs(ask) / np.where(np.isfinite(tau_lim) & (tau_lim > 0), tau_lim, np.inf)

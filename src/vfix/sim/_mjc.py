@@ -3,7 +3,7 @@
 Why hand-written: a control period of the velocity-servo plant is ``mj_applyFT``, then per
 substep the PI servo arithmetic, ``mj_step2`` and ``mj_step1``, then the truth queries
 (``mj_objectVelocity``). Through the Python bindings that is ~10 Python-level calls and ~60
-numba argument unboxings per period, which cost more than MuJoCo's own work on a 6-DOF arm
+numba argument unboxings per period, which cost more than MuJoCo's own work on a 6-joint arm
 (~25 µs per period at two substeps on the reference machine vs ~70 µs measured through Python).
 MuJoCo has no batched "step with my servo callback" entry point (``mujoco.rollout`` takes open-loop
 controls), so the kernel calls ``libmujoco``'s exported C functions itself, through the pointers
@@ -39,8 +39,8 @@ from vfix.sim._kernels import (
     torque_apply,
 )
 
-__all__ = ["FN_SIZE", "PYTHON_CALLS", "available", "function_table", "period", "period_py",
-           "truth", "truth_py"]  # fmt: skip
+__all__ = ["FN_SIZE", "PYTHON_CALLS", "WRENCH", "available", "function_table", "joint_offset",
+           "period", "period_py", "task_offset", "truth", "truth_py", "ws_size"]  # fmt: skip
 
 _log = logging.getLogger(__name__)
 
@@ -49,31 +49,53 @@ FN_STEP1, FN_STEP2, FN_APPLYFT, FN_OBJVEL = 0, 1, 2, 3
 FN_SIZE = 4
 _NAMES = ("mj_step1", "mj_step2", "mj_applyFT", "mj_objectVelocity")
 
-# integer parameters of ``period`` (``iparams``)
-I_VELOCITY, I_SUBSTEPS, I_FEEDFORWARD, I_BODY, I_OBJTYPE, I_OBJID, I_FRESH = range(7)
-I_SIZE = 7
+# integer parameters of ``period`` (``iparams``); I_NJ: the arm's joint count n
+I_VELOCITY, I_SUBSTEPS, I_FEEDFORWARD, I_BODY, I_OBJTYPE, I_OBJID, I_FRESH, I_NJ = range(8)
+I_SIZE = 8
 
-# blocks of the plant's float workspace (6 entries each unless noted)
-W_TAU_OP = 0
-W_W_OP = 6
-W_TAU = 12
-W_TAU_SUM = 18
-W_QVEL_REF = 24
-W_INTEG = 30
-W_HELD = 36
-W_SAT = 42
-W_KV = 48
-W_KI = 54
-W_TAU_MAX = 60
-W_DQ_MAX = 66
-W_VISCOUS = 72
-W_TWIST = 78  # MuJoCo's [ω; v] of the TCP
-W_P = 84  # TCP position (3,)
-W_R = 87  # TCP orientation, row-major (9,)
-W_V = 96  # TCP linear velocity (3,)
-W_OMEGA = 99  # TCP angular velocity (3,)
-W_WS = 102  # the operator wrench as the sensor sees it at the new pose (sensor axes)
-W_SIZE = 108
+# The plant's float workspace: first N_JOINT_BLOCKS joint-space blocks of n entries each (block
+# k at k·n, :func:`joint_offset`), then the task-space block (:func:`task_offset`, sizes fixed by
+# 3-D space: a wrench or twist is WRENCH = 6 numbers whatever the arm's n).
+J_TAU_OP = 0  # operator generalized force J_gᵀ w
+J_TAU = 1  # applied joint torque (mean over the substeps)
+J_TAU_SUM = 2
+J_QVEL_REF = 3
+J_INTEG = 4
+J_HELD = 5
+J_SAT = 6
+J_KV = 7
+J_KI = 8
+J_TAU_MAX = 9
+J_DQ_MAX = 10
+J_VISCOUS = 11
+N_JOINT_BLOCKS = 12
+
+WRENCH = 6  # [f; m] or [ω; v]: a task-space 6-vector
+T_W_OP = 0  # operator wrench (WRENCH,), world axes about the TCP
+T_TWIST = 6  # MuJoCo's [ω; v] of the TCP (WRENCH,)
+T_P = 12  # TCP position (3,)
+T_R = 15  # TCP orientation, row-major (9,)
+T_V = 24  # TCP linear velocity (3,)
+T_OMEGA = 27  # TCP angular velocity (3,)
+T_WS = 30  # the operator wrench as the sensor sees it at the new pose (sensor axes, WRENCH)
+T_SIZE = 36
+TRUTH_SIZE = 18  # p, R, v, ω from T_P on
+
+
+def joint_offset(block: int, nj: int) -> int:
+    """Start of joint block ``block`` (a J_* index) in the workspace of an nj-joint arm."""
+    return block * nj
+
+
+def task_offset(offset: int, nj: int) -> int:
+    """Start of task-space entry ``offset`` (a T_* offset) in the workspace of an nj-joint arm."""
+    return N_JOINT_BLOCKS * nj + offset
+
+
+def ws_size(nj: int) -> int:
+    """Length of the float workspace of an nj-joint arm."""
+    return N_JOINT_BLOCKS * nj + T_SIZE
+
 
 _table: np.ndarray | None = None
 _tried = False
@@ -219,24 +241,40 @@ def _py_object_velocity(ctx: tuple, objtype, objid, res) -> None:  # type: ignor
     mujoco.mj_objectVelocity(ctx[0], ctx[1], int(objtype), int(objid), res, 0)
 
 
-
-
 # ---------------------------------------------------------------- the period
 @njit(cache=True, inline="always")
+def _jblock(ws, block, nj):
+    """Joint block ``block`` (J_*) of the workspace, (nj,) view."""
+    return ws[block * nj : (block + 1) * nj]
+
+
+@njit(cache=True, inline="always")
+def _tblock(ws, offset, size, nj):
+    """Task-space entry at ``offset`` (T_*) of the workspace, (size,) view."""
+    o = N_JOINT_BLOCKS * nj + offset
+    return ws[o : o + size]
+
+
+@njit(cache=True, inline="always")
 def truth_with(object_velocity, ctx, ip, ws, tcp_pos, tcp_mat, sensor_pos, sensor_mat):
-    """TCP truth of the current state into ``ws`` (W_P, W_R, W_V, W_OMEGA, via W_TWIST) and the
-    operator wrench W_W_OP as the sensor sees it (W_WS,
+    """TCP truth of the current state into ``ws`` (T_P, T_R, T_V, T_OMEGA, via T_TWIST) and the
+    operator wrench T_W_OP as the sensor sees it (T_WS,
     :func:`vfix.geometry.primitives.nb_wrench_world_to_sensor`)."""
-    tw = ws[W_TWIST : W_TWIST + 6]
+    nj = ip[I_NJ]
+    tw = _tblock(ws, T_TWIST, WRENCH, nj)
     object_velocity(ctx, ip[I_OBJTYPE], ip[I_OBJID], tw)
+    p = _tblock(ws, T_P, 3, nj)
+    v = _tblock(ws, T_V, 3, nj)
+    om = _tblock(ws, T_OMEGA, 3, nj)
+    R = _tblock(ws, T_R, 9, nj)
     for j in range(3):
-        ws[W_P + j] = tcp_pos[j]
-        ws[W_V + j] = tw[3 + j]
-        ws[W_OMEGA + j] = tw[j]
+        p[j] = tcp_pos[j]
+        v[j] = tw[3 + j]
+        om[j] = tw[j]
     for j in range(9):
-        ws[W_R + j] = tcp_mat[j]
-    w_op = ws[W_W_OP : W_W_OP + 6]
-    nb_wrench_world_to_sensor(sensor_mat, sensor_pos, tcp_pos, w_op, ws[W_WS : W_WS + 6])
+        R[j] = tcp_mat[j]
+    w_op = _tblock(ws, T_W_OP, WRENCH, nj)
+    nb_wrench_world_to_sensor(sensor_mat, sensor_pos, tcp_pos, w_op, _tblock(ws, T_WS, WRENCH, nj))
 
 
 @njit(cache=True)
@@ -259,25 +297,31 @@ def period_with(
     res)`` are MuJoCo's ``mj_step1``, ``mj_step2``, ``mj_applyFT``, ``mj_objectVelocity``
     (:func:`period`: compiled C calls; :func:`period_py`: the bindings), ``truth_fn`` is
     :func:`truth_with` (its Python function for :func:`period_py`). ``ip`` holds the I_*
-    integers, ``ws`` the plant's W_* workspace; MuJoCo arrays are the bindings' views of
-    ``mjData``/``mjModel``. Afterwards ``ws`` holds the applied torque (W_TAU, mean over the
-    substeps) and :func:`truth_with` of the new state, and ``mj_step1`` of the new state has
-    run (the next period starts with ``mj_step2``).
+    integers (I_NJ: the joint count n), ``ws`` the plant's workspace (J_* joint blocks, T_* task
+    entries); MuJoCo arrays are the bindings' views of ``mjData``/``mjModel``.
+    Afterwards ``ws`` holds the applied torque (J_TAU, mean over the substeps) and
+    :func:`truth_with` of the new state, and ``mj_step1`` of the new state has run
+    (the next period starts with ``mj_step2``).
     """
-    for i in range(6):
-        if not (math.isfinite(cmd[i]) and math.isfinite(w[i])):
+    nj = ip[I_NJ]
+    for i in range(nj):
+        if not math.isfinite(cmd[i]):
+            return -2.0
+    for i in range(WRENCH):
+        if not math.isfinite(w[i]):
             return -2.0
     if ip[I_FRESH] == 0:
         step1(ctx)
-    tau_op = ws[W_TAU_OP : W_TAU_OP + 6]
-    w_op = ws[W_W_OP : W_W_OP + 6]
-    for i in range(6):
+    tau_op = _jblock(ws, J_TAU_OP, nj)
+    w_op = _tblock(ws, T_W_OP, WRENCH, nj)
+    for i in range(WRENCH):
         w_op[i] = w[i]
+    for i in range(nj):
         tau_op[i] = 0.0
     apply_ft(ctx, w_op[0:3], w_op[3:6], tcp_pos, ip[I_BODY], tau_op)
     n = ip[I_SUBSTEPS]
-    tau = ws[W_TAU : W_TAU + 6]
-    tau_max = ws[W_TAU_MAX : W_TAU_MAX + 6]
+    tau = _jblock(ws, J_TAU, nj)
+    tau_max = _jblock(ws, J_TAU_MAX, nj)
     if ip[I_VELOCITY] == 0:
         torque_apply(cmd, tau_max, tau_op, tau, qfrc_applied)
         step2(ctx)
@@ -285,16 +329,16 @@ def period_with(
             step1(ctx)
             step2(ctx)
     else:
-        qvel_ref = ws[W_QVEL_REF : W_QVEL_REF + 6]
-        integ = ws[W_INTEG : W_INTEG + 6]
-        held = ws[W_HELD : W_HELD + 6]
-        sat = ws[W_SAT : W_SAT + 6]
-        kv = ws[W_KV : W_KV + 6]
-        ki = ws[W_KI : W_KI + 6]
-        viscous = ws[W_VISCOUS : W_VISCOUS + 6]
-        tau_sum = ws[W_TAU_SUM : W_TAU_SUM + 6]
+        qvel_ref = _jblock(ws, J_QVEL_REF, nj)
+        integ = _jblock(ws, J_INTEG, nj)
+        held = _jblock(ws, J_HELD, nj)
+        sat = _jblock(ws, J_SAT, nj)
+        kv = _jblock(ws, J_KV, nj)
+        ki = _jblock(ws, J_KI, nj)
+        viscous = _jblock(ws, J_VISCOUS, nj)
+        tau_sum = _jblock(ws, J_TAU_SUM, nj)
         use_ff = ip[I_FEEDFORWARD] != 0
-        for i in range(6):
+        for i in range(nj):
             qvel_ref[i] = cmd[i]
             tau_sum[i] = 0.0
         for s in range(n):
@@ -306,11 +350,11 @@ def period_with(
             )  # fmt: skip
             step2(ctx)
             servo_torque(qvel, kv, held, sat, tau_sum)
-        for i in range(6):
+        for i in range(nj):
             tau[i] = tau_sum[i] / n
     step1(ctx)
     truth_fn(object_velocity, ctx, ip, ws, tcp_pos, tcp_mat, sensor_pos, sensor_mat)
-    return check_state(qpos, qvel, ws[W_DQ_MAX : W_DQ_MAX + 6])
+    return check_state(qpos, qvel, _jblock(ws, J_DQ_MAX, nj))
 
 
 @njit(cache=True)

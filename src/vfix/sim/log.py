@@ -18,26 +18,45 @@ import numpy as np
 
 from vfix.errors import ConfigurationError
 
-__all__ = ["CORE_KEYS", "TELEMETRY_PREFIX", "SimLog", "load_log"]
+__all__ = ["CORE_KEYS", "JOINT_KEYS", "TELEMETRY_PREFIX", "SimLog", "core_shapes", "load_log"]
 
 TELEMETRY_PREFIX = "tm_"
 
-CORE_KEYS: dict[str, tuple[int, ...]] = {
-    "t": (),
-    "q": (6,),
-    "dq": (6,),
-    "p_tcp": (3,),
-    "R_tcp": (3, 3),
-    "v_tcp": (3,),
-    "omega_tcp": (3,),
-    "wrench_true": (6,),
-    "wrench_meas": (6,),
-    "wrench_sensor": (6,),
-    "command": (6,),
-    "tau": (6,),
-    "mode": (),
-}
-"""Per-sample arrays every log holds, with their per-row shape."""
+WRENCH = 6
+"""Entries of a wrench [f; m] (task space: the same for any arm)."""
+
+JOINT_KEYS = ("q", "dq", "command", "tau")
+"""Core keys with one column per joint (n columns for an n-joint arm)."""
+
+
+def core_shapes(n_joints: int) -> dict[str, tuple[int, ...]]:
+    """Per-row shapes of the core arrays of a log of an arm with ``n_joints`` joints.
+
+    Joint keys (:data:`JOINT_KEYS`) have n columns; the TCP and wrench keys have their
+    task-space sizes (3, (3, 3), :data:`WRENCH`) whatever n; ``t`` and ``mode`` are scalars.
+    """
+    nj = (int(n_joints),)
+    return {
+        "t": (),
+        "q": nj,
+        "dq": nj,
+        "p_tcp": (3,),
+        "R_tcp": (3, 3),
+        "v_tcp": (3,),
+        "omega_tcp": (3,),
+        "wrench_true": (WRENCH,),
+        "wrench_meas": (WRENCH,),
+        "wrench_sensor": (WRENCH,),
+        "command": nj,
+        "tau": nj,
+        "mode": (),
+    }
+
+
+CORE_KEYS: dict[str, tuple[int, ...]] = core_shapes(6)
+"""Per-sample arrays every log holds, with their per-row shape for a 6-joint arm (the built-in
+``vfix6``); a log of an n-joint arm has :func:`core_shapes` (n) (the joint count is read from
+``q``)."""
 
 
 @dataclass
@@ -46,7 +65,7 @@ class SimLog:
 
     Attributes:
         t: (N,) [s].
-        q, dq: (N, 6) joint positions [rad] and velocities [rad/s].
+        q, dq: (N, n) joint positions [rad] and velocities [rad/s] (n joints, n >= 1).
         p_tcp: (N, 3) true TCP position [m], world.
         R_tcp: (N, 3, 3) true TCP orientation (tool-to-world).
         v_tcp, omega_tcp: (N, 3) true TCP linear [m/s] / angular [rad/s] velocity, world axes.
@@ -54,8 +73,8 @@ class SimLog:
         wrench_meas: (N, 6) measured wrench as given to the controller (world axes about the
             TCP, from the sensor via ``Robot.wrench_sensor_to_world_tcp``).
         wrench_sensor: (N, 6) raw sensor reading [N, Nm], sensor axes.
-        command: (N, 6) controller output (τ_d [Nm] or q̇_ref [rad/s]).
-        tau: (N, 6) applied joint torque [Nm] over [t_k, t_k + dt).
+        command: (N, n) controller output (τ_d [Nm] or q̇_ref [rad/s]).
+        tau: (N, n) applied joint torque [Nm] over [t_k, t_k + dt).
         mode: (N,) int, controller mode (telemetry ``'mode'``, 0 if absent).
         mode_names: names of the modes (index = mode value), may be empty.
         telemetry: other controller telemetry, key -> (N, ...) array.
@@ -81,7 +100,9 @@ class SimLog:
 
     def __post_init__(self) -> None:
         n = None
-        for key, shape in CORE_KEYS.items():
+        q = np.asarray(self.q)
+        nj = q.shape[1] if q.ndim == 2 and q.shape[1] >= 1 else 6  # else: refused below
+        for key, shape in core_shapes(nj).items():
             arr = np.asarray(getattr(self, key))
             if n is None:
                 n = arr.shape[0] if arr.ndim else 0

@@ -1,9 +1,10 @@
 """The simulated robot (plant) on MuJoCo: the ground truth that the controllers act on.
 
-:class:`MujocoPlant` loads a 6-DOF description (URDF or MJCF), advances it one control period
-``dt`` per :meth:`MujocoPlant.step` and offers what the controller may see
-(:meth:`MujocoPlant.measure`: joint positions, velocities and the force/torque sensor reading)
-and ground truth for logs and simulated operators (TCP pose and twist, applied joint torques).
+:class:`MujocoPlant` loads the description of an arm of n revolute joints (URDF or MJCF),
+advances it one control period ``dt`` per :meth:`MujocoPlant.step` and offers what the
+controller may see (:meth:`MujocoPlant.measure`: joint positions, velocities and the
+force/torque sensor reading) and ground truth for logs and simulated operators (TCP pose and twist,
+applied joint torques).
 
 Modelling choices (see also ``PlantConfig``):
 
@@ -17,8 +18,8 @@ Modelling choices (see also ``PlantConfig``):
 * One period runs in compiled code (:mod:`vfix.sim._mjc`): the servo arithmetic and MuJoCo's
   ``mj_applyFT`` / ``mj_step1`` / ``mj_step2`` / ``mj_objectVelocity`` called from one numba
   kernel instead of ~10 binding calls, bit-identical to the Python-driven period.
-* Command ``"torque"``: τ_d (6,) [Nm] held constant over the period (zero-order hold), clipped
-  to ±τ_max and applied as generalized forces. Command ``"velocity"``: q̇_ref (6,) [rad/s]
+* Command ``"torque"``: τ_d (n,) [Nm] held constant over the period (zero-order hold), clipped
+  to ±τ_max and applied as generalized forces. Command ``"velocity"``: q̇_ref (n,) [rad/s]
   tracked by a PI joint-velocity servo evaluated at every substep (like a drive's inner loop):
   τ = g_ff + k_v (q̇_ref − q̇) + k_i ∫(q̇_ref − q̇) dt, clipped to ±τ_max with conditional
   integration (anti-windup). The −k_v q̇ term is applied as extra joint damping (implicit,
@@ -80,18 +81,51 @@ _INTEGRATORS = {
 _VEL_ACTIONS = ("warn", "raise", "ignore")
 
 
-def _opt_vec(value: Any, name: str, n: int = 6, positive: bool = False) -> tuple[float, ...] | None:
+def _opt_vec(
+    value: Any, name: str, n: int | None = None, positive: bool = False
+) -> float | tuple[float, ...] | None:
+    """None, a scalar (kept as a float: broadcast to the arm's n joints by the plant) or a
+    vector as a tuple (of length n if given; a joint vector's length is checked against the
+    model by :class:`MujocoPlant`)."""
     if value is None:
         return None
     if np.ndim(value) == 0:
-        arr = np.full(n, as_finite_float(value, name))
-    else:
+        x = as_finite_float(value, name)
+        if n is not None:
+            arr = np.full(n, x)
+        else:
+            arr = np.array([x])
+    elif n is not None:
         arr = as_vector(value, name, n)
+    else:
+        arr = np.asarray(value, dtype=np.float64)
+        if arr.ndim != 1 or arr.size == 0 or not np.all(np.isfinite(arr)):
+            raise ConfigurationError(
+                f"{name} must be a scalar or a vector of finite numbers, got {value!r}",
+                name=name,
+                value=value,
+            )
     bad = arr <= 0.0 if positive else arr < 0.0
     if np.any(bad):
         allowed = "> 0" if positive else ">= 0"
         raise ConfigurationError(f"{name} must be {allowed}, got {value!r}", name=name, value=value)
+    if n is None and np.ndim(value) == 0:
+        return float(arr[0])
     return tuple(float(x) for x in arr)
+
+
+def _joint_vec(value: float | tuple[float, ...], name: str, nj: int) -> np.ndarray:
+    """A validated config joint vector (scalar or tuple) as (nj,) for an nj-joint model."""
+    if isinstance(value, float):
+        return np.full(nj, value)
+    arr = np.array(value, dtype=np.float64)
+    if arr.shape != (nj,):
+        raise ConfigurationError(
+            f"{name} must have one entry per joint ({nj}), got {len(value)}: {value!r}",
+            name=name,
+            value=value,
+        )
+    return arr
 
 
 @dataclass(frozen=True)
@@ -105,22 +139,22 @@ class PlantConfig:
         gravity: (3,) [m/s²], world frame.
         command_mode: ``"torque"`` (τ_d [Nm]) or ``"velocity"`` (q̇_ref [rad/s]).
         friction: joint friction on (viscous + Coulomb) or off (both zero).
-        viscous: per-joint viscous coefficient (6,) or scalar [Nms/rad]; None: description file.
-        coulomb: per-joint Coulomb level (6,) or scalar [Nm]; None: description file.
+        viscous: per-joint viscous coefficient (n,) or scalar [Nms/rad]; None: description file.
+        coulomb: per-joint Coulomb level (n,) or scalar [Nm]; None: description file.
         friction_noslip_iterations: noslip post-solver iterations that remove the soft creep
             of MuJoCo's friction loss (0: off).
-        armature: reflected rotor inertia per joint (6,) or scalar [kg m²] added to D(q)
+        armature: reflected rotor inertia per joint (n,) or scalar [kg m²] added to D(q)
             (default 0, a model mismatch if > 0).
-        torque_limits: τ_max (6,) or scalar [Nm]; None: description (URDF ``effort``).
-        velocity_limits: q̇_max (6,) or scalar [rad/s]; None: description (URDF ``velocity``)
+        torque_limits: τ_max (n,) or scalar [Nm]; None: description (URDF ``effort``).
+        velocity_limits: q̇_max (n,) or scalar [rad/s]; None: description (URDF ``velocity``)
             or unlimited.
         velocity_limit_action: on |q̇_i| > q̇_max,i: ``"warn"`` (log once per run),
             ``"raise"`` (:class:`~vfix.errors.SimulationError`) or ``"ignore"``; the count is in
             :attr:`MujocoPlant.velocity_limit_violations` either way.
         servo_bandwidth_hz: velocity servo crossover f_c [Hz], ω_c = 2π f_c (gains not given).
         servo_integral_ratio: PI zero over crossover, k_i = k_v · ratio · ω_c (default 1/4).
-        servo_kv: explicit k_v (6,) [Nms/rad]; None: k_v = ω_c D_ii(q0) at reset.
-        servo_ki: explicit k_i (6,) [Nm/rad]; None: k_v · ratio · ω_c.
+        servo_kv: explicit k_v (n,) [Nms/rad]; None: k_v = ω_c D_ii(q0) at reset.
+        servo_ki: explicit k_i (n,) [Nm/rad]; None: k_v · ratio · ω_c.
         servo_feedforward: add the plant's bias force (gravity + Coriolis) to the servo output.
         payload_mass: extra mass [kg] rigidly attached at the TCP (0: none).
         payload_com: payload centre of mass (3,) [m] in TCP axes relative to the TCP.
@@ -234,8 +268,8 @@ class Measurement(NamedTuple):
 
     Attributes:
         t: time [s].
-        q: joint positions (6,) [rad].
-        dq: joint velocities (6,) [rad/s].
+        q: joint positions (n,) [rad].
+        dq: joint velocities (n,) [rad/s].
         wrench_sensor: F/T sensor reading (6,) [N, Nm], sensor axes about the sensor origin;
             convert with :meth:`vfix.robot.Robot.wrench_sensor_to_world_tcp`.
     """
@@ -298,11 +332,12 @@ class _Frame:
             self.mat = data.xmat[self.id]
 
 
-def _vector_property(offset: int, doc: str) -> property:
-    """A (6,) attribute of MujocoPlant stored in its workspace block at ``offset``."""
+def _vector_property(block: int, doc: str) -> property:
+    """A (n,) attribute of MujocoPlant stored in its workspace joint block ``block`` (J_*)."""
 
     def get(self: MujocoPlant) -> np.ndarray:
-        return self._ws[offset : offset + 6]
+        o = _mjc.joint_offset(block, self.nq)
+        return self._ws[o : o + self.nq]
 
     def set_(self: MujocoPlant, value: Any) -> None:
         name = doc.split(" ", 1)[0]
@@ -310,24 +345,28 @@ def _vector_property(offset: int, doc: str) -> property:
             v = np.asarray(value, dtype=np.float64)
         except (TypeError, ValueError) as exc:
             raise ConfigurationError(
-                f"{name} must be 6 numbers, got {value!r}", name=name, value=value
+                f"{name} must be {self.nq} numbers, got {value!r}", name=name, value=value
             ) from exc
-        if v.shape != (6,) or np.any(np.isnan(v)) or np.any(v < 0.0):
+        if v.shape != (self.nq,) or np.any(np.isnan(v)) or np.any(v < 0.0):
             raise ConfigurationError(
-                f"{name} must be 6 non-negative numbers (inf: no limit), got {value!r}",
+                f"{name} must be {self.nq} non-negative numbers (inf: no limit), got {value!r}",
                 name=name,
                 value=value,
             )
-        self._ws[offset : offset + 6] = v
+        o = _mjc.joint_offset(block, self.nq)
+        self._ws[o : o + self.nq] = v
 
     return property(get, set_, doc=doc)
 
 
 class MujocoPlant:
-    """A 6-DOF arm simulated by MuJoCo, stepped at the control period.
+    """A fixed-base arm of n revolute joints simulated by MuJoCo, stepped at the control period.
+
+    Joint-space arrays (q, q̇, τ, limits, gains) have n entries, n read from the model
+    (``nq``); wrenches and twists are task-space 6-vectors.
 
     Args:
-        description: URDF or MJCF file of a 6-DOF serial arm with hinge joints (URDF: add
+        description: URDF or MJCF file of a serial arm with n >= 1 hinge joints (URDF: add
             ``<mujoco><compiler balanceinertia="false" boundmass="0" boundinertia="0"
             fusestatic="false"/></mujoco>``; fusestatic is forced off here anyway so fixed
             frames survive).
@@ -336,20 +375,22 @@ class MujocoPlant:
             to ``config.dt``.
 
     Raises:
-        InvalidRobotModel: not 6 hinge DOFs, or the TCP frame is missing.
+        InvalidRobotModel: not all DOFs hinges (nq = nv = njnt), or the TCP frame is missing.
+        ConfigurationError: a joint vector of ``config`` does not have n entries.
 
     Attributes:
         compiled: run each period in compiled code (:mod:`vfix.sim._mjc`, default True where
             libmujoco is found next to the bindings); False drives the same period from Python
             through the bindings (bit-identical results, ~2x slower; for checks).
-        tau_max, dq_max, servo_kv, servo_ki: (6,) limits and servo gains (assignable; in-place
+        nq: the number of joints n.
+        tau_max, dq_max, servo_kv, servo_ki: (n,) limits and servo gains (assignable; in-place
             edits take effect at the next period).
 
     Example::
 
         plant = MujocoPlant.builtin(PlantConfig(command_mode="torque"))
         plant.reset(q0)
-        plant.step(tau, np.zeros(6))
+        plant.step(tau, np.zeros(6))  # tau (n,), operator wrench (6,)
         meas = plant.measure()
     """
 
@@ -368,7 +409,6 @@ class MujocoPlant:
                 value=config,
             )
         cfg = self.config
-        self._ws = np.zeros(_mjc.W_SIZE)  # see _bind; tau_max etc. are views of it
         self.compiled = _mjc.available()
         path = Path(description)
         if not path.is_file():
@@ -378,9 +418,9 @@ class MujocoPlant:
         self.description_path = path.resolve()
         self.model = self._compile(path, cfg)
         m = self.model
-        if m.nv != 6 or m.nq != 6 or m.njnt != 6:
+        if m.njnt < 1 or m.nv != m.njnt or m.nq != m.njnt:
             raise InvalidRobotModel(
-                f"the plant needs exactly 6 hinge joints, got nq={m.nq}, nv={m.nv}, "
+                f"the plant needs n >= 1 hinge joints (nq = nv = njnt), got nq={m.nq}, nv={m.nv}, "
                 f"njnt={m.njnt} in {path}",
                 name="description",
                 value=str(path),
@@ -391,7 +431,10 @@ class MujocoPlant:
                 name="description",
                 value=str(path),
             )
-        self.joint_names = [m.joint(i).name for i in range(m.njnt)]
+        nj = int(m.njnt)
+        self.nq = nj
+        self._ws = np.zeros(_mjc.ws_size(nj))  # see _bind; tau_max etc. are views of it
+        self.joint_names = [m.joint(i).name for i in range(nj)]
         try:
             self._tcp = _Frame(m, cfg.tcp_frame)
         except KeyError:
@@ -419,7 +462,7 @@ class MujocoPlant:
         self.q_min[~limited] = -np.inf
         self.q_max[~limited] = np.inf
         if cfg.torque_limits is not None:
-            self.tau_max = np.array(cfg.torque_limits)
+            self.tau_max = _joint_vec(cfg.torque_limits, "torque_limits", nj)
         else:
             tau = np.where(
                 m.jnt_actfrclimited.astype(bool),
@@ -428,13 +471,19 @@ class MujocoPlant:
             )
             self.tau_max = tau.astype(np.float64)
         if cfg.velocity_limits is not None:
-            self.dq_max = np.array(cfg.velocity_limits)
+            self.dq_max = _joint_vec(cfg.velocity_limits, "velocity_limits", nj)
         else:
             vl = _urdf_velocity_limits(path, self.joint_names)
-            self.dq_max = np.full(6, np.inf) if vl is None else vl
-        self.viscous = np.array(cfg.viscous) if cfg.viscous is not None else m.dof_damping.copy()
+            self.dq_max = np.full(nj, np.inf) if vl is None else vl
+        self.viscous = (
+            _joint_vec(cfg.viscous, "viscous", nj)
+            if cfg.viscous is not None
+            else m.dof_damping.copy()
+        )
         self.coulomb = (
-            np.array(cfg.coulomb) if cfg.coulomb is not None else m.dof_frictionloss.copy()
+            _joint_vec(cfg.coulomb, "coulomb", nj)
+            if cfg.coulomb is not None
+            else m.dof_frictionloss.copy()
         )
         if cfg.friction:
             m.dof_damping[:] = self.viscous
@@ -447,7 +496,10 @@ class MujocoPlant:
         m.dof_solref[:] = (2.0 * h, 1.0)
         m.dof_solimp[:] = (0.9999, 0.9999, 0.001, 0.5, 2.0)
         m.opt.noslip_iterations = cfg.friction_noslip_iterations
-        m.dof_armature[:] = np.array(cfg.armature)
+        m.dof_armature[:] = _joint_vec(cfg.armature, "armature", nj)
+        for field in ("servo_kv", "servo_ki"):  # fail at construction, not at reset
+            if getattr(cfg, field) is not None:
+                _joint_vec(getattr(cfg, field), field, nj)
 
         self.data = mujoco.MjData(m)
         self.sensor = sensor if sensor is not None else ForceTorqueSensor()
@@ -456,7 +508,6 @@ class MujocoPlant:
         self.dt = cfg.dt
         self.substeps = cfg.substeps
         self.timestep = h
-        self.nq = 6
         self.velocity_limit_violations = 0
         self.max_velocity_ratio = 0.0
         self._bind()
@@ -581,20 +632,27 @@ class MujocoPlant:
         # reads and writes; the attributes below are views of its blocks
         ws = self._ws
 
-        def block(offset: int, size: int = 6) -> np.ndarray:
-            return ws[offset : offset + size]
+        nj = self.nq
 
-        self._tau_op, self._w_op = block(_mjc.W_TAU_OP), block(_mjc.W_W_OP)
-        self._tau, self._tau_sum = block(_mjc.W_TAU), block(_mjc.W_TAU_SUM)
-        self._qvel_ref, self._integ = block(_mjc.W_QVEL_REF), block(_mjc.W_INTEG)
-        self._held, self._saturated = block(_mjc.W_HELD), block(_mjc.W_SAT)
-        self._twist = block(_mjc.W_TWIST)
-        self._truth_p, self._truth_R = block(_mjc.W_P, 3), block(_mjc.W_R, 9).reshape(3, 3)
-        self._truth_v, self._truth_omega = block(_mjc.W_V, 3), block(_mjc.W_OMEGA, 3)
-        self._truth = block(_mjc.W_P, 18)
-        self._w_sensor = block(_mjc.W_WS)
+        def joint(block: int) -> np.ndarray:
+            o = _mjc.joint_offset(block, nj)
+            return ws[o : o + nj]
+
+        def task(offset: int, size: int = _mjc.WRENCH) -> np.ndarray:
+            o = _mjc.task_offset(offset, nj)
+            return ws[o : o + size]
+
+        self._tau_op, self._w_op = joint(_mjc.J_TAU_OP), task(_mjc.T_W_OP)
+        self._tau, self._tau_sum = joint(_mjc.J_TAU), joint(_mjc.J_TAU_SUM)
+        self._qvel_ref, self._integ = joint(_mjc.J_QVEL_REF), joint(_mjc.J_INTEG)
+        self._held, self._saturated = joint(_mjc.J_HELD), joint(_mjc.J_SAT)
+        self._twist = task(_mjc.T_TWIST)
+        self._truth_p, self._truth_R = task(_mjc.T_P, 3), task(_mjc.T_R, 9).reshape(3, 3)
+        self._truth_v, self._truth_omega = task(_mjc.T_V, 3), task(_mjc.T_OMEGA, 3)
+        self._truth = task(_mjc.T_P, _mjc.TRUTH_SIZE)
+        self._w_sensor = task(_mjc.T_WS)
         self._dof_damping = self.model.dof_damping
-        self._viscous_active = block(_mjc.W_VISCOUS)
+        self._viscous_active = joint(_mjc.J_VISCOUS)
         self._viscous_active[:] = self.model.dof_damping
         self._warn_badqacc = d.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]
         self._fn = _mjc.function_table()
@@ -606,13 +664,14 @@ class MujocoPlant:
         self._ip[_mjc.I_OBJTYPE] = int(self._tcp.vel_objtype)
         self._ip[_mjc.I_OBJID] = self._tcp.id
         self._ip[_mjc.I_FRESH] = 1  # step() requires reset(), which leaves mj_step1 done
+        self._ip[_mjc.I_NJ] = nj
 
-    tau_max = _vector_property(_mjc.W_TAU_MAX, "tau_max (6,) [Nm]: joint torque limits.")
+    tau_max = _vector_property(_mjc.J_TAU_MAX, "tau_max (n,) [Nm]: joint torque limits.")
     dq_max = _vector_property(
-        _mjc.W_DQ_MAX, "dq_max (6,) [rad/s]: joint velocity limits (inf: none)."
+        _mjc.J_DQ_MAX, "dq_max (n,) [rad/s]: joint velocity limits (inf: none)."
     )
-    servo_kv = _vector_property(_mjc.W_KV, "servo_kv (6,) [Nm s/rad]: velocity-servo P gains.")
-    servo_ki = _vector_property(_mjc.W_KI, "servo_ki (6,) [Nm/rad]: velocity-servo I gains.")
+    servo_kv = _vector_property(_mjc.J_KV, "servo_kv (n,) [Nm s/rad]: velocity-servo P gains.")
+    servo_ki = _vector_property(_mjc.J_KI, "servo_ki (n,) [Nm/rad]: velocity-servo I gains.")
 
     # ------------------------------------------------------------------ run-time API
     @property
@@ -622,12 +681,12 @@ class MujocoPlant:
 
     @property
     def q(self) -> np.ndarray:
-        """Joint positions (6,) [rad] (copy)."""
+        """Joint positions (n,) [rad] (copy)."""
         return self._qpos.copy()
 
     @property
     def dq(self) -> np.ndarray:
-        """Joint velocities (6,) [rad/s] (copy)."""
+        """Joint velocities (n,) [rad/s] (copy)."""
         return self._qvel.copy()
 
     def reset(self, q0: Any, dq0: Any = None) -> None:
@@ -636,14 +695,14 @@ class MujocoPlant:
         With auto servo gains (``servo_kv`` None) the gains are computed from D(q0) here.
 
         Args:
-            q0: joint positions (6,) [rad], inside the joint limits.
-            dq0: joint velocities (6,) [rad/s] (default zeros).
+            q0: joint positions (n,) [rad], inside the joint limits.
+            dq0: joint velocities (n,) [rad/s] (default zeros).
 
         Raises:
             ConfigurationError: bad shape, non-finite, or q0 outside the joint limits.
         """
-        q = as_vector(q0, "q0", 6)
-        dq = np.zeros(6) if dq0 is None else as_vector(dq0, "dq0", 6)
+        q = as_vector(q0, "q0", self.nq)
+        dq = np.zeros(self.nq) if dq0 is None else as_vector(dq0, "dq0", self.nq)
         tol = 1e-9
         if np.any(q < self.q_min - tol) or np.any(q > self.q_max + tol):
             raise ConfigurationError(
@@ -678,13 +737,13 @@ class MujocoPlant:
         cfg = self.config
         wc = 2.0 * math.pi * cfg.servo_bandwidth_hz
         if cfg.servo_kv is not None:
-            kv = np.array(cfg.servo_kv)
+            kv = _joint_vec(cfg.servo_kv, "servo_kv", self.nq)
         else:
-            D = np.zeros((6, 6))
+            D = np.zeros((self.nq, self.nq))
             mujoco.mj_fullM(self.model, self.data, D)
             kv = wc * np.diag(D).copy()
         ki = (
-            np.array(cfg.servo_ki)
+            _joint_vec(cfg.servo_ki, "servo_ki", self.nq)
             if cfg.servo_ki is not None
             else kv * (cfg.servo_integral_ratio * wc)
         )
@@ -692,8 +751,8 @@ class MujocoPlant:
         self.servo_ki = ki
 
     def mass_matrix(self) -> np.ndarray:
-        """Plant (true) joint-space inertia D(q) (6, 6) [kg m²] at the current state."""
-        D = np.zeros((6, 6))
+        """Plant (true) joint-space inertia D(q) (n, n) [kg m²] at the current state."""
+        D = np.zeros((self.nq, self.nq))
         mujoco.mj_fullM(self.model, self.data, D)
         return D
 
@@ -701,7 +760,7 @@ class MujocoPlant:
         """Advance one control period dt.
 
         Args:
-            command: τ_d (6,) [Nm] (``"torque"``) or q̇_ref (6,) [rad/s] (``"velocity"``).
+            command: τ_d (n,) [Nm] (``"torque"``) or q̇_ref (n,) [rad/s] (``"velocity"``).
             wrench_op_world: operator wrench [f; m] (6,) [N, Nm], world axes, about the TCP
                 point, held over the period.
 
@@ -714,9 +773,10 @@ class MujocoPlant:
             raise SimulationError("MujocoPlant.step called before reset(q0)")
         cmd = np.asarray(command, dtype=np.float64)
         w = np.asarray(wrench_op_world, dtype=np.float64)
-        if cmd.shape != (6,) or w.shape != (6,):
+        if cmd.shape != (self.nq,) or w.shape != (_mjc.WRENCH,):
             raise SimulationError(
-                f"command and wrench_op_world must have shape (6,), got {cmd.shape} and {w.shape}"
+                f"command must have shape ({self.nq},) and wrench_op_world ({_mjc.WRENCH},), "
+                f"got {cmd.shape} and {w.shape}"
             )
         if self._fn is not None and self.compiled:
             ratio = _mjc.period(self._fn, self._maddr, self._daddr, *self._period_args(cmd, w))
@@ -848,7 +908,7 @@ class MujocoPlant:
         return v
 
     def joint_torque(self) -> np.ndarray:
-        """Applied actuator torque (6,) [Nm] of the last period (mean over its substeps)."""
+        """Applied actuator torque (n,) [Nm] of the last period (mean over its substeps)."""
         return self._tau.copy()
 
     def operator_wrench(self) -> np.ndarray:
@@ -858,7 +918,7 @@ class MujocoPlant:
     def true_sensor_wrench(self) -> np.ndarray:
         """Noise-free transmitted wrench (6,) at the sensor (sensor axes), current pose."""
         sf = self._sensor_frame
-        out = np.zeros(6)
+        out = np.zeros(_mjc.WRENCH)
         nb_wrench_world_to_sensor(sf.mat, sf.pos, self._tcp.pos, self._w_op, out)
         return out
 
@@ -876,5 +936,3 @@ class MujocoPlant:
             "servo_ki": self.servo_ki.tolist(),
             "timestep": self.timestep,
         }
-
-
