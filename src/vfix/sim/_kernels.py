@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 __all__ = [
     "ROW_SIZE",
+    "RowLayout",
     "check_state",
     "record_row",
+    "row_layout",
     "servo_substep",
     "servo_torque",
     "torque_apply",
@@ -125,9 +128,48 @@ def check_state(
     return ratio
 
 
-# columns of the runner's per-sample row (see vfix.sim.runner)
-ROW_T, ROW_Q, ROW_DQ, ROW_TRUTH, ROW_WT, ROW_WM, ROW_WS, ROW_CMD = 0, 1, 7, 13, 31, 37, 43, 49
-ROW_SIZE = 55
+WRENCH = 6  # a task-space wrench [f; m]
+TRUTH = 18  # TCP truth: p (3), R row-major (9), v (3), ω (3)
+
+
+class RowLayout(NamedTuple):
+    """Columns of the runner's per-sample row for an arm of n joints (:func:`row_layout`)."""
+
+    t: int
+    q: int
+    dq: int
+    truth: int
+    wrench_true: int
+    wrench_meas: int
+    wrench_sensor: int
+    command: int
+    size: int
+
+
+@njit(cache=True, inline="always")
+def _row_offsets(nj):  # pragma: no cover - compiled
+    """(q, dq, truth, wrench_true, wrench_meas, wrench_sensor, command, size) columns."""
+    q = 1
+    dq = q + nj
+    truth = dq + nj
+    wt = truth + TRUTH
+    wm = wt + WRENCH
+    ws = wm + WRENCH
+    cmd = ws + WRENCH
+    return q, dq, truth, wt, wm, ws, cmd, cmd + nj
+
+
+def row_layout(nj: int) -> RowLayout:
+    """The runner's row layout for nj joints: t, q (n), q̇ (n), TCP truth (18), operator wrench
+    (6), measured wrench (6), sensor reading (6), command (n)."""
+    return RowLayout(0, *_row_offsets.py_func(int(nj)))
+
+
+# columns of the runner's per-sample row for the built-in 6-joint arm (see vfix.sim.runner)
+_L6 = row_layout(6)
+ROW_T, ROW_Q, ROW_DQ, ROW_TRUTH = _L6.t, _L6.q, _L6.dq, _L6.truth
+ROW_WT, ROW_WM, ROW_WS, ROW_CMD = _L6.wrench_true, _L6.wrench_meas, _L6.wrench_sensor, _L6.command
+ROW_SIZE = _L6.size
 
 
 @njit(cache=True)
@@ -143,24 +185,27 @@ def record_row(
     w_sensor: np.ndarray,
     cmd: np.ndarray,
 ) -> bool:  # pragma: no cover - compiled
-    """Write sample k into row k of the runner's (N, ROW_SIZE) log; False if cmd is non-finite.
+    """Write sample k into row k of the runner's (N, size) log; False if cmd is non-finite.
 
-    Row layout: t, q (6), q̇ (6), TCP truth (18: p, R row-major, v, ω), operator wrench (6),
-    measured wrench (6), sensor reading (6), command (6).
+    Row layout (:func:`row_layout` of n = q.shape[0]): t, q (n), q̇ (n), TCP truth (18: p, R
+    row-major, v, ω), operator wrench (6), measured wrench (6), sensor reading (6), command (n).
     """
+    nj = q.shape[0]
+    c_q, c_dq, c_truth, c_wt, c_wm, c_ws, c_cmd, _ = _row_offsets(nj)
     row = log[k]
-    row[ROW_T] = t
-    for i in range(6):
-        row[ROW_Q + i] = q[i]
-        row[ROW_DQ + i] = dq[i]
-        row[ROW_WT + i] = w_true[i]
-        row[ROW_WM + i] = w_meas[i]
-        row[ROW_WS + i] = w_sensor[i]
-        row[ROW_CMD + i] = cmd[i]
-    for i in range(18):
-        row[ROW_TRUTH + i] = truth[i]
+    row[0] = t
+    for i in range(nj):
+        row[c_q + i] = q[i]
+        row[c_dq + i] = dq[i]
+        row[c_cmd + i] = cmd[i]
+    for i in range(WRENCH):
+        row[c_wt + i] = w_true[i]
+        row[c_wm + i] = w_meas[i]
+        row[c_ws + i] = w_sensor[i]
+    for i in range(TRUTH):
+        row[c_truth + i] = truth[i]
     ok = True
-    for i in range(6):
+    for i in range(nj):
         if not math.isfinite(cmd[i]):
             ok = False
     return ok
