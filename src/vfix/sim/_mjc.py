@@ -219,8 +219,6 @@ def _py_object_velocity(ctx: tuple, objtype, objid, res) -> None:  # type: ignor
     mujoco.mj_objectVelocity(ctx[0], ctx[1], int(objtype), int(objid), res, 0)
 
 
-
-
 # ---------------------------------------------------------------- the period
 @njit(cache=True, inline="always")
 def truth_with(object_velocity, ctx, ip, ws, tcp_pos, tcp_mat, sensor_pos, sensor_mat):

@@ -876,5 +876,3 @@ class MujocoPlant:
             "servo_ki": self.servo_ki.tolist(),
             "timestep": self.timestep,
         }
-
-
