@@ -16,6 +16,8 @@ from vfix.errors import ConfigurationError, SimulationError
 from vfix.report.health import assess_run
 from vfix.sim.log import SimLog, core_shapes, load_log
 from vfix.sim.plant import MujocoPlant, PlantConfig
+from vfix.sim.runner import run
+from vfix.sim.sensors import world_wrench_from_sensor
 
 NJ = 7
 # alternating axes: z, y, z, y, z, y, z (a 7-joint anthropomorphic chain)
@@ -184,3 +186,48 @@ def test_health_limit_checks_handle_7_columns():
     fails = assess_run(log, command_mode="torque", tau_max=tau_max, dq_max=dq_max)
     assert "torque_limit" in {f.check for f in fails}
     assert "velocity_limit" not in {f.check for f in fails}
+
+
+class _StubRobot:
+    """The part of a Robot the runner's sensor conversion needs, from the plant's own poses."""
+
+    def __init__(self, plant: MujocoPlant) -> None:
+        self.plant = plant
+        self.nq = plant.nq
+
+    def wrench_sensor_to_world_tcp(self, q: np.ndarray, w: np.ndarray) -> np.ndarray:
+        p, _ = self.plant.tcp_pose()
+        p_s, R_s = self.plant.sensor_pose()
+        return world_wrench_from_sensor(w, p, p_s, R_s)
+
+
+class _ConstantVelocity:
+    command_mode = "velocity"
+
+    def __init__(self, ref: np.ndarray) -> None:
+        self.ref = ref
+
+    def reset(self, q, dq, t) -> None:
+        pass
+
+    def step(self, q, dq, wrench, t) -> np.ndarray:
+        return self.ref.copy()
+
+    def telemetry(self) -> dict:
+        return {}
+
+
+def test_runner_logs_7_joint_columns_of_a_closed_loop(arm7, tmp_path):
+    plant = _plant(arm7, "velocity")
+    ref = np.linspace(0.1, 0.4, NJ)
+    log = run(plant, _ConstantVelocity(ref), None, 0.2, robot=_StubRobot(plant))
+    n = len(log)
+    assert n == 200
+    for key in ("q", "dq", "command", "tau"):
+        assert getattr(log, key).shape == (n, NJ)
+    assert log.wrench_true.shape == (n, 6)
+    assert np.array_equal(log.command, np.tile(ref, (n, 1)))
+    assert np.array_equal(log.q[0], Q0)  # row k is the state at t_k
+    assert np.max(np.abs(log.dq[-1] - ref)) < 1e-2  # the servo tracked the command
+    back = load_log(log.save(tmp_path / "run"))
+    assert np.array_equal(back.q, log.q) and np.array_equal(back.tau, log.tau)

@@ -151,12 +151,14 @@ def run(
             name="controller.command_mode",
             value=mode,
         )
+    nj = int(plant.nq)  # the arm's joint count: q, dq, command and tau columns
+    layout = _kernels.row_layout(nj)
     try:
-        rows = np.zeros((n, _kernels.ROW_SIZE))
-        L_tau = np.zeros((n, 6))
+        rows = np.zeros((n, layout.size))
+        L_tau = np.zeros((n, nj))
         L_mode = np.zeros(n, dtype=np.int64)
     except MemoryError as exc:
-        gib = n * (_kernels.ROW_SIZE + 7) * 8 / 2**30
+        gib = n * (layout.size + nj + 1) * 8 / 2**30
         raise ConfigurationError(
             f"a log of {n} samples (duration {dur:g} s at dt {dt:g} s) needs {gib:.1f} GiB, "
             "more than is available: shorten the duration or raise dt",
@@ -177,7 +179,8 @@ def run(
         if operator is not None and hasattr(operator, "reset"):
             operator.reset()
     op_wrench = operator.wrench if operator is not None else None
-    zero6 = np.zeros(6)
+    zero6 = np.zeros(6)  # no operator: a zero wrench (task space, 6 whatever nj)
+    cmd_shape = (nj,)
     # the controller converts the sensor reading (the manifold laws inside their compiled
     # sample, the contract's default with the robot model)
     step_sensor = ctl.step_sensor
@@ -205,12 +208,12 @@ def run(
             t = meas.t
             cmd = step_sensor(meas.q, meas.dq, meas.wrench_sensor, t)
             w_ctrl = ctl.last_wrench
-            if cmd.__class__ is not np.ndarray or cmd.dtype is not _F64 or cmd.shape != (6,):
+            if cmd.__class__ is not np.ndarray or cmd.dtype is not _F64 or cmd.shape != cmd_shape:
                 cmd = asarray(cmd, dtype=float64)
-                if cmd.shape != (6,):
+                if cmd.shape != cmd_shape:
                     raise SimulationError(
                         f"controller returned a command of shape {cmd.shape} at t={t:.6f} s, "
-                        "expected (6,)"
+                        f"expected {cmd_shape}"
                     )
             if fill_truth is not None:
                 fill_truth()
@@ -329,19 +332,20 @@ def _make_log(
         size = math.prod(shape)
         return np.ascontiguousarray(r[:, offset : offset + size]).reshape(n, *shape)
 
-    K = _kernels
+    nj = tau.shape[1]
+    L = _kernels.row_layout(nj)
     core = {
-        "t": r[:, K.ROW_T].copy(),
-        "q": cols(K.ROW_Q, (6,)),
-        "dq": cols(K.ROW_DQ, (6,)),
-        "p_tcp": cols(K.ROW_TRUTH, (3,)),
-        "R_tcp": cols(K.ROW_TRUTH + 3, (3, 3)),
-        "v_tcp": cols(K.ROW_TRUTH + 12, (3,)),
-        "omega_tcp": cols(K.ROW_TRUTH + 15, (3,)),
-        "wrench_true": cols(K.ROW_WT, (6,)),
-        "wrench_meas": cols(K.ROW_WM, (6,)),
-        "wrench_sensor": cols(K.ROW_WS, (6,)),
-        "command": cols(K.ROW_CMD, (6,)),
+        "t": r[:, L.t].copy(),
+        "q": cols(L.q, (nj,)),
+        "dq": cols(L.dq, (nj,)),
+        "p_tcp": cols(L.truth, (3,)),
+        "R_tcp": cols(L.truth + 3, (3, 3)),
+        "v_tcp": cols(L.truth + 12, (3,)),
+        "omega_tcp": cols(L.truth + 15, (3,)),
+        "wrench_true": cols(L.wrench_true, (6,)),
+        "wrench_meas": cols(L.wrench_meas, (6,)),
+        "wrench_sensor": cols(L.wrench_sensor, (6,)),
+        "command": cols(L.command, (nj,)),
         "tau": tau[:n].copy(),
         "mode": mode[:n].copy(),
     }
