@@ -46,7 +46,7 @@ def _start(robot: Robot, circle: Circle) -> np.ndarray:
 
 def _law(robot: Robot, circle: Circle, law: str = "dynamic", sensor: bool = True) -> object:
     fx = GuidanceFixture(circle, level="soft", law=law, sensor=sensor, orientation="soft")
-    return fx.controller(robot, DT)
+    return fx.controller(robot, DT, supervisor=False)  # the bare law
 
 
 def _plant(robot: Robot, q0: np.ndarray, mode: str) -> MujocoPlant:
@@ -193,7 +193,10 @@ def test_sensorless_fixture_forwards_the_flat_telemetry_and_matches_the_dict_pat
 def test_sensorless_fixture_with_an_observer_appends_its_keys_to_the_laws_row(robot, circle):
     q0 = _start(robot, circle)
     fx = GuidanceFixture(circle, level="soft", law="dynamic", sensor=False, observer=20.0)
-    fast, slow = fx.controller(robot, DT), fx.controller(robot, DT)
+    fast, slow = (
+        fx.controller(robot, DT, supervisor=False),
+        fx.controller(robot, DT, supervisor=False),
+    )
     assert fast.observer is not None
     log_fast = _run(robot, fast, q0)
     log_slow = _run(robot, Duck(slow), q0)
