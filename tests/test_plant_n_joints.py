@@ -164,6 +164,10 @@ def test_simlog_refuses_mixed_joint_counts():
     arrays["wrench_true"] = np.zeros((10, NJ))  # task-space keys keep 6 columns
     with pytest.raises(ConfigurationError, match="wrench_true"):
         SimLog(**arrays)
+    arrays = {k: getattr(log, k) for k in core_shapes(NJ)}
+    arrays["q"] = np.zeros(10)  # no joint columns at all
+    with pytest.raises(ConfigurationError, match="'q'"):
+        SimLog(**arrays)
 
 
 def test_health_limit_checks_handle_7_columns():

@@ -9,7 +9,6 @@ import numpy as np
 from numba import njit
 
 __all__ = [
-    "ROW_SIZE",
     "RowLayout",
     "check_state",
     "record_row",
@@ -163,13 +162,6 @@ def row_layout(nj: int) -> RowLayout:
     """The runner's row layout for nj joints: t, q (n), q̇ (n), TCP truth (18), operator wrench
     (6), measured wrench (6), sensor reading (6), command (n)."""
     return RowLayout(0, *_row_offsets.py_func(int(nj)))
-
-
-# columns of the runner's per-sample row for the built-in 6-joint arm (see vfix.sim.runner)
-_L6 = row_layout(6)
-ROW_T, ROW_Q, ROW_DQ, ROW_TRUTH = _L6.t, _L6.q, _L6.dq, _L6.truth
-ROW_WT, ROW_WM, ROW_WS, ROW_CMD = _L6.wrench_true, _L6.wrench_meas, _L6.wrench_sensor, _L6.command
-ROW_SIZE = _L6.size
 
 
 @njit(cache=True)

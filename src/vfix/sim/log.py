@@ -101,7 +101,13 @@ class SimLog:
     def __post_init__(self) -> None:
         n = None
         q = np.asarray(self.q)
-        nj = q.shape[1] if q.ndim == 2 and q.shape[1] >= 1 else 6  # else: refused below
+        if q.ndim != 2 or q.shape[1] < 1:
+            raise ConfigurationError(
+                f"log key 'q' must have shape (N, n) with n >= 1 joints, got {q.shape}",
+                name="q",
+                value=q.shape,
+            )
+        nj = q.shape[1]  # the arm's joint count: q, dq, command and tau columns
         for key, shape in core_shapes(nj).items():
             arr = np.asarray(getattr(self, key))
             if n is None:
