@@ -404,3 +404,12 @@ def test_packed_jet_equals_surface_jet(name: str) -> None:
         np.testing.assert_array_equal(packed[1:3], j.d1)
         np.testing.assert_array_equal(packed[3:7].reshape(2, 2, 3), j.d2)
         np.testing.assert_array_equal(packed[7:15].reshape(2, 2, 2, 3), j.d3)
+
+
+def test_plane_normal_of_huge_magnitude_is_still_a_direction():
+    """‖n‖² of n = [0, 0, 1e300] overflows; the normal must still come out as e_z (issue 11)."""
+    from vfix.geometry.plane import Plane
+
+    p = Plane(np.zeros(3), [0.0, 0.0, 1e300], u_axis=[1e300, 0.0, 0.0])
+    np.testing.assert_allclose(p.normal, [0.0, 0.0, 1.0], atol=1e-15)
+    np.testing.assert_allclose(p.u, [1.0, 0.0, 0.0], atol=1e-15)

@@ -157,3 +157,13 @@ def compile_notice(
     finally:
         _event.unregister("numba:compile", notice)
         notice.close()
+
+
+def python_function(kernel: Any) -> Any:
+    """The pure-Python function behind a numba kernel (``kernel.py_func``), or ``kernel`` itself
+    when numba's JIT is disabled (``NUMBA_DISABLE_JIT=1``: ``njit`` then returns the function).
+
+    The generic paths for user-supplied Python callables run the one written algorithm this way
+    instead of a second copy of it.
+    """
+    return getattr(kernel, "py_func", kernel)

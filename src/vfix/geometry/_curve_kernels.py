@@ -1,7 +1,10 @@
 """Numba kernels of the built-in curves (private).
 
 Every built-in curve (Line, Circle, Helix, CubicSplineCurve) is described to these kernels by
-the same bundle of arrays, so one compiled specialization serves all of them:
+the same bundle of arrays, so one compiled specialization serves all of them. They are compiled
+with ``error_model="numpy"``: a division by zero gives inf/NaN, which the status codes report,
+instead of raising ZeroDivisionError inside the control loop (issue 11).
+
 
 * ``kind``: :data:`KIND_LINE`, :data:`KIND_CIRCLE`, :data:`KIND_HELIX`, :data:`KIND_SPLINE`.
 * ``par`` (float64 vector): closed-form parameters (layout per kind, see the curve modules).
@@ -49,12 +52,12 @@ GL_W = np.ascontiguousarray(_GL_W)
 
 
 # ----------------------------------------------------------------------------- small helpers
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _wrap(theta, lo, hi):
     p = hi - lo
     t = theta - p * math.floor((theta - lo) / p)
@@ -63,7 +66,7 @@ def _wrap(theta, lo, hi):
     return t
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def locate(breaks, x):
     """Index i of the piece with breaks[i] <= x < breaks[i+1], clamped to [0, m-1]."""
     m = breaks.shape[0] - 1
@@ -82,7 +85,7 @@ def locate(breaks, x):
     return lo
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def pp3(breaks, coef, x, out, nder):
     """Evaluate a 3-D piecewise cubic and its derivatives up to ``nder`` into out[0..nder]."""
     i = locate(breaks, x)
@@ -101,7 +104,7 @@ def pp3(breaks, coef, x, out, nder):
             out[3, c] = 6.0 * c0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def pp5(breaks, coef, x, out):
     """Evaluate a 3-D piecewise quintic (coef (6, m, 3)) with 2 derivatives into out[0..2]."""
     i = locate(breaks, x)
@@ -119,7 +122,7 @@ def pp5(breaks, coef, x, out):
 
 
 # ----------------------------------------------------------------------------- σ and derivatives
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def derivs_into(kind, par, knots, coef, closed, lo, hi, theta, d):
     """Rows σ, σ', σ'', σ''' at θ into d (4, 3)."""
     if closed:
@@ -148,14 +151,14 @@ def derivs_into(kind, par, knots, coef, closed, lo, hi, theta, d):
         pp3(knots, coef, theta, d, 3)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def derivs(kind, par, knots, coef, closed, lo, hi, theta):
     d = np.empty((4, 3))
     derivs_into(kind, par, knots, coef, closed, lo, hi, theta, d)
     return d
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def derivs_grid(kind, par, knots, coef, closed, lo, hi, thetas):
     """σ..σ''' at many θ: (m, 4, 3)."""
     n = thetas.shape[0]
@@ -166,7 +169,7 @@ def derivs_grid(kind, par, knots, coef, closed, lo, hi, thetas):
 
 
 # ----------------------------------------------------------------------------- frames
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _normalize_jet(U, F, j):
     """Column j of F <- (w, w', w'') with w = u/‖u‖ (exact); U (3, 3) rows u, u', u''."""
     nu = math.sqrt(U[0, 0] * U[0, 0] + U[0, 1] * U[0, 1] + U[0, 2] * U[0, 2])
@@ -184,7 +187,7 @@ def _normalize_jet(U, F, j):
         F[2, c, j] = (U[2, c] - 2.0 * F[1, c, j] * nu1 - F[0, c, j] * nu2) * inv
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _third_column(F):
     """e_⋔ = e_∥ × e_⊥ and its first two derivatives (product rule)."""
     for k in range(3):
@@ -205,7 +208,7 @@ def _third_column(F):
             F[k, 2, 2] += w * (a0 * b1 - a1 * b0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def frame_from_normal(d, s, F):
     """Frame jet of e_∥ = σ'/‖σ'‖, e_⊥ = normalize((I − e_∥e_∥ᵀ) s), e_⋔ = e_∥ × e_⊥.
 
@@ -237,7 +240,7 @@ def frame_from_normal(d, s, F):
     _third_column(F)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rmf_frame_into(d, fgrid, fcoef, closed, lo, hi, theta, F):
     """Generic parallel-transport frame jet at θ from the normal spline (fgrid, fcoef)."""
     if closed:
@@ -247,14 +250,14 @@ def rmf_frame_into(d, fgrid, fcoef, closed, lo, hi, theta, F):
     frame_from_normal(d, s, F)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rmf_frame(d, fgrid, fcoef, closed, lo, hi, theta):
     F = np.empty((3, 3, 3))
     rmf_frame_into(d, fgrid, fcoef, closed, lo, hi, theta, F)
     return F
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def frame_into(kind, par, fgrid, fcoef, closed, lo, hi, theta, d, F):
     """Frame jet [F, F', F''] at θ for a built-in curve (d = derivatives at θ)."""
     if kind == KIND_LINE:
@@ -310,7 +313,7 @@ def frame_into(kind, par, fgrid, fcoef, closed, lo, hi, theta, d, F):
         rmf_frame_into(d, fgrid, fcoef, closed, lo, hi, theta, F)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def jet(kind, par, knots, coef, fgrid, fcoef, closed, lo, hi, theta):
     """(d (4, 3), F (3, 3, 3)) at θ."""
     d = np.empty((4, 3))
@@ -320,7 +323,7 @@ def jet(kind, par, knots, coef, fgrid, fcoef, closed, lo, hi, theta):
     return d, F
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def double_reflection(pts, tan, r0):
     """Rotation-minimizing normals by the double-reflection method (Wang et al. 2008).
 
@@ -372,7 +375,7 @@ def double_reflection(pts, tan, r0):
 
 
 # ----------------------------------------------------------------------------- arc length
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _speed_integral(kind, par, knots, coef, closed, lo, hi, a, b):
     """∫_a^b ‖σ'‖ dθ by 8-point Gauss-Legendre."""
     half = 0.5 * (b - a)
@@ -385,7 +388,7 @@ def _speed_integral(kind, par, knots, coef, closed, lo, hi, a, b):
     return acc * half
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cumulative_arc_length(kind, par, knots, coef, closed, lo, hi, grid):
     n = grid.shape[0]
     cum = np.empty(n)
@@ -397,7 +400,7 @@ def cumulative_arc_length(kind, par, knots, coef, closed, lo, hi, grid):
     return cum
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def arc_length(kind, par, knots, coef, fgrid, cum, closed, lo, hi, total, theta):
     """Arc length from lo to θ (closed curves: unwrapped, whole laps add ``total``)."""
     base = 0.0
@@ -415,14 +418,14 @@ def arc_length(kind, par, knots, coef, fgrid, cum, closed, lo, hi, total, theta)
 
 
 # ----------------------------------------------------------------------------- projection
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _copy43(src, dst):
     for i in range(4):
         for c in range(3):
             dst[i, c] = src[i, c]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _f_g_h(d, y):
     rr = 0.0
     g = 0.0
@@ -435,21 +438,21 @@ def _f_g_h(d, y):
     return 0.5 * rr, g, h
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def derivs_ctx(ctx, theta, d):
     """The evaluator of a compiled kind for :func:`newton_with`: ``ctx`` = (kind, par, knots,
     coef, closed, lo, hi) of :func:`derivs_into`."""
     derivs_into(ctx[0], ctx[1], ctx[2], ctx[3], ctx[4], ctx[5], ctx[6], theta, d)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def newton(kind, par, knots, coef, closed, lo, hi, y, theta, maxstep, d):
     """:func:`newton_with` for a compiled kind. Returns (θ, status)."""
     ctx = (kind, par, knots, coef, closed, lo, hi)
     return newton_with(derivs_ctx, ctx, closed, lo, hi, y, theta, maxstep, d)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def newton_with(ev, ctx, closed, lo, hi, y, theta, maxstep, d):
     """Safeguarded Newton on f(θ) = ½‖y − σ(θ)‖² from θ; d <- derivatives at the result.
 
@@ -519,7 +522,7 @@ def newton_with(ev, ctx, closed, lo, hi, y, theta, maxstep, d):
     return theta, STATUS_NOT_CONVERGED
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cold_start(kind, par, knots, coef, samp_t, samp_p, closed, lo, hi, y, maxstep, d):
     """:func:`cold_start_with` for a compiled kind. Returns (θ, status)."""
     ctx = (kind, par, knots, coef, closed, lo, hi)
@@ -528,7 +531,7 @@ def cold_start(kind, par, knots, coef, samp_t, samp_p, closed, lo, hi, y, maxste
                            maxstep, d)  # fmt: skip
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cold_candidates(samp_p, closed, y):
     """The N_CANDIDATES best discrete local minima of the sampled distance ‖y − σ(θ_i)‖:
     (indices (N_CANDIDATES,), sorted best first; how many there are)."""
@@ -563,7 +566,7 @@ def cold_candidates(samp_p, closed, y):
     return best_i, nc
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def cold_start_with(newton_fn, ev, ctx, samp_t, best_i, nc, closed, lo, hi, y, maxstep, d):
     """Global search: ``newton_fn`` (:func:`newton_with`, or its Python function for a Python
     evaluator) from the candidates of :func:`cold_candidates`; the best result wins (a converged
@@ -586,7 +589,7 @@ def cold_start_with(newton_fn, ev, ctx, samp_t, best_i, nc, closed, lo, hi, y, m
     return best_t, best_s
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def project(kind, par, knots, coef, samp_t, samp_p, closed, lo, hi, maxstep, y, theta0, warm):
     """Closest point: returns (θ*, status, d (4, 3) at θ*)."""
     d = np.empty((4, 3))
@@ -637,7 +640,7 @@ def project(kind, par, knots, coef, samp_t, samp_p, closed, lo, hi, maxstep, y, 
 
 
 # ----------------------------------------------------------------------------- path coordinates
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def input_code(ydot, jdq, J):
     """0 if ydot (6,), jdq (6,), J (6, n) are finite, else 1 (ydot), 2 (jdq) or 3 (J).
 
@@ -658,7 +661,7 @@ def input_code(ydot, jdq, J):
     return code
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def path_coordinates_into(d, F, y, ydot, jdq, J, E, yhd, jdh, Jh, xi):
     """PFC coordinate transformation (37)-(38) and its time derivative, into the outputs.
 
@@ -741,7 +744,7 @@ def path_coordinates_into(d, F, y, ydot, jdq, J, E, yhd, jdh, Jh, xi):
     return h, th_d, code
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def path_coordinates(d, F, y, ydot, jdq, J):
     """Allocating wrapper of :func:`path_coordinates_into` (generic Python curves).
 
@@ -787,7 +790,7 @@ def pack(kind, closed, lo, hi, total, maxstep, par, knots, coef, fgrid, fcoef, c
     return meta, np.ascontiguousarray(np.concatenate(parts))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def unpack(meta, data):
     kind = meta[0]
     closed = meta[1] != 0
@@ -814,31 +817,31 @@ def unpack(meta, data):
     return kind, closed, lo, hi, total, maxstep, par, knots, coef, fgrid, fcoef, cum, samp_t, samp_p
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def k_derivs(meta, data, theta):
     kind, closed, lo, hi, _t, _m, par, knots, coef, _fg, _fc, _c, _st, _sp = unpack(meta, data)
     return derivs(kind, par, knots, coef, closed, lo, hi, theta)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def k_derivs_grid(meta, data, thetas):
     kind, closed, lo, hi, _t, _m, par, knots, coef, _fg, _fc, _c, _st, _sp = unpack(meta, data)
     return derivs_grid(kind, par, knots, coef, closed, lo, hi, thetas)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def k_cumulative(meta, data, grid):
     kind, closed, lo, hi, _t, _m, par, knots, coef, _fg, _fc, _c, _st, _sp = unpack(meta, data)
     return cumulative_arc_length(kind, par, knots, coef, closed, lo, hi, grid)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def k_jet(meta, data, theta):
     kind, closed, lo, hi, _t, _m, par, knots, coef, fgrid, fcoef, _c, _st, _sp = unpack(meta, data)
     return jet(kind, par, knots, coef, fgrid, fcoef, closed, lo, hi, theta)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def k_arc(meta, data, theta):
     kind, closed, lo, hi, total, _m, par, knots, coef, fgrid, _fc, cum, _st, _sp = unpack(
         meta, data
@@ -846,7 +849,7 @@ def k_arc(meta, data, theta):
     return arc_length(kind, par, knots, coef, fgrid, cum, closed, lo, hi, total, theta)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def k_closest(meta, data, y, theta0, warm, point, frame, xi):
     """Closest point into point (3,), frame (3,3), xi (2,); returns (θ*, status, dist, h, ‖σ'‖²)."""
     kind, closed, lo, hi, _t, maxstep, par, knots, coef, fgrid, fcoef, _c, st, sp = unpack(
@@ -877,7 +880,7 @@ def k_closest(meta, data, y, theta0, warm, point, frame, xi):
     return theta, status, math.sqrt(rr), h, sp2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def k_path_update(
     meta, data, y, theta0, warm, ref, use_ref, ydot, jdq, J, point, frame, xi, E, yhd, jdh, Jh
 ):
@@ -948,7 +951,7 @@ ERR_P = 4
 ERR_INFEASIBLE = 5  # not an error: the sample is valid but outside the feasible region
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def finish_step(st, theta, status, arc, h, th_d, sp2, out):
     """Feasibility, β, the η offset and the state update of one step (shared by all curves)."""
     hmin = H_TOL * sp2
@@ -973,7 +976,7 @@ def finish_step(st, theta, status, arc, h, th_d, sp2, out):
     return feasible
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def extend_into(st, closed, total, status, d, F, y, ydot, jdq, J, arc, out):
     """Ends of an open curve: the margins and, beyond an end, the tangent-line coordinates.
 
@@ -1020,13 +1023,13 @@ def extend_into(st, closed, total, status, d, F, y, ydot, jdq, J, arc, out):
     return arc, extended
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def k_extend(st, closed, total, status, d, F, y, ydot, jdq, J, arc, out):
     """Array interface of :func:`extend_into` (curves without compiled kernels)."""
     return extend_into(st, closed, total, status, d, F, y, ydot, jdq, J, arc, out)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _path_step(meta, data, st, y, ydot, jdq, J, out):
     """One PathCoordinates update of a built-in curve: warm start from ``st``, projection,
     unwrapping, arc length, (37)-(38), feasibility and the state update, into ``out``.
@@ -1092,7 +1095,7 @@ def _path_step(meta, data, st, y, ydot, jdq, J, out):
     return ERR_INFEASIBLE
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def k_path_step(meta, data, st, y, ydot, jdq, J, out):
     """Array interface of the stateful step (see :func:`_path_step`)."""
     return _path_step(meta, data, st, y, ydot, jdq, J, out)
@@ -1108,7 +1111,7 @@ IO_OUT = 5  # out (PC_SIZE0 + 6 n)
 IO_SIZE = 6
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def k_path_step_ws(meta, data, st, ws, io):
     """:func:`k_path_step` on views of one float64 workspace (offsets ``io``, IO_* layout).
 

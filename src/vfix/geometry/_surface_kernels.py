@@ -1,6 +1,9 @@
 """Numba kernels behind the built-in surfaces (private).
 
-Everything that runs once per control sample lives here, compiled with ``@njit(cache=True)``:
+Everything that runs once per control sample lives here, compiled with
+``@njit(cache=True, error_model="numpy")``: a division by zero gives inf/NaN, which the status
+codes report (NONFINITE, NOT_CONVERGED), as on the pure-Python path, instead of raising
+ZeroDivisionError inside the control loop (issue 11):
 
 * ``eval_jet``: σ and its θ-derivatives up to third order for every built-in surface kind,
   written into a ``(15, 3)`` *jet* array with rows
@@ -84,7 +87,7 @@ C_JHAT = 49
 # Note: integer and boolean *literals* passed to another jitted function make numba compile a
 # separate specialization (Literal[int](2), ...) of the whole callee tree. Internal calls
 # therefore pass np.int64(...) or variables, never bare literals.
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _sym(jet, order):
     """Copy the unique mixed partials into the symmetric rows of the jet."""
     if order >= 2:
@@ -99,7 +102,7 @@ def _sym(jet, order):
 
 
 # ----------------------------------------------------------------------------- surfaces
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _eval_plane(prm, t1, t2, order, jet):
     o = prm[HDR : HDR + 3]
     u = prm[HDR + 3 : HDR + 6]
@@ -116,7 +119,7 @@ def _eval_plane(prm, t1, t2, order, jet):
         jet[7:15, :] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _eval_sphere(prm, t1, t2, order, jet):
     # θ1 = longitude φ, θ2 = latitude λ; A = cφ u + sφ v, B = -sφ u + cφ v, e = cλ A + sλ w
     c = prm[HDR : HDR + 3]
@@ -145,7 +148,7 @@ def _eval_sphere(prm, t1, t2, order, jet):
     _sym(jet, order)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _eval_cylinder(prm, t1, t2, order, jet):
     # θ1 = arc length around (φ = θ1/R), θ2 = height along w
     p0 = prm[HDR : HDR + 3]
@@ -174,7 +177,7 @@ def _eval_cylinder(prm, t1, t2, order, jet):
     _sym(jet, order)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _eval_paraboloid(prm, t1, t2, order, jet):
     # σ = apex + θ1 u + θ2 v + a (θ1² + θ2²) w
     ap = prm[HDR : HDR + 3]
@@ -197,7 +200,7 @@ def _eval_paraboloid(prm, t1, t2, order, jet):
     _sym(jet, order)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _eval_revolution(prm, t1, t2, order, jet):
     # θ1 = angle φ about w, θ2 = z along w; profile r(z) = cubic spline (x breaks, c coeffs)
     c0 = prm[HDR : HDR + 3]
@@ -250,7 +253,7 @@ def _eval_revolution(prm, t1, t2, order, jet):
     _sym(jet, order)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _eval_poly_graph(prm, t1, t2, order, jet, wk):
     # σ = o + [θ1, θ2, f(θ1, θ2)], f = Σ_ij c_ij θ1^i θ2^j; c (nx, ny) row-major after the header
     o = prm[HDR : HDR + 3]
@@ -298,7 +301,7 @@ def _eval_poly_graph(prm, t1, t2, order, jet, wk):
     _sym(jet, order)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _bspline_span(n, t):
     """Knot span index (Piegl–Tiller A2.1) for a clamped uniform cubic knot vector, n points."""
     nspan = n - 3
@@ -310,7 +313,7 @@ def _bspline_span(n, t):
     return s + 3
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _ders_basis(span, t, U, uo, order, wk, do):
     """Basis functions N_{span-3..span,3}(t) and their derivatives up to ``order``.
 
@@ -366,7 +369,7 @@ def _ders_basis(span, t, U, uo, order, wk, do):
         fac *= p - k
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _eval_bspline(prm, t1, t2, order, jet, wk):
     nu = int(prm[HDR])
     nv = int(prm[HDR + 1])
@@ -415,7 +418,7 @@ def _eval_bspline(prm, t1, t2, order, jet, wk):
     _sym(jet, order)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def eval_jet(prm, kind, t1, t2, order, jet, wk):
     """Fill ``jet`` (15, 3) with σ and its derivatives up to ``order`` (0..3) at (t1, t2)."""
     if kind == PLANE:
@@ -434,7 +437,7 @@ def eval_jet(prm, kind, t1, t2, order, jet, wk):
         _eval_revolution(prm, t1, t2, order, jet)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def eval_jets(prm, kind, thetas, order, out):
     """Jets at every row of ``thetas`` (m, 2) into ``out`` (m, 15, 3)."""
     wk = np.empty(WK_SIZE)
@@ -443,13 +446,13 @@ def eval_jets(prm, kind, thetas, order, out):
 
 
 # ----------------------------------------------------------------------------- Newton
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _wrap(t, lo, hi):
     per = hi - lo
     return lo + (t - lo) % per
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def newton_direction(g1, g2, G11, G12, G22, H11, H12, H22, t1, t2, lo1, hi1, lo2, hi2, c1, c2):
     """Descent direction for f at (t1, t2) with gradient g, metric G = ΣᵀΣ and Hessian H.
 
@@ -482,7 +485,7 @@ def newton_direction(g1, g2, G11, G12, G22, H11, H12, H22, t1, t2, lo1, hi1, lo2
     return d1, d2, is_newton
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def negative_curvature_direction(G11, G12, G22, H11, H12, H22):
     """Direction v of most negative curvature of f in the metric G, scaled to ‖v‖_G = 1.
 
@@ -506,7 +509,7 @@ def negative_curvature_direction(G11, G12, G22, H11, H12, H22):
     return a1 / nrm, a2 / nrm, lam
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _clip(t, lo, hi):
     if t < lo:
         return lo
@@ -515,7 +518,7 @@ def _clip(t, lo, hi):
     return t
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _clamp(t, lo, hi, closed):
     if closed:
         return t
@@ -526,7 +529,7 @@ def _clamp(t, lo, hi, closed):
     return t
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _grad_hess(y0, y1, y2, jet):
     r0 = y0 - jet[0, 0]
     r1 = y1 - jet[0, 1]
@@ -542,7 +545,7 @@ def _grad_hess(y0, y1, y2, jet):
     return g1, g2, G11, G12, G22, H11, H12, H22
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _fval(y0, y1, y2, jet):
     r0 = y0 - jet[0, 0]
     r1 = y1 - jet[0, 1]
@@ -550,14 +553,14 @@ def _fval(y0, y1, y2, jet):
     return 0.5 * (r0 * r0 + r1 * r1 + r2 * r2)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def eval2_kind(ctx, t1, t2, jet):
     """The order-2 evaluator of a compiled kind for :func:`newton_with`: ``ctx`` = (prm,
     kind, wk)."""
     eval_jet(ctx[0], ctx[1], t1, t2, np.int64(2), jet, ctx[2])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def newton(prm, kind, y0, y1, y2, t1, t2, lo1, hi1, lo2, hi2, max_iter, jet, wk):
     """Safeguarded Newton for (4) on the box [lo1, hi1] × [lo2, hi2] of a compiled kind
     (closed flags in prm): :func:`newton_with` and :func:`eval2_kind`."""
@@ -567,7 +570,7 @@ def newton(prm, kind, y0, y1, y2, t1, t2, lo1, hi1, lo2, hi2, max_iter, jet, wk)
     )  # fmt: skip
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def newton_with(ev, ctx, y0, y1, y2, t1, t2, lo1, hi1, lo2, hi2, c1, c2, max_iter, jet):
     """Safeguarded Newton for the closest point (4) on the box [lo1, hi1] × [lo2, hi2].
 
@@ -681,7 +684,7 @@ def newton_with(ev, ctx, y0, y1, y2, t1, t2, lo1, hi1, lo2, hi2, c1, c2, max_ite
     return t1, t2, NOT_CONVERGED
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def fill_result(prm, y0, y1, y2, t1, t2, code, jet, res):
     """Write θ, σ, e_⊥, ξ1, β1, β2, H and the status into ``res`` from the order-2 jet."""
     r0 = y0 - jet[0, 0]
@@ -727,7 +730,7 @@ def fill_result(prm, y0, y1, y2, t1, t2, code, jet, res):
     return status
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _closed_form(prm, kind, y0, y1, y2, th1, th2):
     """Closed-form closest point of plane, sphere, cylinder. Returns (t1, t2, clamped)."""
     if kind == PLANE:
@@ -759,7 +762,7 @@ def _closed_form(prm, kind, y0, y1, y2, th1, th2):
     return _wrap(phi, prm[0], prm[1]), h, h != Z
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def project(prm, kind, y, th0, bounds, max_iter, res, jet, wk):
     """Closest point of ``y`` (3,) from the start ``th0`` (2,) on the box ``bounds`` (4,).
 
@@ -809,7 +812,7 @@ def project(prm, kind, y, th0, bounds, max_iter, res, jet, wk):
 
 
 # ----------------------------------------------------------------------------- SFC coordinates
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def coords_core(jet, y, ydot, J, Jdq, eta, dt, out):
     """SFC coordinates (7)–(13) and J̇̂q̇ from the order-3 jet at θ* (written by the caller).
 
@@ -994,7 +997,7 @@ def coords_core(jet, y, ydot, J, Jdq, eta, dt, out):
     return status
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def edge_margins_into(hdr, theta, jet, y, out):
     """Distances of the TCP to the edges of a bounded domain, in the tangential coordinates.
 
@@ -1054,7 +1057,7 @@ def edge_margins_into(hdr, theta, jet, y, out):
     out[C_DMAP + 3] = 1.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _coords_step(prm, kind, p, ydot, J, Jdq, state, dt, out):
     """Warm projection from ``state[0:2]`` (θ*_{k-1}) + :func:`coords_core` in one call.
 
@@ -1092,13 +1095,13 @@ def _coords_step(prm, kind, p, ydot, J, Jdq, state, dt, out):
     return code
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def coords_step(prm, kind, p, ydot, J, Jdq, state, dt, out):
     """Warm projection + :func:`coords_core` in one call (see :func:`_coords_step`)."""
     return _coords_step(prm, kind, p, ydot, J, Jdq, state, dt, out)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def edge_margins(hdr, theta, jet, y, out):
     """Array interface of :func:`edge_margins_into` (surfaces without compiled kernels)."""
     edge_margins_into(hdr, theta, jet, y, out)
@@ -1114,7 +1117,7 @@ IO_OUT = 5  # out (C_JHAT + 6 n)
 IO_SIZE = 6
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def coords_step_ws(prm, kind, state, dt, ws, io):
     """:func:`coords_step` on views of one float64 workspace (offsets ``io``, IO_* layout).
 
@@ -1138,12 +1141,12 @@ def coords_step_ws(prm, kind, state, dt, ws, io):
 
 
 # ----------------------------------------------------------------------------- patch search
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _dist_jet(y0, y1, y2, jet):
     return math.sqrt(2.0 * _fval(y0, y1, y2, jet))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _nearest_sample(y0, y1, y2, pts, p):
     """Index of the sample of patch ``p`` nearest to y (pts (npatch, m, 3)), squared distance."""
     best = math.inf
@@ -1159,7 +1162,7 @@ def _nearest_sample(y0, y1, y2, pts, p):
     return kb, best
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def patch_search(prm, kind, y, samp_th, samp_pts, axes, lo, hi, boxes, max_iter, res, jet, wk):
     """Global closest point of ``y`` on a surface made of polynomial patches (B-spline).
 

@@ -57,6 +57,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from vfix._jit import python_function
 from vfix._validate import as_vector
 from vfix.errors import ConfigurationError, InvalidGeometry
 from vfix.geometry import _curve_kernels as ck
@@ -70,11 +71,11 @@ _GRID_INTERVALS = 512
 """Dense transport-frame grid of a generic curve: intervals over the domain."""
 
 
-_newton_py = ck.newton_with.py_func
+_newton_py = python_function(ck.newton_with)
 """The compiled Newton of (4) for curves, :func:`vfix.geometry._curve_kernels.newton_with`, run
 as Python: the one algorithm for a curve whose evaluation is a Python callable (its helpers stay
 compiled)."""
-_cold_start_py = ck.cold_start_with.py_func
+_cold_start_py = python_function(ck.cold_start_with)
 
 
 def _derivs_into(crv: Curve, theta: float, d: np.ndarray) -> None:

@@ -36,6 +36,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from vfix._jit import python_function
 from vfix.errors import ConfigurationError, InvalidGeometry, ProjectionError
 from vfix.geometry import _surface_kernels as kern
 from vfix.geometry.orientation import ConstantOrientation, Orientation
@@ -195,7 +196,7 @@ def frame_from_axis(
         InvalidGeometry: zero/NaN axis, or ``u_axis`` zero or parallel to the axis.
     """
     a = _as_vec3(axis, axis_name)
-    na = math.sqrt(float(a @ a))
+    na = _norm3(a)
     if not na > 1e-12:
         raise InvalidGeometry(
             f"{axis_name} must be a nonzero vector, got {a.tolist()}", name=axis_name, value=axis
@@ -206,18 +207,28 @@ def frame_from_axis(
         e[int(np.argmin(np.abs(w)))] = 1.0
         uu = e - (e @ w) * w
     else:
-        ua = _as_vec3(u_axis, "u_axis")
-        nu = math.sqrt(float(ua @ ua))
+        ua0 = _as_vec3(u_axis, "u_axis")
+        nu = _norm3(ua0)
+        ua = ua0 / nu if nu > 1e-12 else ua0
         uu = ua - (ua @ w) * w
-        if not nu > 1e-12 or math.sqrt(float(uu @ uu)) <= 1e-9 * nu:
+        if not nu > 1e-12 or math.sqrt(float(uu @ uu)) <= 1e-9:
             raise InvalidGeometry(
-                f"u_axis must be nonzero and not parallel to {axis_name}, got {ua.tolist()}",
+                f"u_axis must be nonzero and not parallel to {axis_name}, got {ua0.tolist()}",
                 name="u_axis",
                 value=u_axis,
             )
     u = uu / math.sqrt(float(uu @ uu))
     v = np.cross(w, u)
     return u, v, w
+
+
+def _norm3(a: np.ndarray) -> float:
+    """‖a‖ without overflow or underflow of the squares (an axis of 1e300 is a direction too)."""
+    s = float(np.max(np.abs(a)))
+    if not (s > 0.0 and math.isfinite(s)):
+        return s
+    b = a / s
+    return s * math.sqrt(float(b @ b))
 
 
 def _as_vec3(value: Any, name: str) -> np.ndarray:
@@ -255,7 +266,7 @@ def as_radius(value: Any, name: str = "radius") -> float:
 EvalFn = Callable[[float, float], tuple[float, ...]]
 """Order-2 evaluator (t1, t2) -> 18 floats: σ, σ_1, σ_2, σ_11, σ_12, σ_22 (3 each)."""
 
-_newton_py = kern.newton_with.py_func
+_newton_py = python_function(kern.newton_with)
 """The compiled Newton of (4), :func:`vfix.geometry._surface_kernels.newton_with`, run as
 Python: the one algorithm for a surface whose evaluation is a Python callable (its helpers stay
 compiled: each iteration costs their dispatch, a few µs, plus the user's evaluations)."""

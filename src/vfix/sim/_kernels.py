@@ -8,6 +8,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from vfix._jit import python_function
+
 __all__ = [
     "RowLayout",
     "check_state",
@@ -161,7 +163,7 @@ def _row_offsets(nj):  # pragma: no cover - compiled
 def row_layout(nj: int) -> RowLayout:
     """The runner's row layout for nj joints: t, q (n), q̇ (n), TCP truth (18), operator wrench
     (6), measured wrench (6), sensor reading (6), command (n)."""
-    return RowLayout(0, *_row_offsets.py_func(int(nj)))
+    return RowLayout(0, *python_function(_row_offsets)(int(nj)))
 
 
 @njit(cache=True)

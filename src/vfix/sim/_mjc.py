@@ -31,6 +31,7 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
+from vfix._jit import python_function
 from vfix.geometry.primitives import nb_wrench_world_to_sensor
 from vfix.sim._kernels import (
     check_state,
@@ -387,10 +388,10 @@ def period(
     )  # fmt: skip
 
 
-period_py = period_with.py_func
+period_py = python_function(period_with)
 """:func:`period_with` run as Python with :data:`PYTHON_CALLS` (ctx = (model, data)): the same
 period when the C functions are not available."""
-truth_py = truth_with.py_func
+truth_py = python_function(truth_with)
 PYTHON_CALLS = (_py_step1, _py_step2, _py_apply_ft, _py_object_velocity, truth_py)
 """The bindings' versions of the MuJoCo operations (and :func:`truth_with` as Python), the
 first arguments of :func:`period_py`."""

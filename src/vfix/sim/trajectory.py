@@ -34,6 +34,7 @@ from typing import Any, Literal, NamedTuple
 import numpy as np
 from numba import njit
 
+from vfix._jit import python_function
 from vfix._validate import as_array, as_finite_float, as_nonnegative, as_positive, as_vector
 from vfix.errors import ConfigurationError
 from vfix.geometry import kernels as gk
@@ -627,7 +628,9 @@ def compiled_manifold_target(manifold: Any, param: WaypointTrajectory) -> Compil
     if curve is not None:
         # the curve's arrays unpacked once here (views into its packed data; unpacking inside
         # the kernel would cost a few reshapes per call)
-        kind, closed, lo, hi, _t, _m, par, knots, coef, *_ = gk.curve_unpack.py_func(*curve)
+        kind, closed, lo, hi, _t, _m, par, knots, coef, *_ = python_function(gk.curve_unpack)(
+            *curve
+        )
         args = (par, knots, coef, tw, int(kind), bool(closed), float(lo), float(hi))
         return CompiledTarget(TARGET_CURVE, args)
     surface = gk.surface_arrays(manifold)
