@@ -126,3 +126,16 @@ def test_short_compare_of_paper_ex2_has_a_row_per_method_with_finite_numbers(tmp
     efforts = [m["effort_Ns"] for m in doc["methods"]]
     assert max(efforts) < 1.5 * min(efforts)
     assert any(line.startswith("- step cost:") for line in doc["targets"])
+
+
+def test_the_old_baselines_compare_location_names_the_new_one():
+    """What shipped keeps working or says where it went (vfix.baselines.compare moved)."""
+    import importlib
+
+    import vfix.baselines as b
+
+    with pytest.raises(ImportError, match=r"vfix\.scenarios\.compare"):
+        importlib.import_module("vfix.baselines.compare")
+    for name in ("compare", "run_comparison"):
+        with pytest.raises(AttributeError, match=rf"from vfix\.scenarios\.compare import {name}"):
+            getattr(b, name)

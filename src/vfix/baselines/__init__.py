@@ -20,7 +20,7 @@ See ``docs/baselines.md``.
 
 from vfix._lazy import lazy_exports
 
-__getattr__, __all__ = lazy_exports(
+_lazy_getattr, __all__ = lazy_exports(
     __name__,
     {
         "DQRoboticsFixture": ".dqrobotics_vfi",
@@ -32,3 +32,15 @@ __getattr__, __all__ = lazy_exports(
         "ReferenceDirectionFixture": ".reference_direction",
     },
 )
+
+
+_MOVED = {"compare", "run_comparison"}  # moved to vfix.scenarios.compare (issue 12 layering)
+
+
+def __getattr__(name: str) -> object:
+    if name in _MOVED:
+        raise AttributeError(
+            f"vfix.baselines.{name} moved to vfix.scenarios.compare: use "
+            f"'from vfix.scenarios.compare import {name}' (same arguments)"
+        )
+    return _lazy_getattr(name)
