@@ -31,6 +31,7 @@ from vfix.control.controller import _choice
 from vfix.control.gains import Impedance, KinematicGains
 from vfix.control.orientation import CompliantOrientation
 from vfix.errors import ConfigurationError, SingularityError
+from vfix.geometry.primitives import nb_solve, t_euler, t_mat, t_mtm, t_mv, t_scale, t_T
 from vfix.geometry.rotations import (
     euler_rate_matrix_zyx,
     euler_zyx_from_matrix,
@@ -40,8 +41,6 @@ from vfix.geometry.rotations import (
 __all__ = ["SetpointController"]
 
 logger = logging.getLogger(__name__)
-
-_GIMBAL_TOL = 1e-9
 
 
 @njit(cache=True)
@@ -59,69 +58,17 @@ def _setpoint_kernel(
     out: np.ndarray,
 ) -> bool:
     """(32): out[0:6] = q̇_ref, out[6:9] = φ_ep, out[9:12] = ṗ = J q̇ (translational);
-    False if J is singular."""
-    # φ_ep = ZYX(R_pᵀ R_e) (same branch as vfix.geometry.rotations.euler_zyx_from_matrix)
-    Rep = R_p.T @ R_e
-    c_th = math.hypot(Rep[0, 0], Rep[1, 0])
-    th = math.atan2(-Rep[2, 0], c_th)
-    if c_th < _GIMBAL_TOL:
-        ph = math.atan2(-Rep[0, 1], Rep[1, 1])
-        ps = 0.0
-    else:
-        ph = math.atan2(Rep[1, 0], Rep[0, 0])
-        ps = math.atan2(Rep[2, 1], Rep[2, 2])
-    cf, sf = math.cos(ph), math.sin(ph)
-    ct, st = math.cos(th), math.sin(th)
-    T = np.zeros((3, 3))
-    T[0, 1] = -sf
-    T[0, 2] = cf * ct
-    T[1, 1] = cf
-    T[1, 2] = sf * ct
-    T[2, 0] = 1.0
-    T[2, 2] = -st
-    phi = np.array([ph, th, ps])
-    w = R_p @ (T @ (a_r * phi))
+    False if J is singular. The rotations, T(φ_ep) of (47) and the LU solve are
+    :mod:`vfix.geometry.primitives`."""
+    Rp = t_mat(R_p)
+    phi = t_euler(t_mtm(Rp, t_mat(R_e)))  # φ_ep = ZYX(R_pᵀ R_e)
+    w = t_mv(Rp, t_mv(t_T(phi), t_scale(a_r, phi)))  # R_p T(φ_ep) a_r φ_ep
     v = np.empty(6)
     for i in range(3):
         v[i] = v_v[i] - a_xi * (p[i] - p_v[i])
         v[3 + i] = omega_p[i] - w[i]
-    scale = 0.0
-    for i in range(6):
-        for j in range(6):
-            scale = max(scale, abs(J[i, j]))
-    if not (scale > 0.0 and math.isfinite(scale)):
+    if not nb_solve(J, v, out[:6]):
         return False
-    # LU with partial pivoting
-    M = J.copy()
-    r = v.copy()
-    for c in range(6):
-        piv = c
-        best = abs(M[c, c])
-        for i in range(c + 1, 6):
-            if abs(M[i, c]) > best:
-                best = abs(M[i, c])
-                piv = i
-        if best <= 1e-13 * scale:
-            return False
-        if piv != c:
-            for j in range(6):
-                tmp = M[c, j]
-                M[c, j] = M[piv, j]
-                M[piv, j] = tmp
-            tmp = r[c]
-            r[c] = r[piv]
-            r[piv] = tmp
-        for i in range(c + 1, 6):
-            f = M[i, c] / M[c, c]
-            if f != 0.0:
-                for j in range(c + 1, 6):
-                    M[i, j] -= f * M[c, j]
-                r[i] -= f * r[c]
-    for i in range(5, -1, -1):
-        s = r[i]
-        for j in range(i + 1, 6):
-            s -= M[i, j] * out[j]
-        out[i] = s / M[i, i]
     for i in range(3):
         out[6 + i] = phi[i]
         s = 0.0
