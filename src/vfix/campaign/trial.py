@@ -195,7 +195,6 @@ def run_trial(task: TrialTask, out_dir: str | Path | None = None, keep: bool = F
     from vfix.errors import VfixError
     from vfix.report.summary import summarize, write_outputs
     from vfix.scenarios.scenario import load_scenario
-    from vfix.sim import run
 
     wall = time.perf_counter()
     result: dict[str, Any] = {
@@ -228,13 +227,7 @@ def run_trial(task: TrialTask, out_dir: str | Path | None = None, keep: bool = F
         stage = "simulating"
         try:
             # supervised like `vfix run` ([supervisor], on by default)
-            log = run(
-                built.plant,
-                built.loop_controller,
-                built.operator,
-                built.duration,
-                robot=built.robot,
-            )
+            log = built.simulate()
         except VfixError as exc:
             result["status"] = "failed"
             result["reason"] = f"{type(exc).__name__}: {exc}"

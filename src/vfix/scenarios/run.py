@@ -130,7 +130,6 @@ def _run_staged(
     from vfix._progress import ProgressBar
     from vfix.scenarios.fit import fit_cache
     from vfix.scenarios.plausibility import check_resources
-    from vfix.sim import run
 
     # manifolds of type "fit" are fitted once and cached next to the output (OUT/../fits)
     with fit_cache(target.final.parent / "fits"):
@@ -146,14 +145,7 @@ def _run_staged(
     bar = ProgressBar(built.duration, label=sc.name) if progress else None
     wall = time.perf_counter()
     try:
-        log = run(
-            built.plant,
-            built.loop_controller,
-            built.operator,
-            built.duration,
-            robot=built.robot,
-            progress=(lambda f: bar(f * built.duration)) if bar else None,
-        )
+        log = built.simulate(progress=(lambda f: bar(f * built.duration)) if bar else None)
     except BaseException as exc:
         if bar:
             bar.close()

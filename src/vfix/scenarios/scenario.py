@@ -122,6 +122,27 @@ class BuiltScenario:
     def name(self) -> str:
         return self.scenario.name
 
+    def simulate(self, progress: Any = None) -> Any:
+        """Run the closed loop as ``vfix run`` does: :func:`vfix.sim.run` of the plant, the
+        :attr:`loop_controller` and the operator over the scenario's duration [s].
+
+        Args:
+            progress: optional ``callable(fraction)`` with the simulated fraction in [0, 1].
+
+        Returns:
+            The :class:`vfix.sim.SimLog` of the run.
+        """
+        from vfix.sim import run
+
+        return run(
+            self.plant,
+            self.loop_controller,
+            self.operator,
+            self.duration,
+            robot=self.robot,
+            progress=progress,
+        )
+
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """Load a built-in scenario by name (``"paper-ex4"``) or a scenario file by path."""
