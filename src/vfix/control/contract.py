@@ -176,6 +176,30 @@ def _checked_inputs(
     return q, dq, w, check_time(t, ctl._t_last)
 
 
+def _inputs_ok(ctl: Any, q: Any, dq: Any, wrench: Any, t: Any) -> bool:
+    """The hot path of the step check, no allocation: float64 arrays of shapes (n,), (n,), (6,)
+    (anything without a dtype, e.g. a list, fails over to the conversion) and a float t that is
+    finite and does not go back. False sends the call to :func:`_checked_inputs`."""
+    f64 = _F64
+    try:
+        n = ctl._nq
+        return (
+            (q.dtype is f64 or q.dtype == f64)  # (numba makes equal, other dtypes)
+            and (dq.dtype is f64 or dq.dtype == f64)
+            and (wrench.dtype is f64 or wrench.dtype == f64)
+            and q.ndim == 1
+            and dq.ndim == 1
+            and wrench.ndim == 1
+            and q.size == n
+            and dq.size == n
+            and wrench.size == 6
+            and t.__class__ is float
+            and ctl._t_last <= t < _INF
+        )
+    except AttributeError:
+        return False
+
+
 def _exact(fn: Callable[..., Any], count: int) -> bool:
     """True if ``fn`` takes exactly ``count`` positional parameters (self included)."""
     try:
@@ -189,31 +213,10 @@ def _exact(fn: Callable[..., Any], count: int) -> bool:
 
 def _check_step(fn: Callable[..., Any], wname: str) -> Callable[..., Any]:
     """``fn`` (a ``step``/``step_sensor``) behind the contract's input check."""
-    f64, inf = _F64, _INF  # closure constants: the hot path reads no globals
     if _exact(fn, 5):
 
         def checked(self: Any, q: Any, dq: Any, wrench: Any, t: Any) -> Any:
-            # the hot path, no allocation: float64 arrays of shapes (n,), (n,), (6,) (anything
-            # without a dtype, e.g. a list, fails over to the conversion), a float t that is
-            # finite and does not go back
-            try:
-                n = self._nq
-                ok = (
-                    (q.dtype is f64 or q.dtype == f64)  # (numba makes equal, other dtypes)
-                    and (dq.dtype is f64 or dq.dtype == f64)
-                    and (wrench.dtype is f64 or wrench.dtype == f64)
-                    and q.ndim == 1
-                    and dq.ndim == 1
-                    and wrench.ndim == 1
-                    and q.size == n
-                    and dq.size == n
-                    and wrench.size == 6
-                    and t.__class__ is float
-                    and self._t_last <= t < inf
-                )
-            except AttributeError:
-                ok = False
-            if not ok:
+            if not _inputs_ok(self, q, dq, wrench, t):
                 q, dq, wrench, t = _checked_inputs(self, q, dq, wrench, t, wname)
             self._t_last = t
             return fn(self, q, dq, wrench, t)
@@ -221,24 +224,7 @@ def _check_step(fn: Callable[..., Any], wname: str) -> Callable[..., Any]:
     else:
 
         def checked(self: Any, q: Any, dq: Any, wrench: Any, t: Any, *args: Any, **kw: Any) -> Any:
-            try:
-                n = self._nq
-                ok = (
-                    (q.dtype is f64 or q.dtype == f64)  # (numba makes equal, other dtypes)
-                    and (dq.dtype is f64 or dq.dtype == f64)
-                    and (wrench.dtype is f64 or wrench.dtype == f64)
-                    and q.ndim == 1
-                    and dq.ndim == 1
-                    and wrench.ndim == 1
-                    and q.size == n
-                    and dq.size == n
-                    and wrench.size == 6
-                    and t.__class__ is float
-                    and self._t_last <= t < inf
-                )
-            except AttributeError:
-                ok = False
-            if not ok:
+            if not _inputs_ok(self, q, dq, wrench, t):
                 q, dq, wrench, t = _checked_inputs(self, q, dq, wrench, t, wname)
             self._t_last = t
             return fn(self, q, dq, wrench, t, *args, **kw)
