@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
-from vfix.errors import ConfigurationError
+from vfix.report.metrics import manifold_dimension
 from vfix.report.plotting import (
     _DEG,
     _EULER,
@@ -67,13 +67,7 @@ def guidance_figures(
         ``{name: Figure}``; names ``figNN_<what>`` for the paper's experiments, else
         ``manifold`` and ``states``.
     """
-    k = getattr(manifold, "k", None)
-    if k not in (1, 2):
-        raise ConfigurationError(
-            f"manifold must be a Curve (k=1) or Surface (k=2), got {manifold!r}",
-            name="manifold",
-            value=manifold,
-        )
+    k = manifold_dimension(manifold)
     if series is None:
         series = manifold_series(log, manifold, stride=_stride(len(log.t)))
     nums = FIGURE_NUMBERS.get(experiment or "")

@@ -38,6 +38,22 @@ __all__ = [
 ]
 
 
+def manifold_dimension(manifold: Any) -> int:
+    """k of a manifold the report measures against: 1 for a Curve, 2 for a Surface.
+
+    Raises:
+        ConfigurationError: ``manifold`` is neither (names the value).
+    """
+    k = getattr(manifold, "k", None)
+    if k not in (1, 2):
+        raise ConfigurationError(
+            f"manifold must be a Curve (k=1) or Surface (k=2), got {manifold!r}",
+            name="manifold",
+            value=manifold,
+        )
+    return int(k)
+
+
 def _window(log: Any, t_start: float, t_end: float | None, stride: int) -> np.ndarray:
     if int(stride) < 1:
         raise ConfigurationError(
@@ -85,13 +101,7 @@ def transversal_deviation(
         ``xi_min``, ``xi_max`` (signed ξ1 along e_⊥) [m]; ``infeasible_samples`` counts samples
         whose projection reported ``feasible = False``.
     """
-    k = getattr(manifold, "k", None)
-    if k not in (1, 2):
-        raise ConfigurationError(
-            f"manifold must be a Curve (k=1) or Surface (k=2), got {manifold!r}",
-            name="manifold",
-            value=manifold,
-        )
+    k = manifold_dimension(manifold)
     idx = _window(log, t_start, t_end, stride)
     p = np.asarray(log.p_tcp)
     dev = np.empty(idx.size)

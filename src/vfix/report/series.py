@@ -25,6 +25,7 @@ import numpy as np
 
 from vfix.errors import ConfigurationError, VfixError
 from vfix.geometry.primitives import nb_euler_from_matrices, nb_matrices_from_euler
+from vfix.report.metrics import manifold_dimension
 
 __all__ = [
     "ManifoldSeries",
@@ -105,13 +106,7 @@ def manifold_series(
     Raises:
         ConfigurationError: ``manifold`` is neither a curve nor a surface, or bad stride.
     """
-    k = getattr(manifold, "k", None)
-    if k not in (1, 2):
-        raise ConfigurationError(
-            f"manifold must be a Curve (k=1) or Surface (k=2), got {manifold!r}",
-            name="manifold",
-            value=manifold,
-        )
+    k = manifold_dimension(manifold)
     t_all = np.asarray(log.t, dtype=np.float64)
     idx = _window_indices(t_all, t_start, t_end, stride)
     p = np.asarray(log.p_tcp, dtype=np.float64)
