@@ -83,7 +83,7 @@ from vfix.control.hot_path import (
     FusedPath,
     build_fast_path,
     build_fused_path,
-    coordinates_block_size,
+    coordinates_dtype,
 )
 from vfix.control.law_kernels import (  # noqa: F401 - re-exported
     nb_analytic_terms,
@@ -280,10 +280,11 @@ class ManifoldController(ControllerBase):
         nq = int(getattr(robot, "nq", 6))
         self.nq = nq
         self._shape_q = (nq,)
-        # the workspace (vfix.control.workspace): one record the kernels read by name, and its
-        # flat float64 view (the coordinates' kernels and the telemetry gather index it)
+        # the workspace (vfix.control.workspace): one record the kernels read by name (its
+        # ``coords`` the coordinates' record of this manifold), and its flat float64 view
+        # (the telemetry gather indexes it)
         self._wsr, self._ws = new_workspace(
-            manifold_workspace_dtype(nq, OUT_SIZE, coordinates_block_size(nq))
+            manifold_workspace_dtype(nq, OUT_SIZE, coordinates_dtype(k, nq))
         )
         w = RecordViews(self._ws, self._wsr.dtype)  # the fields by name, as views
         law = w["law"]
@@ -321,6 +322,8 @@ class ManifoldController(ControllerBase):
             orientation_jacobian, "orientation_jacobian", ("geometric", "analytic")
         )
         self.euler_mode = self.orientation_jacobian == "analytic"
+        self._wsr["dynamic"] = 1.0 if self.dynamic else 0.0  # the kernels' law flags
+        self._wsr["euler"] = 1.0 if self.euler_mode else 0.0
         n_tr = 3 - k
         self.deviation = ZeroDeviation(n_tr) if deviation is None else as_deviation(deviation, n_tr)
         self._static_deviation = isinstance(self.deviation, ZeroDeviation)
@@ -486,7 +489,7 @@ class ManifoldController(ControllerBase):
         rs = fast.robot_state
         if self.euler_mode:
             self._analytic_terms_fast(rs, dq, fast.arrays)
-        feasible = fast.update_ws(self._ws, fast.io, fast.arrays)
+        feasible = fast.update_into(*fast.arrays)
         return rs, (fast.ms_feasible if feasible else fast.ms_infeasible)
 
     def _analytic_terms_fast(self, rs: Any, dq: np.ndarray, arrays: CoordinateIO) -> None:
@@ -821,7 +824,7 @@ class ManifoldController(ControllerBase):
                 if fz.full_pass:
                     fz.pin_pass(fz.model, fz.data, q, dq)
                 code = fz.kernel(q, dq, w, sensor, *fz.args)
-                if path_out is not None:  # PathCoordinates._update_ws bookkeeping
+                if path_out is not None:  # PathCoordinates._update_into's bookkeeping
                     coords = fz.coordinates
                     coords._last = path_out
                     coords._state = None
@@ -844,34 +847,34 @@ class ManifoldController(ControllerBase):
             rs = hot.robot_state
             if self.euler_mode:
                 self._analytic_terms_fast(rs, dq, hot.arrays)
-            feasible = hot.update_ws(self._ws, hot.io, hot.arrays)
+            feasible = hot.update_into(*hot.arrays)
             ms = hot.ms_feasible if feasible else hot.ms_infeasible
             self._rs, self._ms = rs, ms
             if not self._plain:
                 self._update_references(ms, t)
             if w.__class__ is not np.ndarray or w.dtype is not _F64 or w.shape != _SHAPE6:
                 w = self._as_wrench(w, "wrench_sensor" if sensor else "wrench")
-            status = nb_law_ws(self._wsr, hot.layout, self.orientation_ref.packed, w, sensor)
+            status = nb_law_ws(self._wsr, self.orientation_ref.packed, w, sensor)
             if self.dynamic and status == STATUS_OK:
-                status = nb_torque_stage_ws(self._wsr, hot.layout, dq)
+                status = nb_torque_stage_ws(self._wsr, dq)
         else:
             rs, ms = self._measure_general(q, dq, t)
             self._update_references(ms, t)
             w = self._as_wrench(w, "wrench_sensor" if sensor else "wrench")
             if rs is self._fast_rs:  # measured into the workspace
                 dq = as_vector(dq, "dq", self.nq)
-                status = self._law_on_workspace(self._fast.layout, w, sensor, dq)
+                status = self._law_on_workspace(w, sensor, dq)
             else:
                 status = self._law_general(rs, ms, q, dq, w, sensor)
         if status != STATUS_OK:
             self._raise_status(status, ms)
         return self._cmd.copy()
 
-    def _law_on_workspace(self, lay: np.ndarray, w: np.ndarray, sensor: bool, dq: Any) -> int:
+    def _law_on_workspace(self, w: np.ndarray, sensor: bool, dq: Any) -> int:
         """The wrench, the law and (dynamic laws) the friction stage on the workspace."""
-        status = nb_law_ws(self._wsr, lay, self.orientation_ref.packed, w, sensor)
+        status = nb_law_ws(self._wsr, self.orientation_ref.packed, w, sensor)
         if self.dynamic and status == STATUS_OK:
-            status = nb_torque_stage_ws(self._wsr, lay, dq)
+            status = nb_torque_stage_ws(self._wsr, dq)
         return status
 
     def _law_general(self, rs: Any, ms: Any, q: Any, dq: Any, w: np.ndarray, sensor: bool) -> int:
@@ -927,10 +930,10 @@ class ManifoldController(ControllerBase):
         if code == F_ANALYTIC:
             self._analytic_terms_fast(fast.robot_state, dq, fast.arrays)  # raises
         # COORDS_FAILED: robot block, J_a and the wrench are in the workspace
-        feasible = fast.update_ws(self._ws, fast.io, fast.arrays)
-        status = nb_law_step_ws(self._wsr, fast.layout, self.orientation_ref.packed)
+        feasible = fast.update_into(*fast.arrays)
+        status = nb_law_step_ws(self._wsr, self.orientation_ref.packed)
         if self.dynamic and status == STATUS_OK:
-            status = nb_torque_stage_ws(self._wsr, fast.layout, dq)
+            status = nb_torque_stage_ws(self._wsr, dq)
         return status + (0 if feasible else F_INFEASIBLE)
 
     def _update_references(self, ms: Any, t: float) -> None:

@@ -1,7 +1,8 @@
 """The hot paths of a manifold controller: what one sample calls, as named records.
 
 :class:`FastPath` is the split hot path (``Robot._pass_into`` into the workspace's robot block,
-the coordinates' ``_update_ws``, then the law kernel on the workspace), :class:`FusedPath` the
+the coordinates' ``_update_into`` into the workspace's ``coords`` record, then the law kernel
+on the workspace), :class:`FusedPath` the
 one-kernel sample (``nb_sample_*`` of :mod:`vfix.control.sample_kernels`). Both are built by
 :class:`~vfix.control.controller.ManifoldController` (``build_fast_path`` at construction,
 ``build_fused_path`` at ``reset``) from its robot, coordinates and workspace.
@@ -21,37 +22,27 @@ from vfix.control.sample_kernels import (
     nb_sample_surface_dyn,
     nb_sample_surface_kin,
 )
-from vfix.control.workspace import (
-    L_DMAP,
-    L_DYNAMIC,
-    L_E,
-    L_EULER,
-    L_JHAT,
-    L_K,
-    L_MARGIN,
-    L_SIZE,
-    field_offset,
-)
 from vfix.geometry import _curve_kernels as ck
 from vfix.geometry import _surface_kernels as skern
 
 _new_tuple = tuple.__new__
 
 
-def coordinates_block_size(n: int) -> int:
-    """Length of the workspace's coordinates block: the larger of the path (``PC_*``) and the
-    surface (``C_*``) coordinates' output layouts for n joints."""
-    return max(ck.PC_SIZE0, skern.C_JHAT) + 6 * n
+def coordinates_dtype(k: int, n: int) -> np.dtype:
+    """The workspace's ``coords`` record of a manifold of dimension k for n joints: the path
+    coordinates' sample (k = 1, (37)–(38)) or the surface coordinates' (k = 2, (7)–(13))."""
+    return ck.path_sample_dtype(n) if k == 1 else skern.surface_sample_dtype(n)
 
 
 class CoordinateIO(NamedTuple):
-    """The coordinates' inputs and output as views of the workspace (``_update_ws``'s arrays)."""
+    """The coordinates' inputs and output as views of the workspace (``_update_into``'s
+    arguments, in its order)."""
 
     p: np.ndarray  # (3,) TCP position [m]
     y_dot: np.ndarray  # (6,) ẏ = J q̇ (J_a q̇ for the analytic-Jacobian laws)
     J: np.ndarray  # (6, n) J_g or J_a
     Jdot_qdot: np.ndarray  # (6,) J̇ q̇
-    out: np.ndarray  # the coordinates' output block
+    out: np.ndarray  # (1,) view of the workspace's ``coords`` record
 
 
 class FastPath(NamedTuple):
@@ -63,12 +54,10 @@ class FastPath(NamedTuple):
     robot_block: np.ndarray  # the workspace's robot block
     full_pass: bool  # the full computeAllTerms pass (dynamic laws)
     robot_state: Any  # RobotState of views of robot_block
-    update_ws: Callable[..., bool]  # coordinates._update_ws(ws, io, arrays) -> feasible
-    io: np.ndarray  # the coordinates' IO_* offsets into the workspace
+    update_into: Callable[..., bool]  # coordinates._update_into(*arrays) -> feasible
     arrays: CoordinateIO
-    ms_feasible: ManifoldState  # ManifoldState of views of the coordinates block
+    ms_feasible: ManifoldState  # ManifoldState of views of the coordinates record
     ms_infeasible: ManifoldState  # the same with feasible=False
-    layout: np.ndarray  # the law layout (L_* offsets, then io)
 
 
 class FusedPath(NamedTuple):
@@ -84,7 +73,7 @@ class FusedPath(NamedTuple):
     args: tuple[Any, ...]  # the kernel's arguments after (q, q̇, w, sensor)
     ms_feasible: ManifoldState
     ms_infeasible: ManifoldState
-    path_out: np.ndarray | None  # the path coordinates' output block (None for a surface)
+    path_out: np.ndarray | None  # the path coordinates' record ((1,) view; None: a surface)
     robot_state: Any
 
 
@@ -96,7 +85,7 @@ def build_fast_path(ctl: Any) -> FastPath | None:
     general path through ``robot.compute`` and ``coordinates.update``). One sample then is
     ``Robot._pass_into`` into the workspace's robot block (kinematic laws: joint Jacobians
     only, no D, n, J̇q̇ — the coordinates get J̇q̇ = 0, their J̇̂q̇ is not used by
-    (29)/(43)), ``coordinates._update_ws`` from that block into the coordinates block and
+    (29)/(43)), ``coordinates._update_into`` from that block into the coordinates record and
     :func:`nb_law_step_ws` on the workspace: the same arithmetic as the general path.
 
     Returns:
@@ -111,19 +100,11 @@ def build_fast_path(ctl: Any) -> FastPath | None:
         return None
     n = ctl.nq
     w = ctl._wsr[0]
-    cbuf = w["coords"]
+    cbuf = ctl._wsr["coords"]  # (1,) view of the coordinates record
     if type(coords) is pcm.PathCoordinates:
-        km = pcm.ck
-        size = km.PC_SIZE0 + 6 * n
-        views = pcm._views(cbuf[:size], n)
-        offs = (km.PC_JHAT, km.PC_JDHQ, km.PC_ETA, km.PC_XI, km.PC_YHD, km.PC_E)
-        margin, dmap = km.PC_MARGIN, -1
+        views = pcm._views(cbuf)
     elif type(coords) is scm.SurfaceCoordinates:
-        km = scm.kern
-        size = km.C_JHAT + 6 * n
-        views = scm._views(cbuf[:size], n)
-        offs = (km.C_JHAT, km.C_JDHQ, km.C_ETA, km.C_XI, km.C_YHD, km.C_E)
-        margin, dmap = km.C_MARGIN, km.C_DMAP
+        views = scm._views(cbuf)
     else:
         return None
     rbuf = w["robot"]
@@ -140,29 +121,6 @@ def build_fast_path(ctl: Any) -> FastPath | None:
         ydot, J, jdq = ctl._ydot_a, ctl._J_a, ctl._jdq_a
     else:
         ydot, J, jdq = rbuf[rob.OUT_YDOT : rob.OUT_YDOT + 6], rs.J, rs.Jdot_qdot
-    lay = np.zeros(L_SIZE + km.IO_SIZE, dtype=np.int64)
-    lay[L_DYNAMIC] = int(ctl.dynamic)
-    lay[L_EULER] = int(ctl.euler_mode)
-    lay[L_K] = ctl.k
-    lay[L_JHAT : L_E + 1] = offs  # in the coordinates block
-    ends_on = ctl._end["mode"] != 0.0
-    lay[L_MARGIN] = margin if ends_on else -1
-    lay[L_DMAP] = dmap if ends_on else -1
-    # the coordinates' inputs/output (their IO_* layout) as offsets into the flat view
-    dtype = ctl._wsr.dtype
-    robot_at = field_offset(dtype, "robot")
-    io = lay[L_SIZE:]
-    io[km.IO_P] = robot_at + rob.OUT_P
-    if ctl.euler_mode:
-        io[km.IO_YDOT] = field_offset(dtype, "y_dot_a")
-        io[km.IO_JDQ] = field_offset(dtype, "Jdot_a_qdot")
-        io[km.IO_J] = field_offset(dtype, "J_a")
-    else:
-        io[km.IO_YDOT] = robot_at + rob.OUT_YDOT
-        io[km.IO_JDQ] = robot_at + rob.OUT_JDQ
-        io[km.IO_J] = robot_at + rob.OUT_J
-    io[km.IO_N] = n
-    io[km.IO_OUT] = field_offset(dtype, "coords")
     return FastPath(
         robot=robot,
         coordinates=coords,
@@ -170,12 +128,10 @@ def build_fast_path(ctl: Any) -> FastPath | None:
         robot_block=rbuf,
         full_pass=ctl.dynamic,
         robot_state=rs,
-        update_ws=coords._update_ws,
-        io=io,
-        arrays=CoordinateIO(rs.p, ydot, J, jdq, cbuf[:size]),
+        update_into=coords._update_into,
+        arrays=CoordinateIO(rs.p, ydot, J, jdq, cbuf),
         ms_feasible=_new_tuple(ManifoldState, (*views, True)),
         ms_infeasible=_new_tuple(ManifoldState, (*views, False)),
-        layout=lay,
     )
 
 
@@ -189,9 +145,9 @@ def build_fused_path(ctl: Any) -> FusedPath | None:
     ``SurfaceCoordinates`` on a compiled surface (per sample it also needs a warm
     projection; a lost one is redone in Python). The kernel then does
     ``Robot._pass_into``'s kernel, the analytic terms, the wrench, the coordinates'
-    ``_update_ws`` kernel and :func:`nb_law_step_ws` on the workspace: the same
+    kernel (``path_step``/``surface_step``) and :func:`nb_law_on` on the workspace: the same
     arithmetic as the split path. Built at :meth:`reset` (it snapshots the coordinates'
-    arrays and the surface coordinates' dt).
+    arrays).
 
     Returns:
         A :class:`FusedPath`.
@@ -206,7 +162,7 @@ def build_fused_path(ctl: Any) -> FusedPath | None:
     if kit is None:  # joints the compiled forward kinematics does not cover
         return None
     pin_pass, m, d, views = kit
-    ori, lay = ctl.orientation_ref.packed, fast.layout
+    ori = ctl.orientation_ref.packed
     cbuf = None
     if type(coords) is pcm.PathCoordinates:
         if not coords._fused or coords.strict:
@@ -220,8 +176,8 @@ def build_fused_path(ctl: Any) -> FusedPath | None:
             return None
         srf = coords.surface
         kernel = nb_sample_surface_dyn if ctl.dynamic else nb_sample_surface_kin
-        cargs = (srf._prm, int(srf._kind), coords._state, float(coords.dt))
-    static = (*views, *cargs, ori, ctl._wsr, ctl._ws, lay)
+        cargs = (srf._prm, int(srf._kind), coords._st)
+    static = (*views, *cargs, ori, ctl._wsr)
     return FusedPath(
         robot=robot,
         coordinates=coords,

@@ -64,20 +64,18 @@ def _jac(J: Any) -> np.ndarray:
     return np.ascontiguousarray(as_array(J, "J", (6, None)))
 
 
-def _views(out: np.ndarray, n: int) -> tuple[np.ndarray, ...]:
-    """The array fields of a :class:`ManifoldState` as views of ``out`` (ck.PC_* layout)."""
-    return (
-        out[ck.PC_THETA : ck.PC_THETA + 1],
-        out[ck.PC_POINT : ck.PC_POINT + 3],
-        out[ck.PC_FRAME : ck.PC_FRAME + 9].reshape(3, 3),
-        out[ck.PC_ETA : ck.PC_ETA + 1],
-        out[ck.PC_XI : ck.PC_XI + 2],
-        out[ck.PC_YHD : ck.PC_YHD + 6],
-        out[ck.PC_E : ck.PC_E + 9].reshape(3, 3),
-        out[ck.PC_JHAT : ck.PC_JHAT + 6 * n].reshape(6, n),
-        out[ck.PC_JDHQ : ck.PC_JDHQ + 6],
-        out[ck.PC_BETA : ck.PC_BETA + 1],
-    )
+_MS_FIELDS = ManifoldState._fields[:-1]  # the array fields (all but ``feasible``)
+
+
+def _views(out: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The array fields of a :class:`ManifoldState` as views of the sample record ``out``
+    ((1,) of :func:`~vfix.geometry._curve_kernels.path_sample_dtype`), by field name."""
+    return tuple(out[name][0] for name in _MS_FIELDS)
+
+
+def _new_sample(n: int) -> np.ndarray:
+    """A zeroed (1,) path sample record for a J with n columns."""
+    return np.zeros(1, dtype=ck.path_sample_dtype(n))
 
 
 class PathCoordinates:
@@ -128,9 +126,8 @@ class PathCoordinates:
         self._lo = float(curve.domain[0, 0])
         self._period = curve.period
         self._fused = isinstance(curve, KernelCurve)
-        # the whole state in one vector (the kernel updates it in place), see ck.ST_*
-        self._st = np.zeros(ck.ST_SIZE)
-        self._n = 6
+        # the whole state in one record (the kernel updates it in place), ck.PATH_STATE
+        self._st = np.zeros(1, dtype=ck.PATH_STATE)
         self.reset()
 
     # ------------------------------------------------------------------ state handling
@@ -145,17 +142,17 @@ class PathCoordinates:
         seed = None if theta0 is None else self._finite(theta0, "theta0")
         pending = None if eta0 is None else self._finite(eta0, "eta0")
         st = self._st
-        st[:] = 0.0
-        st[ck.ST_DT] = self.dt
-        st[ck.ST_PREDICT] = 1.0 if self.predict else 0.0
-        st[ck.ST_EXTEND] = 1.0 if self._extend else 0.0
+        st[...] = 0
+        st["dt"] = self.dt
+        st["predict"] = 1.0 if self.predict else 0.0
+        st["extend"] = 1.0 if self._extend else 0.0
         if seed is not None:
-            st[ck.ST_SEED] = seed
-            st[ck.ST_HAS_SEED] = 1.0
+            st["seed"] = seed
+            st["has_seed"] = 1.0
         if pending is not None:
-            st[ck.ST_PENDING_ETA] = pending
-            st[ck.ST_HAS_PENDING] = 1.0
-        self._last: np.ndarray | None = None  # out buffer of the last update
+            st["pending_eta"] = pending
+            st["has_pending"] = 1.0
+        self._last: np.ndarray | None = None  # sample record (1,) of the last update
         self._state: ManifoldState | None = None  # ManifoldState of it (built lazily)
 
     def set_eta(self, eta: float) -> None:
@@ -166,11 +163,11 @@ class PathCoordinates:
         """
         value = self._finite(eta, "eta")
         st = self._st
-        if st[ck.ST_HAS_THETA] == 0.0:
-            st[ck.ST_PENDING_ETA] = value
-            st[ck.ST_HAS_PENDING] = 1.0
+        if st["has_theta"][0] == 0.0:
+            st["pending_eta"] = value
+            st["has_pending"] = 1.0
         else:
-            st[ck.ST_OFFSET] = value - st[ck.ST_ARC]
+            st["offset"] = value - st["arc"][0]
 
     @staticmethod
     def _finite(x: Any, name: str) -> float:
@@ -185,13 +182,13 @@ class PathCoordinates:
     @property
     def theta(self) -> float | None:
         """θ* of the last update (unwrapped on closed curves), None before the first."""
-        st = self._st
-        return float(st[ck.ST_THETA]) if st[ck.ST_HAS_THETA] != 0.0 else None
+        st = self._st[0]
+        return float(st["theta"]) if st["has_theta"] != 0.0 else None
 
     @property
     def eta(self) -> float | None:
         """η of the last update [m], None before the first."""
-        return None if self._last is None else float(self._last[ck.PC_ETA])
+        return None if self._last is None else float(self._last["eta"][0, 0])
 
     @property
     def extend(self) -> bool:
@@ -201,7 +198,7 @@ class PathCoordinates:
     @extend.setter
     def extend(self, value: bool) -> None:
         self._extend = bool(value)
-        self._st[ck.ST_EXTEND] = 1.0 if self._extend else 0.0
+        self._st["extend"] = 1.0 if self._extend else 0.0
 
     @property
     def margins(self) -> np.ndarray | None:
@@ -210,7 +207,7 @@ class PathCoordinates:
         curve); None before the first update."""
         if self._last is None:
             return None
-        return self._last[ck.PC_MARGIN : ck.PC_MARGIN + 2].copy()
+        return self._last["margin"][0].copy()
 
     @property
     def laps(self) -> int:
@@ -226,9 +223,7 @@ class PathCoordinates:
         if self._state is None and self._last is not None:
             # after an internal (controller) update: a snapshot, independent of later updates
             out = self._last.copy()
-            self._state = _new_tuple(
-                ManifoldState, (*_views(out, self._n), bool(out[ck.PC_FEASIBLE] != 0.0))
-            )
+            self._state = _new_tuple(ManifoldState, (*_views(out), bool(out["feasible"][0] != 0.0)))
         return self._state
 
     # ------------------------------------------------------------------ the transformation
@@ -254,10 +249,9 @@ class PathCoordinates:
         v = _vec(ydot, 6, "ydot")
         a = _vec(Jdot_qdot, 6, "Jdot_qdot")
         Jm = _jac(J)
-        n = Jm.shape[1]
-        out = np.empty(ck.PC_SIZE0 + 6 * n)
+        out = _new_sample(Jm.shape[1])
         feasible = self._update_into(y, v, Jm, a, out, p)
-        state = _new_tuple(ManifoldState, (*_views(out, n), feasible))
+        state = _new_tuple(ManifoldState, (*_views(out), feasible))
         self._state = state
         return state
 
@@ -270,11 +264,12 @@ class PathCoordinates:
         out: np.ndarray,
         p: Any = None,
     ) -> bool:
-        """One update into ``out`` (``ck.PC_SIZE0 + 6 n``,), no ManifoldState (the hot path).
+        """One update into the sample record ``out`` ((1,) of ``ck.path_sample_dtype(n)``), no
+        ManifoldState (the hot path).
 
         Inputs must be C-contiguous float64 arrays of the right shapes (``update`` checks them;
-        the controllers pass their own buffers). Returns ``feasible``. ``p`` is the caller's
-        position (for messages).
+        the controllers pass views of their workspace, ``out`` its ``coords`` record). Returns
+        ``feasible``. ``p`` is the caller's position (for messages).
 
         Raises:
             ConfigurationError: non-finite inputs (nothing is modified then).
@@ -289,33 +284,10 @@ class PathCoordinates:
         else:
             err = self._update_python(y, v, J, a, out, y if p is None else p)
         self._last = out
-        self._n = J.shape[1]
         self._state = None
         if err:  # ERR_INFEASIBLE
             if self.strict:
                 self._raise_infeasible(y)
-            return False
-        return True
-
-    def _update_ws(self, ws: np.ndarray, io: np.ndarray, arrays: tuple[np.ndarray, ...]) -> bool:
-        """:meth:`_update_into` with inputs and output in one workspace (the controllers).
-
-        ``io`` (int64, ``ck.IO_*``) holds the offsets of p, ẏ, J̇q̇, J, out in ``ws`` and n;
-        ``arrays`` = (p, ẏ, J, J̇q̇, out), the same data as views (for curves without compiled
-        kernels and for messages).
-        """
-        if not self._fused:
-            return self._update_into(*arrays)
-        c = self.curve
-        err = ck.k_path_step_ws(c._meta, c._data, self._st, ws, io)
-        if err and err != ck.ERR_INFEASIBLE:
-            self._raise_input(err, arrays[0])
-        self._last = arrays[4]
-        self._n = int(io[ck.IO_N])
-        self._state = None
-        if err:  # ERR_INFEASIBLE
-            if self.strict:
-                self._raise_infeasible(arrays[0])
             return False
         return True
 
@@ -330,48 +302,35 @@ class PathCoordinates:
         err = ck.input_code(v, a, J)
         if err:
             self._raise_input(err, p)
-        st = self._st
-        if st[ck.ST_HAS_THETA] != 0.0:
-            ref: float | None = float(st[ck.ST_THETA])
+        st = self._st[0]
+        if st["has_theta"] != 0.0:
+            ref: float | None = float(st["theta"])
             theta0: float | None = ref
             if self.predict:
-                theta0 = float(st[ck.ST_THETA]) + float(st[ck.ST_THETA_DOT]) * self.dt
+                theta0 = float(st["theta"]) + float(st["theta_dot"]) * self.dt
         else:
-            ref = float(st[ck.ST_SEED]) if st[ck.ST_HAS_SEED] != 0.0 else None
+            ref = float(st["seed"]) if st["has_seed"] != 0.0 else None
             theta0 = ref
         theta, status, d, F, _xi, _dist, _h = self.curve._project_jet(y, theta0)
         if self._closed and ref is not None:
             theta += round((ref - theta) / self._period) * self._period
         arc = self.curve._arc(theta)
-        n = J.shape[1]
-        h, th_d, _code = ck.path_coordinates_into(
-            d,
-            F,
-            y,
-            v,
-            a,
-            J,
-            out[ck.PC_E : ck.PC_E + 9].reshape(3, 3),
-            out[ck.PC_YHD : ck.PC_YHD + 6],
-            out[ck.PC_JDHQ : ck.PC_JDHQ + 6],
-            out[ck.PC_JHAT : ck.PC_JHAT + 6 * n].reshape(6, n),
-            out[ck.PC_XI : ck.PC_XI + 2],
-        )
-        sp2 = float(d[1] @ d[1])
-        out[ck.PC_POINT : ck.PC_POINT + 3] = d[0]
-        out[ck.PC_FRAME : ck.PC_FRAME + 9] = F[0].ravel()
-        F3 = np.ascontiguousarray(F, dtype=np.float64)
-        arc, extended = ck.k_extend(
-            st, self._closed, float(self.curve.length), int(status), d, F3, y, v, a, J, arc, out
-        )
-        if extended:  # the straight continuation beyond the end: regular, θ̇* = 0, β = 1
-            ck.finish_step(st, theta, ck.STATUS_OK, arc, sp2, 0.0, sp2, out)
-            out[ck.PC_STATUS] = status
-            return ck.ERR_NONE
-        return (
-            ck.ERR_NONE
-            if ck.finish_step(st, theta, status, arc, h, th_d, sp2, out)
-            else (ck.ERR_INFEASIBLE)
+        return int(
+            ck.k_path_sample(
+                self._st,
+                self._closed,
+                float(self.curve.length),
+                float(theta),
+                int(status),
+                float(arc),
+                np.ascontiguousarray(d, dtype=np.float64),
+                np.ascontiguousarray(F, dtype=np.float64),
+                y,
+                v,
+                a,
+                J,
+                out,
+            )
         )
 
     def _raise_input(self, err: int, p: Any) -> None:
@@ -382,12 +341,14 @@ class PathCoordinates:
 
     def _raise_infeasible(self, y: np.ndarray) -> None:
         out = self._last
-        beta = float(out[ck.PC_BETA])
+        rec = out[0]
+        beta = float(rec["beta"][0])
+        status = ck.CurveStatus(int(rec["status"]))
         raise OutsideFeasibleRegion(
             f"p = {y.tolist()} is outside the feasible neighbourhood of {self.curve!r}: "
-            f"beta = {beta:.6g}, denominator h = {float(out[ck.PC_H]):.6g}, status = "
-            f"{int(out[ck.PC_STATUS])} (0 ok, 1 endpoint minimum, 2 not converged, 3 on the "
-            "axis/degenerate)",
+            f"beta = {beta:.6g}, denominator h = {float(rec['h']):.6g}, status = "
+            f"{int(status)} ({status.name}; 0 ok, 1 endpoint minimum, 2 not converged, 3 on "
+            "the axis/degenerate)",
             beta=beta,
         )
 

@@ -4,9 +4,11 @@ One sample of a law on the hot path is one call of an ``nb_sample_*`` kernel: th
 (kinematic laws: the robot's compiled forward kinematics; dynamic laws: after one
 ``computeAllTerms``), J_a for the analytic-Jacobian laws (50), the wrench (optionally converted
 from sensor axes), the coordinates' kernel and the law of :mod:`vfix.control.law_kernels`, all
-on the one workspace record of :mod:`vfix.control.workspace` (``ws``, shape (1,); ``flat`` is
-its float64 view, which the coordinates' kernels index). The ``*_ws`` kernels are the same
-stages one at a time (the split path of :class:`~vfix.control.controller.ManifoldController`).
+on the one workspace record of :mod:`vfix.control.workspace` (``ws``, shape (1,)): the
+coordinates' kernel writes the workspace's ``coords`` record (``path_sample_dtype`` or
+``surface_sample_dtype`` of :mod:`vfix.geometry`) and the law reads it by field name
+(``w.coords.J_hat``, ``w.coords.eta``, …). The ``*_ws`` kernels are the same stages one at a
+time (the split path of :class:`~vfix.control.controller.ManifoldController`).
 The kernels return a :class:`~vfix.control.workspace.LawStatus` plus
 :class:`~vfix.control.workspace.SampleFlag` bits.
 """
@@ -28,18 +30,6 @@ from vfix.control.workspace import (
     F_BAD_INPUT,
     F_COORDS,
     F_INFEASIBLE,
-    L_DMAP,
-    L_DYNAMIC,
-    L_E,
-    L_ETA,
-    L_EULER,
-    L_JDHQ,
-    L_JHAT,
-    L_K,
-    L_MARGIN,
-    L_SIZE,
-    L_XI,
-    L_YHD,
     LAW_STATUS_MASK,
     STATUS_OK,
 )
@@ -52,17 +42,21 @@ from vfix.robot.robot import (
     OUT_J,
     OUT_JDQ,
     OUT_N,
+    OUT_P,
     OUT_R,
+    OUT_YDOT,
     _chain_kinematics_into,
     _state_into,
 )
 
 
 @njit(cache=True)
-def nb_law_on(w: Any, lay: np.ndarray, ori: np.ndarray) -> int:
+def nb_law_on(w: Any, ori: np.ndarray) -> int:
     """:func:`nb_law_step` on a workspace record ``w``: the robot block (J_g, D, n, φ_e, R_e),
-    the coordinates block (Ĵ, J̇̂q̇, η, ξ, ŷ̇, E and the distances to the ends, at the offsets
-    ``lay``) and the wrench the sample uses (``w.wrench``)."""
+    the coordinates record ``w.coords`` (Ĵ, J̇̂q̇, η, ξ, ŷ̇, E and, with an end law, the
+    distances to the ends ``margin`` and their map ``dmap``) and the wrench the sample uses
+    (``w.wrench``). The coordinates' fields are passed on as plain C arrays (one compiled
+    :func:`nb_law_step` for the workspace and for the general path's arrays)."""
     n = w.J_a.shape[1]
     rb = w.robot
     J_g = rb[OUT_J : OUT_J + 6 * n].reshape((6, n))
@@ -70,39 +64,28 @@ def nb_law_on(w: Any, lay: np.ndarray, ori: np.ndarray) -> int:
     nle = rb[OUT_N : OUT_N + n]
     euler_e = rb[OUT_EULER : OUT_EULER + 3]
     R_e = rb[OUT_R : OUT_R + 9].reshape((3, 3))
-    cb = w.coords
-    k = lay[L_K]
-    o = lay[L_JHAT]
-    J_hat = cb[o : o + 6 * n].reshape((6, n))
-    jdhq = cb[lay[L_JDHQ] : lay[L_JDHQ] + 6]
-    eta = cb[lay[L_ETA] : lay[L_ETA] + k]
-    xi = cb[lay[L_XI] : lay[L_XI] + 3 - k]
-    ydh = cb[lay[L_YHD] : lay[L_YHD] + 6]
-    o = lay[L_E]
-    E = cb[o : o + 9].reshape((3, 3))
+    c = w.coords
+    k = c.eta.shape[0]
     end = w.law.end
-    o = lay[L_MARGIN]
-    if o >= 0:  # the coordinates' distances to the ends: [lo (k), hi (k)]
+    if end.mode != 0.0:  # the coordinates' distances to the ends: margin = [lo (k), hi (k)]
         for j in range(k):
-            end.lo[j] = cb[o + j]
-            end.hi[j] = cb[o + k + j]
-        o = lay[L_DMAP]
-        if o >= 0:
-            for j in range(4):
-                end.dmap[j] = cb[o + j]
+            end.lo[j] = c.margin[j]
+            end.hi[j] = c.margin[k + j]
+            for i in range(k):
+                end.dmap[2 * j + i] = c.dmap[j, i]
     return nb_law_step(
-        lay[L_DYNAMIC] != 0,
-        lay[L_EULER] != 0,
-        J_hat,
-        jdhq,
+        w.dynamic != 0.0,
+        w.euler != 0.0,
+        c.J_hat.reshape((6, n)),
+        c.Jdot_hat_qdot[:],
         J_g,
         D,
         nle,
-        eta,
-        xi,
+        c.eta[:],
+        c.xi[:],
         euler_e,
-        ydh,
-        E,
+        c.y_hat_dot[:],
+        c.E.reshape((3, 3)),
         R_e,
         ori,
         w.wrench,
@@ -111,25 +94,24 @@ def nb_law_on(w: Any, lay: np.ndarray, ori: np.ndarray) -> int:
 
 
 @njit(cache=True)
-def nb_law_step_ws(ws: np.ndarray, lay: np.ndarray, ori: np.ndarray) -> int:
+def nb_law_step_ws(ws: np.ndarray, ori: np.ndarray) -> int:
     """:func:`nb_law_on` on the workspace ``ws`` (its (1,) array)."""
-    return nb_law_on(ws[0], lay, ori)
+    return nb_law_on(ws[0], ori)
 
 
 @njit(cache=True)
-def nb_torque_on(w: Any, lay: np.ndarray, dq: np.ndarray) -> int:
-    """:func:`nb_torque_stage` on a workspace record ``w`` (offsets of Ĵ in ``lay``)."""
+def nb_torque_on(w: Any, dq: np.ndarray) -> int:
+    """:func:`nb_torque_stage` on a workspace record ``w`` (Ĵ from ``w.coords``)."""
     n = w.J_a.shape[1]
     rb = w.robot
-    o = lay[L_JHAT]
     return nb_torque_stage(
-        w.coords[o : o + 6 * n].reshape((6, n)),
+        w.coords.J_hat.reshape((6, n)),
         rb[OUT_J : OUT_J + 6 * n].reshape((6, n)),
         rb[OUT_D : OUT_D + n * n].reshape((n, n)),
         rb[OUT_N : OUT_N + n],
         w.wrench,
         dq,
-        lay[L_EULER] != 0,
+        w.euler != 0.0,
         w.fc,
         w.law.dt,
         w.law.tel,
@@ -137,9 +119,9 @@ def nb_torque_on(w: Any, lay: np.ndarray, dq: np.ndarray) -> int:
 
 
 @njit(cache=True)
-def nb_torque_stage_ws(ws: np.ndarray, lay: np.ndarray, dq: np.ndarray) -> int:
+def nb_torque_stage_ws(ws: np.ndarray, dq: np.ndarray) -> int:
     """:func:`nb_torque_on` on the workspace ``ws`` (its (1,) array)."""
-    return nb_torque_on(ws[0], lay, dq)
+    return nb_torque_on(ws[0], dq)
 
 
 @njit(cache=True)
@@ -162,13 +144,11 @@ def nb_wrench_ws(w_in: np.ndarray, sensor: bool, ws: np.ndarray) -> None:
 
 
 @njit(cache=True)
-def nb_law_ws(
-    ws: np.ndarray, lay: np.ndarray, ori: np.ndarray, w_in: np.ndarray, sensor: bool
-) -> int:
+def nb_law_ws(ws: np.ndarray, ori: np.ndarray, w_in: np.ndarray, sensor: bool) -> int:
     """:func:`nb_wrench_on`, then :func:`nb_law_on`: the law of the split hot path."""
     w = ws[0]
     nb_wrench_on(w_in, sensor, w)
-    return nb_law_on(w, lay, ori)
+    return nb_law_on(w, ori)
 
 
 @njit(cache=True)
@@ -191,36 +171,56 @@ def _after_robot(dq: np.ndarray, w: Any, euler: bool) -> int:
 
 
 @njit(cache=True)
-def _torque_stage_after(code: int, w: Any, lay: np.ndarray, dq: np.ndarray) -> int:
+def _torque_stage_after(code: int, w: Any, dq: np.ndarray) -> int:
     """The dynamic laws' friction stage after a law sample that succeeded (``code``: its
     LawStatus plus SampleFlag bits; only OK, feasible or not, runs the stage)."""
     if code & LAW_STATUS_MASK == STATUS_OK and code < F_BAD_INPUT:
-        return nb_torque_on(w, lay, dq) + code
+        return nb_torque_on(w, dq) + code
     return code
 
 
+@njit(cache=True, inline="always")
+def _coordinate_inputs(w: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The coordinates' inputs (p, ẏ, J̇q̇, J) from the workspace record ``w`` as plain C
+    arrays: the robot block's, or J_a q̇, J̇_a q̇, J_a for the analytic-Jacobian laws (50)."""
+    n = w.J_a.shape[1]
+    rb = w.robot
+    p = rb[OUT_P : OUT_P + 3]
+    if w.euler != 0.0:
+        return p, w.y_dot_a[:], w.Jdot_a_qdot[:], w.J_a.reshape((6, n))
+    return (
+        p,
+        rb[OUT_YDOT : OUT_YDOT + 6],
+        rb[OUT_JDQ : OUT_JDQ + 6],
+        rb[OUT_J : OUT_J + 6 * n].reshape((6, n)),
+    )
+
+
 @njit(cache=True)
-def _path_and_law(w_in, sensor, meta, data, st, ori, w, flat, lay):  # type: ignore[no-untyped-def]
+def _path_and_law(w_in, sensor, meta, data, st, ori, w):  # type: ignore[no-untyped-def]
+    """Wrench, path coordinates (37)–(38) into ``w.coords``, law. ``st``: (1,) PATH_STATE."""
     nb_wrench_on(w_in, sensor, w)
-    err = ck.k_path_step_ws(meta, data, st, flat, lay[L_SIZE:])
+    p, ydot, jdq, J = _coordinate_inputs(w)
+    err = ck.path_step(meta, data, st[0], p, ydot, jdq, J, w.coords)
     flag = 0
     if err != ck.ERR_NONE:
         if err != ck.ERR_INFEASIBLE:
             return F_COORDS
         flag = F_INFEASIBLE
-    return nb_law_on(w, lay, ori) + flag
+    return nb_law_on(w, ori) + flag
 
 
 @njit(cache=True)
-def _surface_and_law(  # type: ignore[no-untyped-def]
-    w_in, sensor, prm, kind, state, cdt, ori, w, flat, lay
-):
+def _surface_and_law(w_in, sensor, prm, kind, st, ori, w):  # type: ignore[no-untyped-def]
+    """Wrench, surface coordinates (7)–(13) into ``w.coords``, law. ``st``: (1,)
+    SURFACE_STATE."""
     nb_wrench_on(w_in, sensor, w)
-    code = skern.coords_step_ws(prm, kind, state, cdt, flat, lay[L_SIZE:])
+    p, ydot, jdq, J = _coordinate_inputs(w)
+    code = skern.surface_step(prm, kind, st[0], p, ydot, jdq, J, w.coords)
     if code == skern.NOT_CONVERGED or code == skern.NONFINITE:
         return F_COORDS
     flag = 0 if code == skern.OK else F_INFEASIBLE
-    return nb_law_on(w, lay, ori) + flag
+    return nb_law_on(w, ori) + flag
 
 
 @njit(cache=True)
@@ -248,38 +248,38 @@ def _dynamic_robot_stage(q, dq, Ri, ti, Jw, Mt, nle, v6, a6, params, w, euler): 
 
 
 @njit(cache=True)
-def nb_sample_path_kin(q, dq, w_in, sensor, chain, params, meta, data, st, ori, ws, flat, lay):  # type: ignore[no-untyped-def]
+def nb_sample_path_kin(q, dq, w_in, sensor, chain, params, meta, data, st, ori, ws):  # type: ignore[no-untyped-def]
     """Kinematic law on a path (compiled forward kinematics). Returns LawStatus + SampleFlag."""
     w = ws[0]
-    code = _kinematic_robot_stage(q, dq, chain, params, w, lay[L_EULER] != 0)
+    code = _kinematic_robot_stage(q, dq, chain, params, w, w.euler != 0.0)
     if code != 0:
         return code
-    return _path_and_law(w_in, sensor, meta, data, st, ori, w, flat, lay)
+    return _path_and_law(w_in, sensor, meta, data, st, ori, w)
 
 
 @njit(cache=True)
 def nb_sample_path_dyn(  # type: ignore[no-untyped-def]
-    q, dq, w_in, sensor, Ri, ti, Jw, Mt, nle, v6, a6, params, meta, data, st, ori, ws, flat, lay
+    q, dq, w_in, sensor, Ri, ti, Jw, Mt, nle, v6, a6, params, meta, data, st, ori, ws
 ):
     """Dynamic law on a path, after ``computeAllTerms``. Returns LawStatus + SampleFlag."""
     w = ws[0]
-    code = _dynamic_robot_stage(q, dq, Ri, ti, Jw, Mt, nle, v6, a6, params, w, lay[L_EULER] != 0)
+    code = _dynamic_robot_stage(q, dq, Ri, ti, Jw, Mt, nle, v6, a6, params, w, w.euler != 0.0)
     if code != 0:
         return code
-    code = _path_and_law(w_in, sensor, meta, data, st, ori, w, flat, lay)
-    return _torque_stage_after(code, w, lay, dq)
+    code = _path_and_law(w_in, sensor, meta, data, st, ori, w)
+    return _torque_stage_after(code, w, dq)
 
 
 @njit(cache=True)
 def nb_sample_surface_kin(  # type: ignore[no-untyped-def]
-    q, dq, w_in, sensor, chain, params, prm, kind, state, cdt, ori, ws, flat, lay
+    q, dq, w_in, sensor, chain, params, prm, kind, st, ori, ws
 ):
     """Kinematic law on a surface (compiled forward kinematics). Returns LawStatus + SampleFlag."""
     w = ws[0]
-    code = _kinematic_robot_stage(q, dq, chain, params, w, lay[L_EULER] != 0)
+    code = _kinematic_robot_stage(q, dq, chain, params, w, w.euler != 0.0)
     if code != 0:
         return code
-    return _surface_and_law(w_in, sensor, prm, kind, state, cdt, ori, w, flat, lay)
+    return _surface_and_law(w_in, sensor, prm, kind, st, ori, w)
 
 
 @njit(cache=True)
@@ -298,17 +298,14 @@ def nb_sample_surface_dyn(  # type: ignore[no-untyped-def]
     params,
     prm,
     kind,
-    state,
-    cdt,
+    st,
     ori,
     ws,
-    flat,
-    lay,
 ):
     """Dynamic law on a surface, after ``computeAllTerms``. Returns LawStatus + SampleFlag."""
     w = ws[0]
-    code = _dynamic_robot_stage(q, dq, Ri, ti, Jw, Mt, nle, v6, a6, params, w, lay[L_EULER] != 0)
+    code = _dynamic_robot_stage(q, dq, Ri, ti, Jw, Mt, nle, v6, a6, params, w, w.euler != 0.0)
     if code != 0:
         return code
-    code = _surface_and_law(w_in, sensor, prm, kind, state, cdt, ori, w, flat, lay)
-    return _torque_stage_after(code, w, lay, dq)
+    code = _surface_and_law(w_in, sensor, prm, kind, st, ori, w)
+    return _torque_stage_after(code, w, dq)

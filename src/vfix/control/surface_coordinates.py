@@ -72,20 +72,13 @@ def _as_f64(a: Any, name: str, shape: tuple[int, ...] | None) -> np.ndarray:
     return a
 
 
-def _views(out: np.ndarray, n: int) -> tuple[np.ndarray, ...]:
-    """The array fields of a :class:`ManifoldState` as views of ``out`` (kern.C_* layout)."""
-    return (
-        out[kern.C_THETA : kern.C_THETA + 2],
-        out[kern.C_POINT : kern.C_POINT + 3],
-        out[kern.C_FRAME : kern.C_FRAME + 9].reshape(3, 3),
-        out[kern.C_ETA : kern.C_ETA + 2],
-        out[kern.C_XI : kern.C_XI + 1],
-        out[kern.C_YHD : kern.C_YHD + 6],
-        out[kern.C_E : kern.C_E + 9].reshape(3, 3),
-        out[kern.C_JHAT : kern.C_JHAT + 6 * n].reshape(6, n),
-        out[kern.C_JDHQ : kern.C_JDHQ + 6],
-        out[kern.C_BETA : kern.C_BETA + 2],
-    )
+_MS_FIELDS = ManifoldState._fields[:-1]  # the array fields (all but ``feasible``)
+
+
+def _views(out: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The array fields of a :class:`ManifoldState` as views of the sample record ``out``
+    ((1,) of :func:`~vfix.geometry._surface_kernels.surface_sample_dtype`), by field name."""
+    return tuple(out[name][0] for name in _MS_FIELDS)
 
 
 class SurfaceCoordinates:
@@ -107,7 +100,9 @@ class SurfaceCoordinates:
             )
         self.surface = surface
         self.dt = as_positive(dt, "dt")
-        self._state = np.zeros(4)  # θ1, θ2, η1, η2
+        # θ*, η and T_s in one record (the kernel updates it in place), kern.SURFACE_STATE
+        self._st = np.zeros(1, dtype=kern.SURFACE_STATE)
+        self._st["dt"] = self.dt
         self._warm = False
         self._kernel = surface._kind >= 0
         box = surface._box
@@ -126,23 +121,23 @@ class SurfaceCoordinates:
             self._warm = False
         else:
             th = as_vector(theta0, "theta0", 2)
-            self._state[0:2] = th
+            self._st["theta"] = th
             self._warm = True
-        self._state[2:4] = 0.0 if eta0 is None else as_vector(eta0, "eta0", 2)
+        self._st["eta"] = 0.0 if eta0 is None else as_vector(eta0, "eta0", 2)
 
     def set_eta(self, eta: Any) -> None:
         """Set η (2,) [m] returned by the next :meth:`update` (hand-over at a switch)."""
-        self._state[2:4] = as_vector(eta, "eta", 2)
+        self._st["eta"] = as_vector(eta, "eta", 2)
 
     @property
     def theta(self) -> np.ndarray | None:
         """Current warm start θ* (2,), or None before the first projection."""
-        return self._state[0:2].copy() if self._warm else None
+        return self._st["theta"][0].copy() if self._warm else None
 
     @property
     def eta(self) -> np.ndarray:
         """η that the next :meth:`update` returns (2,) [m]."""
-        return self._state[2:4].copy()
+        return self._st["eta"][0].copy()
 
     # -- update
     def update(self, p: Any, ydot: Any, J: Any, Jdot_qdot: Any) -> ManifoldState:
@@ -180,17 +175,19 @@ class SurfaceCoordinates:
                 raise ConfigurationError(
                     f"J must have shape (6, n), got shape {J.shape}", name="J", value=J
                 )
-        out = np.empty(kern.C_JHAT + 6 * J.shape[1])
+        out = np.zeros(1, dtype=kern.surface_sample_dtype(J.shape[1]))
         feasible = self._update_into(p, ydot, J, Jdq, out)
-        return _new_tuple(ManifoldState, (*_views(out, J.shape[1]), feasible))
+        return _new_tuple(ManifoldState, (*_views(out), feasible))
 
     def _update_into(
         self, p: np.ndarray, ydot: np.ndarray, J: np.ndarray, Jdq: np.ndarray, out: np.ndarray
     ) -> bool:
-        """One update into ``out`` (``kern.C_JHAT + 6 n``,), no ManifoldState (the hot path).
+        """One update into the sample record ``out`` ((1,) of ``kern.surface_sample_dtype(n)``),
+        no ManifoldState (the hot path).
 
         Inputs must be C-contiguous float64 arrays of the right shapes (:meth:`update` checks
-        them; the controllers pass their own buffers). Returns ``feasible`` (status kern.OK).
+        them; the controllers pass views of their workspace, ``out`` its ``coords`` record).
+        Returns ``feasible`` (status kern.OK).
 
         Raises:
             ConfigurationError: non-finite inputs.
@@ -201,39 +198,11 @@ class SurfaceCoordinates:
         surface = self.surface
         if not self._warm:
             self._cold(p)
-        code = kern.coords_step(
-            surface._prm, surface._kind, p, ydot, J, Jdq, self._state, self.dt, out
-        )
+        code = kern.k_surface_step(surface._prm, surface._kind, self._st, p, ydot, Jdq, J, out)
         if code == kern.NOT_CONVERGED:
             logger.debug("warm projection failed at p = %s; global search", p)
             self._cold(p)
-            code = kern.coords_step(
-                surface._prm, surface._kind, p, ydot, J, Jdq, self._state, self.dt, out
-            )
-        if code == kern.NONFINITE:
-            self._raise_nonfinite(p, ydot, Jdq, J)
-        if code == kern.NOT_CONVERGED:
-            raise ProjectionError(f"closest point on {surface!r} not found for p = {p}")
-        return code == kern.OK
-
-    def _update_ws(self, ws: np.ndarray, io: np.ndarray, arrays: tuple[np.ndarray, ...]) -> bool:
-        """:meth:`_update_into` with inputs and output in one workspace (the controllers).
-
-        ``io`` (int64, ``kern.IO_*``) holds the offsets of p, ẏ, J̇q̇, J, out in ``ws`` and n;
-        ``arrays`` = (p, ẏ, J, J̇q̇, out), the same data as views (for the cold start, surfaces
-        without compiled kernels and messages).
-        """
-        if not (self._kernel and self._warm):
-            return self._update_into(*arrays)
-        surface = self.surface
-        code = kern.coords_step_ws(surface._prm, surface._kind, self._state, self.dt, ws, io)
-        if code == kern.OK:
-            return True
-        p, ydot, J, Jdq, _out = arrays
-        if code == kern.NOT_CONVERGED:
-            logger.debug("warm projection failed at p = %s; global search", p)
-            self._cold(p)
-            code = kern.coords_step_ws(surface._prm, surface._kind, self._state, self.dt, ws, io)
+            code = kern.k_surface_step(surface._prm, surface._kind, self._st, p, ydot, Jdq, J, out)
         if code == kern.NONFINITE:
             self._raise_nonfinite(p, ydot, Jdq, J)
         if code == kern.NOT_CONVERGED:
@@ -244,7 +213,7 @@ class SurfaceCoordinates:
         if not np.all(np.isfinite(p)):
             raise ConfigurationError(f"p must be finite, got {p.tolist()}", name="p", value=p)
         proj = self.surface.closest_point(p)
-        self._state[0:2] = proj.theta
+        self._st["theta"] = proj.theta
         self._warm = True
 
     def _update_python(
@@ -254,7 +223,7 @@ class SurfaceCoordinates:
             self._raise_nonfinite(p, ydot, Jdq, J)
         if not np.all(np.isfinite(p)):
             raise ConfigurationError(f"p must be finite, got {p.tolist()}", name="p", value=p)
-        theta0 = self._state[0:2].copy() if self._warm else None
+        theta0 = self._st["theta"][0].copy() if self._warm else None
         proj = self.surface.closest_point(p, theta0)
         jet = self.surface._jet_packed(proj.theta)
         if not np.all(np.isfinite(jet)):
@@ -263,17 +232,13 @@ class SurfaceCoordinates:
                 name="theta",
                 value=proj.theta,
             )
-        eta = self._state[2:4]
-        st = kern.coords_core(jet, p, ydot, J, Jdq, eta, self.dt, out)
-        kern.edge_margins(self._hdr, np.asarray(proj.theta, dtype=np.float64), jet, p, out)
-        out[kern.C_THETA : kern.C_THETA + 2] = proj.theta
-        code = kern.OK if proj.feasible else kern.INFEASIBLE
-        if code == kern.OK and st != 0:
-            code = int(st)
-        out[kern.C_STATUS] = code
-        self._state[0:2] = proj.theta
+        projected = kern.OK if proj.feasible else kern.INFEASIBLE
+        theta = np.ascontiguousarray(proj.theta, dtype=np.float64)
+        code = kern.k_surface_sample(
+            self._hdr, theta, projected, jet, p, ydot, Jdq, J, self._st, out
+        )
         self._warm = True
-        return code
+        return int(code)
 
     def _raise_nonfinite(
         self, p: np.ndarray, ydot: np.ndarray, Jdq: np.ndarray, J: np.ndarray
@@ -284,9 +249,9 @@ class SurfaceCoordinates:
                     f"{name} must be finite, got {a.tolist()}", name=name, value=a
                 )
         raise ConfigurationError(
-            f"the warm start theta = {self._state[0:2].tolist()} is not finite",
+            f"the warm start theta = {self._st['theta'][0].tolist()} is not finite",
             name="theta0",
-            value=self._state[0:2],
+            value=self._st["theta"][0].copy(),
         )
 
     def __repr__(self) -> str:

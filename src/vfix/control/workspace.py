@@ -15,10 +15,16 @@ joint count ``n`` by the factories below; the kernels read them by name::
 Rows ``i`` are the 6 task-space rows of every law (0..k−1 tangential η, k..2 transversal ξ,
 3..5 rotational); ``j`` runs over the n joints.
 
+    c = ws[0].coords                 # the manifold coordinates of the sample (geometry's record)
+    c.J_hat, c.eta, c.xi, c.E        # Ĵ = L J, η, ξ, E (path (37)–(38), surface (7)–(13))
+
+The coordinates record is the one the coordinates' kernel writes: ``path_sample_dtype(n)``
+of :mod:`vfix.geometry._curve_kernels` for a path, ``surface_sample_dtype(n)`` of
+:mod:`vfix.geometry._surface_kernels` for a surface (the same names for the common fields), so
+the workspace's dtype depends on the manifold (:func:`manifold_workspace_dtype`).
+
 What is still addressed by offsets: the robot block (``robot``, :mod:`vfix.robot.robot`'s
-``OUT_*`` layout) and the coordinates block (``coords``, their ``PC_*``/``C_*`` layout), which
-the robot's and the coordinates' kernels fill; the law finds its inputs there through the
-int64 layout vector of :func:`nb_law_step_ws` (``L_*``).
+``OUT_*`` layout), which the robot's kernels fill.
 
 The results of the kernels are :class:`LawStatus` (the law itself) and :class:`SampleFlag`
 (the stages before it, and the coordinates' feasibility); the kernels return plain ints made
@@ -162,14 +168,14 @@ def friction_dtype(n: int) -> np.dtype:
 
 
 @functools.cache
-def manifold_workspace_dtype(n: int, robot_size: int, coords_size: int) -> np.dtype:
+def manifold_workspace_dtype(n: int, robot_size: int, coords: np.dtype) -> np.dtype:
     """The whole workspace of a manifold controller with n joints.
 
     Args:
         n: number of joints (columns of J).
         robot_size: length of the robot block (:data:`vfix.robot.robot.OUT_SIZE`).
-        coords_size: length of the coordinates block (the larger of the path and surface
-            coordinates' output layouts for n joints).
+        coords: the coordinates' sample record for n joints (``path_sample_dtype(n)`` or
+            ``surface_sample_dtype(n)`` of the geometry kernels; all fields float64).
     """
     return np.dtype(
         [
@@ -179,9 +185,11 @@ def manifold_workspace_dtype(n: int, robot_size: int, coords_size: int) -> np.dt
             ("Jdot_a_qdot", _F8, (ROWS,)),  # J̇_a q̇
             ("y_dot_a", _F8, (ROWS,)),  # J_a q̇
             ("robot", _F8, (robot_size,)),  # robot block, vfix.robot.robot OUT_* layout
-            ("coords", _F8, (coords_size,)),  # coordinates block (PC_* or C_* layout)
+            ("coords", coords),  # the manifold coordinates of the sample (by field name)
             ("wrench", _F8, (6,)),  # the wrench [f; m] (world, about the TCP) last used
             ("sensor_pose", _F8, (12,)),  # sensor in TCP coordinates: R_ts (9, row-major), p_ts
+            ("dynamic", _F8),  # 1.0: a dynamic law (torque command), 0.0: kinematic (q̇_ref)
+            ("euler", _F8),  # 1.0: analytic-Jacobian laws (the coordinates get J_a, (50))
             ("zero", _F8),  # constant 0.0 (telemetry gather)
             ("one", _F8),  # constant 1.0 (telemetry gather)
         ]
@@ -190,7 +198,7 @@ def manifold_workspace_dtype(n: int, robot_size: int, coords_size: int) -> np.dt
 
 def new_workspace(dtype: np.dtype) -> tuple[np.ndarray, np.ndarray]:
     """A zeroed workspace of ``dtype`` (shape (1,), the kernels' argument) and its flat float64
-    view (the same memory; the coordinates' kernels and the telemetry gather index it)."""
+    view (the same memory; the telemetry gather indexes it)."""
     ws = np.zeros(1, dtype=dtype)
     ws["one"] = 1.0
     return ws, ws.view(np.float64)
@@ -205,16 +213,6 @@ def field_offset(dtype: np.dtype, *path: str) -> int:
         off += o
         dt = sub
     return off // 8
-
-
-# --- the int64 layout vector of nb_law_step_ws ----------------------------------------------
-# flags, then the offsets of the law's inputs inside the coordinates block (their PC_*/C_*
-# layout differs between path and surface), then the coordinates' IO_* offsets into the flat
-# workspace (lay[L_SIZE:], the ``io`` of their kernels)
-L_DYNAMIC, L_EULER, L_K = 0, 1, 2
-L_JHAT, L_JDHQ, L_ETA, L_XI, L_YHD, L_E = 3, 4, 5, 6, 7, 8  # in the coordinates block
-L_MARGIN, L_DMAP = 9, 10  # coordinates' edge margins and map in their block (-1: none)
-L_SIZE = 11
 
 
 class LawStatus(enum.IntEnum):

@@ -21,6 +21,8 @@ column j (e_∥, e_⊥, e_⋔).
 
 from __future__ import annotations
 
+import enum
+import functools
 import math
 
 import numpy as np
@@ -32,11 +34,40 @@ KIND_CIRCLE = 1
 KIND_HELIX = 2
 KIND_SPLINE = 3
 
-STATUS_OK = 0
-STATUS_ENDPOINT = 1
-STATUS_NOT_CONVERGED = 2
-STATUS_DEGENERATE = 3
-STATUS_NONFINITE = 4
+
+class CurveStatus(enum.IntEnum):
+    """Result of the closest-point problem on a curve (the foot point θ* of (37))."""
+
+    OK = 0  # converged to an interior minimum
+    ENDPOINT = 1  # the minimum is an end of an open curve (η saturates there)
+    NOT_CONVERGED = 2  # Newton did not converge (or ended on a non-minimum)
+    DEGENERATE = 3  # every point is closest (the axis of a circle)
+    NONFINITE = 4  # the query point is not finite
+
+
+class PathError(enum.IntEnum):
+    """Result of one stateful path-coordinates step (:func:`path_step`)."""
+
+    NONE = 0  # a feasible sample
+    YDOT = 1  # ẏ not finite (nothing written)
+    JDQ = 2  # J̇q̇ not finite (nothing written)
+    J = 3  # J not finite (nothing written)
+    P = 4  # p not finite (nothing written)
+    INFEASIBLE = 5  # not an error: a valid sample outside the feasible neighbourhood (h <= 0)
+
+
+# module-level ints for the kernels (numba folds them as constants)
+STATUS_OK = int(CurveStatus.OK)
+STATUS_ENDPOINT = int(CurveStatus.ENDPOINT)
+STATUS_NOT_CONVERGED = int(CurveStatus.NOT_CONVERGED)
+STATUS_DEGENERATE = int(CurveStatus.DEGENERATE)
+STATUS_NONFINITE = int(CurveStatus.NONFINITE)
+ERR_NONE = int(PathError.NONE)
+ERR_YDOT = int(PathError.YDOT)
+ERR_JDQ = int(PathError.JDQ)
+ERR_J = int(PathError.J)
+ERR_P = int(PathError.P)
+ERR_INFEASIBLE = int(PathError.INFEASIBLE)
 
 H_TOL = 1e-9
 """Feasible iff the denominator h = ‖σ'‖² − σ''ᵀr exceeds ``H_TOL·‖σ'‖²`` (i.e. β < 1e9)."""
@@ -642,22 +673,23 @@ def project(kind, par, knots, coef, samp_t, samp_p, closed, lo, hi, maxstep, y, 
 # ----------------------------------------------------------------------------- path coordinates
 @njit(cache=True, error_model="numpy", inline="always")
 def input_code(ydot, jdq, J):
-    """0 if ydot (6,), jdq (6,), J (6, n) are finite, else 1 (ydot), 2 (jdq) or 3 (J).
+    """ERR_NONE if ydot (6,), jdq (6,), J (6, n) are finite, else ERR_YDOT, ERR_JDQ or ERR_J
+    (:class:`PathError`).
 
     Per index the last non-finite entry of ydot/jdq decides (as the original loop did).
     """
     n = J.shape[1]
-    code = 0
+    code = ERR_NONE
     for i in range(6):
         if not math.isfinite(ydot[i]):
-            code = 1
+            code = ERR_YDOT
         elif not math.isfinite(jdq[i]):
-            code = 2
-    if code == 0:
+            code = ERR_JDQ
+    if code == ERR_NONE:
         for i in range(6):
             for j in range(n):
                 if not math.isfinite(J[i, j]):
-                    code = 3
+                    code = ERR_J
     return code
 
 
@@ -742,21 +774,6 @@ def path_coordinates_into(d, F, y, ydot, jdq, J, E, yhd, jdh, Jh, xi):
     xi[0] = _dot(ep, r)
     xi[1] = _dot(et, r)
     return h, th_d, code
-
-
-@njit(cache=True, error_model="numpy")
-def path_coordinates(d, F, y, ydot, jdq, J):
-    """Allocating wrapper of :func:`path_coordinates_into` (generic Python curves).
-
-    Returns (E, y_hat_dot, Jdot_hat_qdot, J_hat, xi, h, theta_dot, code).
-    """
-    E = np.empty((3, 3))
-    yhd = np.empty(6)
-    jdh = np.empty(6)
-    Jh = np.empty((6, J.shape[1]))
-    xi = np.empty(2)
-    h, th_d, code = path_coordinates_into(d, F, y, ydot, jdq, J, E, yhd, jdh, Jh, xi)
-    return E, yhd, jdh, Jh, xi, h, th_d, code
 
 
 # ----------------------------------------------------------------------------- packed entry points
@@ -880,99 +897,85 @@ def k_closest(meta, data, y, theta0, warm, point, frame, xi):
     return theta, status, math.sqrt(rr), h, sp2
 
 
-@njit(cache=True, error_model="numpy")
-def k_path_update(
-    meta, data, y, theta0, warm, ref, use_ref, ydot, jdq, J, point, frame, xi, E, yhd, jdh, Jh
-):
-    """Fused PathCoordinates step: projection, unwrapping, arc length, (37)-(38).
-
-    Returns (θ* unwrapped, status, arc length, h, θ̇*, ‖σ'‖², code).
-    """
-    kind, closed, lo, hi, total, maxstep, par, knots, coef, fgrid, fcoef, cum, st, sp = unpack(
-        meta, data
-    )
-    theta, status, d = project(
-        kind, par, knots, coef, st, sp, closed, lo, hi, maxstep, y, theta0, warm
-    )
-    F = np.empty((3, 3, 3))
-    frame_into(kind, par, fgrid, fcoef, closed, lo, hi, theta, d, F)
-    if closed and use_ref:
-        p = hi - lo
-        theta += math.floor((ref - theta) / p + 0.5) * p
-    arc = arc_length(kind, par, knots, coef, fgrid, cum, closed, lo, hi, total, theta)
-    h, th_d, code = path_coordinates_into(d, F, y, ydot, jdq, J, E, yhd, jdh, Jh, xi)
-    sp2 = 0.0
-    for c in range(3):
-        sp2 += d[1, c] * d[1, c]
-        point[c] = d[0, c]
-        for j in range(3):
-            frame[c, j] = F[0, c, j]
-    return theta, status, arc, h, th_d, sp2, code
-
-
 # ----------------------------------------------------------------------------- stateful step
-# PathCoordinates keeps its state in one float64 vector ``st`` and writes one sample into one
-# float64 vector ``out`` (the ManifoldState fields are views of it).
-ST_THETA = 0  # θ* of the last update (unwrapped)
-ST_THETA_DOT = 1  # θ̇* of the last update (0 if infeasible)
-ST_OFFSET = 2  # η = arc length + offset
-ST_ARC = 3  # arc length at the last update
-ST_HAS_THETA = 4  # 1.0 after the first update since reset
-ST_SEED = 5  # θ seed of the next update (reset(theta0))
-ST_HAS_SEED = 6
-ST_PENDING_ETA = 7  # η wanted at the next update (reset(eta0) / set_eta before an update)
-ST_HAS_PENDING = 8
-ST_DT = 9  # sample time (warm-start prediction)
-ST_PREDICT = 10  # 1.0: predict the warm start with θ̇*·dt
-ST_EXTEND = 11  # 1.0: continue an open curve beyond its ends along the end tangents
-ST_SIZE = 12
+# PathCoordinates keeps its state in one PATH_STATE record and writes one sample into one
+# path_sample_dtype(n) record (the ManifoldState fields are views of it). Both are numpy
+# structured records; the kernels read and write them by field name.
+_F8 = np.float64
 
-PC_THETA = 0  # (1)
-PC_POINT = 1  # (3)
-PC_FRAME = 4  # (9) row-major (3, 3), columns e_∥, e_⊥, e_⋔
-PC_ETA = 13  # (1)
-PC_XI = 14  # (2)
-PC_YHD = 16  # (6)
-PC_E = 22  # (9) row-major
-PC_JDHQ = 31  # (6)
-PC_BETA = 37  # (1)
-PC_FEASIBLE = 38  # 1.0 / 0.0
-PC_H = 39  # denominator h
-PC_STATUS = 40  # projection status
-PC_MARGIN = 41  # (2) [η − η(start), η(end) − η] [m] (+inf for a closed curve), see extend_into
-PC_JHAT = 43  # (6, n) row-major
-PC_SIZE0 = 43  # out has PC_SIZE0 + 6 n entries
+PATH_STATE = np.dtype(
+    [
+        ("theta", _F8),  # θ* of the last update (unwrapped on closed curves)
+        ("theta_dot", _F8),  # θ̇* = σ'ᵀẏ_t / h of the last update (37) (0 if infeasible)
+        ("offset", _F8),  # η1 = s(θ*) + offset [m]
+        ("arc", _F8),  # arc length s(θ*) at the last update [m]
+        ("has_theta", _F8),  # 1.0 after the first update since reset
+        ("seed", _F8),  # θ seed of the next update (reset(theta0))
+        ("has_seed", _F8),  # 1.0: ``seed`` is set
+        ("pending_eta", _F8),  # η1 wanted at the next update (reset(eta0) / set_eta) [m]
+        ("has_pending", _F8),  # 1.0: ``pending_eta`` is set
+        ("dt", _F8),  # sample time T_s [s] (warm-start prediction θ* + θ̇*·T_s)
+        ("predict", _F8),  # 1.0: predict the warm start with θ̇*·T_s
+        ("extend", _F8),  # 1.0: continue an open curve beyond its ends along the end tangents
+    ]
+)
+"""The state a :class:`~vfix.control.path_coordinates.PathCoordinates` keeps between samples."""
 
-ERR_NONE = 0  # feasible sample
-ERR_YDOT = 1
-ERR_JDQ = 2
-ERR_J = 3
-ERR_P = 4
-ERR_INFEASIBLE = 5  # not an error: the sample is valid but outside the feasible region
+
+@functools.cache
+def path_sample_dtype(n: int) -> np.dtype:
+    """The path coordinates of one sample, (37)–(38) and App. A, for a J with n columns.
+
+    Field names are those of :class:`~vfix.control.manifold_state.ManifoldState` (and of
+    :func:`vfix.geometry._surface_kernels.surface_sample_dtype` for the common ones); with
+    r = y_t − σ(θ*) and h = ‖σ'‖² − σ''ᵀr. All fields are float64.
+    """
+    return np.dtype(
+        [
+            ("theta", _F8, (1,)),  # θ* (unwrapped on closed curves)
+            ("point", _F8, (3,)),  # σ(θ*) [m]
+            ("frame", _F8, (3, 3)),  # columns e_∥, e_⊥, e_⋔ at θ*
+            ("eta", _F8, (1,)),  # η1 = s(θ*) + offset [m] (37)
+            ("xi", _F8, (2,)),  # [ξ1, ξ3] = [e_⊥ᵀr, e_⋔ᵀr] [m] (37)
+            ("y_hat_dot", _F8, (6,)),  # L_p ẏ = [η̇1, ξ̇1, ξ̇3, ẏ_r] (38)
+            ("E", _F8, (3, 3)),  # E_p of (38): [η̇1; ξ̇1; ξ̇3] = E_p ẏ_t
+            ("Jdot_hat_qdot", _F8, (6,)),  # J̇̂_p q̇ = L̇_p ẏ + L_p J̇q̇ (App. A)
+            ("beta", _F8, (1,)),  # β = ‖σ'‖²/h (h clamped to ±H_TOL‖σ'‖²)
+            ("feasible", _F8),  # 1.0 inside the feasible neighbourhood, else 0.0
+            ("h", _F8),  # the denominator h [m²/θ²]
+            ("status", _F8),  # CurveStatus of the projection
+            ("margin", _F8, (2,)),  # [η − η(start), η(end) − η] [m] (+inf: closed), extend_into
+            ("dmap", _F8, (1, 1)),  # [[1]]: η increments -> end coordinates (arc length)
+            ("J_hat", _F8, (6, n)),  # Ĵ_p = L_p J, L_p = blockdiag(E_p, I3)
+        ]
+    )
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def finish_step(st, theta, status, arc, h, th_d, sp2, out):
-    """Feasibility, β, the η offset and the state update of one step (shared by all curves)."""
+    """Feasibility, β, the η offset and the state update of one step (shared by all curves).
+
+    ``st``: a :data:`PATH_STATE` record, ``out``: a :func:`path_sample_dtype` record.
+    """
     hmin = H_TOL * sp2
     feasible = status == STATUS_OK and h > hmin
     hs = h
     if abs(h) < hmin:
         hs = math.copysign(hmin, h)
     beta = sp2 / hs
-    if st[ST_HAS_PENDING] != 0.0:
-        st[ST_OFFSET] = st[ST_PENDING_ETA] - arc
-        st[ST_HAS_PENDING] = 0.0
-    st[ST_ARC] = arc
-    st[ST_THETA] = theta
-    st[ST_HAS_THETA] = 1.0
-    st[ST_THETA_DOT] = th_d if feasible else 0.0
-    out[PC_THETA] = theta
-    out[PC_ETA] = arc + st[ST_OFFSET]
-    out[PC_BETA] = beta
-    out[PC_FEASIBLE] = 1.0 if feasible else 0.0
-    out[PC_H] = h
-    out[PC_STATUS] = status
+    if st.has_pending != 0.0:
+        st.offset = st.pending_eta - arc
+        st.has_pending = 0.0
+    st.arc = arc
+    st.theta = theta
+    st.has_theta = 1.0
+    st.theta_dot = th_d if feasible else 0.0
+    out.theta[0] = theta
+    out.eta[0] = arc + st.offset
+    out.beta[0] = beta
+    out.feasible = 1.0 if feasible else 0.0
+    out.h = h
+    out.status = status
     return feasible
 
 
@@ -981,22 +984,22 @@ def extend_into(st, closed, total, status, d, F, y, ydot, jdq, J, arc, out):
     """Ends of an open curve: the margins and, beyond an end, the tangent-line coordinates.
 
     Beyond an open end the closest point is the endpoint (``status`` STATUS_ENDPOINT) and the
-    arc length saturates, so η alone cannot see how far the tool went. With ``st[ST_EXTEND]``
+    arc length saturates, so η alone cannot see how far the tool went. With ``st.extend``
     the curve is continued by its end tangent: with r = y − σ(θ_end) and the end frame
     (e_∥, e_⊥, e_⋔), η = s(θ_end) + e_∥ᵀr, ξ = [e_⊥ᵀr, e_⋔ᵀr], E_p = [e_∥ᵀ; e_⊥ᵀ; e_⋔ᵀ]
     (θ̇* = 0, β = 1): the exact coordinates of the straight continuation, C¹ with (37)–(38) at
     the end where r ⊥ e_∥. ``out`` must hold the sample of (37)–(38) at the endpoint; the
     translational rows of E, ŷ̇, J̇̂q̇, Ĵ and ξ are overwritten.
 
-    Writes ``out[PC_MARGIN:+2]`` = [s_ext − 0, L − s_ext] (s_ext the continued arc length,
+    Writes ``out.margin`` = [s_ext − 0, L − s_ext] (s_ext the continued arc length,
     L = ``total``; +inf for closed curves). Returns ``(arc, extended)`` with the continued arc
     length.
     """
     if closed:
-        out[PC_MARGIN] = math.inf
-        out[PC_MARGIN + 1] = math.inf
+        out.margin[0] = math.inf
+        out.margin[1] = math.inf
         return arc, False
-    extended = st[ST_EXTEND] != 0.0 and status == STATUS_ENDPOINT
+    extended = st.extend != 0.0 and status == STATUS_ENDPOINT
     if extended:
         n = J.shape[1]
         rp = 0.0
@@ -1007,54 +1010,89 @@ def extend_into(st, closed, total, status, d, F, y, ydot, jdq, J, arc, out):
             e0 = F[0, 0, i]
             e1 = F[0, 1, i]
             e2 = F[0, 2, i]
-            out[PC_E + 3 * i] = e0
-            out[PC_E + 3 * i + 1] = e1
-            out[PC_E + 3 * i + 2] = e2
-            out[PC_YHD + i] = e0 * ydot[0] + e1 * ydot[1] + e2 * ydot[2]
-            out[PC_JDHQ + i] = e0 * jdq[0] + e1 * jdq[1] + e2 * jdq[2]
+            out.E[i, 0] = e0
+            out.E[i, 1] = e1
+            out.E[i, 2] = e2
+            out.y_hat_dot[i] = e0 * ydot[0] + e1 * ydot[1] + e2 * ydot[2]
+            out.Jdot_hat_qdot[i] = e0 * jdq[0] + e1 * jdq[1] + e2 * jdq[2]
             for j in range(n):
-                out[PC_JHAT + i * n + j] = e0 * J[0, j] + e1 * J[1, j] + e2 * J[2, j]
+                out.J_hat[i, j] = e0 * J[0, j] + e1 * J[1, j] + e2 * J[2, j]
             if i > 0:
-                out[PC_XI + i - 1] = (
+                out.xi[i - 1] = (
                     e0 * (y[0] - d[0, 0]) + e1 * (y[1] - d[0, 1]) + e2 * (y[2] - d[0, 2])
                 )
-    out[PC_MARGIN] = arc
-    out[PC_MARGIN + 1] = total - arc
+    out.margin[0] = arc
+    out.margin[1] = total - arc
     return arc, extended
 
 
-@njit(cache=True, error_model="numpy")
-def k_extend(st, closed, total, status, d, F, y, ydot, jdq, J, arc, out):
-    """Array interface of :func:`extend_into` (curves without compiled kernels)."""
-    return extend_into(st, closed, total, status, d, F, y, ydot, jdq, J, arc, out)
-
-
 @njit(cache=True, error_model="numpy", inline="always")
-def _path_step(meta, data, st, y, ydot, jdq, J, out):
-    """One PathCoordinates update of a built-in curve: warm start from ``st``, projection,
-    unwrapping, arc length, (37)-(38), feasibility and the state update, into ``out``.
+def _path_sample(st, closed, total, theta, status, arc, d, F, y, ydot, jdq, J, out):
+    """The sample at the foot point θ*: (37)–(38) into ``out``, the ends (:func:`extend_into`),
+    feasibility and the state update (:func:`finish_step`). ``d`` (4, 3) and ``F`` (3, 3, 3)
+    are the derivatives and the frame jet at θ*, ``arc`` = s(θ*). Returns ERR_NONE or
+    ERR_INFEASIBLE. Shared by the compiled curves (:func:`path_step`) and the curves written
+    in Python (:func:`k_path_sample`)."""
+    h, th_d, _code = path_coordinates_into(
+        d, F, y, ydot, jdq, J, out.E, out.y_hat_dot, out.Jdot_hat_qdot, out.J_hat, out.xi
+    )
+    sp2 = 0.0
+    for c in range(3):
+        sp2 += d[1, c] * d[1, c]
+        out.point[c] = d[0, c]
+        for j in range(3):
+            out.frame[c, j] = F[0, c, j]
+    out.dmap[0, 0] = 1.0
+    arc, extended = extend_into(st, closed, total, status, d, F, y, ydot, jdq, J, arc, out)
+    if extended:  # the straight continuation: regular, θ̇* = 0, β = 1
+        finish_step(st, theta, STATUS_OK, arc, sp2, 0.0, sp2, out)
+        out.status = status
+        return ERR_NONE
+    if finish_step(st, theta, status, arc, h, th_d, sp2, out):
+        return ERR_NONE
+    return ERR_INFEASIBLE
 
-    Returns ERR_NONE (feasible) or ERR_INFEASIBLE (valid sample, not feasible), or an input
-    error code (ERR_P, ERR_YDOT, ERR_JDQ, ERR_J), in which case neither ``st`` nor ``out`` is
-    modified.
+
+@njit(cache=True, error_model="numpy")
+def k_path_sample(st, closed, total, theta, status, arc, d, F, y, ydot, jdq, J, out):
+    """Array interface of :func:`_path_sample` for curves without compiled kernels (their
+    projection runs in Python): ``st`` (1,) :data:`PATH_STATE`, ``out`` (1,)
+    :func:`path_sample_dtype`."""
+    return _path_sample(st[0], closed, total, theta, status, arc, d, F, y, ydot, jdq, J, out[0])
+
+
+@njit(cache=True, error_model="numpy")
+def path_step(meta, data, st, y, ydot, jdq, J, out):
+    """One PathCoordinates update of a built-in curve, (37)–(38): warm start from ``st``,
+    projection, unwrapping, arc length, the sample into ``out``, feasibility and the state.
+
+    Args (records by field name, arrays C-contiguous float64):
+        meta, data: the curve's packed arrays (:func:`pack`).
+        st: the :data:`PATH_STATE` record (updated in place).
+        y: (3,) TCP position y_t [m]; ydot: (6,) ẏ = J q̇; jdq: (6,) J̇ q̇; J: (6, n).
+        out: the :func:`path_sample_dtype` (n) record.
+
+    Returns a :class:`PathError`: ERR_NONE (feasible) or ERR_INFEASIBLE (valid sample, not
+    feasible), or an input error (ERR_P, ERR_YDOT, ERR_JDQ, ERR_J), in which case neither
+    ``st`` nor ``out`` is modified.
     """
     if not (math.isfinite(y[0]) and math.isfinite(y[1]) and math.isfinite(y[2])):
         return ERR_P
     code = input_code(ydot, jdq, J)
-    if code != 0:
+    if code != ERR_NONE:
         return code
     kind, closed, lo, hi, total, maxstep, par, knots, coef, fgrid, fcoef, cum, sa, sb = unpack(
         meta, data
     )
-    if st[ST_HAS_THETA] != 0.0:
+    if st.has_theta != 0.0:
         warm = True
-        ref = st[ST_THETA]
+        ref = st.theta
         theta0 = ref
-        if st[ST_PREDICT] != 0.0:
-            theta0 = ref + st[ST_THETA_DOT] * st[ST_DT]
+        if st.predict != 0.0:
+            theta0 = ref + st.theta_dot * st.dt
     else:
-        warm = st[ST_HAS_SEED] != 0.0
-        theta0 = st[ST_SEED] if warm else 0.0
+        warm = st.has_seed != 0.0
+        theta0 = st.seed if warm else 0.0
         ref = theta0
     theta, status, d = project(
         kind, par, knots, coef, sa, sb, closed, lo, hi, maxstep, y, theta0, warm
@@ -1065,69 +1103,11 @@ def _path_step(meta, data, st, y, ydot, jdq, J, out):
         p = hi - lo
         theta += math.floor((ref - theta) / p + 0.5) * p
     arc = arc_length(kind, par, knots, coef, fgrid, cum, closed, lo, hi, total, theta)
-    n = J.shape[1]
-    h, th_d, _code = path_coordinates_into(
-        d,
-        F,
-        y,
-        ydot,
-        jdq,
-        J,
-        out[PC_E : PC_E + 9].reshape((3, 3)),
-        out[PC_YHD : PC_YHD + 6],
-        out[PC_JDHQ : PC_JDHQ + 6],
-        out[PC_JHAT : PC_JHAT + 6 * n].reshape((6, n)),
-        out[PC_XI : PC_XI + 2],
-    )
-    sp2 = 0.0
-    for c in range(3):
-        sp2 += d[1, c] * d[1, c]
-        out[PC_POINT + c] = d[0, c]
-        for j in range(3):
-            out[PC_FRAME + 3 * c + j] = F[0, c, j]
-    arc, extended = extend_into(st, closed, total, status, d, F, y, ydot, jdq, J, arc, out)
-    if extended:  # the straight continuation: regular, θ̇* = 0, β = 1
-        finish_step(st, theta, STATUS_OK, arc, sp2, 0.0, sp2, out)
-        out[PC_STATUS] = status
-        return ERR_NONE
-    if finish_step(st, theta, status, arc, h, th_d, sp2, out):
-        return ERR_NONE
-    return ERR_INFEASIBLE
+    return _path_sample(st, closed, total, theta, status, arc, d, F, y, ydot, jdq, J, out)
 
 
 @njit(cache=True, error_model="numpy")
 def k_path_step(meta, data, st, y, ydot, jdq, J, out):
-    """Array interface of the stateful step (see :func:`_path_step`)."""
-    return _path_step(meta, data, st, y, ydot, jdq, J, out)
-
-
-# offsets of the inputs/outputs of k_path_step_ws in the caller's workspace
-IO_P = 0  # p (3)
-IO_YDOT = 1  # ẏ (6)
-IO_JDQ = 2  # J̇q̇ (6)
-IO_J = 3  # J (6, n), row-major
-IO_N = 4  # n (the number of columns of J)
-IO_OUT = 5  # out (PC_SIZE0 + 6 n)
-IO_SIZE = 6
-
-
-@njit(cache=True, error_model="numpy")
-def k_path_step_ws(meta, data, st, ws, io):
-    """:func:`k_path_step` on views of one float64 workspace (offsets ``io``, IO_* layout).
-
-    Five arguments instead of eight: a numba call costs ~0.1 µs per argument. It calls the
-    compiled :func:`k_path_step` (same argument types), not the inlined body, so the first run
-    compiles the path step once, not twice.
-    """
-    n = io[IO_N]
-    o = io[IO_J]
-    return k_path_step(
-        meta,
-        data,
-        st,
-        ws[io[IO_P] : io[IO_P] + 3],
-        ws[io[IO_YDOT] : io[IO_YDOT] + 6],
-        ws[io[IO_JDQ] : io[IO_JDQ] + 6],
-        ws[o : o + 6 * n].reshape((6, n)),
-        ws[io[IO_OUT] : io[IO_OUT] + PC_SIZE0 + 6 * n],
-    )
+    """Array interface of :func:`path_step` (the Python API): ``st`` (1,) :data:`PATH_STATE`,
+    ``out`` (1,) :func:`path_sample_dtype` (n)."""
+    return path_step(meta, data, st[0], y, ydot, jdq, J, out[0])

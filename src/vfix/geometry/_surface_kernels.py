@@ -22,7 +22,9 @@ ZeroDivisionError inside the control loop (issue 11):
   the centre of curvature on the normal line of θ0), projection onto the box domain with an
   active set, wrap-around of closed directions.
 * ``project``: closed forms (plane, sphere, cylinder) or ``newton``, then :func:`fill_result`.
-* ``coords_core`` / ``coords_step``: the SFC coordinates (7)–(13) and J̇̂q̇ (needs σ_ijk).
+* ``coords_core`` / ``surface_step``: the SFC coordinates (7)–(13) and J̇̂q̇ (needs σ_ijk),
+  into a :func:`surface_sample_dtype` record, with the state in a :data:`SURFACE_STATE`
+  record (both read and written by field name).
 
 All surface data are packed into one float64 vector ``prm``; its first ``HDR`` entries are the
 domain ``[lo1, hi1, lo2, hi2]`` and the closed flags ``[c1, c2]`` (1.0 = closed).
@@ -30,6 +32,8 @@ domain ``[lo1, hi1, lo2, hi2]`` and the closed flags ``[c1, c2]`` (1.0 = closed)
 
 from __future__ import annotations
 
+import enum
+import functools
 import math
 
 import numpy as np
@@ -47,12 +51,23 @@ POLY_GRAPH = 6
 HDR = 6
 """Length of the common header of ``prm``: lo1, hi1, lo2, hi2, closed1, closed2."""
 
-# status codes of a projection
-OK = 0
-INFEASIBLE = 1  # converged, but beta <= 0 (H not positive definite) or degenerate normal
-PINNED = 2  # converged to a point on the edge of a bounded domain
-NOT_CONVERGED = 3
-NONFINITE = 4  # the query point (or the surface evaluation) is not finite
+
+class SurfaceStatus(enum.IntEnum):
+    """Result of a surface projection (4) and of a coordinates step (:func:`surface_step`)."""
+
+    OK = 0  # converged, inside the feasible neighbourhood (6)
+    INFEASIBLE = 1  # converged, but β <= 0 (H not positive definite) or a degenerate normal
+    PINNED = 2  # converged to a point on the edge of a bounded domain
+    NOT_CONVERGED = 3  # Newton did not converge (a step: nothing but the status written)
+    NONFINITE = 4  # the query point (or the surface evaluation, or an input) is not finite
+
+
+# module-level ints for the kernels (numba folds them as constants)
+OK = int(SurfaceStatus.OK)
+INFEASIBLE = int(SurfaceStatus.INFEASIBLE)
+PINNED = int(SurfaceStatus.PINNED)
+NOT_CONVERGED = int(SurfaceStatus.NOT_CONVERGED)
+NONFINITE = int(SurfaceStatus.NONFINITE)
 
 RES_SIZE = 16
 """Layout of a projection result: θ (2), σ (3), e_⊥ (3), ξ1, β1, β2, H (4, row-major), status."""
@@ -67,20 +82,46 @@ EPS_PD = 1e-10
 MAX_ITER = 100
 WK_SIZE = 160
 
-# coordinate output layout (coords_core); J_hat (6, n) starts at C_JHAT
-C_THETA = 0
-C_POINT = 2
-C_FRAME = 5
-C_ETA = 14
-C_XI = 16
-C_YHD = 17
-C_E = 23
-C_JDHQ = 32
-C_BETA = 38
-C_STATUS = 40
-C_MARGIN = 41  # (4) distances to the domain edges [lo1, lo2, hi1, hi2] [m] (edge_margins_into)
-C_DMAP = 45  # (4) row-major (2, 2) map of η-increments to the edge coordinates of C_MARGIN
-C_JHAT = 49
+# the SFC coordinates of one sample and the state between samples, as named records
+_F8 = np.float64
+
+SURFACE_STATE = np.dtype(
+    [
+        ("theta", _F8, (2,)),  # θ*_{k−1}: the warm start of the next projection (4)
+        ("eta", _F8, (2,)),  # η_k: returned by the next step, then η_{k+1} = η_k + T_s η̇_k (7)
+        ("dt", _F8),  # sample time T_s [s] of the η integrator
+    ]
+)
+"""The state a :class:`~vfix.control.surface_coordinates.SurfaceCoordinates` keeps between
+samples (the warm-start flag stays in Python: a cold start is a Python global search)."""
+
+
+@functools.cache
+def surface_sample_dtype(n: int) -> np.dtype:
+    """The SFC coordinates of one sample, (7)–(13), for a J with n columns.
+
+    Field names are those of :class:`~vfix.control.manifold_state.ManifoldState` (and of
+    :func:`vfix.geometry._curve_kernels.path_sample_dtype` for the common ones). With
+    Σ = [σ_θ1 σ_θ2], r = y_t − σ(θ*) and H = ΣᵀΣ − [σ_θiθjᵀ r] (5). All fields are float64.
+    """
+    return np.dtype(
+        [
+            ("theta", _F8, (2,)),  # θ* (4)
+            ("point", _F8, (3,)),  # σ(θ*) [m]
+            ("frame", _F8, (3, 3)),  # columns t1 = σ_θ1/‖σ_θ1‖, t2 = e_⊥ × t1, e_⊥
+            ("eta", _F8, (2,)),  # η [m], integrated by explicit Euler (7)
+            ("xi", _F8, (1,)),  # ξ1 = e_⊥ᵀ r [m] (9)
+            ("y_hat_dot", _F8, (6,)),  # L_s ẏ = [η̇ (2); ξ̇1; ẏ_r (3)] (10)–(12)
+            ("E", _F8, (3, 3)),  # E_s = [∇g (8); e_⊥ᵀ]: [η̇; ξ̇1] = E_s ẏ_t
+            ("Jdot_hat_qdot", _F8, (6,)),  # J̇̂_s q̇ = L̇_s ẏ + L_s J̇q̇
+            ("beta", _F8, (2,)),  # [β1, β2] = [H11, det H] (6a)–(6b)
+            ("feasible", _F8),  # 1.0 iff status OK, else 0.0
+            ("status", _F8),  # SurfaceStatus of the sample
+            ("margin", _F8, (4,)),  # distances to the edges [lo1, lo2, hi1, hi2] [m]
+            ("dmap", _F8, (2, 2)),  # η increments -> edge coordinates of ``margin``
+            ("J_hat", _F8, (6, n)),  # Ĵ_s = L_s J, L_s = blockdiag(E_s, I3) (13)
+        ]
+    )
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -813,12 +854,14 @@ def project(prm, kind, y, th0, bounds, max_iter, res, jet, wk):
 
 # ----------------------------------------------------------------------------- SFC coordinates
 @njit(cache=True, error_model="numpy")
-def coords_core(jet, y, ydot, J, Jdq, eta, dt, out):
+def coords_core(jet, y, ydot, J, Jdq, st, out):
     """SFC coordinates (7)–(13) and J̇̂q̇ from the order-3 jet at θ* (written by the caller).
 
-    ``y`` (3,) TCP position, ``ydot`` (6,) = J q̇, ``J`` (6, n), ``Jdq`` (6,) = J̇ q̇, ``eta`` (2,)
-    the integrator state η_k (returned as is, then advanced in place to η_k + dt·η̇_k).
-    Fills ``out`` from C_POINT on (θ and the status are the caller's).
+    ``y`` (3,) TCP position, ``ydot`` (6,) = J q̇, ``J`` (6, n), ``Jdq`` (6,) = J̇ q̇, ``st`` the
+    :data:`SURFACE_STATE` record: ``st.eta`` the integrator state η_k (returned as is, then
+    advanced in place to η_k + T_s·η̇_k with T_s = ``st.dt``). Fills the
+    :func:`surface_sample_dtype` record ``out`` but ``theta``, ``status``, ``feasible``,
+    ``margin`` and ``dmap`` (the caller's).
 
     Notation: Σ = [σ_1 σ_2], r = y − σ, H = ΣᵀΣ − [σ_ijᵀ r], t1 = σ_1/‖σ_1‖, e_⊥ = σ_1×σ_2/‖·‖,
     t2 = e_⊥ × t1, Υ = [t1 t2]ᵀ Σ (the matrix of (7)), θ̇ = H⁻¹ Σᵀ ẏ, ∇g = Υ H⁻¹ Σᵀ (8).
@@ -879,20 +922,20 @@ def coords_core(jet, y, ydot, J, Jdq, eta, dt, out):
     M21 = U21 * i11 + U22 * i12
     M22 = U21 * i12 + U22 * i22
     # E rows: ∇g = M Σᵀ, e_⊥ᵀ
-    E = out[C_E : C_E + 9]
+    E = out.E
     for q in range(3):
-        E[q] = M11 * s1[q] + M12 * s2[q]
-        E[3 + q] = M21 * s1[q] + M22 * s2[q]
-    E[6] = n0
-    E[7] = n1
-    E[8] = n2
+        E[0, q] = M11 * s1[q] + M12 * s2[q]
+        E[1, q] = M21 * s1[q] + M22 * s2[q]
+    E[2, 0] = n0
+    E[2, 1] = n1
+    E[2, 2] = n2
     # first order
     sy1 = s1[0] * yd0 + s1[1] * yd1 + s1[2] * yd2
     sy2 = s2[0] * yd0 + s2[1] * yd1 + s2[2] * yd2
     th1 = i11 * sy1 + i12 * sy2
     th2 = i12 * sy1 + i22 * sy2
-    etad1 = E[0] * yd0 + E[1] * yd1 + E[2] * yd2
-    etad2 = E[3] * yd0 + E[4] * yd1 + E[5] * yd2
+    etad1 = E[0, 0] * yd0 + E[0, 1] * yd1 + E[0, 2] * yd2
+    etad2 = E[1, 0] * yd0 + E[1, 1] * yd1 + E[1, 2] * yd2
     xid = n0 * yd0 + n1 * yd1 + n2 * yd2
     # second order: σ̇_i = σ_ik θ̇_k, ṙ, Ḣ
     sd1 = np.empty(3)
@@ -954,44 +997,47 @@ def coords_core(jet, y, ydot, J, Jdq, eta, dt, out):
     xidd = nd0 * yd0 + nd1 * yd1 + nd2 * yd2
     # outputs
     for q in range(3):
-        out[C_POINT + q] = jet[0, q]
-    F = out[C_FRAME : C_FRAME + 9]  # row-major (3, 3), columns t1, t2, e_⊥
-    F[0] = a0
-    F[3] = a1
-    F[6] = a2
-    F[1] = b0
-    F[4] = b1
-    F[7] = b2
-    F[2] = n0
-    F[5] = n1
-    F[8] = n2
-    out[C_ETA] = eta[0]
-    out[C_ETA + 1] = eta[1]
-    out[C_XI] = n0 * r[0] + n1 * r[1] + n2 * r[2]
-    out[C_YHD] = etad1
-    out[C_YHD + 1] = etad2
-    out[C_YHD + 2] = xid
-    out[C_YHD + 3] = ydot[3]
-    out[C_YHD + 4] = ydot[4]
-    out[C_YHD + 5] = ydot[5]
-    out[C_JDHQ] = e1dd + E[0] * Jdq[0] + E[1] * Jdq[1] + E[2] * Jdq[2]
-    out[C_JDHQ + 1] = e2dd + E[3] * Jdq[0] + E[4] * Jdq[1] + E[5] * Jdq[2]
-    out[C_JDHQ + 2] = xidd + n0 * Jdq[0] + n1 * Jdq[1] + n2 * Jdq[2]
-    out[C_JDHQ + 3] = Jdq[3]
-    out[C_JDHQ + 4] = Jdq[4]
-    out[C_JDHQ + 5] = Jdq[5]
-    out[C_BETA] = H11
-    out[C_BETA + 1] = H11 * H22 - H12 * H12
+        out.point[q] = jet[0, q]
+    F = out.frame  # columns t1, t2, e_⊥
+    F[0, 0] = a0
+    F[1, 0] = a1
+    F[2, 0] = a2
+    F[0, 1] = b0
+    F[1, 1] = b1
+    F[2, 1] = b2
+    F[0, 2] = n0
+    F[1, 2] = n1
+    F[2, 2] = n2
+    eta = st.eta
+    out.eta[0] = eta[0]
+    out.eta[1] = eta[1]
+    out.xi[0] = n0 * r[0] + n1 * r[1] + n2 * r[2]
+    yhd = out.y_hat_dot
+    yhd[0] = etad1
+    yhd[1] = etad2
+    yhd[2] = xid
+    yhd[3] = ydot[3]
+    yhd[4] = ydot[4]
+    yhd[5] = ydot[5]
+    jdh = out.Jdot_hat_qdot
+    jdh[0] = e1dd + E[0, 0] * Jdq[0] + E[0, 1] * Jdq[1] + E[0, 2] * Jdq[2]
+    jdh[1] = e2dd + E[1, 0] * Jdq[0] + E[1, 1] * Jdq[1] + E[1, 2] * Jdq[2]
+    jdh[2] = xidd + n0 * Jdq[0] + n1 * Jdq[1] + n2 * Jdq[2]
+    jdh[3] = Jdq[3]
+    jdh[4] = Jdq[4]
+    jdh[5] = Jdq[5]
+    out.beta[0] = H11
+    out.beta[1] = H11 * H22 - H12 * H12
+    Jh = out.J_hat
     nc = J.shape[1]
     for i in range(3):
         for c in range(nc):
-            out[C_JHAT + i * nc + c] = (
-                E[3 * i] * J[0, c] + E[3 * i + 1] * J[1, c] + E[3 * i + 2] * J[2, c]
-            )
+            Jh[i, c] = E[i, 0] * J[0, c] + E[i, 1] * J[1, c] + E[i, 2] * J[2, c]
     for i in range(3, 6):
         for c in range(nc):
-            out[C_JHAT + i * nc + c] = J[i, c]
-    # explicit Euler (7): η_{k+1} = η_k + dt·η̇_k
+            Jh[i, c] = J[i, c]
+    # explicit Euler (7): η_{k+1} = η_k + T_s·η̇_k
+    dt = st.dt
     eta[0] += dt * etad1
     eta[1] += dt * etad2
     return status
@@ -1005,9 +1051,9 @@ def edge_margins_into(hdr, theta, jet, y, out):
     ``jet`` the jet at θ* (rows σ, σ_θ1, σ_θ2), ``y`` (3,) the TCP. With t1 = σ_θ1/‖σ_θ1‖,
     t2 = e_⊥ × t1 and Υ = [t1 t2]ᵀ Σ = [[U11, U12], [0, U22]] (the matrix of (7)), the point
     is continued beyond an edge along the tangent plane: θ_v = θ* + Υ⁻¹ [t1 t2]ᵀ r (r = y − σ;
-    inside the domain [t1 t2]ᵀ r = 0 and θ_v = θ*). Writes ``out[C_MARGIN:+4]`` = [(θ_v1 − lo1)
+    inside the domain [t1 t2]ᵀ r = 0 and θ_v = θ*). Writes ``out.margin`` = [(θ_v1 − lo1)
     U11, (θ_v2 − lo2) U22, (hi1 − θ_v1) U11, (hi2 − θ_v2) U22] [m] (> 0 inside, < 0 beyond;
-    +inf for a closed or unbounded direction) and ``out[C_DMAP:+4]`` = diag(U11, U22) Υ⁻¹ =
+    +inf for a closed or unbounded direction) and ``out.dmap`` (2, 2) = diag(U11, U22) Υ⁻¹ =
     [[1, −U12/U22], [0, 1]], which maps an increment of η to the increments of these edge
     coordinates (exact for an orthogonal parametrization, U12 = 0, to first order otherwise).
     """
@@ -1040,104 +1086,99 @@ def edge_margins_into(hdr, theta, jet, y, out):
     d1 = (rt1 - U12 * d2) / l1
     tv = (theta[0] + d1, theta[1] + d2)
     scale = (l1, U22)
+    margin = out.margin
     for j in range(2):
         lo = hdr[2 * j]
         hi = hdr[2 * j + 1]
         if hdr[4 + j] > 0.5 or not math.isfinite(lo):
-            out[C_MARGIN + j] = math.inf
+            margin[j] = math.inf
         else:
-            out[C_MARGIN + j] = (tv[j] - lo) * scale[j]
+            margin[j] = (tv[j] - lo) * scale[j]
         if hdr[4 + j] > 0.5 or not math.isfinite(hi):
-            out[C_MARGIN + 2 + j] = math.inf
+            margin[2 + j] = math.inf
         else:
-            out[C_MARGIN + 2 + j] = (hi - tv[j]) * scale[j]
-    out[C_DMAP] = 1.0
-    out[C_DMAP + 1] = -U12 / U22
-    out[C_DMAP + 2] = 0.0
-    out[C_DMAP + 3] = 1.0
+            margin[2 + j] = (hi - tv[j]) * scale[j]
+    out.dmap[0, 0] = 1.0
+    out.dmap[0, 1] = -U12 / U22
+    out.dmap[1, 0] = 0.0
+    out.dmap[1, 1] = 1.0
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def _coords_step(prm, kind, p, ydot, J, Jdq, state, dt, out):
-    """Warm projection from ``state[0:2]`` (θ*_{k-1}) + :func:`coords_core` in one call.
+@njit(cache=True, error_model="numpy")
+def surface_step(prm, kind, st, p, ydot, Jdq, J, out):
+    """One SurfaceCoordinates update of a built-in surface, (4) and (7)–(13): the warm
+    projection from ``st.theta`` (θ*_{k−1}), :func:`coords_core` and the edge margins.
 
-    ``state`` (4,) = [θ1, θ2, η1, η2], updated in place (θ*_k, η_{k+1}). Returns the status
-    (OK, INFEASIBLE, PINNED, NOT_CONVERGED, NONFINITE); on NOT_CONVERGED / NONFINITE nothing
-    but ``out[C_STATUS]`` is written and ``state`` is unchanged.
+    Args (records by field name, arrays C-contiguous float64):
+        prm, kind: the surface's packed parameters and kind.
+        st: the :data:`SURFACE_STATE` record, updated in place (θ*_k, η_{k+1}).
+        p: (3,) TCP position y_t [m]; ydot: (6,) ẏ = J q̇; Jdq: (6,) J̇ q̇; J: (6, n).
+        out: the :func:`surface_sample_dtype` (n) record.
+
+    Returns the :class:`SurfaceStatus` (OK, INFEASIBLE, PINNED, NOT_CONVERGED, NONFINITE); on
+    NOT_CONVERGED / NONFINITE nothing but ``out.status`` and ``out.feasible`` is written and
+    ``st`` is unchanged.
     """
     jet = np.empty((15, 3))
     wk = np.empty(WK_SIZE)
     res = np.empty(RES_SIZE)
+    out.feasible = 0.0
     for q in range(6):
         if not (math.isfinite(ydot[q]) and math.isfinite(Jdq[q])):
-            out[C_STATUS] = NONFINITE
+            out.status = NONFINITE
             return NONFINITE
         for c in range(J.shape[1]):
             if not math.isfinite(J[q, c]):
-                out[C_STATUS] = NONFINITE
+                out.status = NONFINITE
                 return NONFINITE
-    code = project(prm, kind, p, state[0:2], prm[0:4], np.int64(MAX_ITER), res, jet, wk)
+    code = project(prm, kind, p, st.theta[:], prm[0:4], np.int64(MAX_ITER), res, jet, wk)
     if code == NOT_CONVERGED or code == NONFINITE:
-        out[C_STATUS] = code
+        out.status = code
         return code
     t1 = res[0]
     t2 = res[1]
     eval_jet(prm, kind, t1, t2, np.int64(3), jet, wk)
-    st = coords_core(jet, p, ydot, J, Jdq, state[2:4], dt, out)
+    status = coords_core(jet, p, ydot, J, Jdq, st, out)
     edge_margins_into(prm, res[0:2], jet, p, out)
-    if code == OK and st != 0:
-        code = st
-    out[C_THETA] = t1
-    out[C_THETA + 1] = t2
-    out[C_STATUS] = code
-    state[0] = t1
-    state[1] = t2
+    if code == OK and status != 0:
+        code = status
+    out.theta[0] = t1
+    out.theta[1] = t2
+    out.status = code
+    out.feasible = 1.0 if code == OK else 0.0
+    st.theta[0] = t1
+    st.theta[1] = t2
     return code
 
 
 @njit(cache=True, error_model="numpy")
-def coords_step(prm, kind, p, ydot, J, Jdq, state, dt, out):
-    """Warm projection + :func:`coords_core` in one call (see :func:`_coords_step`)."""
-    return _coords_step(prm, kind, p, ydot, J, Jdq, state, dt, out)
+def k_surface_step(prm, kind, st, p, ydot, Jdq, J, out):
+    """Array interface of :func:`surface_step` (the Python API): ``st`` (1,)
+    :data:`SURFACE_STATE`, ``out`` (1,) :func:`surface_sample_dtype` (n)."""
+    return surface_step(prm, kind, st[0], p, ydot, Jdq, J, out[0])
 
 
 @njit(cache=True, error_model="numpy")
-def edge_margins(hdr, theta, jet, y, out):
-    """Array interface of :func:`edge_margins_into` (surfaces without compiled kernels)."""
-    edge_margins_into(hdr, theta, jet, y, out)
-
-
-# offsets of the inputs/outputs of coords_step_ws in the caller's workspace
-IO_P = 0  # p (3)
-IO_YDOT = 1  # ẏ (6)
-IO_JDQ = 2  # J̇q̇ (6)
-IO_J = 3  # J (6, n), row-major
-IO_N = 4  # n (the number of columns of J)
-IO_OUT = 5  # out (C_JHAT + 6 n)
-IO_SIZE = 6
-
-
-@njit(cache=True, error_model="numpy")
-def coords_step_ws(prm, kind, state, dt, ws, io):
-    """:func:`coords_step` on views of one float64 workspace (offsets ``io``, IO_* layout).
-
-    Six arguments instead of nine: a numba call costs ~0.1 µs per argument. It calls the
-    compiled :func:`coords_step` (same argument types), not the inlined body, so the first run
-    compiles the step once, not twice.
-    """
-    n = io[IO_N]
-    o = io[IO_J]
-    return coords_step(
-        prm,
-        kind,
-        ws[io[IO_P] : io[IO_P] + 3],
-        ws[io[IO_YDOT] : io[IO_YDOT] + 6],
-        ws[o : o + 6 * n].reshape((6, n)),
-        ws[io[IO_JDQ] : io[IO_JDQ] + 6],
-        state,
-        dt,
-        ws[io[IO_OUT] : io[IO_OUT] + C_JHAT + 6 * n],
-    )
+def k_surface_sample(hdr, theta, projected, jet, p, ydot, Jdq, J, st, out):
+    """The sample of a surface without compiled kernels at its (Python) projection θ*: the
+    same :func:`coords_core` and edge margins as :func:`surface_step`. ``projected`` is the
+    projection's status (OK, or INFEASIBLE when it reports ``feasible`` False); ``st`` (1,)
+    :data:`SURFACE_STATE` (its θ set to θ*), ``out`` (1,) :func:`surface_sample_dtype`.
+    Returns the sample's :class:`SurfaceStatus`."""
+    s = st[0]
+    o = out[0]
+    status = coords_core(jet, p, ydot, J, Jdq, s, o)
+    edge_margins_into(hdr, theta, jet, p, o)
+    code = projected
+    if code == OK and status != 0:
+        code = status
+    o.theta[0] = theta[0]
+    o.theta[1] = theta[1]
+    o.status = code
+    o.feasible = 1.0 if code == OK else 0.0
+    s.theta[0] = theta[0]
+    s.theta[1] = theta[1]
+    return code
 
 
 # ----------------------------------------------------------------------------- patch search
