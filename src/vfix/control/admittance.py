@@ -33,7 +33,7 @@ from vfix._validate import as_positive, as_vector
 from vfix.control.contract import ControllerBase
 from vfix.control.controller import OrientationMode, ReferenceState, _choice
 from vfix.control.gains import AdmittanceGains, Impedance
-from vfix.control.law_kernels import nb_law_step, nb_law_step_array
+from vfix.control.law_kernels import CoordinateTerms, RobotTerms, nb_law_step
 from vfix.control.telemetry import (
     fill_telemetry_row,
     nb_gather,
@@ -42,6 +42,7 @@ from vfix.control.telemetry import (
 )
 from vfix.control.workspace import (
     F_BAD_INPUT,
+    ORIENTATION_REFERENCE,
     STATUS_BAD_WRENCH,
     STATUS_OK,
     RecordViews,
@@ -54,6 +55,7 @@ from vfix.errors import ConfigurationError, SingularityError
 from vfix.geometry.primitives import nb_sensor_wrench, nb_T_inv
 from vfix.geometry.rotations import euler_zyx_from_matrix, matrix_from_euler_zyx
 from vfix.robot.robot import (
+    OUT_D,
     OUT_EULER,
     OUT_J,
     OUT_JDQ,
@@ -99,7 +101,7 @@ def admittance_workspace_dtype(n: int) -> np.dtype:
     return np.dtype(
         [
             ("law", law_dtype(n)),  # parameters, reference state, telemetry, dt of the law
-            ("ori", f8, (5, 3)),  # orientation reference: σ_r = R_d's ZYX angles, S_r = c_r = 0
+            ("ori", ORIENTATION_REFERENCE),  # σ_r = R_d's ZYX angles, S_r = c_r = 0
             ("robot", f8, (OUT_SIZE,)),  # robot block, vfix.robot.robot OUT_* layout
             ("wrench", f8, (6,)),  # the wrench [f; m] (world, about the TCP) last used
             ("sensor_pose", f8, (12,)),  # sensor in TCP coordinates: R_ts (9, row-major), p_ts
@@ -127,27 +129,24 @@ def nb_admittance_law(ws: np.ndarray, w_in: np.ndarray, sensor: bool) -> int:
             wo[i] = w_in[i]
     J = rb[OUT_J : OUT_J + 6 * n].reshape((6, n))
     zeros = a.zeros
-    # the flags as run-time bools (False: kinematic law, geometric Jacobian): the argument
-    # types of the manifold laws, so nb_law_step compiles once, not twice
-    off = a.zero != 0.0
-    return nb_law_step(
-        off,
-        off,
+    # free motion as a manifold law with the identity map: Ĵ = J_g, E = I, "η" = p (k = 3);
+    # a kinematic law (a.law.dynamic = 0) reads neither D, n nor J̇̂q̇
+    robot = RobotTerms(
         J,
-        zeros,
+        rb[OUT_D : OUT_D + n * n].reshape((n, n)),
+        rb[OUT_N : OUT_N + n],
+        rb[OUT_EULER : OUT_EULER + 3],
+        R,
+    )
+    coords = CoordinateTerms(
         J,
-        J,  # D: not read by the kinematic law
-        zeros,  # n: not read
+        zeros[:6],
         rb[OUT_P : OUT_P + 3],
         zeros[:0],
-        rb[OUT_EULER : OUT_EULER + 3],
         rb[OUT_YDOT : OUT_YDOT + 6],
-        a.eye,
-        R,
-        a.ori,
-        wo,
-        a.law,
+        a.eye.reshape((3, 3)),
     )
+    return nb_law_step(a.law, robot, coords, a.ori, wo)
 
 
 @njit(cache=True)
@@ -235,9 +234,7 @@ class AdmittanceController(ControllerBase):
         P["hard"][3:] = 1.0 if orientation == "hard" else 0.0
         self._P = P
         self._S = law["S"]
-        self._law_arr = self._wsr["law"]  # (1,) view: the law record for nb_law_step_array
-        self._ori = a["ori"]  # kernel layout: σ_r, S_r = 0, c_r = 0
-        self._sigma = self._ori[0]
+        self._sigma = a["ori"]["sigma_r"]  # R_d's ZYX angles (S_r = c_r = 0)
         self._tel = law["tel"]
         self._cmd = self._tel["cmd"]
         self._zeros = a["zeros"]
@@ -405,27 +402,15 @@ class AdmittanceController(ControllerBase):
             w = self._as_wrench(w, name)
             if sensor:
                 w = self.robot.wrench_sensor_to_world_tcp(q, w)
-            wb = self._wbuf
-            wb[:] = w
-            J = rs.J
-            status = nb_law_step_array(
-                False,
-                False,
-                J,
-                self._zeros,
-                J,
-                rs.D,
-                rs.n,
-                rs.p,
-                self._zeros[:0],
-                rs.euler_zyx,
-                J @ dq,
-                self._eye,
-                rs.R,
-                self._ori,
-                wb,
-                self._law_arr,
-            )
+            # the robot's terms into the workspace's robot block, then the same law kernel
+            rb = self._rbuf
+            n = self.nq
+            rb[OUT_P : OUT_P + 3] = rs.p
+            rb[OUT_R : OUT_R + 9] = np.ravel(rs.R)
+            rb[OUT_EULER : OUT_EULER + 3] = rs.euler_zyx
+            rb[OUT_J : OUT_J + 6 * n] = np.ravel(rs.J)
+            rb[OUT_YDOT : OUT_YDOT + 6] = rs.J @ np.asarray(dq, dtype=np.float64)
+            status = nb_admittance_law(self._wsr, w, False)
         if status == STATUS_BAD_WRENCH:
             wc = self._wbuf.copy()
             raise ConfigurationError(

@@ -84,6 +84,7 @@ from vfix.control.hot_path import (
     build_fast_path,
     build_fused_path,
     coordinates_block_size,
+    general_law_inputs,
 )
 from vfix.control.law_kernels import (  # noqa: F401 - re-exported
     nb_analytic_terms,
@@ -91,16 +92,12 @@ from vfix.control.law_kernels import (  # noqa: F401 - re-exported
     nb_dynamic_orientation_input,
     nb_kinematic_orientation_input,
     nb_law_step,
-    nb_law_step_array,
     nb_torque_stage,
-    nb_torque_stage_array,
 )
 from vfix.control.reference_state import ReferenceState
 from vfix.control.references import Deviation, OrientationReference, ZeroDeviation, as_deviation
 from vfix.control.sample_kernels import (
-    nb_law_step_ws,
     nb_law_ws,
-    nb_torque_stage_ws,
     nb_wrench_ws,  # noqa: F401 - re-exported (tests)
 )
 from vfix.control.telemetry import (  # noqa: F401 - re-exported
@@ -218,16 +215,24 @@ def _choice(value: Any, name: str, allowed: tuple[str, ...]) -> str:
 class ManifoldController(ControllerBase):
     """Base of the four manifold laws; subclasses fix ``dynamic`` and the coordinates class.
 
+    The arguments of all four laws (:class:`~vfix.control.sfc.DynamicSFC`,
+    :class:`~vfix.control.sfc.KinematicSFC`, :class:`~vfix.control.pfc.DynamicPFC`,
+    :class:`~vfix.control.pfc.KinematicPFC`; the dynamic laws add ``gains`` and
+    ``friction_compensation``, the kinematic laws ``gains``).
+
     Args:
         robot: a :class:`vfix.robot.Robot` (``compute(q, dq) -> RobotState``), 6 DOF.
         manifold: the surface (k = 2) or curve (k = 1).
-        coordinates: its manifold coordinates (``SurfaceCoordinates``/``PathCoordinates``).
-        dt: sample time T_s > 0 [s] (reference integration).
-        impedance: reference impedances (Table IV).
+        coordinates: its manifold coordinates (``SurfaceCoordinates``/``PathCoordinates``), or
+            None: new ones (:meth:`_coordinates_for`).
+        dt: sample time T_s > 0 [s] (reference integration; default 1 ms).
+        impedance: reference impedances (default Table IV; the normal impedance acts on every
+            transversal row).
         transversal: ``"hard"`` (ξ^p = Δσ(t), (34)/(35)) or ``"soft"`` (ξ^d = Δσ(t) filtered
-            by the normal impedance).
+            by the normal impedance); default: the class's :attr:`default_mode` (dynamic laws
+            ``"soft"``, kinematic laws ``"hard"``).
         orientation: ``"hard"`` (follow σ_r(θ*)) or ``"soft"`` (compliant, impedance (25) or
-            (23c)).
+            (23c)); default as ``transversal``.
         orientation_jacobian: ``"geometric"`` (laws (26)/(32), no representation singularity)
             or ``"analytic"`` (Euler rows of (19)/(31) with J_a, singular at cos ϑ_e = 0).
         deviation: Δσ(t) for the transversal coordinates (default 0): a
@@ -248,26 +253,60 @@ class ManifoldController(ControllerBase):
     command_mode: ClassVar[str] = ""
     dynamic: ClassVar[bool] = False
     name: ClassVar[str] = "manifold"
+    manifold_k: ClassVar[int] = 0  # 1: a path law (PFC), 2: a surface law (SFC), 0: either
+    default_mode: ClassVar[str] = "hard"  # transversal and orientation when not given
+
+    @classmethod
+    def _coordinates_for(cls, manifold: Any, dt: float, coordinates: Any) -> Any:
+        """The manifold coordinates of a law of this class: ``coordinates`` if given, else new
+        :class:`~vfix.control.path_coordinates.PathCoordinates` (k = 1, (37)–(38)) or
+        :class:`~vfix.control.surface_coordinates.SurfaceCoordinates` (k = 2, (12)–(14)).
+
+        Raises:
+            ConfigurationError: the manifold's k is not the class's :attr:`manifold_k`.
+        """
+        k = int(getattr(manifold, "k", 0))
+        want = cls.manifold_k or k
+        if want not in (1, 2):
+            raise ConfigurationError(
+                f"manifold must have k = 1 (curve) or 2 (surface), got k = {k!r}",
+                name="manifold",
+                value=manifold,
+            )
+        if k != want:
+            family, what = ("PFC", "curve") if want == 1 else ("SFC", "surface")
+            raise ConfigurationError(
+                f"{family} needs a {what} (k = {want}), got {manifold!r}", name=what, value=manifold
+            )
+        if coordinates is not None:
+            return coordinates
+        if k == 1:
+            from vfix.control.path_coordinates import PathCoordinates
+
+            return PathCoordinates(manifold, dt)
+        from vfix.control.surface_coordinates import SurfaceCoordinates
+
+        return SurfaceCoordinates(manifold, dt)
 
     def __init__(
         self,
         robot: Any,
         manifold: Any,
-        coordinates: Any,
+        coordinates: Any = None,
         *,
-        dt: float,
-        impedance: Impedance | None,
-        transversal: TransversalMode,
-        orientation: OrientationMode,
-        orientation_jacobian: OrientationJacobian,
-        deviation: Deviation | float | np.ndarray | None,
-        orientation_reference: Any,
+        dt: float = 1e-3,
+        impedance: Impedance | None = None,
+        transversal: TransversalMode | None = None,
+        orientation: OrientationMode | None = None,
+        orientation_jacobian: OrientationJacobian = "geometric",
+        deviation: Deviation | float | np.ndarray | None = None,
+        orientation_reference: Any = None,
         ends: Any = None,
         pull_in: Any = None,
     ) -> None:
         self.robot = robot
         self.manifold = manifold
-        self.coordinates = coordinates
+        self.coordinates = self._coordinates_for(manifold, dt, coordinates)
         self.dt = dt
         k = int(getattr(manifold, "k", 0))
         if k not in (1, 2):
@@ -287,7 +326,7 @@ class ManifoldController(ControllerBase):
         )
         w = RecordViews(self._ws, self._wsr.dtype)  # the fields by name, as views
         law = w["law"]
-        self._law_arr = self._wsr["law"]  # (1,) view: the law record for nb_law_step_array
+        law["dynamic"] = 1.0 if self.dynamic else 0.0
         self._P = law["P"]
         self._S = law["S"]
         self._tel = law["tel"]
@@ -315,16 +354,20 @@ class ManifoldController(ControllerBase):
             raise ConfigurationError(
                 f"impedance must be an Impedance, got {impedance!r}", name="impedance"
             )
+        mode = self.default_mode
+        transversal = mode if transversal is None else transversal
+        orientation = mode if orientation is None else orientation
         self.transversal = _choice(transversal, "transversal", ("hard", "soft"))
         self.orientation = _choice(orientation, "orientation", ("hard", "soft"))
         self.orientation_jacobian = _choice(
             orientation_jacobian, "orientation_jacobian", ("geometric", "analytic")
         )
         self.euler_mode = self.orientation_jacobian == "analytic"
+        law["analytic"] = 1.0 if self.euler_mode else 0.0
         n_tr = 3 - k
         self.deviation = ZeroDeviation(n_tr) if deviation is None else as_deviation(deviation, n_tr)
         self._static_deviation = isinstance(self.deviation, ZeroDeviation)
-        self.orientation_ref = OrientationReference(orientation_reference, manifold)
+        self.orientation_ref = OrientationReference(orientation_reference, manifold, w["ori"])
         self._constant_orientation = self.orientation_ref.constant
 
         self.mode_names: tuple[str, ...] = (self.name,)
@@ -344,6 +387,7 @@ class ManifoldController(ControllerBase):
         self._plain = False  # no Python-side references per sample (set by reset)
         self._sensor_local = self._load_sensor_pose()
         self._fast = self._fast_path()
+        self._general_in = general_law_inputs(self)
         self._hot: FastPath | None = None  # self._fast once running (split hot path of step)
         self._fused: FusedPath | None = None  # the one-kernel sample (set by reset)
         self._hot_fused: FusedPath | None = None  # self._fused once running
@@ -851,9 +895,7 @@ class ManifoldController(ControllerBase):
                 self._update_references(ms, t)
             if w.__class__ is not np.ndarray or w.dtype is not _F64 or w.shape != _SHAPE6:
                 w = self._as_wrench(w, "wrench_sensor" if sensor else "wrench")
-            status = nb_law_ws(self._wsr, hot.layout, self.orientation_ref.packed, w, sensor)
-            if self.dynamic and status == STATUS_OK:
-                status = nb_torque_stage_ws(self._wsr, hot.layout, dq)
+            status = nb_law_ws(self._wsr, hot.layout, w, sensor, dq)
         else:
             rs, ms = self._measure_general(q, dq, t)
             self._update_references(ms, t)
@@ -869,49 +911,30 @@ class ManifoldController(ControllerBase):
 
     def _law_on_workspace(self, lay: np.ndarray, w: np.ndarray, sensor: bool, dq: Any) -> int:
         """The wrench, the law and (dynamic laws) the friction stage on the workspace."""
-        status = nb_law_ws(self._wsr, lay, self.orientation_ref.packed, w, sensor)
-        if self.dynamic and status == STATUS_OK:
-            status = nb_torque_stage_ws(self._wsr, lay, dq)
-        return status
+        return nb_law_ws(self._wsr, lay, w, sensor, dq)
 
     def _law_general(self, rs: Any, ms: Any, q: Any, dq: Any, w: np.ndarray, sensor: bool) -> int:
-        """The law on robot and coordinates states that are not views of the workspace."""
+        """The law on robot and coordinates states that are not views of the workspace: they
+        are copied into its blocks by name (:class:`~vfix.control.law_kernels.RobotTerms`,
+        :class:`~vfix.control.law_kernels.CoordinateTerms` of views), then the same law stage
+        as on the hot path runs."""
         if sensor:
             w = self.robot.wrench_sensor_to_world_tcp(q, w)
-        wb = self._wbuf
-        wb[:] = w
         if self._ends_mode != "none":
             self._general_margins()
-        status = nb_law_step_array(
-            self.dynamic,
-            self.euler_mode,
-            ms.J_hat,
-            ms.Jdot_hat_qdot,
-            rs.J,
-            rs.D,
-            rs.n,
-            ms.eta,
-            ms.xi,
-            rs.euler_zyx,
-            ms.y_hat_dot,
-            ms.E,
-            rs.R,
-            self.orientation_ref.packed,
-            wb,
-            self._law_arr,
-        )
-        if self.dynamic and status == STATUS_OK:
-            status = nb_torque_stage_array(
-                ms.J_hat,
-                rs.J,
-                rs.D,
-                rs.n,
-                wb,
-                as_vector(dq, "dq", self.nq),
-                self.euler_mode,
-                self._wsr,
-            )
-        return status
+        robot, coords, lay = self._general_in
+        robot.J[...] = rs.J
+        robot.D[...] = rs.D
+        robot.n[...] = rs.n
+        robot.euler_zyx[...] = rs.euler_zyx
+        robot.R[...] = rs.R
+        coords.J_hat[...] = ms.J_hat
+        coords.Jdot_hat_qdot[...] = ms.Jdot_hat_qdot
+        coords.eta[...] = ms.eta
+        coords.xi[...] = ms.xi
+        coords.y_hat_dot[...] = ms.y_hat_dot
+        coords.E[...] = ms.E
+        return nb_law_ws(self._wsr, lay, w, False, as_vector(dq, "dq", self.nq))
 
     def _fused_recover(self, code: int, q: np.ndarray, dq: np.ndarray) -> int:
         """Finish a fused sample whose kernel stopped at ``code`` >= F_BAD_INPUT: raise the
@@ -928,9 +951,7 @@ class ManifoldController(ControllerBase):
             self._analytic_terms_fast(fast.robot_state, dq, fast.arrays)  # raises
         # COORDS_FAILED: robot block, J_a and the wrench are in the workspace
         feasible = fast.update_ws(self._ws, fast.io, fast.arrays)
-        status = nb_law_step_ws(self._wsr, fast.layout, self.orientation_ref.packed)
-        if self.dynamic and status == STATUS_OK:
-            status = nb_torque_stage_ws(self._wsr, fast.layout, dq)
+        status = nb_law_ws(self._wsr, fast.layout, self._wbuf, False, dq)
         return status + (0 if feasible else F_INFEASIBLE)
 
     def _update_references(self, ms: Any, t: float) -> None:
@@ -1172,19 +1193,30 @@ class ManifoldController(ControllerBase):
 class DynamicManifoldController(ManifoldController):
     """Dynamic SFC/PFC: torque command τ_d of (17)/(39) with position control (19)/(41).
 
-    Args (beyond :class:`ManifoldController`):
-        gains: :class:`DynamicGains` (default Table III).
+    Soft transversal and soft orientation unless given.
+
+    Args (``robot``, ``manifold``, ``coordinates`` and the keyword ``options`` are those of
+    :class:`ManifoldController`):
+        gains: :class:`DynamicGains` (default Table III; a_ξ acts on every transversal row).
+        friction_compensation: :class:`FrictionCompensation` (default: friction fed forward
+            at the reference joint velocity plus a disturbance observer, docs/equations.md).
+
+    Returns of :meth:`step`: joint torques τ_d (n,) [N m].
     """
 
     command_mode: ClassVar[str] = "torque"
     dynamic: ClassVar[bool] = True
+    default_mode: ClassVar[str] = "soft"
 
     def __init__(
         self,
-        *args: Any,
+        robot: Any,
+        manifold: Any,
+        coordinates: Any = None,
+        *,
         gains: DynamicGains | None = None,
         friction_compensation: FrictionCompensation | None = None,
-        **kwargs: Any,
+        **options: Any,
     ) -> None:
         self.gains = DynamicGains.paper() if gains is None else gains
         if not isinstance(self.gains, DynamicGains):
@@ -1199,7 +1231,7 @@ class DynamicManifoldController(ManifoldController):
                 value=fcomp,
             )
         self.friction_compensation = fcomp
-        super().__init__(*args, **kwargs)
+        super().__init__(robot, manifold, coordinates, **options)
         self._fill_friction()
 
     def set_friction_compensation(self, friction_compensation: FrictionCompensation) -> None:
@@ -1251,20 +1283,34 @@ class DynamicManifoldController(ManifoldController):
 class KinematicManifoldController(ManifoldController):
     """Kinematic SFC/PFC: velocity command q̇_ref of (29)/(43) with position control (31)/(45).
 
-    Args (beyond :class:`ManifoldController`):
+    Hard transversal and hard orientation unless given.
+
+    Args (``robot``, ``manifold``, ``coordinates`` and the keyword ``options`` are those of
+    :class:`ManifoldController`):
         gains: :class:`KinematicGains` (default Table VI).
+
+    Returns of :meth:`step`: joint velocity reference q̇_ref (n,) [rad/s].
     """
 
     command_mode: ClassVar[str] = "velocity"
     dynamic: ClassVar[bool] = False
+    default_mode: ClassVar[str] = "hard"
 
-    def __init__(self, *args: Any, gains: KinematicGains | None = None, **kwargs: Any) -> None:
+    def __init__(
+        self,
+        robot: Any,
+        manifold: Any,
+        coordinates: Any = None,
+        *,
+        gains: KinematicGains | None = None,
+        **options: Any,
+    ) -> None:
         self.gains = KinematicGains.paper_table6() if gains is None else gains
         if not isinstance(self.gains, KinematicGains):
             raise ConfigurationError(
                 f"gains must be a KinematicGains, got {gains!r}", name="gains", value=gains
             )
-        super().__init__(*args, **kwargs)
+        super().__init__(robot, manifold, coordinates, **options)
 
     def _fill_gains(self) -> None:
         P, k, g = self._P, self.k, self.gains

@@ -14,6 +14,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from vfix.control.law_kernels import CoordinateTerms, RobotTerms
 from vfix.control.manifold_state import ManifoldState
 from vfix.control.sample_kernels import (
     nb_sample_path_dyn,
@@ -23,9 +24,7 @@ from vfix.control.sample_kernels import (
 )
 from vfix.control.workspace import (
     L_DMAP,
-    L_DYNAMIC,
     L_E,
-    L_EULER,
     L_JHAT,
     L_K,
     L_MARGIN,
@@ -88,6 +87,53 @@ class FusedPath(NamedTuple):
     robot_state: Any
 
 
+def _coordinates_offsets(k: int) -> tuple[Any, tuple[int, ...], int, int]:
+    """The coordinates kernels' module, the offsets (Ĵ, J̇̂q̇, η, ξ, ŷ̇, E) of the law's inputs
+    in their block, the margins' and the edge map's offsets (-1: none) for k = 1 or 2."""
+    if k == 1:
+        km = ck
+        offs = (km.PC_JHAT, km.PC_JDHQ, km.PC_ETA, km.PC_XI, km.PC_YHD, km.PC_E)
+        return km, offs, km.PC_MARGIN, -1
+    km = skern
+    offs = (km.C_JHAT, km.C_JDHQ, km.C_ETA, km.C_XI, km.C_YHD, km.C_E)
+    return km, offs, km.C_MARGIN, km.C_DMAP
+
+
+def general_law_inputs(ctl: Any) -> tuple[RobotTerms, CoordinateTerms, np.ndarray]:
+    """Views of the workspace's robot and coordinates blocks by the law's names, and the law
+    layout that finds them (no margins: the general path sets the ends' distances itself).
+    The general path copies ``robot.compute``'s and ``coordinates.update``'s values into them
+    and runs the law stage of the hot path (:func:`vfix.control.sample_kernels.nb_law_ws`)."""
+    from vfix.robot import robot as rob
+
+    n, k = ctl.nq, ctl.k
+    w = ctl._fields
+    rbuf, cbuf = w["robot"], w["coords"]
+    km, offs, _margin, _dmap = _coordinates_offsets(k)
+    lay = np.zeros(L_SIZE + km.IO_SIZE, dtype=np.int64)
+    lay[L_K] = k
+    lay[L_JHAT : L_E + 1] = offs
+    lay[L_MARGIN] = -1
+    lay[L_DMAP] = -1
+    o_jhat, o_jdhq, o_eta, o_xi, o_yhd, o_e = offs
+    robot = RobotTerms(
+        rbuf[rob.OUT_J : rob.OUT_J + 6 * n].reshape(6, n),
+        rbuf[rob.OUT_D : rob.OUT_D + n * n].reshape(n, n),
+        rbuf[rob.OUT_N : rob.OUT_N + n],
+        rbuf[rob.OUT_EULER : rob.OUT_EULER + 3],
+        rbuf[rob.OUT_R : rob.OUT_R + 9].reshape(3, 3),
+    )
+    coords = CoordinateTerms(
+        cbuf[o_jhat : o_jhat + 6 * n].reshape(6, n),
+        cbuf[o_jdhq : o_jdhq + 6],
+        cbuf[o_eta : o_eta + k],
+        cbuf[o_xi : o_xi + 3 - k],
+        cbuf[o_yhd : o_yhd + 6],
+        cbuf[o_e : o_e + 9].reshape(3, 3),
+    )
+    return robot, coords, lay
+
+
 def build_fast_path(ctl: Any) -> FastPath | None:
     """Views of the allocation-free sample, or None if robot/coordinates are not ours.
 
@@ -113,17 +159,13 @@ def build_fast_path(ctl: Any) -> FastPath | None:
     w = ctl._wsr[0]
     cbuf = w["coords"]
     if type(coords) is pcm.PathCoordinates:
-        km = pcm.ck
+        km, offs, margin, dmap = _coordinates_offsets(1)
         size = km.PC_SIZE0 + 6 * n
         views = pcm._views(cbuf[:size], n)
-        offs = (km.PC_JHAT, km.PC_JDHQ, km.PC_ETA, km.PC_XI, km.PC_YHD, km.PC_E)
-        margin, dmap = km.PC_MARGIN, -1
     elif type(coords) is scm.SurfaceCoordinates:
-        km = scm.kern
+        km, offs, margin, dmap = _coordinates_offsets(2)
         size = km.C_JHAT + 6 * n
         views = scm._views(cbuf[:size], n)
-        offs = (km.C_JHAT, km.C_JDHQ, km.C_ETA, km.C_XI, km.C_YHD, km.C_E)
-        margin, dmap = km.C_MARGIN, km.C_DMAP
     else:
         return None
     rbuf = w["robot"]
@@ -141,8 +183,6 @@ def build_fast_path(ctl: Any) -> FastPath | None:
     else:
         ydot, J, jdq = rbuf[rob.OUT_YDOT : rob.OUT_YDOT + 6], rs.J, rs.Jdot_qdot
     lay = np.zeros(L_SIZE + km.IO_SIZE, dtype=np.int64)
-    lay[L_DYNAMIC] = int(ctl.dynamic)
-    lay[L_EULER] = int(ctl.euler_mode)
     lay[L_K] = ctl.k
     lay[L_JHAT : L_E + 1] = offs  # in the coordinates block
     ends_on = ctl._end["mode"] != 0.0
@@ -206,7 +246,7 @@ def build_fused_path(ctl: Any) -> FusedPath | None:
     if kit is None:  # joints the compiled forward kinematics does not cover
         return None
     pin_pass, m, d, views = kit
-    ori, lay = ctl.orientation_ref.packed, fast.layout
+    lay = fast.layout
     cbuf = None
     if type(coords) is pcm.PathCoordinates:
         if not coords._fused or coords.strict:
@@ -221,7 +261,7 @@ def build_fused_path(ctl: Any) -> FusedPath | None:
         srf = coords.surface
         kernel = nb_sample_surface_dyn if ctl.dynamic else nb_sample_surface_kin
         cargs = (srf._prm, int(srf._kind), coords._state, float(coords.dt))
-    static = (*views, *cargs, ori, ctl._wsr, ctl._ws, lay)
+    static = (*views, *cargs, ctl._wsr, lay)
     return FusedPath(
         robot=robot,
         coordinates=coords,

@@ -21,7 +21,7 @@ instead of raising: the controller turns it into a :mod:`vfix.errors` exception.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -480,46 +480,62 @@ def nb_kinematic_orientation_input(
         v_o[i] = out[i]
 
 
+class RobotTerms(NamedTuple):
+    """What the law reads of the robot at the sample (views of the robot block; n joints)."""
+
+    J: np.ndarray  # J_g (6, n), geometric Jacobian [v_tcp; ω] (world)
+    D: np.ndarray  # D (n, n), joint-space inertia [kg m²] (dynamic laws)
+    n: np.ndarray  # n (n,), Coriolis + gravity + friction [N m] (dynamic laws)
+    euler_zyx: np.ndarray  # φ_e (3,), ZYX angles of R_e [rad] (Euler rows)
+    R: np.ndarray  # R_e (3, 3), TCP orientation (world)
+
+
+class CoordinateTerms(NamedTuple):
+    """What the law reads of the manifold coordinates (views of the coordinates block)."""
+
+    J_hat: np.ndarray  # Ĵ = L J (6, n) (13)/(38)
+    Jdot_hat_qdot: np.ndarray  # J̇̂ q̇ (6,) (dynamic laws)
+    eta: np.ndarray  # η (k,) [m], tangential coordinates
+    xi: np.ndarray  # ξ (3 − k,) [m], transversal coordinates
+    y_hat_dot: np.ndarray  # ŷ̇ = Ĵ q̇ (6,) [η̇; ξ̇; ω or φ̇_e]
+    E: np.ndarray  # E (3, 3), the translational rows' map: L = blockdiag(E, I)
+
+
 @njit(cache=True)
 def nb_law_step(
-    dynamic: bool,
-    euler_mode: bool,
-    J_hat: np.ndarray,
-    jdhq: np.ndarray,
-    J_g: np.ndarray,
-    D: np.ndarray,
-    nle: np.ndarray,
-    eta: np.ndarray,
-    xi: np.ndarray,
-    euler_e: np.ndarray,
-    ydh: np.ndarray,
-    E: np.ndarray,
-    R_e: np.ndarray,
-    ori: np.ndarray,
-    wrench: np.ndarray,
-    law: Any,
+    law: Any, robot: RobotTerms, coords: CoordinateTerms, ori: Any, wrench: np.ndarray
 ) -> int:
     """One sample of a manifold law (see the module docstring). Returns a LawStatus int.
 
-    ``ori`` (5, 3) packs the orientation reference: row 0 σ_r, rows 1..3 S_r, row 4 c_r.
-    ``law`` is the law's record (:func:`vfix.control.workspace.law_dtype`): parameters ``P``,
-    reference state ``S`` (updated for the next sample), telemetry ``tel`` (the command in
-    ``tel.cmd``), the domain-boundary law ``end`` (:func:`nb_ends_rows`; mode 0 and no pull-in:
-    none) and the sample time ``dt``.
+    Args:
+        law: the law's record (:func:`vfix.control.workspace.law_dtype`): parameters ``P``,
+            reference state ``S`` (updated for the next sample), telemetry ``tel`` (the command
+            in ``tel.cmd``), the domain-boundary law ``end`` (:func:`nb_ends_rows`; mode 0 and
+            no pull-in: none), the sample time ``dt`` [s] and the kind: ``dynamic`` (torque
+            (17)/(39)) or not (velocity (29)/(43)), ``analytic`` (Euler rows with J_a) or not.
+        robot: J_g, D, n, φ_e, R_e by name (:class:`RobotTerms`).
+        coords: Ĵ, J̇̂ q̇, η, ξ, ŷ̇, E by name (:class:`CoordinateTerms`); k = len(η).
+        ori: the orientation reference record
+            (:data:`vfix.control.workspace.ORIENTATION_REFERENCE`): σ_r, S_r, c_r.
+        wrench: the operator wrench f_op = [f; m] (6,) [N; N m], world axes about the TCP.
     """
     P = law.P
     S = law.S
     tel = law.tel
     end = law.end
     dt = law.dt
+    dynamic = law.dynamic != 0.0
+    eta = coords.eta
+    xi = coords.xi
+    ydh = coords.y_hat_dot
     k = eta.shape[0]
     for i in range(6):
         if not math.isfinite(wrench[i]):
             return STATUS_BAD_WRENCH
     f = t_vec(wrench)
     m_op = t_vec(wrench, 3)
-    # (22): translational rows of Ĵ⁻ᵀ τ_ext = L⁻ᵀ f_op, i.e. E⁻ᵀ f.
-    ok, tau_t = t_solve3t(t_mat(E), f)
+    # (22): translational rows of Ĵ⁻ᵀ τ_ext = L⁻ᵀ f_op, i.e. τ = E⁻ᵀ f.
+    ok, tau_t = t_solve3t(t_mat(coords.E), f)
     if not ok:
         return STATUS_E_SINGULAR
     v = np.zeros(6)
@@ -528,31 +544,34 @@ def nb_law_step(
         for i in range(3):
             tel.force[i] = tau_t[i]
     else:
+        # per row: the impedance (23)/(42), then (19)/(41) or (31)/(45) into v[i]
         for i in range(3):
             yi = eta[i] if i < k else xi[i - k]
             nb_row(i, yi, ydh[i], tau_t[i], dynamic, False, P, S, dt, v, tel)
             tel.force[i] = tau_t[i]
     # σ_r rates: σ̇_r = S_r η̇ (measured η̇ in the dynamic law, commanded v_η in the kinematic
     # law), σ̈_r = S_r v_η + c_r (dynamic law only).
-    sig = t_vec(ori[0])
+    sig = t_vec(ori.sigma_r)
+    S_r = ori.S_r
     sd = [0.0, 0.0, 0.0]
     sdd = [0.0, 0.0, 0.0]
     for i in range(3):
         a = 0.0
         b = 0.0
         for j in range(k):
-            a += ori[1 + i, j] * (ydh[j] if dynamic else v[j])
-            b += ori[1 + i, j] * v[j]
+            a += S_r[i, j] * (ydh[j] if dynamic else v[j])
+            b += S_r[i, j] * v[j]
         sd[i] = a
-        sdd[i] = b + ori[4, i] if dynamic else 0.0
+        sdd[i] = b + ori.c_r[i] if dynamic else 0.0
     sdot = (sd[0], sd[1], sd[2])
     sddot = (sdd[0], sdd[1], sdd[2])
     T_s = t_T(sig)
-    omega_d = t_mv(T_s, sdot)
+    omega_d = t_mv(T_s, sdot)  # ω_d = T(σ_r) σ̇_r
     for i in range(3):
         tel.omega_d[i] = omega_d[i]
-    if euler_mode:
+    if law.analytic != 0.0:
         # Rows 3..5 of (19)/(31) in ZYX angles; τ_r = Tᵀ(φ_e) m_op (rows of Ĵ_a⁻ᵀ τ_ext).
+        euler_e = robot.euler_zyx
         tau_r = t_mtv(t_T(t_vec(euler_e)), m_op)
         for i in range(3):
             S.x_d[3 + i] = sig[i]
@@ -564,7 +583,7 @@ def nb_law_step(
             tel.force[3 + i] = tau_r[i]
     else:
         R_d = t_rot(sig)
-        Re = t_mat(R_e)
+        R_e = t_mat(robot.R)
         hard = P.hard[3] > 0.5
         if hard:
             phi_pd = (0.0, 0.0, 0.0)
@@ -584,12 +603,13 @@ def nb_law_step(
             )
         omega_e = t_vec(ydh, 3)
         if dynamic:
+            # ω̇_d = T(σ_r) σ̈_r + Ṫ(σ_r, σ̇_r) σ̇_r, then (26)
             omegadot_d = t_add(t_mv(T_s, sddot), t_mv(t_T_dot(sig, sdot), sdot))
             ok, phi_ed, v_o = t_dynamic_orientation(
                 R_d,
                 omega_d,
                 omegadot_d,
-                Re,
+                R_e,
                 omega_e,
                 phi_pd,
                 dphi_pd,
@@ -603,8 +623,9 @@ def nb_law_step(
                 return STATUS_RELATIVE_EULER_SINGULAR
             phi_ep = (0.0, 0.0, 0.0)
         else:
-            phi_ed = t_euler(t_mtm(R_d, Re))
-            phi_ep, v_o = t_kinematic_orientation(R_d, omega_d, Re, phi_pd, dphi_pd, P.a1[3])
+            # (32) on the compliant frame R_p = R_d R(φ_pd)
+            phi_ed = t_euler(t_mtm(R_d, R_e))
+            phi_ep, v_o = t_kinematic_orientation(R_d, omega_d, R_e, phi_pd, dphi_pd, P.a1[3])
         for i in range(3):
             j = 3 + i
             v[j] = v_o[i]
@@ -625,11 +646,12 @@ def nb_law_step(
                 S.v_p[j] = dphi_pd[i] + dt * ddphi_pd[i]
     for i in range(6):
         tel.v[i] = v[i]
-    # Feedback transformation: (17)/(39) or (29)/(43).
-    cmd = tel.cmd
+    # Feedback transformation: τ_d of (17)/(39), or q̇_ref = Ĵ⁻¹ v of (29)/(43).
     if dynamic:
-        return nb_feedback_torque(J_hat, v, jdhq, J_g, D, nle, wrench, cmd)
-    return nb_feedback_velocity(J_hat, v, cmd)
+        return nb_feedback_torque(
+            coords.J_hat, v, coords.Jdot_hat_qdot, robot.J, robot.D, robot.n, wrench, tel.cmd
+        )
+    return nb_feedback_velocity(coords.J_hat, v, tel.cmd)
 
 
 @njit(cache=True)
@@ -689,21 +711,19 @@ def nb_feedback_velocity(J_hat: np.ndarray, v: np.ndarray, cmd: np.ndarray) -> i
 
 @njit(cache=True)
 def nb_torque_stage(
-    J_hat: np.ndarray,
-    J_g: np.ndarray,
-    D: np.ndarray,
-    nle: np.ndarray,
+    law: Any,
+    fc: Any,
+    robot: RobotTerms,
+    coords: CoordinateTerms,
     wrench: np.ndarray,
     dq: np.ndarray,
-    euler_mode: bool,
-    fc: Any,
-    dt: float,
-    tel: Any,
 ) -> int:
     """Friction handling of the dynamic laws on the torque ``tel.cmd`` of (17)/(39).
 
-    ``fc`` is the friction record (:func:`vfix.control.workspace.friction_dtype`), ``tel``
-    the law's telemetry record. Returns STATUS_OK, or STATUS_NONFINITE_COMMAND.
+    ``law`` is the law's record (its telemetry ``tel``, ``dt``, ``analytic``), ``fc`` the
+    friction record (:func:`vfix.control.workspace.friction_dtype`), ``robot`` and ``coords``
+    the law's inputs (:func:`nb_law_step`), ``wrench`` (6,) f_op, ``dq`` (n,) q̇ [rad/s].
+    Returns STATUS_OK, or STATUS_NONFINITE_COMMAND.
 
     With τ_f(q̇) the model's friction inside n (``nle``), n_rb = n − τ_f(q̇) and the command
     of :func:`nb_law_step` τ = n − J_gᵀ f + D x, the new command is
@@ -718,6 +738,12 @@ def nb_torque_stage(
     α_c = 1 − exp(−K_C dt)), |b̂_i| <= limit_i, −τ_c,i <= ĉ_i <= limit_i. Writes the new
     command, the state and ``fc.ff`` (τ_ff + ĉ ⊙ s), ``fc.dhat`` (b̂), ``fc.qdr``.
     """
+    tel = law.tel
+    dt = law.dt
+    J_hat = coords.J_hat
+    J_g = robot.J
+    D = robot.D
+    nle = robot.n
     inv_vs = fc.inv_vs_model
     mode = int(fc.mode)
     n = J_g.shape[1]
@@ -735,7 +761,7 @@ def nb_torque_stage(
         yr = np.empty(6)
         for i in range(6):
             yr[i] = tel.v_p[i]
-        if not euler_mode:
+        if law.analytic == 0.0:
             R_d = t_rot(t_vec(tel.x_d, 3))
             w_pd = t_mv(R_d, t_mv(t_T(t_vec(tel.x_p, 3)), t_vec(tel.v_p, 3)))
             for i in range(3):
@@ -788,46 +814,3 @@ def nb_torque_stage(
         fc.u_prev[i] = min(max(tau, -tm), tm) + jtw - ff_model
         fc.ff[i] = ff  # telemetry: the whole feedforward (model + adapted level)
     return nb_command_status(tel.cmd)
-
-
-@njit(cache=True)
-def nb_law_step_array(
-    dynamic: bool,
-    euler_mode: bool,
-    J_hat: np.ndarray,
-    jdhq: np.ndarray,
-    J_g: np.ndarray,
-    D: np.ndarray,
-    nle: np.ndarray,
-    eta: np.ndarray,
-    xi: np.ndarray,
-    euler_e: np.ndarray,
-    ydh: np.ndarray,
-    E: np.ndarray,
-    R_e: np.ndarray,
-    ori: np.ndarray,
-    wrench: np.ndarray,
-    law: np.ndarray,
-) -> int:
-    """:func:`nb_law_step` with the law record passed as its (1,) array (Python callers)."""
-    return nb_law_step(
-        dynamic, euler_mode, J_hat, jdhq, J_g, D, nle, eta, xi, euler_e, ydh, E, R_e, ori,
-        wrench, law[0],
-    )  # fmt: skip
-
-
-@njit(cache=True)
-def nb_torque_stage_array(
-    J_hat: np.ndarray,
-    J_g: np.ndarray,
-    D: np.ndarray,
-    nle: np.ndarray,
-    wrench: np.ndarray,
-    dq: np.ndarray,
-    euler_mode: bool,
-    ws: np.ndarray,
-) -> int:
-    """:func:`nb_torque_stage` on a manifold workspace's friction and law records (its (1,)
-    array, :func:`vfix.control.workspace.manifold_workspace_dtype`)."""
-    w = ws[0]
-    return nb_torque_stage(J_hat, J_g, D, nle, wrench, dq, euler_mode, w.fc, w.law.dt, w.law.tel)

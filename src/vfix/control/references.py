@@ -24,6 +24,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from vfix._validate import as_finite_float, as_vector
+from vfix.control.workspace import ORIENTATION_REFERENCE, RecordViews
 from vfix.errors import ConfigurationError, InvalidGeometry
 from vfix.geometry.orientation import ConstantOrientation, Orientation
 from vfix.geometry.rotations import euler_zyx_from_matrix
@@ -260,9 +261,12 @@ class OrientationReference:
             [rad], or None: use ``manifold.orientation``; if that is None as well, hold the
             orientation measured at :meth:`reset`.
         manifold: the surface or curve (for Υ when σ_r is not constant).
+        record: where σ_r, S_r, c_r live: the :class:`~vfix.control.workspace.RecordViews` of
+            an :data:`~vfix.control.workspace.ORIENTATION_REFERENCE` record (a controller's
+            workspace field ``ori``, which its kernels read), or None: its own.
     """
 
-    def __init__(self, spec: Any, manifold: Any) -> None:
+    def __init__(self, spec: Any, manifold: Any, record: Any = None) -> None:
         self.manifold = manifold
         self.k = int(getattr(manifold, "k", 2))
         if spec is None:
@@ -278,11 +282,13 @@ class OrientationReference:
                 as_vector(spec, "orientation_reference", 3), self.k
             )
         self.constant = self.orientation is None or self.orientation.is_constant
-        # packed (5, 3): row 0 σ_r, rows 1..3 S_r, row 4 c_r (the kernels' layout)
-        self.packed = np.zeros((5, 3))
-        self._sigma = self.packed[0]
-        self._S_r = self.packed[1:4]
-        self._c_r = self.packed[4]
+        if record is None:
+            size = ORIENTATION_REFERENCE.itemsize // 8
+            record = RecordViews(np.zeros(size), ORIENTATION_REFERENCE)
+        self.record = record
+        self._sigma = record["sigma_r"]
+        self._S_r = record["S_r"]
+        self._c_r = record["c_r"]
         if self.orientation is not None and self.constant:
             self._sigma[:] = self.orientation.jet(np.zeros(self.k)).euler_zyx
 
@@ -301,7 +307,7 @@ class OrientationReference:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """σ_r(θ*) (3,) [rad], S_r (3, 3) (columns ≥ k zero) and c_r (3,) [rad/s²].
 
-        The three are views of :attr:`packed`, updated in place.
+        The three are views of :attr:`record`, updated in place.
 
         Args:
             theta: θ* (k,).

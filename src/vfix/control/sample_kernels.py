@@ -1,14 +1,16 @@
 """Whole-sample kernels of the manifold laws on the controller's workspace.
 
-One sample of a law on the hot path is one call of an ``nb_sample_*`` kernel: the robot kernel
-(kinematic laws: the robot's compiled forward kinematics; dynamic laws: after one
-``computeAllTerms``), J_a for the analytic-Jacobian laws (50), the wrench (optionally converted
-from sensor axes), the coordinates' kernel and the law of :mod:`vfix.control.law_kernels`, all
-on the one workspace record of :mod:`vfix.control.workspace` (``ws``, shape (1,); ``flat`` is
-its float64 view, which the coordinates' kernels index). The ``*_ws`` kernels are the same
-stages one at a time (the split path of :class:`~vfix.control.controller.ManifoldController`).
-The kernels return a :class:`~vfix.control.workspace.LawStatus` plus
-:class:`~vfix.control.workspace.SampleFlag` bits.
+One sample of a law on the hot path is one call of an ``nb_sample_*`` kernel, which runs in
+order: the robot stage (kinematic laws: the robot's compiled forward kinematics; dynamic laws:
+after one ``computeAllTerms``) into the workspace's robot block, J_a for the analytic-Jacobian
+laws (50), the wrench (optionally converted from sensor axes), the coordinates' kernel into the
+coordinates block and the law stage :func:`nb_law_sample`: the law's inputs by name
+(:func:`nb_law_inputs`), the law :func:`vfix.control.law_kernels.nb_law_step` and, for the
+dynamic laws, the friction stage :func:`vfix.control.law_kernels.nb_torque_stage`. All of it
+on the one workspace record of :mod:`vfix.control.workspace` (``ws``, shape (1,)).
+:func:`nb_law_ws` is the law stage alone (with the wrench), for the split and the general
+path of :class:`~vfix.control.controller.ManifoldController`. The kernels return a
+:class:`~vfix.control.workspace.LawStatus` plus :class:`~vfix.control.workspace.SampleFlag` bits.
 """
 
 from __future__ import annotations
@@ -19,6 +21,8 @@ import numpy as np
 from numba import njit
 
 from vfix.control.law_kernels import (
+    CoordinateTerms,
+    RobotTerms,
     nb_analytic_terms_ydot,
     nb_law_step,
     nb_torque_stage,
@@ -29,10 +33,8 @@ from vfix.control.workspace import (
     F_COORDS,
     F_INFEASIBLE,
     L_DMAP,
-    L_DYNAMIC,
     L_E,
     L_ETA,
-    L_EULER,
     L_JDHQ,
     L_JHAT,
     L_K,
@@ -40,7 +42,6 @@ from vfix.control.workspace import (
     L_SIZE,
     L_XI,
     L_YHD,
-    LAW_STATUS_MASK,
     STATUS_OK,
 )
 from vfix.geometry import _curve_kernels as ck
@@ -59,27 +60,30 @@ from vfix.robot.robot import (
 
 
 @njit(cache=True)
-def nb_law_on(w: Any, lay: np.ndarray, ori: np.ndarray) -> int:
-    """:func:`nb_law_step` on a workspace record ``w``: the robot block (J_g, D, n, φ_e, R_e),
-    the coordinates block (Ĵ, J̇̂q̇, η, ξ, ŷ̇, E and the distances to the ends, at the offsets
-    ``lay``) and the wrench the sample uses (``w.wrench``)."""
+def nb_law_inputs(w: Any, lay: np.ndarray) -> tuple[RobotTerms, CoordinateTerms]:
+    """The law's inputs by name from a workspace record ``w``: the robot block (J_g, D, n,
+    φ_e, R_e) and the coordinates block (Ĵ, J̇̂q̇, η, ξ, ŷ̇, E at the offsets ``lay``); the
+    coordinates' distances to the ends go into the law's ``end`` record."""
     n = w.J_a.shape[1]
     rb = w.robot
-    J_g = rb[OUT_J : OUT_J + 6 * n].reshape((6, n))
-    D = rb[OUT_D : OUT_D + n * n].reshape((n, n))
-    nle = rb[OUT_N : OUT_N + n]
-    euler_e = rb[OUT_EULER : OUT_EULER + 3]
-    R_e = rb[OUT_R : OUT_R + 9].reshape((3, 3))
+    robot = RobotTerms(
+        rb[OUT_J : OUT_J + 6 * n].reshape((6, n)),
+        rb[OUT_D : OUT_D + n * n].reshape((n, n)),
+        rb[OUT_N : OUT_N + n],
+        rb[OUT_EULER : OUT_EULER + 3],
+        rb[OUT_R : OUT_R + 9].reshape((3, 3)),
+    )
     cb = w.coords
     k = lay[L_K]
     o = lay[L_JHAT]
-    J_hat = cb[o : o + 6 * n].reshape((6, n))
-    jdhq = cb[lay[L_JDHQ] : lay[L_JDHQ] + 6]
-    eta = cb[lay[L_ETA] : lay[L_ETA] + k]
-    xi = cb[lay[L_XI] : lay[L_XI] + 3 - k]
-    ydh = cb[lay[L_YHD] : lay[L_YHD] + 6]
-    o = lay[L_E]
-    E = cb[o : o + 9].reshape((3, 3))
+    coords = CoordinateTerms(
+        cb[o : o + 6 * n].reshape((6, n)),
+        cb[lay[L_JDHQ] : lay[L_JDHQ] + 6],
+        cb[lay[L_ETA] : lay[L_ETA] + k],
+        cb[lay[L_XI] : lay[L_XI] + 3 - k],
+        cb[lay[L_YHD] : lay[L_YHD] + 6],
+        cb[lay[L_E] : lay[L_E] + 9].reshape((3, 3)),
+    )
     end = w.law.end
     o = lay[L_MARGIN]
     if o >= 0:  # the coordinates' distances to the ends: [lo (k), hi (k)]
@@ -90,56 +94,22 @@ def nb_law_on(w: Any, lay: np.ndarray, ori: np.ndarray) -> int:
         if o >= 0:
             for j in range(4):
                 end.dmap[j] = cb[o + j]
-    return nb_law_step(
-        lay[L_DYNAMIC] != 0,
-        lay[L_EULER] != 0,
-        J_hat,
-        jdhq,
-        J_g,
-        D,
-        nle,
-        eta,
-        xi,
-        euler_e,
-        ydh,
-        E,
-        R_e,
-        ori,
-        w.wrench,
-        w.law,
-    )
+    return robot, coords
 
 
 @njit(cache=True)
-def nb_law_step_ws(ws: np.ndarray, lay: np.ndarray, ori: np.ndarray) -> int:
-    """:func:`nb_law_on` on the workspace ``ws`` (its (1,) array)."""
-    return nb_law_on(ws[0], lay, ori)
-
-
-@njit(cache=True)
-def nb_torque_on(w: Any, lay: np.ndarray, dq: np.ndarray) -> int:
-    """:func:`nb_torque_stage` on a workspace record ``w`` (offsets of Ĵ in ``lay``)."""
-    n = w.J_a.shape[1]
-    rb = w.robot
-    o = lay[L_JHAT]
-    return nb_torque_stage(
-        w.coords[o : o + 6 * n].reshape((6, n)),
-        rb[OUT_J : OUT_J + 6 * n].reshape((6, n)),
-        rb[OUT_D : OUT_D + n * n].reshape((n, n)),
-        rb[OUT_N : OUT_N + n],
-        w.wrench,
-        dq,
-        lay[L_EULER] != 0,
-        w.fc,
-        w.law.dt,
-        w.law.tel,
-    )
-
-
-@njit(cache=True)
-def nb_torque_stage_ws(ws: np.ndarray, lay: np.ndarray, dq: np.ndarray) -> int:
-    """:func:`nb_torque_on` on the workspace ``ws`` (its (1,) array)."""
-    return nb_torque_on(ws[0], lay, dq)
+def nb_law_sample(w: Any, lay: np.ndarray, dq: np.ndarray) -> int:
+    """The law stage on a workspace record ``w`` whose robot and coordinates blocks and wrench
+    are filled: :func:`~vfix.control.law_kernels.nb_law_step` on the law's record, its inputs
+    (:func:`nb_law_inputs`), the orientation reference ``w.ori`` and the wrench ``w.wrench``;
+    then, for a dynamic law that succeeded, the friction stage on ``w.fc``. Returns a
+    LawStatus int."""
+    robot, coords = nb_law_inputs(w, lay)
+    law = w.law
+    status = nb_law_step(law, robot, coords, w.ori, w.wrench)
+    if status == STATUS_OK and law.dynamic != 0.0:
+        status = nb_torque_stage(law, w.fc, robot, coords, w.wrench, dq)
+    return status
 
 
 @njit(cache=True)
@@ -163,18 +133,20 @@ def nb_wrench_ws(w_in: np.ndarray, sensor: bool, ws: np.ndarray) -> None:
 
 @njit(cache=True)
 def nb_law_ws(
-    ws: np.ndarray, lay: np.ndarray, ori: np.ndarray, w_in: np.ndarray, sensor: bool
+    ws: np.ndarray, lay: np.ndarray, w_in: np.ndarray, sensor: bool, dq: np.ndarray
 ) -> int:
-    """:func:`nb_wrench_on`, then :func:`nb_law_on`: the law of the split hot path."""
+    """:func:`nb_wrench_on`, then :func:`nb_law_sample` on the workspace ``ws`` (its (1,)
+    array): the law stage of the split and the general path. Returns a LawStatus int."""
     w = ws[0]
     nb_wrench_on(w_in, sensor, w)
-    return nb_law_on(w, lay, ori)
+    return nb_law_sample(w, lay, dq)
 
 
 @njit(cache=True)
-def _after_robot(dq: np.ndarray, w: Any, euler: bool) -> int:
-    """J_a, J̇_a q̇, J_a q̇ (analytic-Jacobian laws) from the robot block."""
-    if not euler:
+def _analytic_stage(dq: np.ndarray, w: Any) -> int:
+    """J_a, J̇_a q̇, J_a q̇ (50) of an analytic-Jacobian law from the robot block (0 or
+    F_ANALYTIC); nothing for the geometric laws."""
+    if w.law.analytic == 0.0:
         return 0
     n = w.J_a.shape[1]
     rb = w.robot
@@ -191,124 +163,96 @@ def _after_robot(dq: np.ndarray, w: Any, euler: bool) -> int:
 
 
 @njit(cache=True)
-def _torque_stage_after(code: int, w: Any, lay: np.ndarray, dq: np.ndarray) -> int:
-    """The dynamic laws' friction stage after a law sample that succeeded (``code``: its
-    LawStatus plus SampleFlag bits; only OK, feasible or not, runs the stage)."""
-    if code & LAW_STATUS_MASK == STATUS_OK and code < F_BAD_INPUT:
-        return nb_torque_on(w, lay, dq) + code
-    return code
+def _path_stage(meta, data, st, ws, lay):  # type: ignore[no-untyped-def]
+    """The path coordinates' kernel on the workspace: 0, F_INFEASIBLE or F_COORDS."""
+    err = ck.k_path_step_ws(meta, data, st, ws.view(np.float64), lay[L_SIZE:])
+    if err == ck.ERR_NONE:
+        return 0
+    return F_INFEASIBLE if err == ck.ERR_INFEASIBLE else F_COORDS
 
 
 @njit(cache=True)
-def _path_and_law(w_in, sensor, meta, data, st, ori, w, flat, lay):  # type: ignore[no-untyped-def]
-    nb_wrench_on(w_in, sensor, w)
-    err = ck.k_path_step_ws(meta, data, st, flat, lay[L_SIZE:])
-    flag = 0
-    if err != ck.ERR_NONE:
-        if err != ck.ERR_INFEASIBLE:
-            return F_COORDS
-        flag = F_INFEASIBLE
-    return nb_law_on(w, lay, ori) + flag
-
-
-@njit(cache=True)
-def _surface_and_law(  # type: ignore[no-untyped-def]
-    w_in, sensor, prm, kind, state, cdt, ori, w, flat, lay
-):
-    nb_wrench_on(w_in, sensor, w)
-    code = skern.coords_step_ws(prm, kind, state, cdt, flat, lay[L_SIZE:])
+def _surface_stage(prm, kind, state, cdt, ws, lay):  # type: ignore[no-untyped-def]
+    """The surface coordinates' kernel on the workspace: 0, F_INFEASIBLE or F_COORDS."""
+    code = skern.coords_step_ws(prm, kind, state, cdt, ws.view(np.float64), lay[L_SIZE:])
     if code == skern.NOT_CONVERGED or code == skern.NONFINITE:
         return F_COORDS
-    flag = 0 if code == skern.OK else F_INFEASIBLE
-    return nb_law_on(w, lay, ori) + flag
+    return 0 if code == skern.OK else F_INFEASIBLE
+
+
+# One whole sample in one call, four variants (kinematic/dynamic × path/surface) so that each
+# takes only the arrays it reads: the robot's compiled forward kinematics (``chain``,
+# ``params`` of Robot._hot_kit) or the state after computeAllTerms (``Ri`` … ``a6``, views of
+# Pinocchio's data), the coordinates' arrays (path: the curve's ``meta``, ``data`` and the
+# coordinates' state ``st``; surface: ``prm``, ``kind``, ``state``, ``cdt``), the workspace
+# ``ws`` and the law layout ``lay``.
 
 
 @njit(cache=True)
-def _kinematic_robot_stage(q, dq, chain, params, w, euler):  # type: ignore[no-untyped-def]
-    """The robot's compiled forward kinematics into the robot block, then J_a (analytic laws).
-    Returns 0, F_BAD_INPUT or F_ANALYTIC."""
-    if _chain_kinematics_into(chain, q, dq, params, w.robot):
-        return F_BAD_INPUT
-    return _after_robot(dq, w, euler)
-
-
-@njit(cache=True)
-def _dynamic_robot_stage(q, dq, Ri, ti, Jw, Mt, nle, v6, a6, params, w, euler):  # type: ignore[no-untyped-def]
-    """The robot block from ``computeAllTerms``'s data, then J_a (analytic laws). Returns 0,
-    F_BAD_INPUT or F_ANALYTIC."""
-    if _state_into(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, params, w.robot):
-        return F_BAD_INPUT
-    return _after_robot(dq, w, euler)
-
-
-# One whole sample in one call: robot stage (kinematic laws: the compiled forward kinematics
-# of Robot._chain; dynamic laws: after computeAllTerms, with analytic terms), wrench,
-# coordinates and law. Four variants (kinematic/dynamic × path/surface) so that each takes only
-# the arrays it reads.
-
-
-@njit(cache=True)
-def nb_sample_path_kin(q, dq, w_in, sensor, chain, params, meta, data, st, ori, ws, flat, lay):  # type: ignore[no-untyped-def]
+def nb_sample_path_kin(q, dq, w_in, sensor, chain, params, meta, data, st, ws, lay):  # type: ignore[no-untyped-def]
     """Kinematic law on a path (compiled forward kinematics). Returns LawStatus + SampleFlag."""
     w = ws[0]
-    code = _kinematic_robot_stage(q, dq, chain, params, w, lay[L_EULER] != 0)
+    if _chain_kinematics_into(chain, q, dq, params, w.robot):
+        return F_BAD_INPUT
+    code = _analytic_stage(dq, w)
     if code != 0:
         return code
-    return _path_and_law(w_in, sensor, meta, data, st, ori, w, flat, lay)
+    nb_wrench_on(w_in, sensor, w)
+    flag = _path_stage(meta, data, st, ws, lay)
+    if flag == F_COORDS:
+        return flag
+    return nb_law_sample(w, lay, dq) + flag
 
 
 @njit(cache=True)
 def nb_sample_path_dyn(  # type: ignore[no-untyped-def]
-    q, dq, w_in, sensor, Ri, ti, Jw, Mt, nle, v6, a6, params, meta, data, st, ori, ws, flat, lay
+    q, dq, w_in, sensor, Ri, ti, Jw, Mt, nle, v6, a6, params, meta, data, st, ws, lay
 ):
     """Dynamic law on a path, after ``computeAllTerms``. Returns LawStatus + SampleFlag."""
     w = ws[0]
-    code = _dynamic_robot_stage(q, dq, Ri, ti, Jw, Mt, nle, v6, a6, params, w, lay[L_EULER] != 0)
+    if _state_into(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, params, w.robot):
+        return F_BAD_INPUT
+    code = _analytic_stage(dq, w)
     if code != 0:
         return code
-    code = _path_and_law(w_in, sensor, meta, data, st, ori, w, flat, lay)
-    return _torque_stage_after(code, w, lay, dq)
+    nb_wrench_on(w_in, sensor, w)
+    flag = _path_stage(meta, data, st, ws, lay)
+    if flag == F_COORDS:
+        return flag
+    return nb_law_sample(w, lay, dq) + flag
 
 
 @njit(cache=True)
 def nb_sample_surface_kin(  # type: ignore[no-untyped-def]
-    q, dq, w_in, sensor, chain, params, prm, kind, state, cdt, ori, ws, flat, lay
+    q, dq, w_in, sensor, chain, params, prm, kind, state, cdt, ws, lay
 ):
     """Kinematic law on a surface (compiled forward kinematics). Returns LawStatus + SampleFlag."""
     w = ws[0]
-    code = _kinematic_robot_stage(q, dq, chain, params, w, lay[L_EULER] != 0)
+    if _chain_kinematics_into(chain, q, dq, params, w.robot):
+        return F_BAD_INPUT
+    code = _analytic_stage(dq, w)
     if code != 0:
         return code
-    return _surface_and_law(w_in, sensor, prm, kind, state, cdt, ori, w, flat, lay)
+    nb_wrench_on(w_in, sensor, w)
+    flag = _surface_stage(prm, kind, state, cdt, ws, lay)
+    if flag == F_COORDS:
+        return flag
+    return nb_law_sample(w, lay, dq) + flag
 
 
 @njit(cache=True)
 def nb_sample_surface_dyn(  # type: ignore[no-untyped-def]
-    q,
-    dq,
-    w_in,
-    sensor,
-    Ri,
-    ti,
-    Jw,
-    Mt,
-    nle,
-    v6,
-    a6,
-    params,
-    prm,
-    kind,
-    state,
-    cdt,
-    ori,
-    ws,
-    flat,
-    lay,
+    q, dq, w_in, sensor, Ri, ti, Jw, Mt, nle, v6, a6, params, prm, kind, state, cdt, ws, lay
 ):
     """Dynamic law on a surface, after ``computeAllTerms``. Returns LawStatus + SampleFlag."""
     w = ws[0]
-    code = _dynamic_robot_stage(q, dq, Ri, ti, Jw, Mt, nle, v6, a6, params, w, lay[L_EULER] != 0)
+    if _state_into(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, params, w.robot):
+        return F_BAD_INPUT
+    code = _analytic_stage(dq, w)
     if code != 0:
         return code
-    code = _surface_and_law(w_in, sensor, prm, kind, state, cdt, ori, w, flat, lay)
-    return _torque_stage_after(code, w, lay, dq)
+    nb_wrench_on(w_in, sensor, w)
+    flag = _surface_stage(prm, kind, state, cdt, ws, lay)
+    if flag == F_COORDS:
+        return flag
+    return nb_law_sample(w, lay, dq) + flag

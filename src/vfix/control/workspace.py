@@ -15,10 +15,13 @@ joint count ``n`` by the factories below; the kernels read them by name::
 Rows ``i`` are the 6 task-space rows of every law (0..k−1 tangential η, k..2 transversal ξ,
 3..5 rotational); ``j`` runs over the n joints.
 
-What is still addressed by offsets: the robot block (``robot``, :mod:`vfix.robot.robot`'s
-``OUT_*`` layout) and the coordinates block (``coords``, their ``PC_*``/``C_*`` layout), which
-the robot's and the coordinates' kernels fill; the law finds its inputs there through the
-int64 layout vector of :func:`nb_law_step_ws` (``L_*``).
+The orientation reference of the sample (σ_r, S_r, c_r) is the record ``ws[0].ori``
+(:data:`ORIENTATION_REFERENCE`). What is still addressed by offsets: the robot block
+(``robot``, :mod:`vfix.robot.robot`'s ``OUT_*`` layout) and the coordinates block (``coords``,
+their ``PC_*``/``C_*`` layout), which the robot's and the coordinates' kernels fill;
+:func:`vfix.control.sample_kernels.nb_law_inputs` hands the law their fields by name
+(:class:`~vfix.control.law_kernels.RobotTerms`, :class:`~vfix.control.law_kernels.CoordinateTerms`),
+finding them through the int64 layout vector ``L_*``.
 
 The results of the kernels are :class:`LawStatus` (the law itself) and :class:`SampleFlag`
 (the stages before it, and the coordinates' feasibility); the kernels return plain ints made
@@ -118,9 +121,20 @@ def law_telemetry_dtype(n: int) -> np.dtype:
     )
 
 
+ORIENTATION_REFERENCE = np.dtype(
+    [
+        ("sigma_r", _F8, (3,)),  # σ_r: ZYX angles of R_d = R(σ_r) [rad]
+        ("S_r", _F8, (3, 3)),  # S_r = ∂σ_r/∂η (columns ≥ k zero): σ̇_r = S_r η̇, ω_d = T(σ_r) σ̇_r
+        ("c_r", _F8, (3,)),  # c_r: σ̈_r = S_r η̈ + c_r [rad/s²] (the dynamic law's ω̇_d)
+    ]
+)
+"""The orientation reference of one sample (:class:`vfix.control.references.OrientationReference`
+fills it; the orientation laws (26)/(32) and the Euler rows read it)."""
+
+
 @functools.cache
 def law_dtype(n: int) -> np.dtype:
-    """One law's parameters, reference state, telemetry, boundary law and sample time."""
+    """One law's parameters, reference state, telemetry, boundary law, sample time and kind."""
     return np.dtype(
         [
             ("P", LAW_PARAMS),
@@ -128,6 +142,8 @@ def law_dtype(n: int) -> np.dtype:
             ("tel", law_telemetry_dtype(n)),
             ("end", ENDS),
             ("dt", _F8),  # sample time T_s [s]
+            ("dynamic", _F8),  # 1.0: dynamic law, τ_d of (17)/(39); 0.0: kinematic, q̇_ref (29)/(43)
+            ("analytic", _F8),  # 1.0: Euler rows of (19)/(31) with J_a (50); 0.0: (26)/(32)
         ]
     )
 
@@ -174,6 +190,7 @@ def manifold_workspace_dtype(n: int, robot_size: int, coords_size: int) -> np.dt
     return np.dtype(
         [
             ("law", law_dtype(n)),
+            ("ori", ORIENTATION_REFERENCE),  # σ_r, S_r, c_r of the sample
             ("fc", friction_dtype(n)),
             ("J_a", _F8, (ROWS, n)),  # J_a = blockdiag(I, T⁻¹) J_g (50), analytic laws
             ("Jdot_a_qdot", _F8, (ROWS,)),  # J̇_a q̇
@@ -207,14 +224,14 @@ def field_offset(dtype: np.dtype, *path: str) -> int:
     return off // 8
 
 
-# --- the int64 layout vector of nb_law_step_ws ----------------------------------------------
-# flags, then the offsets of the law's inputs inside the coordinates block (their PC_*/C_*
-# layout differs between path and surface), then the coordinates' IO_* offsets into the flat
-# workspace (lay[L_SIZE:], the ``io`` of their kernels)
-L_DYNAMIC, L_EULER, L_K = 0, 1, 2
-L_JHAT, L_JDHQ, L_ETA, L_XI, L_YHD, L_E = 3, 4, 5, 6, 7, 8  # in the coordinates block
-L_MARGIN, L_DMAP = 9, 10  # coordinates' edge margins and map in their block (-1: none)
-L_SIZE = 11
+# --- the int64 layout vector of the law's inputs in the coordinates block -------------------
+# the number k of tangential coordinates, the offsets of the law's inputs inside the
+# coordinates block (their PC_*/C_* layout differs between path and surface), then the
+# coordinates' IO_* offsets into the flat workspace (lay[L_SIZE:], the ``io`` of their kernels)
+L_K = 0
+L_JHAT, L_JDHQ, L_ETA, L_XI, L_YHD, L_E = 1, 2, 3, 4, 5, 6  # in the coordinates block
+L_MARGIN, L_DMAP = 7, 8  # coordinates' edge margins and map in their block (-1: none)
+L_SIZE = 9
 
 
 class LawStatus(enum.IntEnum):
