@@ -573,12 +573,16 @@ class MujocoPlant:
 
     @classmethod
     def builtin(
-        cls, config: PlantConfig | None = None, *, sensor: ForceTorqueSensor | None = None
+        cls,
+        config: PlantConfig | None = None,
+        *,
+        sensor: ForceTorqueSensor | None = None,
+        name: str = "vfix6",
     ) -> MujocoPlant:
-        """The built-in arm ``vfix6`` (:func:`vfix.robot.builtin_description_path`)."""
+        """A built-in arm, ``vfix6`` or ``vfix7`` (:func:`vfix.robot.builtin_description_path`)."""
         from vfix.robot import builtin_description_path
 
-        return cls(builtin_description_path(), config, sensor=sensor)
+        return cls(builtin_description_path(name), config, sensor=sensor)
 
     @classmethod
     def from_robot(
