@@ -33,6 +33,7 @@ from vfix._validate import as_positive, as_vector
 from vfix.control.contract import ControllerBase
 from vfix.control.controller import OrientationMode, ReferenceState, _choice
 from vfix.control.gains import AdmittanceGains, Impedance
+from vfix.control.hot_path import compiled_entry
 from vfix.control.law_kernels import CoordinateTerms, RobotTerms, nb_law_step
 from vfix.control.telemetry import (
     fill_telemetry_row,
@@ -74,6 +75,7 @@ logger = logging.getLogger(__name__)
 
 _F64 = np.dtype(np.float64)
 _SHAPE6 = (6,)
+_STRIDE1 = (8,)  # a C-contiguous float64 vector
 
 
 # telemetry() keys as (key, field of the law's telemetry record, lo, hi)
@@ -285,14 +287,20 @@ class AdmittanceController(ControllerBase):
         return True
 
     def _hot_path(self) -> tuple[Any, ...] | None:
-        """``(robot, (chain, params) or None)`` for a vfix Robot (None: its joints need the
-        Pinocchio pass, ``Robot._pass_into``), else None (``robot.compute``)."""
+        """``(robot, (chain, params, workspace) or None, their compiled entry or None)`` for a
+        vfix Robot (None: its joints need the Pinocchio pass, ``Robot._pass_into``), else None
+        (``robot.compute``); the entry: :func:`vfix.control.hot_path.compiled_entry`."""
         from vfix.robot import robot as rob
 
         if type(self.robot) is not rob.Robot:
             return None
         kit = self.robot._hot_kit(False)
-        return (self.robot, None if kit is None else kit[3])
+        if kit is None:
+            return (self.robot, None, None)
+        views = (*kit[3], self._wsr)
+        vec = np.zeros(self.nq)
+        entry = compiled_entry(nb_admittance_sample, (vec, vec, np.zeros(6), False, *views))
+        return (self.robot, views, entry)
 
     def reset(
         self,
@@ -385,10 +393,13 @@ class AdmittanceController(ControllerBase):
         name = "wrench_sensor" if sensor else "wrench"
         hot = self._hot
         if hot is not None and hot[0] is self.robot:
-            _r, views = hot
-            # q, dq (6,) and w (6,) are float64 arrays: the controller contract checked them
+            _r, views, entry = hot
+            # q, dq (n,) and w (6,) are float64 arrays: the controller contract checked them
             if views is not None:
-                status = nb_admittance_sample(q, dq, w, sensor, *views, self._wsr)
+                if q.strides == _STRIDE1 and dq.strides == _STRIDE1 and w.strides == _STRIDE1:
+                    status = entry(q, dq, w, sensor, *views)  # C-contiguous: no typing
+                else:
+                    status = nb_admittance_sample(q, dq, w, sensor, *views)
                 if status == F_BAD_INPUT:
                     as_vector(q, "q", self.nq)  # raises with the offending value
                     as_vector(dq, "dq", self.nq)

@@ -163,6 +163,7 @@ logger = logging.getLogger(__name__)
 
 _F64 = np.dtype(np.float64)
 _SHAPE6 = (6,)
+_STRIDE1 = (8,)  # a C-contiguous float64 vector
 _new_tuple = tuple.__new__
 
 
@@ -864,7 +865,10 @@ class ManifoldController(ControllerBase):
                     self._update_references(None, t)
                 if fz.full_pass:
                     fz.pin_pass(fz.model, fz.data, q, dq)
-                code = fz.kernel(q, dq, w, sensor, *fz.args)
+                if q.strides == _STRIDE1 and dq.strides == _STRIDE1 and w.strides == _STRIDE1:
+                    code = fz.entry(q, dq, w, sensor, *fz.args)  # C-contiguous: no typing
+                else:
+                    code = fz.kernel(q, dq, w, sensor, *fz.args)
                 if path_out is not None:  # PathCoordinates._update_ws bookkeeping
                     coords = fz.coordinates
                     coords._last = path_out

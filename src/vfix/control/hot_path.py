@@ -85,6 +85,26 @@ class FusedPath(NamedTuple):
     ms_infeasible: ManifoldState
     path_out: np.ndarray | None  # the path coordinates' output block (None for a surface)
     robot_state: Any
+    entry: Callable[..., int]  # the kernel compiled for these args (see compiled_entry)
+
+
+def compiled_entry(kernel: Any, args: tuple[Any, ...]) -> Callable[..., int]:
+    """The machine-code entry of ``kernel`` (a numba dispatcher) for arguments typed as ``args``.
+
+    Calling it skips the dispatcher's typing of every argument (about 0.06 µs each, 0.7 µs for
+    the eleven of a kinematic path sample). It unboxes its arguments as the types of ``args``
+    without checking them, so the caller passes only arrays of exactly those kinds (here:
+    the static arguments themselves, and q, q̇, the wrench as C-contiguous float64 vectors,
+    which :meth:`ManifoldController._sample` checks with their strides).
+    """
+    from numba import typeof
+
+    sig = tuple(typeof(a) for a in args)
+    cres = kernel.overloads.get(sig)
+    if cres is None:
+        kernel.compile(sig)
+        cres = kernel.overloads[sig]
+    return cres.entry_point
 
 
 def _coordinates_offsets(k: int) -> tuple[Any, tuple[int, ...], int, int]:
@@ -262,6 +282,8 @@ def build_fused_path(ctl: Any) -> FusedPath | None:
         kernel = nb_sample_surface_dyn if ctl.dynamic else nb_sample_surface_kin
         cargs = (srf._prm, int(srf._kind), coords._state, float(coords.dt))
     static = (*views, *cargs, ctl._wsr, lay)
+    vec = np.zeros(ctl.nq)
+    entry = compiled_entry(kernel, (vec, vec, np.zeros(6), False, *static))
     return FusedPath(
         robot=robot,
         coordinates=coords,
@@ -275,4 +297,5 @@ def build_fused_path(ctl: Any) -> FusedPath | None:
         ms_infeasible=fast.ms_infeasible,
         path_out=cbuf,
         robot_state=fast.robot_state,
+        entry=entry,
     )
