@@ -929,7 +929,7 @@ class ManifoldController(ControllerBase):
         robot, coords, lay = self._general_in
         robot.J[...] = rs.J
         robot.D[...] = rs.D
-        robot.n[...] = rs.n
+        robot.nle[...] = rs.n
         robot.euler_zyx[...] = rs.euler_zyx
         robot.R[...] = rs.R
         coords.J_hat[...] = ms.J_hat

@@ -485,7 +485,7 @@ class RobotTerms(NamedTuple):
 
     J: np.ndarray  # J_g (6, n), geometric Jacobian [v_tcp; ω] (world)
     D: np.ndarray  # D (n, n), joint-space inertia [kg m²] (dynamic laws)
-    n: np.ndarray  # n (n,), Coriolis + gravity + friction [N m] (dynamic laws)
+    nle: np.ndarray  # n(q, q̇) (n,) of (14), Coriolis + gravity + friction [N m] (dynamic laws)
     euler_zyx: np.ndarray  # φ_e (3,), ZYX angles of R_e [rad] (Euler rows)
     R: np.ndarray  # R_e (3, 3), TCP orientation (world)
 
@@ -649,7 +649,7 @@ def nb_law_step(
     # Feedback transformation: τ_d of (17)/(39), or q̇_ref = Ĵ⁻¹ v of (29)/(43).
     if dynamic:
         return nb_feedback_torque(
-            coords.J_hat, v, coords.Jdot_hat_qdot, robot.J, robot.D, robot.n, wrench, tel.cmd
+            coords.J_hat, v, coords.Jdot_hat_qdot, robot.J, robot.D, robot.nle, wrench, tel.cmd
         )
     return nb_feedback_velocity(coords.J_hat, v, tel.cmd)
 
@@ -743,7 +743,7 @@ def nb_torque_stage(
     J_hat = coords.J_hat
     J_g = robot.J
     D = robot.D
-    nle = robot.n
+    nle = robot.nle
     inv_vs = fc.inv_vs_model
     mode = int(fc.mode)
     n = J_g.shape[1]
