@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -533,6 +533,10 @@ class Robot:
             matrix that is not positive definite.
     """
 
+    description: Any = None
+    """:class:`vfix.robot.description.Description` of a robot loaded from a file (the plant
+    rebuilds the same arm from it), None for a robot built from a ``pinocchio.Model``."""
+
     def __init__(
         self,
         model: pin.Model,
@@ -654,46 +658,43 @@ class Robot:
     def from_urdf(
         cls,
         path: str | Path,
-        tcp_frame: str = "tcp",
+        tcp_frame: str | None = "tcp",
         sensor_frame: str | None = None,
+        *,
+        package_dirs: Sequence[str | Path] | None = None,
+        locked_joints: Sequence[str] | Mapping[str, float] | None = None,
         **kwargs: Any,
     ) -> Robot:
         """Load a fixed-base 6-DOF arm from a URDF file (``pin.buildModelFromUrdf``).
 
         Args:
             path: the URDF file. Limits come from ``<limit>``, friction from ``<dynamics>``.
-            tcp_frame: link or fixed-joint name of the TCP.
+            tcp_frame: link or fixed-joint name of the TCP; None: the only link at the end of
+                a chain (:func:`vfix.robot.description.tcp_candidates`).
             sensor_frame: link or fixed-joint name of the force/torque sensor, or None.
+            package_dirs: directories searched first for ``package://`` mesh paths (the
+                plant's meshes; :mod:`vfix.robot.description`).
+            locked_joints: joints fixed at a position (names: at 0 clipped into the limits;
+                or a mapping name → position [rad or m]); joints that do not move the TCP
+                (gripper fingers) are locked in any case.
             **kwargs: further constructor arguments (``friction_smoothing``, ``q_home``, ...).
 
         Raises:
-            InvalidRobotModel: file missing or unparsable, not 6 DOF, frame missing.
+            InvalidRobotModel: file missing or unparsable, not 6 DOF, frame or joint missing.
         """
-        path = Path(path)
-        if not path.is_file():
-            raise InvalidRobotModel(
-                f"URDF file {str(path)!r} does not exist", name="path", value=str(path)
-            )
-        try:
-            model = pin.buildModelFromUrdf(str(path))
-        except (RuntimeError, ValueError) as exc:
-            raise InvalidRobotModel(
-                f"{path}: Pinocchio cannot parse this URDF: {exc}", name="path", value=str(path)
-            ) from exc
-        return cls(
-            model,
-            description_path=path,
-            tcp_frame=tcp_frame,
-            sensor_frame=sensor_frame,
-            **kwargs,
+        return cls._from_description(
+            path, "urdf", tcp_frame, sensor_frame, package_dirs, locked_joints, kwargs
         )
 
     @classmethod
     def from_mjcf(
         cls,
         path: str | Path,
-        tcp_frame: str,
+        tcp_frame: str | None,
         sensor_frame: str | None = None,
+        *,
+        package_dirs: Sequence[str | Path] | None = None,
+        locked_joints: Sequence[str] | Mapping[str, float] | None = None,
         **kwargs: Any,
     ) -> Robot:
         """Load a fixed-base 6-DOF arm from a MuJoCo MJCF file (``pin.buildModelFromMJCF``).
@@ -701,32 +702,50 @@ class Robot:
         Args:
             path: the MJCF file. Friction from joint ``damping`` / ``frictionloss``; limits from
                 ``range`` (velocity limits are +inf: MJCF has none).
-            tcp_frame: body name of the TCP.
+            tcp_frame: body name of the TCP (None: the only body at the end of a chain).
             sensor_frame: body name of the force/torque sensor, or None.
+            package_dirs, locked_joints: as in :meth:`from_urdf`.
             **kwargs: further constructor arguments.
 
         Raises:
             InvalidRobotModel: file missing or unparsable, not 6 DOF (e.g. a free joint), frame
                 missing.
         """
-        path = Path(path)
-        if not path.is_file():
-            raise InvalidRobotModel(
-                f"MJCF file {str(path)!r} does not exist", name="path", value=str(path)
-            )
-        try:
-            model = pin.buildModelFromMJCF(str(path))
-        except (RuntimeError, ValueError) as exc:
-            raise InvalidRobotModel(
-                f"{path}: Pinocchio cannot parse this MJCF: {exc}", name="path", value=str(path)
-            ) from exc
-        return cls(
-            model,
-            description_path=path,
+        return cls._from_description(
+            path, "mjcf", tcp_frame, sensor_frame, package_dirs, locked_joints, kwargs
+        )
+
+    @classmethod
+    def _from_description(
+        cls,
+        path: str | Path,
+        kind: Any,
+        tcp_frame: str | None,
+        sensor_frame: str | None,
+        package_dirs: Any,
+        locked_joints: Any,
+        kwargs: dict[str, Any],
+    ) -> Robot:
+        """:func:`vfix.robot.description.load_model`, then the constructor."""
+        from vfix.robot.description import load_model
+
+        loaded = load_model(
+            path,
+            kind,
             tcp_frame=tcp_frame,
+            sensor_frame=sensor_frame,
+            package_dirs=package_dirs,
+            locked_joints=locked_joints,
+        )
+        robot = cls(
+            loaded.model,
+            description_path=Path(path),
+            tcp_frame=loaded.tcp_frame,
             sensor_frame=sensor_frame,
             **kwargs,
         )
+        robot.description = loaded.description
+        return robot
 
     # ------------------------------------------------------------------ helpers
     @property
@@ -1271,6 +1290,7 @@ class Robot:
             q_home=self.q_home,
         )
         new.payload_mass = self.payload_mass + mass
+        new.description = self.description
         return new
 
     def inverse_kinematics(
@@ -1299,6 +1319,7 @@ class Robot:
                 self.friction,
                 self.q_home.tolist(),
                 self.payload_mass,
+                self.description,
             ),
         )
 
@@ -1318,6 +1339,7 @@ def _rebuild_robot(
     friction: JointFriction,
     q_home: list[float],
     payload_mass: float,
+    description: Any = None,
 ) -> Robot:
     robot = Robot(
         model,
@@ -1328,4 +1350,5 @@ def _rebuild_robot(
         q_home=q_home,
     )
     robot.payload_mass = payload_mass
+    robot.description = description
     return robot
