@@ -385,6 +385,12 @@ class MujocoPlant:
         nq: the number of joints n.
         tau_max, dq_max, servo_kv, servo_ki: (n,) limits and servo gains (assignable; in-place
             edits take effect at the next period).
+        build_report: for a plant from :meth:`from_robot` of a loaded description, the
+            :class:`vfix.sim.description.BuildReport` (locked joints, sites, balanced inertia,
+            measured TCP-pose and D(q) differences to the robot); None otherwise.
+        self_collision: collisions between links are simulated.
+        start_contacts: the contacts found at the last :meth:`reset` of a :meth:`from_robot`
+            plant with ``self_collision=True`` (``"body1 - body2 (penetration x mm)"``).
 
     Example::
 
@@ -400,6 +406,7 @@ class MujocoPlant:
         config: PlantConfig | None = None,
         *,
         sensor: ForceTorqueSensor | None = None,
+        _spec: Any = None,
     ) -> None:
         self.config = config if config is not None else PlantConfig()
         if not isinstance(self.config, PlantConfig):
@@ -416,7 +423,12 @@ class MujocoPlant:
                 f"description file not found: {path}", name="description", value=str(path)
             )
         self.description_path = path.resolve()
-        self.model = self._compile(path, cfg)
+        self.model = self._compile(path, cfg, _spec)
+        # from_robot: self-collision off by default, the contacts of a start posture in
+        # collision (reset) and what was built (vfix.sim.description.BuildReport)
+        self.self_collision = True
+        self.start_contacts: list[str] = []
+        self.build_report: Any = None
         m = self.model
         if m.njnt < 1 or m.nv != m.njnt or m.nq != m.njnt:
             raise InvalidRobotModel(
@@ -516,13 +528,14 @@ class MujocoPlant:
 
     # ------------------------------------------------------------------ construction
     @staticmethod
-    def _compile(path: Path, cfg: PlantConfig) -> mujoco.MjModel:
-        try:
-            spec = mujoco.MjSpec.from_file(str(path))
-        except Exception as exc:  # mujoco raises ValueError with the parser's message
-            raise InvalidRobotModel(
-                f"MuJoCo cannot load {path}: {exc}", name="description", value=str(path)
-            ) from exc
+    def _compile(path: Path, cfg: PlantConfig, spec: Any = None) -> mujoco.MjModel:
+        if spec is None:
+            try:
+                spec = mujoco.MjSpec.from_file(str(path))
+            except Exception as exc:  # mujoco raises ValueError with the parser's message
+                raise InvalidRobotModel(
+                    f"MuJoCo cannot load {path}: {exc}", name="description", value=str(path)
+                ) from exc
         spec.compiler.fusestatic = False
         spec.option.timestep = cfg.timestep
         spec.option.integrator = _INTEGRATORS[cfg.integrator]
@@ -587,13 +600,40 @@ class MujocoPlant:
         config: PlantConfig | None = None,
         *,
         sensor: ForceTorqueSensor | None = None,
+        self_collision: bool = False,
     ) -> MujocoPlant:
-        """Plant from the same description as a :class:`vfix.robot.Robot`.
+        """The plant of a :class:`vfix.robot.Robot`: the same arm, joints, frames and limits.
+
+        A robot loaded from a file (``Robot.from_urdf`` / ``from_mjcf``, other than the
+        built-in arm) is rebuilt by :func:`vfix.sim.description.build_spec`: resolved mesh
+        paths, vfix's compiler options, the robot's locked joints removed at the same
+        positions, the TCP and sensor frames as sites (no sensor frame on the robot: the
+        plant's sensor is at the TCP), self-collision off unless ``self_collision``; then the
+        TCP and sensor poses of plant and robot are compared at five postures and must agree
+        to :data:`vfix.sim.description.FK_TOLERANCE` (1e-9), and D(q) is compared
+        (:attr:`build_report`; a :class:`~vfix.sim.description.ModelDifferenceWarning` names
+        the difference if MuJoCo had to balance an inertia). The built-in arm (and a robot
+        built from a bare Pinocchio model) loads its file directly, as before.
 
         Limits and friction not set in ``config`` are taken from the robot model
         (``tau_max``, ``dq_max``, ``friction.viscous``, ``friction.coulomb``) so plant and
         controller model agree on them; the TCP frame is ``robot.tcp_frame``.
+
+        Args:
+            robot: the :class:`vfix.robot.Robot`.
+            config: :class:`PlantConfig` (its ``tcp_frame`` / ``sensor_frame`` are replaced
+                by the robot's).
+            sensor: the F/T sensor model.
+            self_collision: keep collisions between the links (default off). With it on,
+                :meth:`reset` reports a start posture in collision (the contacts, as a
+                warning and in :attr:`start_contacts`).
+
+        Raises:
+            InvalidRobotModel: a mesh not found (the message names the fix), a file MuJoCo
+                cannot compile, joint order or kinematics that differ from the robot's.
         """
+        from vfix.robot.builtin import builtin_description_path
+
         cfg = config if config is not None else PlantConfig()
         updates: dict[str, Any] = {"tcp_frame": getattr(robot, "tcp_frame", cfg.tcp_frame)}
         if getattr(robot, "sensor_frame", None):
@@ -609,7 +649,22 @@ class MujocoPlant:
                 updates["viscous"] = np.asarray(fr.viscous, dtype=np.float64)
             if cfg.coulomb is None:
                 updates["coulomb"] = np.asarray(fr.coulomb, dtype=np.float64)
-        plant = cls(robot.description_path, dataclasses.replace(cfg, **updates), sensor=sensor)
+        path = Path(robot.description_path)
+        rebuild = getattr(robot, "description", None) is not None and (
+            path.resolve() != builtin_description_path() or robot.description.locked
+        )
+        if rebuild:
+            from vfix.sim import description as build
+
+            spec, report = build.build_spec(robot, self_collision=self_collision)
+            updates["tcp_frame"] = report.tcp_site
+            updates["sensor_frame"] = report.sensor_site
+            plant = cls(path, dataclasses.replace(cfg, **updates), sensor=sensor, _spec=spec)
+            plant.self_collision = bool(self_collision)
+            plant.build_report = report
+            build.warn_difference(report, str(path))
+        else:
+            plant = cls(path, dataclasses.replace(cfg, **updates), sensor=sensor)
         names = getattr(robot, "joint_names", None)
         if names is not None and list(names) != plant.joint_names:
             raise InvalidRobotModel(
@@ -717,6 +772,12 @@ class MujocoPlant:
         d.qpos[:] = q
         d.qvel[:] = dq
         mujoco.mj_forward(m, d)
+        if self.build_report is not None and self.self_collision:
+            from vfix.sim.description import contact_report, warn_start_contacts
+
+            self.start_contacts = contact_report(m, d)
+            if self.start_contacts:
+                warn_start_contacts(self.start_contacts, q, str(self.description_path))
         self._k = 0
         self._maddr, self._daddr = m._address, d._address
         self._tau[:] = 0.0
