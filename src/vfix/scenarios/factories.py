@@ -84,6 +84,38 @@ def build_manifold(t: Table) -> Any:
     return construct(types[kind], t, skip=_PATCH_KEYS)
 
 
+def _description_keys(t: Table, scenario_file: Path) -> tuple[Path, dict[str, Any]]:
+    """``path`` (or ``file``), ``package_dirs``, ``locked_joints`` of ``[robot]`` (paths relative
+    to the scenario file) → (description file, keyword arguments of ``Robot.from_urdf``)."""
+
+    def here(value: str) -> Path:
+        p = Path(value).expanduser()
+        return p if p.is_absolute() else (scenario_file.parent / p).resolve()
+
+    if "path" in t and "file" in t:
+        raise t.error("file", "and 'path' are both given: keep 'path' (file is its old name)")
+    file = here(t.str("path" if "path" in t else "file"))
+    dirs = t.raw("package_dirs", [])
+    if isinstance(dirs, str):
+        dirs = [dirs]
+    if not isinstance(dirs, list) or not all(isinstance(d, str) for d in dirs):
+        raise t.error("package_dirs", f"must be a list of directory names, got {dirs!r}", dirs)
+    locked = t.raw("locked_joints", None)
+    if locked is not None:
+        names_ok = isinstance(locked, list) and all(isinstance(n, str) for n in locked)
+        table_ok = isinstance(locked, dict) and all(
+            isinstance(v, int | float) and not isinstance(v, bool) for v in locked.values()
+        )
+        if not (names_ok or table_ok):
+            raise t.error(
+                "locked_joints",
+                "must be a list of joint names or a table {joint = position [rad or m]}, got "
+                f"{locked!r}",
+                locked,
+            )
+    return file, {"package_dirs": [here(d) for d in dirs], "locked_joints": locked}
+
+
 def build_robot(t: Table, scenario_file: Path) -> tuple[Any, dict[str, Any]]:
     """The controller's robot model and the start specification from ``[robot]``."""
     from vfix.robot import Robot
@@ -119,17 +151,17 @@ def build_robot(t: Table, scenario_file: Path) -> tuple[Any, dict[str, Any]]:
                     else Robot.builtin(friction=friction)
                 )
         else:
-            file = Path(t.str("file"))
-            if not file.is_absolute():
-                file = (scenario_file.parent / file).resolve()
+            file, description = _description_keys(t, scenario_file)
+            # documented default: without a sensor frame the F/T sensor sits at the TCP
+            description["sensor_frame"] = sensor if sensor is not None else tcp
             load = Robot.from_urdf if model == "urdf" else Robot.from_mjcf
-            robot = load(file, tcp_frame=tcp, sensor_frame=sensor)
+            robot = load(file, tcp_frame=tcp, **description)
             if friction_scale != 1.0:
                 robot = load(
                     file,
                     tcp_frame=tcp,
-                    sensor_frame=sensor,
                     friction=robot.friction.scaled(friction_scale),
+                    **description,
                 )
         payload = t.float("model_payload_mass", 0.0, min=0.0)
         if payload > 0.0:
@@ -207,10 +239,11 @@ def build_plant(t: Table, robot: Any, command_mode: str, seed: int) -> Any:
     extra = {"command_mode": command_mode, "tcp_frame": robot.tcp_frame}
     if getattr(robot, "sensor_frame", None):
         extra["sensor_frame"] = robot.sensor_frame
-    config = construct(PlantConfig, t, skip=("sensor",), extra=extra)
+    self_collision = t.bool("self_collision", False)
+    config = construct(PlantConfig, t, skip=("sensor", "self_collision"), extra=extra)
     # from_robot: limits and friction not set in [plant] come from the robot model's file
     # (and its friction_scale), so plant and controller model agree on them by default
-    return MujocoPlant.from_robot(robot, config, sensor=sensor)
+    return MujocoPlant.from_robot(robot, config, sensor=sensor, self_collision=self_collision)
 
 
 class ManifoldWaypoints(Trajectory):
