@@ -616,7 +616,7 @@ class MujocoPlant:
         TCP and sensor poses of plant and robot are compared at five postures and must agree
         to :data:`vfix.sim.description.FK_TOLERANCE` (1e-9), and D(q) is compared
         (:attr:`build_report`; a :class:`~vfix.sim.description.ModelDifferenceWarning` names
-        the difference if MuJoCo had to balance an inertia). The built-in arm (and a robot
+        the difference if MuJoCo had to balance an inertia). The built-in arms (and a robot
         built from a bare Pinocchio model) loads its file directly, as before.
 
         Limits and friction not set in ``config`` are taken from the robot model
@@ -636,7 +636,7 @@ class MujocoPlant:
             InvalidRobotModel: a mesh not found (the message names the fix), a file MuJoCo
                 cannot compile, joint order or kinematics that differ from the robot's.
         """
-        from vfix.robot.builtin import builtin_description_path
+        from vfix.robot.builtin import BUILTIN_ARMS, builtin_description_path
 
         cfg = config if config is not None else PlantConfig()
         updates: dict[str, Any] = {"tcp_frame": getattr(robot, "tcp_frame", cfg.tcp_frame)}
@@ -654,8 +654,9 @@ class MujocoPlant:
             if cfg.coulomb is None:
                 updates["coulomb"] = np.asarray(fr.coulomb, dtype=np.float64)
         path = Path(robot.description_path)
+        builtin = {builtin_description_path(name) for name in BUILTIN_ARMS}
         rebuild = getattr(robot, "description", None) is not None and (
-            path.resolve() != builtin_description_path() or robot.description.locked
+            path.resolve() not in builtin or bool(robot.description.locked)
         )
         if rebuild:
             from vfix.sim import description as build
