@@ -15,6 +15,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from vfix.control.law_kernels import CoordinateTerms, RobotTerms
 from vfix.control.manifold_state import ManifoldState
 from vfix.control.sample_kernels import (
     nb_sample_path_dyn,
@@ -75,6 +76,48 @@ class FusedPath(NamedTuple):
     ms_infeasible: ManifoldState
     path_out: np.ndarray | None  # the path coordinates' record ((1,) view; None: a surface)
     robot_state: Any
+    entry: Callable[..., int]  # the kernel compiled for these args (see compiled_entry)
+
+
+def compiled_entry(kernel: Any, args: tuple[Any, ...]) -> Callable[..., int]:
+    """The machine-code entry of ``kernel`` (a numba dispatcher) for arguments typed as ``args``.
+
+    Calling it skips the dispatcher's typing of every argument (about 0.06 µs each, 0.7 µs for
+    the eleven of a kinematic path sample). It unboxes its arguments as the types of ``args``
+    without checking them, so the caller passes only arrays of exactly those kinds (here:
+    the static arguments themselves, and q, q̇, the wrench as C-contiguous float64 vectors,
+    which :meth:`ManifoldController._sample` checks with their strides).
+    """
+    from numba import typeof
+
+    sig = tuple(typeof(a) for a in args)
+    cres = kernel.overloads.get(sig)
+    if cres is None:
+        kernel.compile(sig)
+        cres = kernel.overloads[sig]
+    return cres.entry_point
+
+
+def general_law_inputs(ctl: Any) -> tuple[RobotTerms, CoordinateTerms, np.ndarray]:
+    """Views of the workspace's robot block and coordinates record by the law's names, and
+    of the coordinates' distances to the ends (``margin``). The general path copies
+    ``robot.compute``'s and ``coordinates.update``'s values into them and runs the law stage
+    of the hot path (:func:`vfix.control.sample_kernels.nb_law_ws`)."""
+    from vfix.robot import robot as rob
+
+    n = ctl.nq
+    w = ctl._fields
+    rbuf = w["robot"]
+    cbuf = ctl._wsr["coords"]  # (1,) view of the coordinates record
+    robot = RobotTerms(
+        rbuf[rob.OUT_J : rob.OUT_J + 6 * n].reshape(6, n),
+        rbuf[rob.OUT_D : rob.OUT_D + n * n].reshape(n, n),
+        rbuf[rob.OUT_N : rob.OUT_N + n],
+        rbuf[rob.OUT_EULER : rob.OUT_EULER + 3],
+        rbuf[rob.OUT_R : rob.OUT_R + 9].reshape(3, 3),
+    )
+    coords = CoordinateTerms(*(cbuf[name][0] for name in CoordinateTerms._fields))
+    return robot, coords, cbuf["margin"][0]
 
 
 def build_fast_path(ctl: Any) -> FastPath | None:
@@ -85,8 +128,8 @@ def build_fast_path(ctl: Any) -> FastPath | None:
     general path through ``robot.compute`` and ``coordinates.update``). One sample then is
     ``Robot._pass_into`` into the workspace's robot block (kinematic laws: joint Jacobians
     only, no D, n, J̇q̇ — the coordinates get J̇q̇ = 0, their J̇̂q̇ is not used by
-    (29)/(43)), ``coordinates._update_into`` from that block into the coordinates record and
-    :func:`nb_law_step_ws` on the workspace: the same arithmetic as the general path.
+    (29)/(43)), ``coordinates._update_into`` from that block into the coordinates record
+    and the law stage on the workspace: the same arithmetic as the general path.
 
     Returns:
         A :class:`FastPath`.
@@ -145,9 +188,9 @@ def build_fused_path(ctl: Any) -> FusedPath | None:
     ``SurfaceCoordinates`` on a compiled surface (per sample it also needs a warm
     projection; a lost one is redone in Python). The kernel then does
     ``Robot._pass_into``'s kernel, the analytic terms, the wrench, the coordinates'
-    kernel (``path_step``/``surface_step``) and :func:`nb_law_on` on the workspace: the same
-    arithmetic as the split path. Built at :meth:`reset` (it snapshots the coordinates'
-    arrays).
+    kernel (``path_step``/``surface_step`` into the ``coords`` record) and the law stage
+    on the workspace: the same arithmetic as the split path. Built at :meth:`reset` (it
+    snapshots the coordinates' arrays).
 
     Returns:
         A :class:`FusedPath`.
@@ -162,7 +205,6 @@ def build_fused_path(ctl: Any) -> FusedPath | None:
     if kit is None:  # joints the compiled forward kinematics does not cover
         return None
     pin_pass, m, d, views = kit
-    ori = ctl.orientation_ref.packed
     cbuf = None
     if type(coords) is pcm.PathCoordinates:
         if not coords._fused or coords.strict:
@@ -177,7 +219,9 @@ def build_fused_path(ctl: Any) -> FusedPath | None:
         srf = coords.surface
         kernel = nb_sample_surface_dyn if ctl.dynamic else nb_sample_surface_kin
         cargs = (srf._prm, int(srf._kind), coords._st)
-    static = (*views, *cargs, ori, ctl._wsr)
+    static = (*views, *cargs, ctl._wsr)
+    vec = np.zeros(ctl.nq)
+    entry = compiled_entry(kernel, (vec, vec, np.zeros(6), False, *static))
     return FusedPath(
         robot=robot,
         coordinates=coords,
@@ -191,4 +235,5 @@ def build_fused_path(ctl: Any) -> FusedPath | None:
         ms_infeasible=fast.ms_infeasible,
         path_out=cbuf,
         robot_state=fast.robot_state,
+        entry=entry,
     )

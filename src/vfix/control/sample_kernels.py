@@ -1,16 +1,18 @@
 """Whole-sample kernels of the manifold laws on the controller's workspace.
 
-One sample of a law on the hot path is one call of an ``nb_sample_*`` kernel: the robot kernel
-(kinematic laws: the robot's compiled forward kinematics; dynamic laws: after one
-``computeAllTerms``), J_a for the analytic-Jacobian laws (50), the wrench (optionally converted
-from sensor axes), the coordinates' kernel and the law of :mod:`vfix.control.law_kernels`, all
-on the one workspace record of :mod:`vfix.control.workspace` (``ws``, shape (1,)): the
-coordinates' kernel writes the workspace's ``coords`` record (``path_sample_dtype`` or
-``surface_sample_dtype`` of :mod:`vfix.geometry`) and the law reads it by field name
-(``w.coords.J_hat``, ``w.coords.eta``, …). The ``*_ws`` kernels are the same stages one at a
-time (the split path of :class:`~vfix.control.controller.ManifoldController`).
-The kernels return a :class:`~vfix.control.workspace.LawStatus` plus
-:class:`~vfix.control.workspace.SampleFlag` bits.
+One sample of a law on the hot path is one call of an ``nb_sample_*`` kernel, which runs in
+order: the robot stage (kinematic laws: the robot's compiled forward kinematics; dynamic laws:
+after one ``computeAllTerms``) into the workspace's robot block, J_a for the analytic-Jacobian
+laws (50), the wrench (optionally converted from sensor axes), the coordinates' kernel into the
+coordinates record ``w.coords`` (``path_sample_dtype`` / ``surface_sample_dtype`` of the
+geometry kernels, written and read by field name) and the law stage :func:`nb_law_sample`:
+the law's inputs by name
+(:func:`nb_law_inputs`), the law :func:`vfix.control.law_kernels.nb_law_step` and, for the
+dynamic laws, the friction stage :func:`vfix.control.law_kernels.nb_torque_stage`. All of it
+on the one workspace record of :mod:`vfix.control.workspace` (``ws``, shape (1,)).
+:func:`nb_law_ws` is the law stage alone (with the wrench), for the split and the general
+path of :class:`~vfix.control.controller.ManifoldController`. The kernels return a
+:class:`~vfix.control.workspace.LawStatus` plus :class:`~vfix.control.workspace.SampleFlag` bits.
 """
 
 from __future__ import annotations
@@ -21,6 +23,8 @@ import numpy as np
 from numba import njit
 
 from vfix.control.law_kernels import (
+    CoordinateTerms,
+    RobotTerms,
     nb_analytic_terms_ydot,
     nb_law_step,
     nb_torque_stage,
@@ -30,7 +34,6 @@ from vfix.control.workspace import (
     F_BAD_INPUT,
     F_COORDS,
     F_INFEASIBLE,
-    LAW_STATUS_MASK,
     STATUS_OK,
 )
 from vfix.geometry import _curve_kernels as ck
@@ -51,77 +54,54 @@ from vfix.robot.robot import (
 
 
 @njit(cache=True)
-def nb_law_on(w: Any, ori: np.ndarray) -> int:
-    """:func:`nb_law_step` on a workspace record ``w``: the robot block (J_g, D, n, φ_e, R_e),
-    the coordinates record ``w.coords`` (Ĵ, J̇̂q̇, η, ξ, ŷ̇, E and, with an end law, the
-    distances to the ends ``margin`` and their map ``dmap``) and the wrench the sample uses
-    (``w.wrench``). The coordinates' fields are passed on as plain C arrays (one compiled
-    :func:`nb_law_step` for the workspace and for the general path's arrays)."""
+def nb_law_inputs(w: Any) -> tuple[RobotTerms, CoordinateTerms]:
+    """The law's inputs by name from a workspace record ``w``: the robot block (J_g, D, n,
+    φ_e, R_e) and the coordinates record ``w.coords`` (Ĵ, J̇̂q̇, η, ξ, ŷ̇, E, passed on as plain
+    C arrays: one compiled law for paths and surfaces); with an end law (``end.mode`` not
+    none) the coordinates' distances to the ends ``margin`` = [lo (k), hi (k)] and their map
+    ``dmap`` (k, k) go into the law's ``end`` record."""
     n = w.J_a.shape[1]
     rb = w.robot
-    J_g = rb[OUT_J : OUT_J + 6 * n].reshape((6, n))
-    D = rb[OUT_D : OUT_D + n * n].reshape((n, n))
-    nle = rb[OUT_N : OUT_N + n]
-    euler_e = rb[OUT_EULER : OUT_EULER + 3]
-    R_e = rb[OUT_R : OUT_R + 9].reshape((3, 3))
+    robot = RobotTerms(
+        rb[OUT_J : OUT_J + 6 * n].reshape((6, n)),
+        rb[OUT_D : OUT_D + n * n].reshape((n, n)),
+        rb[OUT_N : OUT_N + n],
+        rb[OUT_EULER : OUT_EULER + 3],
+        rb[OUT_R : OUT_R + 9].reshape((3, 3)),
+    )
     c = w.coords
-    k = c.eta.shape[0]
+    coords = CoordinateTerms(
+        c.J_hat.reshape((6, n)),
+        c.Jdot_hat_qdot[:],
+        c.eta[:],
+        c.xi[:],
+        c.y_hat_dot[:],
+        c.E.reshape((3, 3)),
+    )
     end = w.law.end
-    if end.mode != 0.0:  # the coordinates' distances to the ends: margin = [lo (k), hi (k)]
+    if end.mode != 0.0:
+        k = c.eta.shape[0]
         for j in range(k):
             end.lo[j] = c.margin[j]
             end.hi[j] = c.margin[k + j]
             for i in range(k):
                 end.dmap[2 * j + i] = c.dmap[j, i]
-    return nb_law_step(
-        w.dynamic != 0.0,
-        w.euler != 0.0,
-        c.J_hat.reshape((6, n)),
-        c.Jdot_hat_qdot[:],
-        J_g,
-        D,
-        nle,
-        c.eta[:],
-        c.xi[:],
-        euler_e,
-        c.y_hat_dot[:],
-        c.E.reshape((3, 3)),
-        R_e,
-        ori,
-        w.wrench,
-        w.law,
-    )
+    return robot, coords
 
 
 @njit(cache=True)
-def nb_law_step_ws(ws: np.ndarray, ori: np.ndarray) -> int:
-    """:func:`nb_law_on` on the workspace ``ws`` (its (1,) array)."""
-    return nb_law_on(ws[0], ori)
-
-
-@njit(cache=True)
-def nb_torque_on(w: Any, dq: np.ndarray) -> int:
-    """:func:`nb_torque_stage` on a workspace record ``w`` (Ĵ from ``w.coords``)."""
-    n = w.J_a.shape[1]
-    rb = w.robot
-    return nb_torque_stage(
-        w.coords.J_hat.reshape((6, n)),
-        rb[OUT_J : OUT_J + 6 * n].reshape((6, n)),
-        rb[OUT_D : OUT_D + n * n].reshape((n, n)),
-        rb[OUT_N : OUT_N + n],
-        w.wrench,
-        dq,
-        w.euler != 0.0,
-        w.fc,
-        w.law.dt,
-        w.law.tel,
-    )
-
-
-@njit(cache=True)
-def nb_torque_stage_ws(ws: np.ndarray, dq: np.ndarray) -> int:
-    """:func:`nb_torque_on` on the workspace ``ws`` (its (1,) array)."""
-    return nb_torque_on(ws[0], dq)
+def nb_law_sample(w: Any, dq: np.ndarray) -> int:
+    """The law stage on a workspace record ``w`` whose robot and coordinates blocks and wrench
+    are filled: :func:`~vfix.control.law_kernels.nb_law_step` on the law's record, its inputs
+    (:func:`nb_law_inputs`), the orientation reference ``w.ori`` and the wrench ``w.wrench``;
+    then, for a dynamic law that succeeded, the friction stage on ``w.fc``. Returns a
+    LawStatus int."""
+    robot, coords = nb_law_inputs(w)
+    law = w.law
+    status = nb_law_step(law, robot, coords, w.ori, w.wrench)
+    if status == STATUS_OK and law.dynamic != 0.0:
+        status = nb_torque_stage(law, w.fc, robot, coords, w.wrench, dq)
+    return status
 
 
 @njit(cache=True)
@@ -144,17 +124,19 @@ def nb_wrench_ws(w_in: np.ndarray, sensor: bool, ws: np.ndarray) -> None:
 
 
 @njit(cache=True)
-def nb_law_ws(ws: np.ndarray, ori: np.ndarray, w_in: np.ndarray, sensor: bool) -> int:
-    """:func:`nb_wrench_on`, then :func:`nb_law_on`: the law of the split hot path."""
+def nb_law_ws(ws: np.ndarray, w_in: np.ndarray, sensor: bool, dq: np.ndarray) -> int:
+    """:func:`nb_wrench_on`, then :func:`nb_law_sample` on the workspace ``ws`` (its (1,)
+    array): the law stage of the split and the general path. Returns a LawStatus int."""
     w = ws[0]
     nb_wrench_on(w_in, sensor, w)
-    return nb_law_on(w, ori)
+    return nb_law_sample(w, dq)
 
 
 @njit(cache=True)
-def _after_robot(dq: np.ndarray, w: Any, euler: bool) -> int:
-    """J_a, J̇_a q̇, J_a q̇ (analytic-Jacobian laws) from the robot block."""
-    if not euler:
+def _analytic_stage(dq: np.ndarray, w: Any) -> int:
+    """J_a, J̇_a q̇, J_a q̇ (50) of an analytic-Jacobian law from the robot block (0 or
+    F_ANALYTIC); nothing for the geometric laws."""
+    if w.law.analytic == 0.0:
         return 0
     n = w.J_a.shape[1]
     rb = w.robot
@@ -170,23 +152,15 @@ def _after_robot(dq: np.ndarray, w: Any, euler: bool) -> int:
     return 0 if ok else F_ANALYTIC
 
 
-@njit(cache=True)
-def _torque_stage_after(code: int, w: Any, dq: np.ndarray) -> int:
-    """The dynamic laws' friction stage after a law sample that succeeded (``code``: its
-    LawStatus plus SampleFlag bits; only OK, feasible or not, runs the stage)."""
-    if code & LAW_STATUS_MASK == STATUS_OK and code < F_BAD_INPUT:
-        return nb_torque_on(w, dq) + code
-    return code
-
-
 @njit(cache=True, inline="always")
 def _coordinate_inputs(w: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The coordinates' inputs (p, ẏ, J̇q̇, J) from the workspace record ``w`` as plain C
-    arrays: the robot block's, or J_a q̇, J̇_a q̇, J_a for the analytic-Jacobian laws (50)."""
+    arrays: the robot block's, or J_a q̇, J̇_a q̇, J_a for the analytic-Jacobian laws (50). Plain
+    arrays, not the record's nested ones: the Python API calls the same compiled step."""
     n = w.J_a.shape[1]
     rb = w.robot
     p = rb[OUT_P : OUT_P + 3]
-    if w.euler != 0.0:
+    if w.law.analytic != 0.0:
         return p, w.y_dot_a[:], w.Jdot_a_qdot[:], w.J_a.reshape((6, n))
     return (
         p,
@@ -197,115 +171,100 @@ def _coordinate_inputs(w: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
 
 
 @njit(cache=True)
-def _path_and_law(w_in, sensor, meta, data, st, ori, w):  # type: ignore[no-untyped-def]
-    """Wrench, path coordinates (37)–(38) into ``w.coords``, law. ``st``: (1,) PATH_STATE."""
-    nb_wrench_on(w_in, sensor, w)
+def _path_stage(meta, data, st, w):  # type: ignore[no-untyped-def]
+    """The path coordinates (37)–(38) into ``w.coords`` (``st``: the (1,) PATH_STATE):
+    0, F_INFEASIBLE or F_COORDS."""
     p, ydot, jdq, J = _coordinate_inputs(w)
     err = ck.path_step(meta, data, st[0], p, ydot, jdq, J, w.coords)
-    flag = 0
-    if err != ck.ERR_NONE:
-        if err != ck.ERR_INFEASIBLE:
-            return F_COORDS
-        flag = F_INFEASIBLE
-    return nb_law_on(w, ori) + flag
+    if err == ck.ERR_NONE:
+        return 0
+    return F_INFEASIBLE if err == ck.ERR_INFEASIBLE else F_COORDS
 
 
 @njit(cache=True)
-def _surface_and_law(w_in, sensor, prm, kind, st, ori, w):  # type: ignore[no-untyped-def]
-    """Wrench, surface coordinates (7)–(13) into ``w.coords``, law. ``st``: (1,)
-    SURFACE_STATE."""
-    nb_wrench_on(w_in, sensor, w)
+def _surface_stage(prm, kind, st, w):  # type: ignore[no-untyped-def]
+    """The surface coordinates (7)–(13) into ``w.coords`` (``st``: the (1,) SURFACE_STATE):
+    0, F_INFEASIBLE or F_COORDS."""
     p, ydot, jdq, J = _coordinate_inputs(w)
     code = skern.surface_step(prm, kind, st[0], p, ydot, jdq, J, w.coords)
     if code == skern.NOT_CONVERGED or code == skern.NONFINITE:
         return F_COORDS
-    flag = 0 if code == skern.OK else F_INFEASIBLE
-    return nb_law_on(w, ori) + flag
+    return 0 if code == skern.OK else F_INFEASIBLE
+
+
+# One whole sample in one call, four variants (kinematic/dynamic × path/surface) so that each
+# takes only the arrays it reads: the robot's compiled forward kinematics (``chain``,
+# ``params`` of Robot._hot_kit) or the state after computeAllTerms (``Ri`` … ``a6``, views of
+# Pinocchio's data), the coordinates' arrays (path: the curve's ``meta``, ``data`` and the
+# coordinates' state ``st``; surface: ``prm``, ``kind`` and the coordinates' state ``st``)
+# and the workspace ``ws``.
 
 
 @njit(cache=True)
-def _kinematic_robot_stage(q, dq, chain, params, w, euler):  # type: ignore[no-untyped-def]
-    """The robot's compiled forward kinematics into the robot block, then J_a (analytic laws).
-    Returns 0, F_BAD_INPUT or F_ANALYTIC."""
-    if _chain_kinematics_into(chain, q, dq, params, w.robot):
-        return F_BAD_INPUT
-    return _after_robot(dq, w, euler)
-
-
-@njit(cache=True)
-def _dynamic_robot_stage(q, dq, Ri, ti, Jw, Mt, nle, v6, a6, params, w, euler):  # type: ignore[no-untyped-def]
-    """The robot block from ``computeAllTerms``'s data, then J_a (analytic laws). Returns 0,
-    F_BAD_INPUT or F_ANALYTIC."""
-    if _state_into(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, params, w.robot):
-        return F_BAD_INPUT
-    return _after_robot(dq, w, euler)
-
-
-# One whole sample in one call: robot stage (kinematic laws: the compiled forward kinematics
-# of Robot._chain; dynamic laws: after computeAllTerms, with analytic terms), wrench,
-# coordinates and law. Four variants (kinematic/dynamic × path/surface) so that each takes only
-# the arrays it reads.
-
-
-@njit(cache=True)
-def nb_sample_path_kin(q, dq, w_in, sensor, chain, params, meta, data, st, ori, ws):  # type: ignore[no-untyped-def]
+def nb_sample_path_kin(q, dq, w_in, sensor, chain, params, meta, data, st, ws):  # type: ignore[no-untyped-def]
     """Kinematic law on a path (compiled forward kinematics). Returns LawStatus + SampleFlag."""
     w = ws[0]
-    code = _kinematic_robot_stage(q, dq, chain, params, w, w.euler != 0.0)
+    if _chain_kinematics_into(chain, q, dq, params, w.robot):
+        return F_BAD_INPUT
+    code = _analytic_stage(dq, w)
     if code != 0:
         return code
-    return _path_and_law(w_in, sensor, meta, data, st, ori, w)
+    nb_wrench_on(w_in, sensor, w)
+    flag = _path_stage(meta, data, st, w)
+    if flag == F_COORDS:
+        return flag
+    return nb_law_sample(w, dq) + flag
 
 
 @njit(cache=True)
 def nb_sample_path_dyn(  # type: ignore[no-untyped-def]
-    q, dq, w_in, sensor, Ri, ti, Jw, Mt, nle, v6, a6, params, meta, data, st, ori, ws
+    q, dq, w_in, sensor, Ri, ti, Jw, Mt, nle, v6, a6, params, meta, data, st, ws
 ):
     """Dynamic law on a path, after ``computeAllTerms``. Returns LawStatus + SampleFlag."""
     w = ws[0]
-    code = _dynamic_robot_stage(q, dq, Ri, ti, Jw, Mt, nle, v6, a6, params, w, w.euler != 0.0)
+    if _state_into(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, params, w.robot):
+        return F_BAD_INPUT
+    code = _analytic_stage(dq, w)
     if code != 0:
         return code
-    code = _path_and_law(w_in, sensor, meta, data, st, ori, w)
-    return _torque_stage_after(code, w, dq)
+    nb_wrench_on(w_in, sensor, w)
+    flag = _path_stage(meta, data, st, w)
+    if flag == F_COORDS:
+        return flag
+    return nb_law_sample(w, dq) + flag
 
 
 @njit(cache=True)
 def nb_sample_surface_kin(  # type: ignore[no-untyped-def]
-    q, dq, w_in, sensor, chain, params, prm, kind, st, ori, ws
+    q, dq, w_in, sensor, chain, params, prm, kind, st, ws
 ):
     """Kinematic law on a surface (compiled forward kinematics). Returns LawStatus + SampleFlag."""
     w = ws[0]
-    code = _kinematic_robot_stage(q, dq, chain, params, w, w.euler != 0.0)
+    if _chain_kinematics_into(chain, q, dq, params, w.robot):
+        return F_BAD_INPUT
+    code = _analytic_stage(dq, w)
     if code != 0:
         return code
-    return _surface_and_law(w_in, sensor, prm, kind, st, ori, w)
+    nb_wrench_on(w_in, sensor, w)
+    flag = _surface_stage(prm, kind, st, w)
+    if flag == F_COORDS:
+        return flag
+    return nb_law_sample(w, dq) + flag
 
 
 @njit(cache=True)
 def nb_sample_surface_dyn(  # type: ignore[no-untyped-def]
-    q,
-    dq,
-    w_in,
-    sensor,
-    Ri,
-    ti,
-    Jw,
-    Mt,
-    nle,
-    v6,
-    a6,
-    params,
-    prm,
-    kind,
-    st,
-    ori,
-    ws,
+    q, dq, w_in, sensor, Ri, ti, Jw, Mt, nle, v6, a6, params, prm, kind, st, ws
 ):
     """Dynamic law on a surface, after ``computeAllTerms``. Returns LawStatus + SampleFlag."""
     w = ws[0]
-    code = _dynamic_robot_stage(q, dq, Ri, ti, Jw, Mt, nle, v6, a6, params, w, w.euler != 0.0)
+    if _state_into(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, params, w.robot):
+        return F_BAD_INPUT
+    code = _analytic_stage(dq, w)
     if code != 0:
         return code
-    code = _surface_and_law(w_in, sensor, prm, kind, st, ori, w)
-    return _torque_stage_after(code, w, dq)
+    nb_wrench_on(w_in, sensor, w)
+    flag = _surface_stage(prm, kind, st, w)
+    if flag == F_COORDS:
+        return flag
+    return nb_law_sample(w, dq) + flag

@@ -15,16 +15,17 @@ joint count ``n`` by the factories below; the kernels read them by name::
 Rows ``i`` are the 6 task-space rows of every law (0..k−1 tangential η, k..2 transversal ξ,
 3..5 rotational); ``j`` runs over the n joints.
 
-    c = ws[0].coords                 # the manifold coordinates of the sample (geometry's record)
-    c.J_hat, c.eta, c.xi, c.E        # Ĵ = L J, η, ξ, E (path (37)–(38), surface (7)–(13))
-
-The coordinates record is the one the coordinates' kernel writes: ``path_sample_dtype(n)``
-of :mod:`vfix.geometry._curve_kernels` for a path, ``surface_sample_dtype(n)`` of
-:mod:`vfix.geometry._surface_kernels` for a surface (the same names for the common fields), so
-the workspace's dtype depends on the manifold (:func:`manifold_workspace_dtype`).
-
-What is still addressed by offsets: the robot block (``robot``, :mod:`vfix.robot.robot`'s
-``OUT_*`` layout), which the robot's kernels fill.
+The orientation reference of the sample (σ_r, S_r, c_r) is the record ``ws[0].ori``
+(:data:`ORIENTATION_REFERENCE`). The manifold coordinates of the sample are the record
+``ws[0].coords`` that the coordinates' kernel writes: ``path_sample_dtype(n)`` of
+:mod:`vfix.geometry._curve_kernels` for a path ((37)–(38)), ``surface_sample_dtype(n)`` of
+:mod:`vfix.geometry._surface_kernels` for a surface ((7)–(13)), with the same names for the
+common fields (``c.J_hat``, ``c.eta``, ``c.xi``, ``c.E``, ``c.margin``, …); so the workspace's
+dtype depends on the manifold (:func:`manifold_workspace_dtype`). What is still addressed by
+offsets: the robot block (``robot``, :mod:`vfix.robot.robot`'s ``OUT_*`` layout), which the
+robot's kernels fill; :func:`vfix.control.sample_kernels.nb_law_inputs` hands the law both by
+name (:class:`~vfix.control.law_kernels.RobotTerms`,
+:class:`~vfix.control.law_kernels.CoordinateTerms`).
 
 The results of the kernels are :class:`LawStatus` (the law itself) and :class:`SampleFlag`
 (the stages before it, and the coordinates' feasibility); the kernels return plain ints made
@@ -124,9 +125,20 @@ def law_telemetry_dtype(n: int) -> np.dtype:
     )
 
 
+ORIENTATION_REFERENCE = np.dtype(
+    [
+        ("sigma_r", _F8, (3,)),  # σ_r: ZYX angles of R_d = R(σ_r) [rad]
+        ("S_r", _F8, (3, 3)),  # S_r = ∂σ_r/∂η (columns ≥ k zero): σ̇_r = S_r η̇, ω_d = T(σ_r) σ̇_r
+        ("c_r", _F8, (3,)),  # c_r: σ̈_r = S_r η̈ + c_r [rad/s²] (the dynamic law's ω̇_d)
+    ]
+)
+"""The orientation reference of one sample (:class:`vfix.control.references.OrientationReference`
+fills it; the orientation laws (26)/(32) and the Euler rows read it)."""
+
+
 @functools.cache
 def law_dtype(n: int) -> np.dtype:
-    """One law's parameters, reference state, telemetry, boundary law and sample time."""
+    """One law's parameters, reference state, telemetry, boundary law, sample time and kind."""
     return np.dtype(
         [
             ("P", LAW_PARAMS),
@@ -134,6 +146,8 @@ def law_dtype(n: int) -> np.dtype:
             ("tel", law_telemetry_dtype(n)),
             ("end", ENDS),
             ("dt", _F8),  # sample time T_s [s]
+            ("dynamic", _F8),  # 1.0: dynamic law, τ_d of (17)/(39); 0.0: kinematic, q̇_ref (29)/(43)
+            ("analytic", _F8),  # 1.0: Euler rows of (19)/(31) with J_a (50); 0.0: (26)/(32)
         ]
     )
 
@@ -180,16 +194,15 @@ def manifold_workspace_dtype(n: int, robot_size: int, coords: np.dtype) -> np.dt
     return np.dtype(
         [
             ("law", law_dtype(n)),
+            ("ori", ORIENTATION_REFERENCE),  # σ_r, S_r, c_r of the sample
             ("fc", friction_dtype(n)),
             ("J_a", _F8, (ROWS, n)),  # J_a = blockdiag(I, T⁻¹) J_g (50), analytic laws
             ("Jdot_a_qdot", _F8, (ROWS,)),  # J̇_a q̇
             ("y_dot_a", _F8, (ROWS,)),  # J_a q̇
             ("robot", _F8, (robot_size,)),  # robot block, vfix.robot.robot OUT_* layout
-            ("coords", coords),  # the manifold coordinates of the sample (by field name)
+            ("coords", coords),  # the manifold coordinates of the sample, by field name
             ("wrench", _F8, (6,)),  # the wrench [f; m] (world, about the TCP) last used
             ("sensor_pose", _F8, (12,)),  # sensor in TCP coordinates: R_ts (9, row-major), p_ts
-            ("dynamic", _F8),  # 1.0: a dynamic law (torque command), 0.0: kinematic (q̇_ref)
-            ("euler", _F8),  # 1.0: analytic-Jacobian laws (the coordinates get J_a, (50))
             ("zero", _F8),  # constant 0.0 (telemetry gather)
             ("one", _F8),  # constant 1.0 (telemetry gather)
         ]
