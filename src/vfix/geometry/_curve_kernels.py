@@ -249,7 +249,7 @@ def frame_from_normal(d, s, F):
     for k in range(3):
         for c in range(3):
             U[k, c] = d[k + 1, c]
-    _normalize_jet(U, F, 0)
+    _normalize_jet(U, F, np.int64(0))  # not a literal: one specialization for both columns
     a0 = 0.0
     a1 = 0.0
     a2 = 0.0
@@ -267,7 +267,7 @@ def frame_from_normal(d, s, F):
         U[0, c] = s[0, c] - t0 * a0
         U[1, c] = s[1, c] - t1 * a0 - t0 * a1
         U[2, c] = s[2, c] - t2 * a0 - 2.0 * t1 * a1 - t0 * a2
-    _normalize_jet(U, F, 1)
+    _normalize_jet(U, F, np.int64(1))
     _third_column(F)
 
 

@@ -74,15 +74,16 @@ def nb_wrap(a: float) -> float:
     return (a + math.pi) % _TWO_PI - math.pi
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def t_vec(a: np.ndarray, o: int = 0) -> tuple[float, float, float]:
-    """``(a[o], a[o+1], a[o+2])``."""
+    """``(a[o], a[o+1], a[o+2])``. Inlined: called with literal offsets and with many array
+    types (plain, nested in a record), it would otherwise compile once per combination."""
     return (a[o], a[o + 1], a[o + 2])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def t_mat(A: np.ndarray) -> tuple:
-    """A (3, 3) array as a row-major 9-tuple."""
+    """A (3, 3) array as a row-major 9-tuple (inlined, as :func:`t_vec`)."""
     return (A[0, 0], A[0, 1], A[0, 2], A[1, 0], A[1, 1], A[1, 2], A[2, 0], A[2, 1], A[2, 2])
 
 
