@@ -262,22 +262,26 @@ def _truth_source(plant: Any) -> tuple[Callable[[], None] | None, np.ndarray]:
     """The plant's TCP truth as an (18,) vector [p, R row-major, v, ω] and how to refresh it.
 
     A plant with ``truth_vector()`` keeps that view current itself (no refresh: None); others
-    are queried through ``truth_into`` or ``tcp_pose`` / ``tcp_velocity`` into a buffer.
+    are queried through ``truth_into`` or ``tcp_pose`` / ``tcp_velocity`` into a buffer. The
+    vector is read-only either way (``MujocoPlant.truth_vector`` is), so the operators' kernels
+    see one array type and compile once.
     """
     vector = getattr(plant, "truth_vector", None)
     if vector is not None:
         return None, vector()
     buf = np.zeros(18)
     p, R, v, om = buf[0:3], buf[3:12].reshape(3, 3), buf[12:15], buf[15:18]
+    view = buf.view()
+    view.flags.writeable = False
     into = getattr(plant, "truth_into", None)
     if into is not None:
-        return (lambda: into(p, R, v, om)), buf
+        return (lambda: into(p, R, v, om)), view
 
     def fill() -> None:
         p[:], R[:] = plant.tcp_pose()
         v[:], om[:] = plant.tcp_velocity()
 
-    return fill, buf
+    return fill, view
 
 
 def _flat_telemetry(controller: Any, n: int) -> tuple[Any, np.ndarray, tuple] | None:
