@@ -20,6 +20,7 @@ from vfix.control.workspace import (
 )
 from vfix.errors import NumericalError
 from vfix.geometry import Circle
+from vfix.geometry._curve_kernels import path_sample_dtype
 from vfix.robot import Robot
 
 SIG = np.array([0.0, math.pi / 4, math.pi - 0.1])
@@ -36,10 +37,12 @@ def test_law_status_and_sample_flags_do_not_overlap() -> None:
 
 @pytest.mark.parametrize("n", [6, 7])
 def test_workspace_records_are_sized_by_the_joint_count(n: int) -> None:
-    """The command, J_a and the friction state follow n; the flat view aliases the record."""
-    ws, flat = new_workspace(manifold_workspace_dtype(n, 106, 43 + 6 * n))
+    """The command, J_a, the friction state and the coordinates follow n; the flat view
+    aliases the record."""
+    ws, flat = new_workspace(manifold_workspace_dtype(n, 106, path_sample_dtype(n)))
     w = ws[0]
     assert w["law"]["tel"]["cmd"].shape == (n,)
+    assert w["coords"]["J_hat"].shape == (6, n)
     assert w["J_a"].shape == (6, n)
     assert w["fc"]["D_prev"].shape == (n, n)
     w["law"]["tel"]["cmd"][n - 1] = 7.0
