@@ -205,6 +205,11 @@ def test_package_and_relative_mesh_paths_are_resolved(pkg):
     assert plant.build_report.fk_difference < FK_TOL
     assert_agree(robot, plant)
     assert_steps_as_modelled(robot, plant)
+    # a payload in the controller's model only (Robot.with_payload) is no plant difference
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        heavy = MujocoPlant.from_robot(robot.with_payload(1.0))
+    assert np.isnan(heavy.build_report.mass_matrix_difference)
 
 
 def test_package_dirs_find_a_package_elsewhere(tmp_path, pkg):
@@ -339,6 +344,44 @@ def test_self_collision_is_off_by_default_and_a_colliding_start_is_reported(pkg)
         colliding.reset(robot.q_home)
     assert colliding.data.ncon > 0
     assert colliding.start_contacts[0].startswith("base_link - link1")
+
+
+def _arm_mjcf() -> str:
+    """A 6-hinge MJCF with sensor and TCP bodies and a slide finger (off the TCP chain)."""
+    body = close = ""
+    for i, (axis, _xyz) in enumerate(_JOINTS, start=1):
+        body += (
+            f'<body name="link{i}" pos="0 0.05 0.2" euler="0 0 0.2"><joint name="joint{i}" '
+            f'type="hinge" axis="{axis}" range="-3 3"/><inertial pos="0.01 0 0.05" '
+            f'mass="{2 - 0.2 * i}" diaginertia="0.01 0.012 0.009"/>'
+            '<geom type="capsule" fromto="0 0 0 0 0 0.15" size="0.03"/>'
+        )
+        close += "</body>"
+    tip = (
+        '<body name="ft_sensor" pos="0 0 0.05"><inertial pos="0 0 0" mass="0.3" '
+        'diaginertia="0.001 0.001 0.001"/><body name="tcp" pos="0 0 0.1" euler="0.2 0 0">'
+        '<inertial pos="0 0 0" mass="0.3" diaginertia="0.001 0.001 0.001"/></body></body>'
+        '<body name="finger" pos="0 0.02 0.05"><joint name="finger_joint" type="slide" '
+        'axis="0 1 0" range="0 0.04"/><inertial pos="0 0 0" mass="0.2" '
+        'diaginertia="0.0002 0.0002 0.0001"/></body>'
+    )
+    return (
+        '<mujoco model="arm"><compiler angle="radian"/>'
+        f"<worldbody>{body}{tip}{close}</worldbody></mujoco>"
+    )
+
+
+def test_mjcf_with_a_locked_slide_joint(tmp_path):
+    path = tmp_path / "arm.xml"
+    path.write_text(_arm_mjcf())
+    robot = Robot.from_mjcf(
+        path, tcp_frame="tcp", sensor_frame="ft_sensor", locked_joints={"finger_joint": 0.03}
+    )
+    assert robot.description.locked == (("finger_joint", 0.03),)
+    plant = MujocoPlant.from_robot(robot)
+    assert plant.build_report.locked == {"finger_joint": 0.03}
+    assert_agree(robot, plant)
+    assert_steps_as_modelled(robot, plant)
 
 
 def test_builtin_robot_plant_is_unchanged():

@@ -391,7 +391,8 @@ def agreement(
         qs: postures (k, n) [rad]; default :func:`sample_configurations`.
 
     Returns:
-        ``(fk_difference [m or rotation entry], mass_matrix_difference [kg m²])``. The
+        ``(fk_difference [m or rotation entry], mass_matrix_difference [kg m²])``; the latter
+        is NaN for a robot with a payload from ``Robot.with_payload`` (not in the file). The
         plant's own armature and payload options are not part of the robot and must be zero
         for the D(q) comparison to mean anything.
     """
@@ -406,6 +407,11 @@ def agreement(
     if robot.sensor_frame is not None:
         sites.append((report.sensor_site, robot.sensor_frame))
     D = np.zeros((model.nv, model.nv))
+    # a payload added with Robot.with_payload is in the robot's model only (model mismatch on
+    # purpose): D(q) is not compared then (NaN)
+    compare_d = not getattr(robot, "payload_mass", 0.0)
+    if not compare_d:
+        d_err = math.nan
     for q in qs:
         data.qpos[idx] = q
         mujoco.mj_forward(model, data)
@@ -417,9 +423,10 @@ def agreement(
                 float(np.max(np.abs(data.site_xpos[sid] - p))),
                 float(np.max(np.abs(data.site_xmat[sid].reshape(3, 3) - R))),
             )
-        mujoco.mj_fullM(model, data, D)
-        D_mj = D[np.ix_(dof, dof)]
-        d_err = max(d_err, float(np.max(np.abs(D_mj - robot.mass_matrix(q)))))
+        if compare_d:
+            mujoco.mj_fullM(model, data, D)
+            D_mj = D[np.ix_(dof, dof)]
+            d_err = max(d_err, float(np.max(np.abs(D_mj - robot.mass_matrix(q)))))
     report.fk_difference = fk_err
     report.mass_matrix_difference = d_err
     return fk_err, d_err
@@ -427,7 +434,8 @@ def agreement(
 
 def warn_difference(report: BuildReport, where: str) -> None:
     """Warn (:class:`ModelDifferenceWarning`, and log) when D(q) of plant and robot differ."""
-    if report.mass_matrix_difference <= MASS_MATRIX_TOLERANCE and not report.balanced_inertia:
+    small = not report.mass_matrix_difference > MASS_MATRIX_TOLERANCE  # NaN: not compared
+    if small and not report.balanced_inertia:
         return
     why = (
         f"MuJoCo refused an inertia ({report.refused!r}) and balanceinertia was switched on"

@@ -451,7 +451,9 @@ class MujocoPlant:
             self._tcp = _Frame(m, cfg.tcp_frame)
         except KeyError:
             raise InvalidRobotModel(
-                f"TCP frame {cfg.tcp_frame!r} is neither a site nor a body of {path}",
+                f"TCP frame {cfg.tcp_frame!r} is neither a site nor a body of {path}; for a "
+                "Robot loaded from this file use MujocoPlant.from_robot(robot), which adds the "
+                "robot's TCP and sensor frames as sites",
                 name="tcp_frame",
                 value=cfg.tcp_frame,
             ) from None
