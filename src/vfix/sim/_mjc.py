@@ -21,6 +21,7 @@ points were found (else the plant falls back to the Python-driven period).
 from __future__ import annotations
 
 import ctypes
+import functools
 import logging
 import math
 from pathlib import Path
@@ -40,8 +41,10 @@ from vfix.sim._kernels import (
     torque_apply,
 )
 
-__all__ = ["FN_SIZE", "PYTHON_CALLS", "WRENCH", "available", "function_table", "joint_offset",
-           "period", "period_py", "task_offset", "truth", "truth_py", "ws_size"]  # fmt: skip
+__all__ = ["FN_SIZE", "PYTHON_CALLS", "TRUTH_SIZE", "WRENCH", "available", "function_table",
+           "new_workspace", "period", "period_py", "plant_workspace_dtype", "records", "truth",
+           "truth_py",
+           "truth_view"]  # fmt: skip
 
 _log = logging.getLogger(__name__)
 
@@ -50,52 +53,73 @@ FN_STEP1, FN_STEP2, FN_APPLYFT, FN_OBJVEL = 0, 1, 2, 3
 FN_SIZE = 4
 _NAMES = ("mj_step1", "mj_step2", "mj_applyFT", "mj_objectVelocity")
 
-# integer parameters of ``period`` (``iparams``); I_NJ: the arm's joint count n
-I_VELOCITY, I_SUBSTEPS, I_FEEDFORWARD, I_BODY, I_OBJTYPE, I_OBJID, I_FRESH, I_NJ = range(8)
-I_SIZE = 8
-
-# The plant's float workspace: first N_JOINT_BLOCKS joint-space blocks of n entries each (block
-# k at k·n, :func:`joint_offset`), then the task-space block (:func:`task_offset`, sizes fixed by
-# 3-D space: a wrench or twist is WRENCH = 6 numbers whatever the arm's n).
-J_TAU_OP = 0  # operator generalized force J_gᵀ w
-J_TAU = 1  # applied joint torque (mean over the substeps)
-J_TAU_SUM = 2
-J_QVEL_REF = 3
-J_INTEG = 4
-J_HELD = 5
-J_SAT = 6
-J_KV = 7
-J_KI = 8
-J_TAU_MAX = 9
-J_DQ_MAX = 10
-J_VISCOUS = 11
-N_JOINT_BLOCKS = 12
-
-WRENCH = 6  # [f; m] or [ω; v]: a task-space 6-vector
-T_W_OP = 0  # operator wrench (WRENCH,), world axes about the TCP
-T_TWIST = 6  # MuJoCo's [ω; v] of the TCP (WRENCH,)
-T_P = 12  # TCP position (3,)
-T_R = 15  # TCP orientation, row-major (9,)
-T_V = 24  # TCP linear velocity (3,)
-T_OMEGA = 27  # TCP angular velocity (3,)
-T_WS = 30  # the operator wrench as the sensor sees it at the new pose (sensor axes, WRENCH)
-T_SIZE = 36
-TRUTH_SIZE = 18  # p, R, v, ω from T_P on
+WRENCH = 6  # [f; m] or [ω; v]: a task-space 6-vector whatever the arm's n
+TRUTH_FIELDS = ("p", "R", "v", "omega")  # the TCP truth, contiguous in the workspace (18 floats)
+TRUTH_SIZE = 18
+_F8, _I8 = np.float64, np.int64
 
 
-def joint_offset(block: int, nj: int) -> int:
-    """Start of joint block ``block`` (a J_* index) in the workspace of an nj-joint arm."""
-    return block * nj
+@functools.cache
+def plant_workspace_dtype(nj: int) -> np.dtype:
+    """The record the compiled period reads and writes, for an arm of ``nj`` joints.
+
+    Parameters set once by the plant (int64), the servo's and the period's state per joint
+    ((nj,) float64 each) and the task-space results (world axes). :class:`MujocoPlant`'s
+    attributes (``tau_max``, ``servo_kv``, the truth views, …) are views of its fields.
+    """
+    vec = (nj,)
+    return np.dtype(
+        [
+            # parameters
+            ("velocity", _I8),  # 1: velocity-servo command (q̇_ref), 0: torque command
+            ("substeps", _I8),  # MuJoCo steps per control period
+            ("feedforward", _I8),  # 1: the servo adds the bias torque qfrc_bias
+            ("body", _I8),  # body id the operator wrench acts on (mj_applyFT)
+            ("objtype", _I8),  # mjtObj of the TCP frame (mj_objectVelocity)
+            ("objid", _I8),  # its id
+            ("fresh", _I8),  # 1: mj_step1 of the current state has run (after reset)
+            # joint space, (nj,) each
+            ("tau_op", _F8, vec),  # operator generalized force J_gᵀ w [N m]
+            ("tau", _F8, vec),  # applied joint torque, mean over the substeps [N m]
+            ("tau_sum", _F8, vec),  # its running sum over the substeps
+            ("qvel_ref", _F8, vec),  # velocity command q̇_ref [rad/s]
+            ("integ", _F8, vec),  # servo integrator ∫(q̇_ref − q̇) [rad]
+            ("held", _F8, vec),  # torque held by a saturated servo [N m]
+            ("sat", _F8, vec),  # 1.0 where the servo saturated in the last substep
+            ("kv", _F8, vec),  # servo P gains [N m s/rad]
+            ("ki", _F8, vec),  # servo I gains [N m/rad]
+            ("tau_max", _F8, vec),  # joint torque limits [N m] (inf: none)
+            ("dq_max", _F8, vec),  # joint velocity limits [rad/s] (inf: none)
+            ("viscous", _F8, vec),  # the arm's viscous friction (dof_damping) [N m s/rad]
+            # task space
+            ("w_op", _F8, (WRENCH,)),  # operator wrench [f; m], world axes about the TCP
+            ("twist", _F8, (WRENCH,)),  # MuJoCo's [ω; v] of the TCP
+            ("p", _F8, (3,)),  # TCP position [m]
+            ("R", _F8, (3, 3)),  # TCP orientation
+            ("v", _F8, (3,)),  # TCP linear velocity [m/s]
+            ("omega", _F8, (3,)),  # TCP angular velocity [rad/s]
+            ("w_sensor", _F8, (WRENCH,)),  # the operator wrench as the sensor sees it
+        ]
+    )
 
 
-def task_offset(offset: int, nj: int) -> int:
-    """Start of task-space entry ``offset`` (a T_* offset) in the workspace of an nj-joint arm."""
-    return N_JOINT_BLOCKS * nj + offset
+def new_workspace(nj: int) -> np.ndarray:
+    """A zeroed plant workspace, shape (1,) (the kernels' argument: a plain ndarray, which
+    numba's dispatcher types fast; :func:`records` gives the view Python code reads by
+    attribute)."""
+    return np.zeros(1, dtype=plant_workspace_dtype(nj))
 
 
-def ws_size(nj: int) -> int:
-    """Length of the float workspace of an nj-joint arm."""
-    return N_JOINT_BLOCKS * nj + T_SIZE
+def records(ws: np.ndarray) -> np.recarray:
+    """``ws`` as a record array: ``records(ws)[0].tau`` in Python reads like ``ws[0].tau`` in a
+    kernel (the Python-driven period :func:`period_py` runs on it)."""
+    return ws.view(np.recarray)
+
+
+def truth_view(ws: np.ndarray) -> np.ndarray:
+    """The TCP truth (p, R row-major, v, ω) of workspace ``ws`` as one (18,) float64 view."""
+    start = ws.dtype.fields[TRUTH_FIELDS[0]][1]
+    return np.ndarray((TRUTH_SIZE,), np.float64, buffer=ws, offset=start)
 
 
 _table: np.ndarray | None = None
@@ -244,50 +268,32 @@ def _py_object_velocity(ctx: tuple, objtype, objid, res) -> None:  # type: ignor
 
 # ---------------------------------------------------------------- the period
 @njit(cache=True, inline="always")
-def _jblock(ws, block, nj):
-    """Joint block ``block`` (J_*) of the workspace, (nj,) view."""
-    return ws[block * nj : (block + 1) * nj]
-
-
-@njit(cache=True, inline="always")
-def _tblock(ws, offset, size, nj):
-    """Task-space entry at ``offset`` (T_*) of the workspace, (size,) view."""
-    o = N_JOINT_BLOCKS * nj + offset
-    return ws[o : o + size]
-
-
-@njit(cache=True, inline="always")
-def truth_with(object_velocity, ctx, ip, ws, tcp_pos, tcp_mat, sensor_pos, sensor_mat):
-    """TCP truth of the current state into ``ws`` (T_P, T_R, T_V, T_OMEGA, via T_TWIST) and the
-    operator wrench T_W_OP as the sensor sees it (T_WS,
-    :func:`vfix.geometry.primitives.nb_wrench_world_to_sensor`)."""
-    nj = ip[I_NJ]
-    tw = _tblock(ws, T_TWIST, WRENCH, nj)
-    object_velocity(ctx, ip[I_OBJTYPE], ip[I_OBJID], tw)
-    p = _tblock(ws, T_P, 3, nj)
-    v = _tblock(ws, T_V, 3, nj)
-    om = _tblock(ws, T_OMEGA, 3, nj)
-    R = _tblock(ws, T_R, 9, nj)
+def truth_with(object_velocity, ctx, ws, tcp_pos, tcp_mat, sensor_pos, sensor_mat):
+    """TCP truth of the current state into the workspace record ``ws[0]`` (``p``, ``R``, ``v``,
+    ``omega``, via ``twist``) and the operator wrench ``w_op`` as the sensor sees it
+    (``w_sensor``, :func:`vfix.geometry.primitives.nb_wrench_world_to_sensor`)."""
+    s = ws[0]
+    tw = s.twist
+    object_velocity(ctx, s.objtype, s.objid, tw)
     for j in range(3):
-        p[j] = tcp_pos[j]
-        v[j] = tw[3 + j]
-        om[j] = tw[j]
-    for j in range(9):
-        R[j] = tcp_mat[j]
-    w_op = _tblock(ws, T_W_OP, WRENCH, nj)
-    nb_wrench_world_to_sensor(sensor_mat, sensor_pos, tcp_pos, w_op, _tblock(ws, T_WS, WRENCH, nj))
+        s.p[j] = tcp_pos[j]
+        s.v[j] = tw[3 + j]
+        s.omega[j] = tw[j]
+        for c in range(3):
+            s.R[j, c] = tcp_mat[3 * j + c]
+    # slices: plain arrays, so the primitive is compiled once for every caller
+    nb_wrench_world_to_sensor(sensor_mat, sensor_pos, tcp_pos, s.w_op[:], s.w_sensor[:])
 
 
 @njit(cache=True)
-def truth(fn, ma, da, ip, ws, tcp_pos, tcp_mat, sensor_pos, sensor_mat):  # pragma: no cover
+def truth(fn, ma, da, ws, tcp_pos, tcp_mat, sensor_pos, sensor_mat):  # pragma: no cover
     """:func:`truth_with` through the C functions."""
-    truth_with(_c_object_velocity, (fn, ma, da), ip, ws, tcp_pos, tcp_mat, sensor_pos,
-               sensor_mat)  # fmt: skip
+    truth_with(_c_object_velocity, (fn, ma, da), ws, tcp_pos, tcp_mat, sensor_pos, sensor_mat)
 
 
 @njit(cache=True, inline="always")
 def period_with(
-    step1, step2, apply_ft, object_velocity, truth_fn, ctx, ip, h, cmd, w, ws, qpos, qvel,
+    step1, step2, apply_ft, object_velocity, truth_fn, ctx, h, cmd, w, ws, qpos, qvel,
     qfrc_applied, qfrc_bias, dof_damping, tcp_pos, tcp_mat, sensor_pos, sensor_mat,
 ):  # fmt: skip
     """Advance one control period; returns the state check (−2: non-finite input, −1:
@@ -297,65 +303,61 @@ def period_with(
     ``apply_ft(ctx, force, torque, point, body, qfrc)``, ``object_velocity(ctx, objtype, objid,
     res)`` are MuJoCo's ``mj_step1``, ``mj_step2``, ``mj_applyFT``, ``mj_objectVelocity``
     (:func:`period`: compiled C calls; :func:`period_py`: the bindings), ``truth_fn`` is
-    :func:`truth_with` (its Python function for :func:`period_py`). ``ip`` holds the I_*
-    integers (I_NJ: the joint count n), ``ws`` the plant's workspace (J_* joint blocks, T_* task
-    entries); MuJoCo arrays are the bindings' views of ``mjData``/``mjModel``.
-    Afterwards ``ws`` holds the applied torque (J_TAU, mean over the substeps) and
-    :func:`truth_with` of the new state, and ``mj_step1`` of the new state has run
-    (the next period starts with ``mj_step2``).
+    :func:`truth_with` (its Python function for :func:`period_py`). ``ws`` is the plant's
+    workspace (:func:`plant_workspace_dtype`, shape (1,)), ``cmd`` the command (nj,) (torque
+    [N m] or q̇_ref [rad/s]), ``w`` the operator wrench (6,) [N, N m] (world axes, about the
+    TCP), ``h`` the MuJoCo time step [s]; MuJoCo arrays are the bindings' views of
+    ``mjData``/``mjModel``. Afterwards ``ws[0]`` holds the applied torque (``tau``, mean over
+    the substeps) and :func:`truth_with` of the new state, and ``mj_step1`` of the new state
+    has run (the next period starts with ``mj_step2``).
     """
-    nj = ip[I_NJ]
+    s = ws[0]
+    nj = cmd.shape[0]
     for i in range(nj):
         if not math.isfinite(cmd[i]):
             return -2.0
     for i in range(WRENCH):
         if not math.isfinite(w[i]):
             return -2.0
-    if ip[I_FRESH] == 0:
+    if s.fresh == 0:
         step1(ctx)
-    tau_op = _jblock(ws, J_TAU_OP, nj)
-    w_op = _tblock(ws, T_W_OP, WRENCH, nj)
+    w_op = s.w_op
+    tau_op = s.tau_op
     for i in range(WRENCH):
         w_op[i] = w[i]
     for i in range(nj):
         tau_op[i] = 0.0
-    apply_ft(ctx, w_op[0:3], w_op[3:6], tcp_pos, ip[I_BODY], tau_op)
-    n = ip[I_SUBSTEPS]
-    tau = _jblock(ws, J_TAU, nj)
-    tau_max = _jblock(ws, J_TAU_MAX, nj)
-    if ip[I_VELOCITY] == 0:
-        torque_apply(cmd, tau_max, tau_op, tau, qfrc_applied)
+    apply_ft(ctx, w_op[0:3], w_op[3:6], tcp_pos, s.body, tau_op[:])
+    n = s.substeps
+    tau = s.tau
+    if s.velocity == 0:
+        torque_apply(cmd, s.tau_max[:], tau_op[:], tau[:], qfrc_applied)
         step2(ctx)
         for _ in range(n - 1):
             step1(ctx)
             step2(ctx)
     else:
-        qvel_ref = _jblock(ws, J_QVEL_REF, nj)
-        integ = _jblock(ws, J_INTEG, nj)
-        held = _jblock(ws, J_HELD, nj)
-        sat = _jblock(ws, J_SAT, nj)
-        kv = _jblock(ws, J_KV, nj)
-        ki = _jblock(ws, J_KI, nj)
-        viscous = _jblock(ws, J_VISCOUS, nj)
-        tau_sum = _jblock(ws, J_TAU_SUM, nj)
-        use_ff = ip[I_FEEDFORWARD] != 0
+        qvel_ref = s.qvel_ref
+        tau_sum = s.tau_sum
+        use_ff = s.feedforward != 0
         for i in range(nj):
             qvel_ref[i] = cmd[i]
             tau_sum[i] = 0.0
-        for s in range(n):
-            if s > 0:
+        for k in range(n):
+            if k > 0:
                 step1(ctx)
             servo_substep(
-                qvel, qvel_ref, integ, kv, ki, qfrc_bias, use_ff, tau_max, h, viscous, tau_op,
-                held, sat, dof_damping, qfrc_applied,
+                qvel, qvel_ref[:], s.integ[:], s.kv[:], s.ki[:], qfrc_bias, use_ff,
+                s.tau_max[:], h, s.viscous[:], tau_op[:], s.held[:], s.sat[:], dof_damping,
+                qfrc_applied,
             )  # fmt: skip
             step2(ctx)
-            servo_torque(qvel, kv, held, sat, tau_sum)
+            servo_torque(qvel, s.kv[:], s.held[:], s.sat[:], tau_sum[:])
         for i in range(nj):
             tau[i] = tau_sum[i] / n
     step1(ctx)
-    truth_fn(object_velocity, ctx, ip, ws, tcp_pos, tcp_mat, sensor_pos, sensor_mat)
-    return check_state(qpos, qvel, _jblock(ws, J_DQ_MAX, nj))
+    truth_fn(object_velocity, ctx, ws, tcp_pos, tcp_mat, sensor_pos, sensor_mat)
+    return check_state(qpos, qvel, s.dq_max[:])
 
 
 @njit(cache=True)
@@ -363,7 +365,6 @@ def period(
     fn: np.ndarray,
     ma: int,
     da: int,
-    ip: np.ndarray,
     h: float,
     cmd: np.ndarray,
     w: np.ndarray,
@@ -381,7 +382,7 @@ def period(
     """:func:`period_with` through MuJoCo's C functions (``fn``: their addresses, ``ma``/``da``:
     the mjModel/mjData addresses)."""
     return period_with(
-        _c_step1, _c_step2, _c_apply_ft, _c_object_velocity, truth_with, (fn, ma, da), ip, h,
+        _c_step1, _c_step2, _c_apply_ft, _c_object_velocity, truth_with, (fn, ma, da), h,
         cmd, w, ws,
         qpos, qvel, qfrc_applied, qfrc_bias, dof_damping, tcp_pos, tcp_mat, sensor_pos,
         sensor_mat,

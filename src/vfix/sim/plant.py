@@ -332,12 +332,11 @@ class _Frame:
             self.mat = data.xmat[self.id]
 
 
-def _vector_property(block: int, doc: str) -> property:
-    """A (n,) attribute of MujocoPlant stored in its workspace joint block ``block`` (J_*)."""
+def _vector_property(field: str, doc: str) -> property:
+    """A (n,) attribute of MujocoPlant stored in its workspace record's field ``field``."""
 
     def get(self: MujocoPlant) -> np.ndarray:
-        o = _mjc.joint_offset(block, self.nq)
-        return self._ws[o : o + self.nq]
+        return self._ws[0][field]
 
     def set_(self: MujocoPlant, value: Any) -> None:
         name = doc.split(" ", 1)[0]
@@ -353,8 +352,7 @@ def _vector_property(block: int, doc: str) -> property:
                 name=name,
                 value=value,
             )
-        o = _mjc.joint_offset(block, self.nq)
-        self._ws[o : o + self.nq] = v
+        self._ws[0][field] = v
 
     return property(get, set_, doc=doc)
 
@@ -433,7 +431,7 @@ class MujocoPlant:
             )
         nj = int(m.njnt)
         self.nq = nj
-        self._ws = np.zeros(_mjc.ws_size(nj))  # see _bind; tau_max etc. are views of it
+        self._ws = _mjc.new_workspace(nj)  # see _bind; tau_max etc. are views of it
         self.joint_names = [m.joint(i).name for i in range(nj)]
         try:
             self._tcp = _Frame(m, cfg.tcp_frame)
@@ -633,49 +631,36 @@ class MujocoPlant:
         self._tcp.bind(d)
         self._sensor_frame.bind(d)
         # the per-period state lives in one workspace that the compiled period (vfix.sim._mjc)
-        # reads and writes; the attributes below are views of its blocks
-        ws = self._ws
-
-        nj = self.nq
-
-        def joint(block: int) -> np.ndarray:
-            o = _mjc.joint_offset(block, nj)
-            return ws[o : o + nj]
-
-        def task(offset: int, size: int = _mjc.WRENCH) -> np.ndarray:
-            o = _mjc.task_offset(offset, nj)
-            return ws[o : o + size]
-
-        self._tau_op, self._w_op = joint(_mjc.J_TAU_OP), task(_mjc.T_W_OP)
-        self._tau, self._tau_sum = joint(_mjc.J_TAU), joint(_mjc.J_TAU_SUM)
-        self._qvel_ref, self._integ = joint(_mjc.J_QVEL_REF), joint(_mjc.J_INTEG)
-        self._held, self._saturated = joint(_mjc.J_HELD), joint(_mjc.J_SAT)
-        self._twist = task(_mjc.T_TWIST)
-        self._truth_p, self._truth_R = task(_mjc.T_P, 3), task(_mjc.T_R, 9).reshape(3, 3)
-        self._truth_v, self._truth_omega = task(_mjc.T_V, 3), task(_mjc.T_OMEGA, 3)
-        self._truth = task(_mjc.T_P, _mjc.TRUTH_SIZE)
-        self._w_sensor = task(_mjc.T_WS)
+        # reads and writes (a record, vfix.sim._mjc.plant_workspace_dtype); the attributes below
+        # are views of its fields
+        self._ws_py = _mjc.records(self._ws)  # the Python-driven period's view
+        r = self._ws_py[0]
+        self._tau_op, self._w_op = r.tau_op, r.w_op
+        self._tau, self._tau_sum = r.tau, r.tau_sum
+        self._qvel_ref, self._integ = r.qvel_ref, r.integ
+        self._held, self._saturated = r.held, r.sat
+        self._twist = r.twist
+        self._truth_p, self._truth_R = r.p, r.R
+        self._truth_v, self._truth_omega = r.v, r.omega
+        self._truth = _mjc.truth_view(self._ws)
+        self._w_sensor = r.w_sensor
         self._dof_damping = self.model.dof_damping
-        self._viscous_active = joint(_mjc.J_VISCOUS)
+        self._viscous_active = r.viscous
         self._viscous_active[:] = self.model.dof_damping
         self._warn_badqacc = d.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]
         self._fn = _mjc.function_table()
-        self._ip = np.zeros(_mjc.I_SIZE, dtype=np.int64)
-        self._ip[_mjc.I_VELOCITY] = int(self.command_mode == "velocity")
-        self._ip[_mjc.I_SUBSTEPS] = self.substeps
-        self._ip[_mjc.I_FEEDFORWARD] = int(bool(self.config.servo_feedforward))
-        self._ip[_mjc.I_BODY] = self._tcp.body
-        self._ip[_mjc.I_OBJTYPE] = int(self._tcp.vel_objtype)
-        self._ip[_mjc.I_OBJID] = self._tcp.id
-        self._ip[_mjc.I_FRESH] = 1  # step() requires reset(), which leaves mj_step1 done
-        self._ip[_mjc.I_NJ] = nj
+        r.velocity = int(self.command_mode == "velocity")
+        r.substeps = self.substeps
+        r.feedforward = int(bool(self.config.servo_feedforward))
+        r.body = self._tcp.body
+        r.objtype = int(self._tcp.vel_objtype)
+        r.objid = self._tcp.id
+        r.fresh = 1  # step() requires reset(), which leaves mj_step1 done
 
-    tau_max = _vector_property(_mjc.J_TAU_MAX, "tau_max (n,) [Nm]: joint torque limits.")
-    dq_max = _vector_property(
-        _mjc.J_DQ_MAX, "dq_max (n,) [rad/s]: joint velocity limits (inf: none)."
-    )
-    servo_kv = _vector_property(_mjc.J_KV, "servo_kv (n,) [Nm s/rad]: velocity-servo P gains.")
-    servo_ki = _vector_property(_mjc.J_KI, "servo_ki (n,) [Nm/rad]: velocity-servo I gains.")
+    tau_max = _vector_property("tau_max", "tau_max (n,) [Nm]: joint torque limits.")
+    dq_max = _vector_property("dq_max", "dq_max (n,) [rad/s]: joint velocity limits (inf: none).")
+    servo_kv = _vector_property("kv", "servo_kv (n,) [Nm s/rad]: velocity-servo P gains.")
+    servo_ki = _vector_property("ki", "servo_ki (n,) [Nm/rad]: velocity-servo I gains.")
 
     # ------------------------------------------------------------------ run-time API
     @property
@@ -783,23 +768,24 @@ class MujocoPlant:
                 f"got {cmd.shape} and {w.shape}"
             )
         if self._fn is not None and self.compiled:
-            ratio = _mjc.period(self._fn, self._maddr, self._daddr, *self._period_args(cmd, w))
+            ratio = _mjc.period(self._fn, self._maddr, self._daddr,
+                                *self._period_args(cmd, w, self._ws))  # fmt: skip
         else:
             ratio = _mjc.period_py(*_mjc.PYTHON_CALLS, (self.model, self.data),
-                                   *self._period_args(cmd, w))  # fmt: skip
+                                   *self._period_args(cmd, w, self._ws_py))  # fmt: skip
         if ratio == -2.0:
             self._raise_bad_input(cmd, w)
         self._k += 1
         self._check(ratio)
 
-    def _period_args(self, cmd: np.ndarray, w: np.ndarray) -> tuple:
-        """The arguments of :func:`vfix.sim._mjc.period_with` after the MuJoCo context."""
+    def _period_args(self, cmd: np.ndarray, w: np.ndarray, ws: np.ndarray) -> tuple:
+        """The arguments of :func:`vfix.sim._mjc.period_with` after the MuJoCo context (``ws``:
+        the workspace, or its record-array view for the Python-driven period)."""
         return (
-            self._ip,
             self.timestep,
             cmd,
             w,
-            self._ws,
+            ws,
             self._qpos,
             self._qvel,
             self._qfrc_applied,
@@ -821,11 +807,11 @@ class MujocoPlant:
         """TCP truth of the current state into the workspace (:func:`vfix.sim._mjc.truth_with`,
         what the period does at its end)."""
         tcp, sf = self._tcp, self._sensor_frame
-        args = (self._ip, self._ws, tcp.pos, tcp.mat, sf.pos, sf.mat)
+        args = (tcp.pos, tcp.mat, sf.pos, sf.mat)
         if self._fn is not None and self.compiled:
-            _mjc.truth(self._fn, self._maddr, self._daddr, *args)
+            _mjc.truth(self._fn, self._maddr, self._daddr, self._ws, *args)
         else:
-            _mjc.truth_py(_mjc.PYTHON_CALLS[3], (self.model, self.data), *args)
+            _mjc.truth_py(_mjc.PYTHON_CALLS[3], (self.model, self.data), self._ws_py, *args)
 
     def _check(self, ratio: float) -> None:
         """Act on the state check of a period (−1: diverged; else max |q̇|/q̇_max)."""
