@@ -474,3 +474,35 @@ def test_vendor_seven_joint_arms(name, tcp, n_locked):
         assert np.max(np.abs(R - robot.fk(q)[1])) < FK_TOL
     plant.step(robot.gravity(plant.q), np.zeros(6))
     assert np.all(np.isfinite(plant.q))
+
+
+@pytest.mark.parametrize("level", ["hard", "soft"])
+def test_vendor_xarm6_runs_a_guidance_fixture_on_its_plant(level):
+    """The issue's 'done when' for a UR-class file as shipped: a few lines, no editing."""
+    import math
+
+    from vfix.fixtures import GuidanceFixture
+    from vfix.geometry import Circle
+    from vfix.sim import ScriptedPush, run
+
+    path = _pybullet_file("xarm/xarm6_robot.urdf")
+    robot = Robot.from_urdf(path, tcp_frame="link6", sensor_frame="link6")
+    sigma_r = [0.0, math.pi, 0.0]
+    circle = Circle([0.35, 0.0, 0.25], 0.08, orientation=sigma_r)
+    fixture = GuidanceFixture(circle, level=level, law="dynamic", orientation="soft")
+    controller = fixture.controller(robot, dt=1e-3)
+    with pytest.warns(ModelDifferenceWarning):
+        plant = MujocoPlant.from_robot(robot, PlantConfig(command_mode="torque"))
+    plant.reset(robot.inverse_kinematics(circle.point_at(0.0), sigma_r))
+    force = 20.0
+    push = ScriptedPush(0.2, 0.8, [0.0, 0.0, -1.0], force, ramp=0.1)
+    log = run(plant, controller, push, 1.2, robot=robot)
+    xi = np.array([circle.closest_point(p).xi for p in log.p_tcp])
+    pushed = (log.t > 0.7) & (log.t < 0.95)
+    assert not controller.fault_names
+    if level == "hard":
+        assert np.max(np.abs(xi[pushed])) < 0.05e-3  # [m]
+    else:
+        expected = force / fixture.impedance.normal.k  # the static deflection F / k_perp
+        assert abs(np.mean(xi[pushed, 1]) - expected) < 0.05 * expected
+        assert np.max(np.abs(xi[-1])) < 0.1 * expected  # springs back
