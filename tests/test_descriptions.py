@@ -506,3 +506,60 @@ def test_vendor_xarm6_runs_a_guidance_fixture_on_its_plant(level):
         expected = force / fixture.impedance.normal.k  # the static deflection F / k_perp
         assert abs(np.mean(xi[pushed, 1]) - expected) < 0.05 * expected
         assert np.max(np.abs(xi[-1])) < 0.1 * expected  # springs back
+
+
+def test_vendor_xarm6_scenario_file(tmp_path):
+    """``[robot] model = "urdf"`` with a vendor file: the scenario builds robot and plant from
+    it (sensor at the TCP by default) and runs a soft fixture under a push."""
+    from vfix.scenarios.scenario import load_scenario
+
+    path = _pybullet_file("xarm/xarm6_robot.urdf")
+    scenario = tmp_path / "xarm.toml"
+    scenario.write_text(
+        f"""
+name = "xarm-soft"
+kind = "guidance"
+duration = 1.0
+seed = 0
+
+[robot]
+model = "urdf"
+path = {str(path)!r}
+tcp_frame = "link6"
+start_position = [0.43, 0.0, 0.25]
+start_orientation = [0.0, 3.141592653589793, 0.0]
+
+[plant]
+dt = 0.001
+
+[[manifold]]
+type = "circle"
+center = [0.35, 0.0, 0.25]
+radius = 0.08
+normal = [0.0, 0.0, 1.0]
+orientation = [0.0, 3.141592653589793, 0.0]
+
+[fixture]
+level = "soft"
+law = "dynamic"
+sensor = true
+orientation = "soft"
+
+[[operator]]
+type = "push"
+start = 0.2
+duration = 0.6
+direction = [0.0, 0.0, -1.0]
+magnitude = 20.0
+ramp = 0.1
+"""
+    )
+    with pytest.warns(ModelDifferenceWarning):
+        built = load_scenario(scenario).build()
+    assert built.robot.sensor_frame == "link6"
+    assert built.plant.build_report.tcp_site == "link6"
+    log = built.simulate()
+    circle = built.manifolds[0]
+    xi = np.array([circle.closest_point(p).xi for p in log.p_tcp])
+    pushed = (log.t > 0.6) & (log.t < 0.8)
+    assert 2e-3 < np.mean(np.abs(xi[pushed, 1])) < 6e-3  # 20 N on a soft fixture: mm, not cm
