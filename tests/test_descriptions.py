@@ -464,9 +464,11 @@ def test_vendor_seven_joint_arms(name, tcp, n_locked):
         raise
     assert robot.nq == 7 and len(robot.description.locked) == n_locked
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ModelDifferenceWarning)
+        warnings.simplefilter("error")  # no balanced inertia, no other difference
         plant = MujocoPlant.from_robot(robot)
     assert plant.nq == 7
+    # Franka: the fingers (one a URDF <mimic> of the other) locked in both models, D agrees
+    assert plant.build_report.mass_matrix_difference < D_TOL
     for q in sample_configurations(robot, 4, seed=5):
         plant.reset(q)
         p, R = plant.tcp_pose()

@@ -189,7 +189,11 @@ def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _lock_joints(spec: Any, locked: dict[str, float], where: str) -> None:
-    """Weld each locked joint's body to its parent at the lock position (joint removed)."""
+    """Weld each locked joint's body to its parent at the lock position (joint removed, and
+    with it a joint equality that names it, e.g. the URDF ``<mimic>`` of a second finger)."""
+    for eq in list(spec.equalities):
+        if eq.type == mujoco.mjtEq.mjEQ_JOINT and (eq.name1 in locked or eq.name2 in locked):
+            spec.delete(eq)
     for name, value in locked.items():
         joint = spec.joint(name)
         if joint is None:
