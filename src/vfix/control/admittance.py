@@ -38,7 +38,7 @@ from vfix.control.law_kernels import CoordinateTerms, RobotTerms, nb_law_step
 from vfix.control.telemetry import (
     fill_telemetry_row,
     nb_gather,
-    telemetry_spec_of,
+    telemetry_spec_of_dtype,
     workspace_index_table,
 )
 from vfix.control.workspace import (
@@ -51,6 +51,7 @@ from vfix.control.workspace import (
     field_slices,
     law_dtype,
     law_telemetry_dtype,
+    record_view,
 )
 from vfix.errors import ConfigurationError, SingularityError
 from vfix.geometry.primitives import nb_sensor_wrench, nb_T_inv
@@ -78,22 +79,26 @@ _SHAPE6 = (6,)
 _STRIDE1 = (8,)  # a C-contiguous float64 vector
 
 
-# telemetry() keys as (key, field of the law's telemetry record, lo, hi)
-_ADMITTANCE_TELEMETRY: tuple[tuple[str, str, int, int | None], ...] = (
-    ("p_ref", "x_p", 0, 3),
-    ("p_dot_ref", "v_p", 0, 3),
-    ("p_ddot_ref", "a_p", 0, 3),
-    ("p_desired", "x_d", 0, 3),
-    ("force", "force", 0, 3),
-    ("mu", "force", 3, 6),
-    ("phi_pd", "x_p", 3, 6),
-    ("phi_pd_dot", "v_p", 3, 6),
-    ("phi_ed", "phi_ed", 0, None),
-    ("phi_ep", "phi_ep", 0, None),
-    ("omega_d", "omega_d", 0, None),
-    ("v", "v", 0, None),
-    ("command", "cmd", 0, None),
-)
+@functools.cache
+def admittance_telemetry_keys(n: int) -> np.dtype:
+    """The law's telemetry keys of an admittance controller with n joints, as a dtype over its
+    telemetry record (:func:`~vfix.control.workspace.record_view`): rows 0..2 the position,
+    3..5 the orientation."""
+    return record_view(law_telemetry_dtype(n), (
+        ("p_ref", "x_p", 0, 3),
+        ("p_dot_ref", "v_p", 0, 3),
+        ("p_ddot_ref", "a_p", 0, 3),
+        ("p_desired", "x_d", 0, 3),
+        ("force", "force", 0, 3),
+        ("mu", "force", 3, 6),
+        ("phi_pd", "x_p", 3, 6),
+        ("phi_pd_dot", "v_p", 3, 6),
+        ("phi_ed", "phi_ed", 0, None),
+        ("phi_ep", "phi_ep", 0, None),
+        ("omega_d", "omega_d", 0, None),
+        ("v", "v", 0, None),
+        ("command", "cmd", 0, None),
+    ))  # fmt: skip
 
 
 @functools.cache
@@ -199,7 +204,7 @@ class AdmittanceController(ControllerBase):
         a = RecordViews(self._ws, self._wsr.dtype)  # the fields by name, as views
         tel_at = field_offset(self._wsr.dtype, "law", "tel")
         self._tel_flat = self._ws[tel_at : tel_at + law_telemetry_dtype(nq).itemsize // 8]
-        self._tel_keys = field_slices(law_telemetry_dtype(nq), _ADMITTANCE_TELEMETRY)
+        self._tel_keys = field_slices(admittance_telemetry_keys(nq))
         law = a["law"]
         self.robot = robot
         self.dt = dt
@@ -464,9 +469,19 @@ class AdmittanceController(ControllerBase):
         items.append(("feasible", True))
         return items
 
+    def telemetry_dtype(self) -> np.dtype:
+        """The fields of one telemetry row in order: ``mode`` int64, ``p`` (3,) [m], the fields
+        of :func:`admittance_telemetry_keys`, ``feasible`` bool (the keys and shapes of
+        :meth:`telemetry`)."""
+        keys = admittance_telemetry_keys(self.nq)
+        fields: list[tuple[Any, ...]] = [("mode", np.int64), ("p", np.float64, (3,))]
+        fields += [(name, np.float64, keys.fields[name][0].shape) for name in keys.names]
+        fields.append(("feasible", np.bool_))
+        return np.dtype(fields)
+
     def telemetry_spec(self) -> tuple[tuple[str, tuple[int, ...], str], ...]:
-        """``(key, shape, kind)`` of :meth:`telemetry` in order (kind 'f', 'i' or 'b'), the
-        layout of :meth:`telemetry_into`; fixed from :meth:`reset` to the next reset.
+        """``(key, shape, kind)`` per field of :meth:`telemetry_dtype` (kind 'f', 'i' or 'b'),
+        the layout of :meth:`telemetry_into`; fixed from :meth:`reset` to the next reset.
 
         Raises:
             ConfigurationError: before :meth:`reset`.
@@ -478,7 +493,7 @@ class AdmittanceController(ControllerBase):
                     "AdmittanceController.telemetry_spec called before reset(q, dq, t)",
                     name="reset",
                 )
-            spec = self._tel_spec = telemetry_spec_of(self.telemetry())
+            spec = self._tel_spec = telemetry_spec_of_dtype(self.telemetry_dtype())
             if self._hot is not None:
                 items = self._telemetry_items(self._tel_flat, self._ws_rs.p)
                 dtype = self._wsr.dtype

@@ -62,6 +62,7 @@ workspace with one precomputed index table.
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from typing import Any, ClassVar, Literal
@@ -106,6 +107,7 @@ from vfix.control.telemetry import (  # noqa: F401 - re-exported
     telemetry_offsets,
     telemetry_size,
     telemetry_spec_of,
+    telemetry_spec_of_dtype,
     workspace_index_table,
     ws_index,
 )
@@ -130,6 +132,7 @@ from vfix.control.workspace import (
     law_telemetry_dtype,
     manifold_workspace_dtype,
     new_workspace,
+    record_view,
 )
 from vfix.errors import ConfigurationError, NumericalError, SingularityError
 from vfix.geometry.primitives import MIN_COS as _MIN_COS
@@ -180,10 +183,14 @@ Controller = ControllerBase
 under its old name)."""
 
 
-def _law_telemetry_rows(k: int) -> tuple[tuple[str, str, int, int | None], ...]:
-    """``(telemetry key, field of the law's telemetry record, lo, hi)`` of a manifold law with k
-    tangential coordinates: rows 0..k−1 η, k..2 ξ, 3..5 the orientation."""
-    return (
+@functools.cache
+def law_telemetry_keys(k: int, n: int) -> np.dtype:
+    """The telemetry keys of a manifold law with k tangential coordinates and n joints, as a
+    dtype over its telemetry record (:func:`~vfix.control.workspace.record_view` of
+    :func:`~vfix.control.workspace.law_telemetry_dtype`): rows 0..k−1 η, k..2 ξ, 3..5 the
+    orientation. The names and shapes :meth:`ManifoldController.telemetry` reports are this
+    dtype's fields."""
+    return record_view(law_telemetry_dtype(n), (
         ("eta_ref", "x_p", 0, k),
         ("eta_dot_ref", "v_p", 0, k),
         ("eta_ddot_ref", "a_p", 0, k),
@@ -202,7 +209,7 @@ def _law_telemetry_rows(k: int) -> tuple[tuple[str, str, int, int | None], ...]:
         ("v", "v", 0, None),
         ("error", "e", 0, None),
         ("command", "cmd", 0, None),
-    )
+    ))  # fmt: skip
 
 
 def _choice(value: Any, name: str, allowed: tuple[str, ...]) -> str:
@@ -342,8 +349,8 @@ class ManifoldController(ControllerBase):
         law["dt"] = self._dt
         tel_at = field_offset(self._wsr.dtype, "law", "tel")
         self._tel_flat = self._ws[tel_at : tel_at + law_telemetry_dtype(nq).itemsize // 8]
-        # telemetry() keys as slices of the telemetry record's fields
-        self._tel_keys = field_slices(law_telemetry_dtype(nq), _law_telemetry_rows(k))
+        # telemetry() keys: the fields of law_telemetry_keys, slices of the telemetry record
+        self._tel_keys = field_slices(law_telemetry_keys(k, nq))
         if nq != 6:
             raise ConfigurationError(
                 f"the manifold laws need a 6-DOF robot (square J), got nq = {nq}",
@@ -1120,28 +1127,64 @@ class ManifoldController(ControllerBase):
         ]
         return items
 
+    def telemetry_dtype(self) -> np.dtype:
+        """The fields of one telemetry row, in order: the keys of :meth:`telemetry` with their
+        shapes; ``mode`` int64, ``feasible`` bool, every other field float64. Fixed from
+        :meth:`reset` to the next reset.
+
+        The law's keys are the fields of :func:`law_telemetry_keys` (views of its telemetry
+        record), then the boundary law's (``end_state`` (1,), ``end_margin_lo``/``_hi`` (k,),
+        with ends or pull-in), the friction compensation's (``tau_friction``,
+        ``tau_disturbance`` (n,), dynamic laws) and the coordinates' (``theta``, ``eta``,
+        ``eta_dot`` (k,), ``xi``, ``xi_dot`` (3 − k,), ``beta``, ``feasible``, ``point`` (3,),
+        ``frame`` (3, 3); the shapes of ``beta`` and of foreign coordinates' values as
+        measured at :meth:`reset`).
+
+        Raises:
+            ConfigurationError: before :meth:`reset`.
+        """
+        if not self._is_reset:
+            raise ConfigurationError(
+                f"{type(self).__name__}.telemetry_spec called before reset(q, dq, t)",
+                name="reset",
+            )
+        k, n, f8 = self.k, self.nq, np.float64
+        keys = law_telemetry_keys(k, n)
+        fields: list[tuple[Any, ...]] = [("mode", np.int64)]
+        fields += [(name, f8, keys.fields[name][0].shape) for name in keys.names]
+        if self._ends_mode != "none" or self.pull_in is not None:
+            fields += [("end_state", f8, (1,)), ("end_margin_lo", f8, (k,))]
+            fields += [("end_margin_hi", f8, (k,))]
+        if self.dynamic:
+            fields += [("tau_friction", f8, (n,)), ("tau_disturbance", f8, (n,))]
+        ms = self._ms
+        if ms is not None:
+            fields += [
+                ("theta", f8, np.shape(np.array(ms.theta, ndmin=1))),
+                ("eta", f8, np.shape(ms.eta)),
+                ("eta_dot", f8, (k,)),
+                ("xi", f8, np.shape(ms.xi)),
+                ("xi_dot", f8, (3 - k,)),
+                ("beta", f8, np.shape(ms.beta)),
+                ("feasible", np.bool_),
+                ("point", f8, np.shape(ms.point)),
+                ("frame", f8, np.shape(ms.frame)),
+            ]
+        return np.dtype(fields)
+
     def telemetry_spec(self) -> tuple[tuple[str, tuple[int, ...], str], ...]:
-        """The layout of :meth:`telemetry_into`: ``(key, shape, kind)`` per :meth:`telemetry`
-        key, in order; kind ``'f'`` float, ``'i'`` int (``mode``), ``'b'`` bool
-        (``feasible``). Fixed from :meth:`reset` to the next reset.
+        """The layout of :meth:`telemetry_into`: ``(key, shape, kind)`` per field of
+        :meth:`telemetry_dtype`, in order; kind ``'f'`` float, ``'i'`` int (``mode``), ``'b'``
+        bool (``feasible``). Fixed from :meth:`reset` to the next reset.
 
         Raises:
             ConfigurationError: before :meth:`reset`.
         """
         spec = self._tel_spec
         if spec is None:
-            spec = self._build_telemetry_spec()
-        return spec
-
-    def _build_telemetry_spec(self) -> tuple[tuple[str, tuple[int, ...], str], ...]:
-        if not self._is_reset:
-            raise ConfigurationError(
-                f"{type(self).__name__}.telemetry_spec called before reset(q, dq, t)",
-                name="reset",
-            )
-        spec = telemetry_spec_of(self.telemetry())
-        self._tel_spec = spec
-        self._tel_tables = self._telemetry_tables(spec)
+            spec = telemetry_spec_of_dtype(self.telemetry_dtype())
+            self._tel_spec = spec
+            self._tel_tables = self._telemetry_tables(spec)
         return spec
 
     def _telemetry_tables(self, spec: tuple[tuple[str, tuple[int, ...], str], ...]) -> tuple:

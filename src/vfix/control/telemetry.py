@@ -55,6 +55,24 @@ def telemetry_spec_of(tel: dict[str, Any]) -> tuple[tuple[str, tuple[int, ...], 
     return tuple(spec)
 
 
+def telemetry_spec_of_dtype(dtype: np.dtype) -> TelemetrySpec:
+    """``(key, shape, kind)`` per field of a telemetry row's dtype, in its order: the names and
+    shapes of the fields; kind ``'b'`` for a bool field, ``'i'`` for an integer field, ``'f'``
+    otherwise (the row itself stores every value as float64)."""
+    spec = []
+    for name in dtype.names or ():
+        sub = dtype.fields[name][0]
+        kind = sub.base.kind
+        spec.append(
+            (
+                name,
+                tuple(int(n) for n in sub.shape),
+                "b" if kind == "b" else "i" if kind in "iu" else "f",
+            )
+        )
+    return tuple(spec)
+
+
 def telemetry_size(spec: tuple[tuple[str, tuple[int, ...], str], ...]) -> int:
     """N = Σ prod(shape): the length of a telemetry row of ``spec``."""
     return sum(math.prod(shape) for _key, shape, _kind in spec)

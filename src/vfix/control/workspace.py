@@ -331,15 +331,31 @@ def _field_layout(
     return layout
 
 
-def field_slices(
-    dtype: np.dtype, rows: tuple[tuple[str, str, int, int | None], ...]
-) -> tuple[tuple[str, slice], ...]:
-    """``(key, slice)`` per ``(key, field, lo, hi)`` row: the entries ``lo:hi`` of the 1-D
-    ``field`` of a record of ``dtype`` as a slice of its flat float64 memory (hi None: to the
-    field's end). The telemetry keys of a law as slices of its telemetry record."""
-    at = {name: (start, stop) for name, start, stop, _shape, _sub in _field_layout(dtype)}
-    out = []
-    for key, field, lo, hi in rows:
-        start, stop = at[field]
-        out.append((key, slice(start + lo, stop if hi is None else start + hi)))
-    return tuple(out)
+def record_view(dtype: np.dtype, parts: tuple[tuple[str, str, int, int | None], ...]) -> np.dtype:
+    """A dtype over the memory of a record of ``dtype`` that names parts of its 1-D fields.
+
+    Per ``(name, field, lo, hi)`` the field ``name`` of the view is entries ``lo:hi`` of
+    ``field`` (hi None: to the field's end); the parts may overlap. The telemetry keys of a law
+    (``eta_ref`` = rows 0..k−1 of ``x_p``, ``phi_pd`` = rows 3..5, …) as a dtype of its
+    telemetry record: the names users see come from this dtype.
+    """
+    names: list[str] = []
+    formats: list[tuple[type, tuple[int, ...]]] = []
+    offsets: list[int] = []
+    for name, field, lo, hi in parts:
+        sub, off = dtype.fields[field][:2]
+        stop = sub.shape[0] if hi is None else hi
+        names.append(name)
+        formats.append((_F8, (stop - lo,)))
+        offsets.append(off + 8 * lo)
+    return np.dtype(
+        {"names": names, "formats": formats, "offsets": offsets, "itemsize": dtype.itemsize}
+    )
+
+
+def field_slices(dtype: np.dtype) -> tuple[tuple[str, slice], ...]:
+    """``(name, slice)`` per field of ``dtype`` (float64 fields, e.g. a :func:`record_view`):
+    the field's entries as a slice of the record's flat float64 memory."""
+    return tuple(
+        (name, slice(start, stop)) for name, start, stop, _shape, _sub in _field_layout(dtype)
+    )
