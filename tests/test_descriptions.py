@@ -205,6 +205,11 @@ def test_package_and_relative_mesh_paths_are_resolved(pkg):
     assert plant.build_report.fk_difference < FK_TOL
     assert_agree(robot, plant)
     assert_steps_as_modelled(robot, plant)
+    # a payload in the controller's model only (Robot.with_payload) is no plant difference
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        heavy = MujocoPlant.from_robot(robot.with_payload(1.0))
+    assert np.isnan(heavy.build_report.mass_matrix_difference)
 
 
 def test_package_dirs_find_a_package_elsewhere(tmp_path, pkg):
@@ -341,6 +346,44 @@ def test_self_collision_is_off_by_default_and_a_colliding_start_is_reported(pkg)
     assert colliding.start_contacts[0].startswith("base_link - link1")
 
 
+def _arm_mjcf() -> str:
+    """A 6-hinge MJCF with sensor and TCP bodies and a slide finger (off the TCP chain)."""
+    body = close = ""
+    for i, (axis, _xyz) in enumerate(_JOINTS, start=1):
+        body += (
+            f'<body name="link{i}" pos="0 0.05 0.2" euler="0 0 0.2"><joint name="joint{i}" '
+            f'type="hinge" axis="{axis}" range="-3 3"/><inertial pos="0.01 0 0.05" '
+            f'mass="{2 - 0.2 * i}" diaginertia="0.01 0.012 0.009"/>'
+            '<geom type="capsule" fromto="0 0 0 0 0 0.15" size="0.03"/>'
+        )
+        close += "</body>"
+    tip = (
+        '<body name="ft_sensor" pos="0 0 0.05"><inertial pos="0 0 0" mass="0.3" '
+        'diaginertia="0.001 0.001 0.001"/><body name="tcp" pos="0 0 0.1" euler="0.2 0 0">'
+        '<inertial pos="0 0 0" mass="0.3" diaginertia="0.001 0.001 0.001"/></body></body>'
+        '<body name="finger" pos="0 0.02 0.05"><joint name="finger_joint" type="slide" '
+        'axis="0 1 0" range="0 0.04"/><inertial pos="0 0 0" mass="0.2" '
+        'diaginertia="0.0002 0.0002 0.0001"/></body>'
+    )
+    return (
+        '<mujoco model="arm"><compiler angle="radian"/>'
+        f"<worldbody>{body}{tip}{close}</worldbody></mujoco>"
+    )
+
+
+def test_mjcf_with_a_locked_slide_joint(tmp_path):
+    path = tmp_path / "arm.xml"
+    path.write_text(_arm_mjcf())
+    robot = Robot.from_mjcf(
+        path, tcp_frame="tcp", sensor_frame="ft_sensor", locked_joints={"finger_joint": 0.03}
+    )
+    assert robot.description.locked == (("finger_joint", 0.03),)
+    plant = MujocoPlant.from_robot(robot)
+    assert plant.build_report.locked == {"finger_joint": 0.03}
+    assert_agree(robot, plant)
+    assert_steps_as_modelled(robot, plant)
+
+
 def test_builtin_robot_plant_is_unchanged():
     robot = Robot.builtin()
     plant = MujocoPlant.from_robot(robot)
@@ -431,3 +474,92 @@ def test_vendor_seven_joint_arms(name, tcp, n_locked):
         assert np.max(np.abs(R - robot.fk(q)[1])) < FK_TOL
     plant.step(robot.gravity(plant.q), np.zeros(6))
     assert np.all(np.isfinite(plant.q))
+
+
+@pytest.mark.parametrize("level", ["hard", "soft"])
+def test_vendor_xarm6_runs_a_guidance_fixture_on_its_plant(level):
+    """The issue's 'done when' for a UR-class file as shipped: a few lines, no editing."""
+    import math
+
+    from vfix.fixtures import GuidanceFixture
+    from vfix.geometry import Circle
+    from vfix.sim import ScriptedPush, run
+
+    path = _pybullet_file("xarm/xarm6_robot.urdf")
+    robot = Robot.from_urdf(path, tcp_frame="link6", sensor_frame="link6")
+    sigma_r = [0.0, math.pi, 0.0]
+    circle = Circle([0.35, 0.0, 0.25], 0.08, orientation=sigma_r)
+    fixture = GuidanceFixture(circle, level=level, law="dynamic", orientation="soft")
+    controller = fixture.controller(robot, dt=1e-3)
+    with pytest.warns(ModelDifferenceWarning):
+        plant = MujocoPlant.from_robot(robot, PlantConfig(command_mode="torque"))
+    plant.reset(robot.inverse_kinematics(circle.point_at(0.0), sigma_r))
+    force = 20.0
+    push = ScriptedPush(0.2, 0.8, [0.0, 0.0, -1.0], force, ramp=0.1)
+    log = run(plant, controller, push, 1.2, robot=robot)
+    xi = np.array([circle.closest_point(p).xi for p in log.p_tcp])
+    pushed = (log.t > 0.7) & (log.t < 0.95)
+    assert not controller.fault_names
+    if level == "hard":
+        assert np.max(np.abs(xi[pushed])) < 0.05e-3  # [m]
+    else:
+        expected = force / fixture.impedance.normal.k  # the static deflection F / k_perp
+        assert abs(np.mean(xi[pushed, 1]) - expected) < 0.05 * expected
+        assert np.max(np.abs(xi[-1])) < 0.1 * expected  # springs back
+
+
+def test_vendor_xarm6_scenario_file(tmp_path):
+    """``[robot] model = "urdf"`` with a vendor file: the scenario builds robot and plant from
+    it (sensor at the TCP by default) and runs a soft fixture under a push."""
+    from vfix.scenarios.scenario import load_scenario
+
+    path = _pybullet_file("xarm/xarm6_robot.urdf")
+    scenario = tmp_path / "xarm.toml"
+    scenario.write_text(
+        f"""
+name = "xarm-soft"
+kind = "guidance"
+duration = 1.0
+seed = 0
+
+[robot]
+model = "urdf"
+path = {str(path)!r}
+tcp_frame = "link6"
+start_position = [0.43, 0.0, 0.25]
+start_orientation = [0.0, 3.141592653589793, 0.0]
+
+[plant]
+dt = 0.001
+
+[[manifold]]
+type = "circle"
+center = [0.35, 0.0, 0.25]
+radius = 0.08
+normal = [0.0, 0.0, 1.0]
+orientation = [0.0, 3.141592653589793, 0.0]
+
+[fixture]
+level = "soft"
+law = "dynamic"
+sensor = true
+orientation = "soft"
+
+[[operator]]
+type = "push"
+start = 0.2
+duration = 0.6
+direction = [0.0, 0.0, -1.0]
+magnitude = 20.0
+ramp = 0.1
+"""
+    )
+    with pytest.warns(ModelDifferenceWarning):
+        built = load_scenario(scenario).build()
+    assert built.robot.sensor_frame == "link6"
+    assert built.plant.build_report.tcp_site == "link6"
+    log = built.simulate()
+    circle = built.manifolds[0]
+    xi = np.array([circle.closest_point(p).xi for p in log.p_tcp])
+    pushed = (log.t > 0.6) & (log.t < 0.8)
+    assert 2e-3 < np.mean(np.abs(xi[pushed, 1])) < 6e-3  # 20 N on a soft fixture: mm, not cm
