@@ -288,7 +288,7 @@ def rmf_frame(d, fgrid, fcoef, closed, lo, hi, theta):
     return F
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def frame_into(kind, par, fgrid, fcoef, closed, lo, hi, theta, d, F):
     """Frame jet [F, F', F''] at θ for a built-in curve (d = derivatives at θ)."""
     if kind == KIND_LINE:
@@ -431,7 +431,7 @@ def cumulative_arc_length(kind, par, knots, coef, closed, lo, hi, grid):
     return cum
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def arc_length(kind, par, knots, coef, fgrid, cum, closed, lo, hi, total, theta):
     """Arc length from lo to θ (closed curves: unwrapped, whole laps add ``total``)."""
     base = 0.0
@@ -620,7 +620,7 @@ def cold_start_with(newton_fn, ev, ctx, samp_t, best_i, nc, closed, lo, hi, y, m
     return best_t, best_s
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def project(kind, par, knots, coef, samp_t, samp_p, closed, lo, hi, maxstep, y, theta0, warm):
     """Closest point: returns (θ*, status, d (4, 3) at θ*)."""
     d = np.empty((4, 3))
