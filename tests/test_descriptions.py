@@ -210,6 +210,8 @@ def test_package_and_relative_mesh_paths_are_resolved(pkg):
         warnings.simplefilter("error")
         heavy = MujocoPlant.from_robot(robot.with_payload(1.0))
     assert np.isnan(heavy.build_report.mass_matrix_difference)
+    info = heavy.info()["build"]  # what a run's log records
+    assert info["mass_matrix_difference"] is None and info["tcp_site"] == "tcp"
 
 
 def test_package_dirs_find_a_package_elsewhere(tmp_path, pkg):

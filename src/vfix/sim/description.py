@@ -145,8 +145,12 @@ class BuildReport:
     self_collision: bool = False
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-friendly copy."""
-        return dict(self.__dict__)
+        """JSON-friendly copy (a difference not compared, NaN, is None)."""
+        out = dict(self.__dict__)
+        for key in ("mass_matrix_difference", "fk_difference"):
+            if not math.isfinite(out[key]):
+                out[key] = None
+        return out
 
 
 def _description(robot: Any) -> Any:

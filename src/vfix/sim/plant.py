@@ -977,7 +977,8 @@ class MujocoPlant:
         return out
 
     def info(self) -> dict[str, Any]:
-        """JSON-friendly description: file, config, limits, friction, servo gains."""
+        """JSON-friendly description: file, config, limits, friction, servo gains, and for a
+        :meth:`from_robot` plant of a description file its :attr:`build_report`."""
         return {
             "description": str(self.description_path),
             "config": self.config.to_dict(),
@@ -989,4 +990,6 @@ class MujocoPlant:
             "servo_kv": self.servo_kv.tolist(),
             "servo_ki": self.servo_ki.tolist(),
             "timestep": self.timestep,
+            # from_robot of a description file: what was built and how it matches the robot
+            "build": None if self.build_report is None else self.build_report.to_dict(),
         }
