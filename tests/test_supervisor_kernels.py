@@ -292,3 +292,60 @@ def test_supervisor_runs_with_n_joints() -> None:
     assert sup.fault_names == ("joint_velocity",)
     assert out.shape == (7,) and np.all(np.isfinite(out))
     assert "dq[6]" in sup.last_fault_message
+
+
+def test_last_jacobian_and_manifold_state_of_a_manifold_law_are_its_samples() -> None:
+    """The contract's accessors: J_g and the coordinates the law computed (default None), and
+    a forwarding wrapper passes them through."""
+    from vfix.control.contract import ControllerAdapter, ForwardingController
+    from vfix.fixtures import GuidanceFixture
+    from vfix.geometry import Circle
+
+    robot = Robot.builtin()
+    sigma_r = [0.0, math.pi / 4.0, math.pi - 0.1]
+    circle = Circle([0.83, 0.0, 0.9], 0.15, orientation=sigma_r)
+    law = GuidanceFixture(circle, level="hard", law="kinematic").controller(robot, supervisor=False)
+    q = robot.inverse_kinematics(circle.point_at(0.3), sigma_r)
+    z = np.zeros(6)
+    law.reset(q, z, 0.0)
+    law.step(q, z, np.zeros(6), 0.001)
+    np.testing.assert_allclose(law.last_jacobian, robot.jacobian(q), rtol=0, atol=1e-12)
+    assert law.last_manifold_state.beta.shape == (1,)
+    wrapped = ForwardingController(law)
+    assert wrapped.last_jacobian is law.last_jacobian
+    assert wrapped.last_manifold_state is law.last_manifold_state
+    assert ControllerAdapter(_Hold(robot), robot).last_jacobian is None
+
+
+class _SingularReport(_Hold):
+    """A law that reports a rank-deficient J_g for its sample (the robot's is regular)."""
+
+    def __init__(self, robot: Robot) -> None:
+        super().__init__(robot)
+        self.J = np.asarray(robot.jacobian(Q_HOME), dtype=float).copy()
+        self.J[:, 5] = 0.0  # σ_min = 0
+
+
+def test_the_supervisor_takes_sigma_min_from_the_laws_jacobian() -> None:
+    from vfix.control.contract import ControllerBase
+
+    class Law(_SingularReport, ControllerBase):
+        @property
+        def last_jacobian(self):
+            return self.J
+
+    robot = Robot.builtin()
+    cfg = SupervisorConfig(stale_samples=None)
+    z = np.zeros(6)
+    bare = SafetySupervisor(_Hold(robot), robot, cfg)  # no J of its own: the robot model's
+    bare.reset(Q_HOME, z, 0.0)
+    bare.step(Q_HOME, z, np.zeros(6), 0.0)
+    assert bare.telemetry()["sigma_min"] == pytest.approx(
+        np.linalg.svd(robot.jacobian(Q_HOME), compute_uv=False)[-1], rel=1e-9
+    )
+    assert not bare.latched
+    sup = SafetySupervisor(Law(robot), robot, cfg)
+    sup.reset(Q_HOME, z, 0.0)
+    sup.step(Q_HOME, z, np.zeros(6), 0.0)
+    assert sup.fault_names == ("singular",)
+    assert sup.telemetry()["sigma_min"] < 1e-12

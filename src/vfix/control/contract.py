@@ -20,6 +20,9 @@ overrides only what it can do faster:
   inside their compiled sample instead.
 * :attr:`ControllerBase.last_wrench`: the wrench (world axes, about the TCP) the last sample
   used — what the runner logs as ``wrench_meas``.
+* :attr:`ControllerBase.last_jacobian` / :attr:`ControllerBase.last_manifold_state`: J_g and
+  the manifold coordinates the last sample computed (default None: none), so that a wrapper
+  (the safety supervisor) need not evaluate them again.
 * :meth:`ControllerBase.telemetry_spec` / :meth:`ControllerBase.telemetry_into`: a fixed
   telemetry layout ``((key, shape, kind), ...)`` (kind ``'f'``, ``'i'``, ``'b'``) and a writer
   of the last sample's values into one float64 row. Default: no fixed layout (``None``; the
@@ -367,6 +370,21 @@ class ControllerBase(ABC):
     def last_wrench(self, value: np.ndarray) -> None:
         self._wrench_used = value
 
+    @property
+    def last_jacobian(self) -> np.ndarray | None:
+        """J_g(q) (6, n) [m/rad; 1] (world axes, at the TCP) at the q of the last sample, as the
+        controller computed it for its law (a view, valid until the next sample), or None if
+        it computed none (the default). A wrapper (the safety supervisor) reads it instead of
+        evaluating the robot model again."""
+        return None
+
+    @property
+    def last_manifold_state(self) -> Any:
+        """The manifold coordinates of the last sample (a
+        :class:`~vfix.control.manifold_state.ManifoldState`: θ*, β, ``feasible``, ...; views,
+        valid until the next sample), or None if the controller has none (the default)."""
+        return None
+
     def telemetry_spec(self) -> TelemetrySpec | None:
         """The fixed layout of :meth:`telemetry_into` (``(key, shape, kind)`` per
         :meth:`telemetry` key, in order; fixed from :meth:`reset` to the next reset), or None
@@ -571,6 +589,16 @@ class ForwardingController(ControllerBase):
     @last_wrench.setter
     def last_wrench(self, value: np.ndarray) -> None:
         self._wrench_used = value
+
+    @property
+    def last_jacobian(self) -> np.ndarray | None:
+        """The wrapped controller's :attr:`~ControllerBase.last_jacobian`."""
+        return self._inner.last_jacobian
+
+    @property
+    def last_manifold_state(self) -> Any:
+        """The wrapped controller's :attr:`~ControllerBase.last_manifold_state`."""
+        return self._inner.last_manifold_state
 
     def telemetry(self) -> dict[str, Any]:
         """The wrapped controller's telemetry."""

@@ -860,6 +860,19 @@ class ManifoldController(ControllerBase):
         """
         return self._wbuf_ro
 
+    @property
+    def last_jacobian(self) -> np.ndarray | None:
+        """J_g (6, n) of the last sample (a view of the robot state the law used), or None
+        before the first :meth:`reset`."""
+        rs = self._rs
+        return None if rs is None else rs.J
+
+    @property
+    def last_manifold_state(self) -> Any:
+        """The :class:`~vfix.control.manifold_state.ManifoldState` of the last sample (views
+        of the workspace), or None before the first :meth:`reset`."""
+        return self._ms
+
     def _sample(self, q: Any, dq: Any, w: Any, t: float, sensor: bool) -> np.ndarray:
         """One sample; ``w`` in world axes about the TCP, or in sensor axes (``sensor``)."""
         fz = self._hot_fused
