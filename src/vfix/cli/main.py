@@ -11,6 +11,7 @@ Examples::
     vfix campaign paper-ex4 --campaign c.toml --trials 200 --workers 2 --out out/c
     vfix play paper-ex1                  # browser playground: drag the hand (vfix[play])
     vfix fit scan.csv --out patch.toml   # fit a surface to data, write its manifold table
+    vfix reach paper-ex4 --robot vfix6   # can the arm reach the scenario? margins, in seconds
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from pathlib import Path
 
 from vfix.cli import fit as _fit_cli
 from vfix.cli import play as _play_cli
+from vfix.cli import reach as _reach_cli
 from vfix.cli.run import run_scenario
 from vfix.errors import ScenarioError, VfixError
 
@@ -146,6 +148,7 @@ def _parser() -> argparse.ArgumentParser:
 
     _play_cli.add_parser(sub)
     _fit_cli.add_parser(sub)
+    _reach_cli.add_parser(sub)
     return p
 
 
@@ -369,6 +372,8 @@ def _dispatch(args: argparse.Namespace) -> int:
         return _play_cli.run(args)
     if args.command == "fit":
         return _fit_cli.run(args)
+    if args.command == "reach":
+        return _reach_cli.run(args)
     return 1  # pragma: no cover - argparse enforces a command
 
 
