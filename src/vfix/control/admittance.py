@@ -33,7 +33,8 @@ from vfix._validate import as_positive, as_vector
 from vfix.control.contract import ControllerBase
 from vfix.control.controller import OrientationMode, ReferenceState, _choice
 from vfix.control.gains import AdmittanceGains, Impedance
-from vfix.control.law_kernels import nb_law_step, nb_law_step_array
+from vfix.control.hot_path import compiled_entry
+from vfix.control.law_kernels import CoordinateTerms, RobotTerms, nb_law_step
 from vfix.control.telemetry import (
     fill_telemetry_row,
     nb_gather,
@@ -42,6 +43,7 @@ from vfix.control.telemetry import (
 )
 from vfix.control.workspace import (
     F_BAD_INPUT,
+    ORIENTATION_REFERENCE,
     STATUS_BAD_WRENCH,
     STATUS_OK,
     RecordViews,
@@ -54,6 +56,7 @@ from vfix.errors import ConfigurationError, SingularityError
 from vfix.geometry.primitives import nb_sensor_wrench, nb_T_inv
 from vfix.geometry.rotations import euler_zyx_from_matrix, matrix_from_euler_zyx
 from vfix.robot.robot import (
+    OUT_D,
     OUT_EULER,
     OUT_J,
     OUT_JDQ,
@@ -72,6 +75,7 @@ logger = logging.getLogger(__name__)
 
 _F64 = np.dtype(np.float64)
 _SHAPE6 = (6,)
+_STRIDE1 = (8,)  # a C-contiguous float64 vector
 
 
 # telemetry() keys as (key, field of the law's telemetry record, lo, hi)
@@ -99,7 +103,7 @@ def admittance_workspace_dtype(n: int) -> np.dtype:
     return np.dtype(
         [
             ("law", law_dtype(n)),  # parameters, reference state, telemetry, dt of the law
-            ("ori", f8, (5, 3)),  # orientation reference: σ_r = R_d's ZYX angles, S_r = c_r = 0
+            ("ori", ORIENTATION_REFERENCE),  # σ_r = R_d's ZYX angles, S_r = c_r = 0
             ("robot", f8, (OUT_SIZE,)),  # robot block, vfix.robot.robot OUT_* layout
             ("wrench", f8, (6,)),  # the wrench [f; m] (world, about the TCP) last used
             ("sensor_pose", f8, (12,)),  # sensor in TCP coordinates: R_ts (9, row-major), p_ts
@@ -127,27 +131,24 @@ def nb_admittance_law(ws: np.ndarray, w_in: np.ndarray, sensor: bool) -> int:
             wo[i] = w_in[i]
     J = rb[OUT_J : OUT_J + 6 * n].reshape((6, n))
     zeros = a.zeros
-    # the flags as run-time bools (False: kinematic law, geometric Jacobian): the argument
-    # types of the manifold laws, so nb_law_step compiles once, not twice
-    off = a.zero != 0.0
-    return nb_law_step(
-        off,
-        off,
+    # free motion as a manifold law with the identity map: Ĵ = J_g, E = I, "η" = p (k = 3);
+    # a kinematic law (a.law.dynamic = 0) reads neither D, n nor J̇̂q̇
+    robot = RobotTerms(
         J,
-        zeros,
+        rb[OUT_D : OUT_D + n * n].reshape((n, n)),
+        rb[OUT_N : OUT_N + n],
+        rb[OUT_EULER : OUT_EULER + 3],
+        R,
+    )
+    coords = CoordinateTerms(
         J,
-        J,  # D: not read by the kinematic law
-        zeros,  # n: not read
+        zeros[:6],
         rb[OUT_P : OUT_P + 3],
         zeros[:0],
-        rb[OUT_EULER : OUT_EULER + 3],
         rb[OUT_YDOT : OUT_YDOT + 6],
-        a.eye,
-        R,
-        a.ori,
-        wo,
-        a.law,
+        a.eye.reshape((3, 3)),
     )
+    return nb_law_step(a.law, robot, coords, a.ori, wo)
 
 
 @njit(cache=True)
@@ -235,9 +236,7 @@ class AdmittanceController(ControllerBase):
         P["hard"][3:] = 1.0 if orientation == "hard" else 0.0
         self._P = P
         self._S = law["S"]
-        self._law_arr = self._wsr["law"]  # (1,) view: the law record for nb_law_step_array
-        self._ori = a["ori"]  # kernel layout: σ_r, S_r = 0, c_r = 0
-        self._sigma = self._ori[0]
+        self._sigma = a["ori"]["sigma_r"]  # R_d's ZYX angles (S_r = c_r = 0)
         self._tel = law["tel"]
         self._cmd = self._tel["cmd"]
         self._zeros = a["zeros"]
@@ -288,14 +287,20 @@ class AdmittanceController(ControllerBase):
         return True
 
     def _hot_path(self) -> tuple[Any, ...] | None:
-        """``(robot, (chain, params) or None)`` for a vfix Robot (None: its joints need the
-        Pinocchio pass, ``Robot._pass_into``), else None (``robot.compute``)."""
+        """``(robot, (chain, params, workspace) or None, their compiled entry or None)`` for a
+        vfix Robot (None: its joints need the Pinocchio pass, ``Robot._pass_into``), else None
+        (``robot.compute``); the entry: :func:`vfix.control.hot_path.compiled_entry`."""
         from vfix.robot import robot as rob
 
         if type(self.robot) is not rob.Robot:
             return None
         kit = self.robot._hot_kit(False)
-        return (self.robot, None if kit is None else kit[3])
+        if kit is None:
+            return (self.robot, None, None)
+        views = (*kit[3], self._wsr)
+        vec = np.zeros(self.nq)
+        entry = compiled_entry(nb_admittance_sample, (vec, vec, np.zeros(6), False, *views))
+        return (self.robot, views, entry)
 
     def reset(
         self,
@@ -388,10 +393,13 @@ class AdmittanceController(ControllerBase):
         name = "wrench_sensor" if sensor else "wrench"
         hot = self._hot
         if hot is not None and hot[0] is self.robot:
-            _r, views = hot
-            # q, dq (6,) and w (6,) are float64 arrays: the controller contract checked them
+            _r, views, entry = hot
+            # q, dq (n,) and w (6,) are float64 arrays: the controller contract checked them
             if views is not None:
-                status = nb_admittance_sample(q, dq, w, sensor, *views, self._wsr)
+                if q.strides == _STRIDE1 and dq.strides == _STRIDE1 and w.strides == _STRIDE1:
+                    status = entry(q, dq, w, sensor, *views)  # C-contiguous: no typing
+                else:
+                    status = nb_admittance_sample(q, dq, w, sensor, *views)
                 if status == F_BAD_INPUT:
                     as_vector(q, "q", self.nq)  # raises with the offending value
                     as_vector(dq, "dq", self.nq)
@@ -405,27 +413,15 @@ class AdmittanceController(ControllerBase):
             w = self._as_wrench(w, name)
             if sensor:
                 w = self.robot.wrench_sensor_to_world_tcp(q, w)
-            wb = self._wbuf
-            wb[:] = w
-            J = rs.J
-            status = nb_law_step_array(
-                False,
-                False,
-                J,
-                self._zeros,
-                J,
-                rs.D,
-                rs.n,
-                rs.p,
-                self._zeros[:0],
-                rs.euler_zyx,
-                J @ dq,
-                self._eye,
-                rs.R,
-                self._ori,
-                wb,
-                self._law_arr,
-            )
+            # the robot's terms into the workspace's robot block, then the same law kernel
+            rb = self._rbuf
+            n = self.nq
+            rb[OUT_P : OUT_P + 3] = rs.p
+            rb[OUT_R : OUT_R + 9] = np.ravel(rs.R)
+            rb[OUT_EULER : OUT_EULER + 3] = rs.euler_zyx
+            rb[OUT_J : OUT_J + 6 * n] = np.ravel(rs.J)
+            rb[OUT_YDOT : OUT_YDOT + 6] = rs.J @ np.asarray(dq, dtype=np.float64)
+            status = nb_admittance_law(self._wsr, w, False)
         if status == STATUS_BAD_WRENCH:
             wc = self._wbuf.copy()
             raise ConfigurationError(
