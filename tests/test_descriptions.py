@@ -464,9 +464,11 @@ def test_vendor_seven_joint_arms(name, tcp, n_locked):
         raise
     assert robot.nq == 7 and len(robot.description.locked) == n_locked
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ModelDifferenceWarning)
+        warnings.simplefilter("error")  # no balanced inertia, no other difference
         plant = MujocoPlant.from_robot(robot)
     assert plant.nq == 7
+    # Franka: the fingers (one a URDF <mimic> of the other) locked in both models, D agrees
+    assert plant.build_report.mass_matrix_difference < D_TOL
     for q in sample_configurations(robot, 4, seed=5):
         plant.reset(q)
         p, R = plant.tcp_pose()
@@ -474,3 +476,92 @@ def test_vendor_seven_joint_arms(name, tcp, n_locked):
         assert np.max(np.abs(R - robot.fk(q)[1])) < FK_TOL
     plant.step(robot.gravity(plant.q), np.zeros(6))
     assert np.all(np.isfinite(plant.q))
+
+
+@pytest.mark.parametrize("level", ["hard", "soft"])
+def test_vendor_xarm6_runs_a_guidance_fixture_on_its_plant(level):
+    """The issue's 'done when' for a UR-class file as shipped: a few lines, no editing."""
+    import math
+
+    from vfix.fixtures import GuidanceFixture
+    from vfix.geometry import Circle
+    from vfix.sim import ScriptedPush, run
+
+    path = _pybullet_file("xarm/xarm6_robot.urdf")
+    robot = Robot.from_urdf(path, tcp_frame="link6", sensor_frame="link6")
+    sigma_r = [0.0, math.pi, 0.0]
+    circle = Circle([0.35, 0.0, 0.25], 0.08, orientation=sigma_r)
+    fixture = GuidanceFixture(circle, level=level, law="dynamic", orientation="soft")
+    controller = fixture.controller(robot, dt=1e-3)
+    with pytest.warns(ModelDifferenceWarning):
+        plant = MujocoPlant.from_robot(robot, PlantConfig(command_mode="torque"))
+    plant.reset(robot.inverse_kinematics(circle.point_at(0.0), sigma_r))
+    force = 20.0
+    push = ScriptedPush(0.2, 0.8, [0.0, 0.0, -1.0], force, ramp=0.1)
+    log = run(plant, controller, push, 1.2, robot=robot)
+    xi = np.array([circle.closest_point(p).xi for p in log.p_tcp])
+    pushed = (log.t > 0.7) & (log.t < 0.95)
+    assert not controller.fault_names
+    if level == "hard":
+        assert np.max(np.abs(xi[pushed])) < 0.05e-3  # [m]
+    else:
+        expected = force / fixture.impedance.normal.k  # the static deflection F / k_perp
+        assert abs(np.mean(xi[pushed, 1]) - expected) < 0.05 * expected
+        assert np.max(np.abs(xi[-1])) < 0.1 * expected  # springs back
+
+
+def test_vendor_xarm6_scenario_file(tmp_path):
+    """``[robot] model = "urdf"`` with a vendor file: the scenario builds robot and plant from
+    it (sensor at the TCP by default) and runs a soft fixture under a push."""
+    from vfix.scenarios.scenario import load_scenario
+
+    path = _pybullet_file("xarm/xarm6_robot.urdf")
+    scenario = tmp_path / "xarm.toml"
+    scenario.write_text(
+        f"""
+name = "xarm-soft"
+kind = "guidance"
+duration = 1.0
+seed = 0
+
+[robot]
+model = "urdf"
+path = {str(path)!r}
+tcp_frame = "link6"
+start_position = [0.43, 0.0, 0.25]
+start_orientation = [0.0, 3.141592653589793, 0.0]
+
+[plant]
+dt = 0.001
+
+[[manifold]]
+type = "circle"
+center = [0.35, 0.0, 0.25]
+radius = 0.08
+normal = [0.0, 0.0, 1.0]
+orientation = [0.0, 3.141592653589793, 0.0]
+
+[fixture]
+level = "soft"
+law = "dynamic"
+sensor = true
+orientation = "soft"
+
+[[operator]]
+type = "push"
+start = 0.2
+duration = 0.6
+direction = [0.0, 0.0, -1.0]
+magnitude = 20.0
+ramp = 0.1
+"""
+    )
+    with pytest.warns(ModelDifferenceWarning):
+        built = load_scenario(scenario).build()
+    assert built.robot.sensor_frame == "link6"
+    assert built.plant.build_report.tcp_site == "link6"
+    log = built.simulate()
+    circle = built.manifolds[0]
+    xi = np.array([circle.closest_point(p).xi for p in log.p_tcp])
+    pushed = (log.t > 0.6) & (log.t < 0.8)
+    assert 2e-3 < np.mean(np.abs(xi[pushed, 1])) < 6e-3  # 20 N on a soft fixture: mm, not cm
