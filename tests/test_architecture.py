@@ -39,12 +39,6 @@ ONLY = {("sim", "control"): "contract"}
 """(package, dependency) -> the one module of the dependency the package may import (the doc's
 table says "`control` (its `contract` module only)")."""
 
-KNOWN_MODULE_CYCLES = [
-    # GuidanceFixture.row looks its row up in the table; FixtureRow.fixture() builds a
-    # GuidanceFixture (both function-level imports)
-    {"vfix.fixtures.guidance", "vfix.fixtures.table"},
-]
-
 
 # ----------------------------------------------------------------------------- the import graph
 def _module_name(path: Path) -> tuple[str, bool]:
@@ -234,8 +228,7 @@ def test_no_import_cycles_between_modules():
             # a module importing its own package's __init__ (lazy exports) is not a cycle
             if runtime and t in MODULES and t != m and not m.startswith(t + "."):
                 adjacency.setdefault(m, set()).add(t)
-    cycles = [c for c in _sccs(adjacency) if c not in KNOWN_MODULE_CYCLES]
-    assert cycles == []
+    assert _sccs(adjacency) == []
 
 
 @pytest.mark.parametrize(
