@@ -24,6 +24,8 @@ from vfix.report.plotting import (
     _theta_box,
     _title,
     _trace_3d,
+    finish_panels,
+    joint_torque_panel,
 )
 from vfix.report.series import (
     ManifoldSeries,
@@ -108,7 +110,7 @@ def _geometry_figure(
     _equal_3d(ax, np.vstack([mesh, p]))
     _label_3d(ax)
     ax.legend(loc="upper left", fontsize=8)
-    ax.set_title(_title(experiment, 0, what) + (f"\n{title}" if title else ""), fontsize=9)
+    ax.set_title(_title(experiment, 0, what, title), fontsize=9)
     return fig
 
 
@@ -143,8 +145,7 @@ def _circle_band_figure(
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
     ax.set_title(
-        _title(experiment, 0, "circles of min./max. radius and TCP trace (xy plane)")
-        + (f"\n{title}" if title else ""),
+        _title(experiment, 0, "circles of min./max. radius and TCP trace (xy plane)", title),
         fontsize=9,
     )
     return fig
@@ -271,19 +272,5 @@ def _states_figure(
     e.set_ylabel("μ [Nm]")
     e.set_title("(e) operator torques μ = R_dᵀ m_op (true)", fontsize=9)
 
-    tau = np.asarray(log.tau, dtype=np.float64)[s.index]
-    for i in range(3):
-        f.plot(t, tau[:, i], color=f"C{i}", label=f"τ_{i + 1}")
-    f.set_ylabel("joint torque [Nm]")
-    f.set_title("(f) first three joint torques", fontsize=9)
-
-    for ax in axes.ravel():
-        ax.grid(True, alpha=0.3)
-        ax.set_xlabel("t [s]")
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=7, loc="upper right")
-    fig.suptitle(
-        _title(experiment, 1, "states, forces and torques") + (f"\n{title}" if title else ""),
-        fontsize=10,
-    )
-    return fig
+    joint_torque_panel(f, t, np.asarray(log.tau, dtype=np.float64)[s.index], "f")
+    return finish_panels(fig, axes, experiment, 1, "states, forces and torques", title)

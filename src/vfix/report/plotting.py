@@ -1,5 +1,6 @@
 """What the figures of :mod:`vfix.report.figures` share: decimation, 3-D axes, titles with the
-paper's figure numbers, manifold meshes and parameter boxes."""
+paper's figure numbers, the joint-torque panel and the finish of a time-series figure, manifold
+meshes and parameter boxes."""
 
 from __future__ import annotations
 
@@ -11,6 +12,8 @@ import numpy as np
 __all__ = [
     "FIGURE_NUMBERS",
     "MAX_POINTS",
+    "finish_panels",
+    "joint_torque_panel",
 ]
 
 FIGURE_NUMBERS: dict[str, tuple[int, int]] = {
@@ -71,10 +74,38 @@ def _label_3d(ax: Any) -> None:
     ax.set_zlabel("z [m]")
 
 
-def _title(experiment: str | None, which: int, text: str) -> str:
+def _title(experiment: str | None, which: int, text: str, title: str | None = None) -> str:
+    """A figure's title: ``text``, named as the paper's figure ``which`` (0: the geometry
+    view, 1: the time series) of ``experiment`` if it has one, and the caller's ``title`` on
+    its own line."""
     if experiment in FIGURE_NUMBERS:
-        return f"Equivalent of the paper's Fig. {FIGURE_NUMBERS[experiment][which]}: {text}"
-    return text
+        text = f"Equivalent of the paper's Fig. {FIGURE_NUMBERS[experiment][which]}: {text}"
+    return text + (f"\n{title}" if title else "")
+
+
+def joint_torque_panel(ax: Any, t: np.ndarray, tau: np.ndarray, panel: str) -> None:
+    """Panel ``panel`` (its letter): the first three joint torques τ_1..τ_3 [N m] (columns of
+    ``tau`` (N, n)) over t (N,) [s]."""
+    for i in range(3):
+        ax.plot(t, tau[:, i], color=f"C{i}", label=f"τ_{i + 1}")
+    ax.set_ylabel("joint torque [Nm]")
+    ax.set_title(f"({panel}) first three joint torques", fontsize=9)
+
+
+def finish_panels(
+    fig: Any, axes: Any, experiment: str | None, which: int, text: str, title: str | None
+) -> Any:
+    """The common finish of a time-series figure: grid, the t [s] axis label and a legend on
+    each of ``axes`` (a legend only where lines are labelled), and the figure title
+    (:func:`_title` of the paper's figure ``which``, then the caller's ``title`` on its own
+    line). Returns ``fig``."""
+    for ax in np.ravel(axes):
+        ax.grid(True, alpha=0.3)
+        ax.set_xlabel("t [s]")
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7, loc="upper right")
+    fig.suptitle(_title(experiment, which, text, title), fontsize=10)
+    return fig
 
 
 # ==================================================================== manifold geometry

@@ -23,6 +23,8 @@ from vfix.report.plotting import (
     _surface_mesh,
     _theta_box,
     _title,
+    finish_panels,
+    joint_torque_panel,
 )
 from vfix.report.series import (
     manifold_series,
@@ -169,8 +171,7 @@ def region_figures(
     _label_3d(ax)
     ax.legend(loc="upper left", fontsize=7)
     ax.set_title(
-        _title(experiment, 0, "forbidden region and TCP trace (segments A–G)")
-        + (f"\n{title}" if title else ""),
+        _title(experiment, 0, "forbidden region and TCP trace (segments A–G)", title),
         fontsize=9,
     )
     figs[pre[0] + "region"] = fig
@@ -215,16 +216,14 @@ def _mode_figure(
             if ax is a:
                 ax.text(0.5 * (t0 + t1), 0.97, label, transform=ax.get_xaxis_transform(),
                         ha="center", va="top", fontsize=9, weight="bold")  # fmt: skip
-        ax.grid(True, alpha=0.3)
-        ax.set_xlabel("t [s]")
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=7, loc="upper right")
-    fig.suptitle(
-        _title(experiment, 0, "controller state and distance (path segments A–G shaded)")
-        + (f"\n{title}" if title else ""),
-        fontsize=10,
+    return finish_panels(
+        fig,
+        (a, b),
+        experiment,
+        0,
+        "controller state and distance (path segments A–G shaded)",
+        title,
     )
-    return fig
 
 
 def _active_patch(log: Any, region: Any, window: tuple[str, float, float]):
@@ -299,19 +298,7 @@ def _path_d_figure(
     b.set_title("(b) transversal state (< 0: penetration)", fontsize=9)
     c.set_ylabel("τ [N]")
     c.set_title(f"(c) operator forces in the coordinates of {pname} (true)", fontsize=9)
-    tau = np.asarray(log.tau, dtype=np.float64)[sel]
-    for i in range(3):
-        d.plot(tt, tau[:, i], color=f"C{i}", label=f"τ_{i + 1}")
-    d.set_ylabel("joint torque [Nm]")
-    d.set_title("(d) first three joint torques", fontsize=9)
-    for ax in axes.ravel():
-        ax.grid(True, alpha=0.3)
-        ax.set_xlabel("t [s]")
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=7, loc="upper right")
-    fig.suptitle(
-        _title(experiment, 1, f"path segment {label} ({t0:.2f}–{t1:.2f} s)")
-        + (f"\n{title}" if title else ""),
-        fontsize=10,
+    joint_torque_panel(d, tt, np.asarray(log.tau, dtype=np.float64)[sel], "d")
+    return finish_panels(
+        fig, axes, experiment, 1, f"path segment {label} ({t0:.2f}–{t1:.2f} s)", title
     )
-    return fig
