@@ -525,3 +525,19 @@ def test_translating_sphere_is_avoided_while_the_operator_holds_the_tool(robot):
     sd = region.signed_distances(P, t)
     assert -sd.min() <= 1e-4
     assert "SURFACE:ball" in {ctrl.mode_names[m] for m in modes}
+
+
+# ============================================================ n joints
+@pytest.mark.parametrize("n", [6, 7])
+def test_velocity_feed_forward_moves_the_tcp_with_the_patch_without_rotating_it_for_n_joints(n):
+    from vfix.fixtures.fr_handover import velocity_feed_forward
+
+    rng = np.random.default_rng(n)
+    J = rng.normal(size=(6, n))
+    d_dot = np.array([0.02, -0.01, 0.03])
+    dq = velocity_feed_forward(J, d_dot)
+    assert dq.shape == (n,)
+    np.testing.assert_allclose(J @ dq, [*d_dot, 0.0, 0.0, 0.0], atol=1e-12)
+    if n > 6:  # the minimum-norm solution: no part in the null space of J
+        null = np.linalg.svd(J)[2][6:]
+        np.testing.assert_allclose(null @ dq, 0.0, atol=1e-12)
