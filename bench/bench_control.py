@@ -198,7 +198,7 @@ def main() -> None:
             for qq, dd in traj:
                 rs = robot.compute(qq, dd)
                 ins.append((rs.p.copy(), rs.J @ dd, rs.J.copy(), rs.Jdot_qdot.copy()))
-            cbuf = np.zeros(256)  # >= the coordinates' output size (41 + 6 n)
+            cbuf = ctl._wsr["coords"].copy()  # a coordinates record (1,) like the law's own
             crow = Row(
                 "coords", lambda i, c=cc, a=ins, b=cbuf: c._update_into(*a[i], b)
             )  # fmt: skip
