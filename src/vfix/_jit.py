@@ -28,7 +28,7 @@ from typing import Any, TextIO
 
 from numba.core import event as _event
 
-__all__ = ["FIRST_RUN_ESTIMATE_S", "CompileNotice", "compile_notice"]
+__all__ = ["FIRST_RUN_ESTIMATE_S", "CompileNotice", "compile_notice", "compiled_entry"]
 
 #: Typical compile time [s] of the kernels one scenario needs on a fresh install (the notice's
 #: "~N s"): numba compiles single-threaded; measured in CPU seconds of the first run, 60-70 s for
@@ -167,3 +167,26 @@ def python_function(kernel: Any) -> Any:
     instead of a second copy of it.
     """
     return getattr(kernel, "py_func", kernel)
+
+
+def compiled_entry(kernel: Any, args: tuple[Any, ...]) -> Any:
+    """The machine-code entry of ``kernel`` (a numba dispatcher) for arguments typed as ``args``.
+
+    Calling it skips the dispatcher's typing of every argument (about 0.06 µs each, 0.7 µs for
+    the eleven of a kinematic path sample; microseconds for a structured-array record, which
+    numba's C dispatcher does not fingerprint). It unboxes its arguments as the types of
+    ``args`` without checking them, so the caller passes only arrays of exactly those kinds
+    (the same dtypes, dimensions and C-contiguity; read-only or not does not matter to a kernel
+    that only reads them). With numba's JIT disabled it is ``kernel`` itself.
+    """
+    overloads = getattr(kernel, "overloads", None)
+    if overloads is None:  # NUMBA_DISABLE_JIT=1: njit returned the function
+        return kernel
+    from numba import typeof
+
+    sig = tuple(typeof(a) for a in args)
+    cres = overloads.get(sig)
+    if cres is None:
+        kernel.compile(sig)
+        cres = kernel.overloads[sig]
+    return cres.entry_point

@@ -15,6 +15,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from vfix._jit import compiled_entry
 from vfix.control.law_kernels import CoordinateTerms, RobotTerms
 from vfix.control.manifold_state import ManifoldState
 from vfix.control.sample_kernels import (
@@ -77,25 +78,6 @@ class FusedPath(NamedTuple):
     path_out: np.ndarray | None  # the path coordinates' record ((1,) view; None: a surface)
     robot_state: Any
     entry: Callable[..., int]  # the kernel compiled for these args (see compiled_entry)
-
-
-def compiled_entry(kernel: Any, args: tuple[Any, ...]) -> Callable[..., int]:
-    """The machine-code entry of ``kernel`` (a numba dispatcher) for arguments typed as ``args``.
-
-    Calling it skips the dispatcher's typing of every argument (about 0.06 µs each, 0.7 µs for
-    the eleven of a kinematic path sample). It unboxes its arguments as the types of ``args``
-    without checking them, so the caller passes only arrays of exactly those kinds (here:
-    the static arguments themselves, and q, q̇, the wrench as C-contiguous float64 vectors,
-    which :meth:`ManifoldController._sample` checks with their strides).
-    """
-    from numba import typeof
-
-    sig = tuple(typeof(a) for a in args)
-    cres = kernel.overloads.get(sig)
-    if cres is None:
-        kernel.compile(sig)
-        cres = kernel.overloads[sig]
-    return cres.entry_point
 
 
 def general_law_inputs(ctl: Any) -> tuple[RobotTerms, CoordinateTerms, np.ndarray]:

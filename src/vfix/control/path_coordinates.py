@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from vfix._jit import compiled_entry
 from vfix._validate import as_array, as_positive, as_vector
 from vfix.control.manifold_state import ManifoldState
 from vfix.errors import ConfigurationError, OutsideFeasibleRegion
@@ -70,12 +71,7 @@ _MS_FIELDS = ManifoldState._fields[:-1]  # the array fields (all but ``feasible`
 def _views(out: np.ndarray) -> tuple[np.ndarray, ...]:
     """The array fields of a :class:`ManifoldState` as views of the sample record ``out``
     ((1,) of :func:`~vfix.geometry._curve_kernels.path_sample_dtype`), by field name."""
-    return tuple(out[name][0] for name in _MS_FIELDS)
-
-
-def _new_sample(n: int) -> np.ndarray:
-    """A zeroed (1,) path sample record for a J with n columns."""
-    return np.zeros(1, dtype=ck.path_sample_dtype(n))
+    return tuple([out[name][0] for name in _MS_FIELDS])
 
 
 class PathCoordinates:
@@ -128,6 +124,7 @@ class PathCoordinates:
         self._fused = isinstance(curve, KernelCurve)
         # the whole state in one record (the kernel updates it in place), ck.PATH_STATE
         self._st = np.zeros(1, dtype=ck.PATH_STATE)
+        self._entries: dict[int, Any] = {}  # n -> ck.k_path_step's entry (see _update_into)
         self.reset()
 
     # ------------------------------------------------------------------ state handling
@@ -249,7 +246,7 @@ class PathCoordinates:
         v = _vec(ydot, 6, "ydot")
         a = _vec(Jdot_qdot, 6, "Jdot_qdot")
         Jm = _jac(J)
-        out = _new_sample(Jm.shape[1])
+        out = np.empty(1, dtype=ck.path_sample_dtype(Jm.shape[1]))  # the kernel writes it all
         feasible = self._update_into(y, v, Jm, a, out, p)
         state = _new_tuple(ManifoldState, (*_views(out), feasible))
         self._state = state
@@ -278,7 +275,13 @@ class PathCoordinates:
         """
         if self._fused:
             c = self.curve
-            err = ck.k_path_step(c._meta, c._data, self._st, y, v, a, J, out)
+            # the kernel's compiled entry for these argument types (per joint count n): the
+            # dispatcher would type the two records on every call (~0.5 µs)
+            entry = self._entries.get(J.shape[1])
+            if entry is None:
+                args = (c._meta, c._data, self._st, y, v, a, J, out)
+                entry = self._entries[J.shape[1]] = compiled_entry(ck.k_path_step, args)
+            err = entry(c._meta, c._data, self._st, y, v, a, J, out)
             if err and err != ck.ERR_INFEASIBLE:
                 self._raise_input(err, y if p is None else p)
         else:

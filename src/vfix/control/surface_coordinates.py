@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from vfix._jit import compiled_entry
 from vfix._validate import as_positive, as_vector
 from vfix.control.manifold_state import ManifoldState
 from vfix.errors import ConfigurationError, InvalidGeometry, ProjectionError
@@ -78,7 +79,7 @@ _MS_FIELDS = ManifoldState._fields[:-1]  # the array fields (all but ``feasible`
 def _views(out: np.ndarray) -> tuple[np.ndarray, ...]:
     """The array fields of a :class:`ManifoldState` as views of the sample record ``out``
     ((1,) of :func:`~vfix.geometry._surface_kernels.surface_sample_dtype`), by field name."""
-    return tuple(out[name][0] for name in _MS_FIELDS)
+    return tuple([out[name][0] for name in _MS_FIELDS])
 
 
 class SurfaceCoordinates:
@@ -104,6 +105,7 @@ class SurfaceCoordinates:
         self._st = np.zeros(1, dtype=kern.SURFACE_STATE)
         self._st["dt"] = self.dt
         self._warm = False
+        self._entries: dict[int, Any] = {}  # n -> kern.k_surface_step's entry (_update_into)
         self._kernel = surface._kind >= 0
         box = surface._box
         c1, c2 = surface.closed
@@ -175,7 +177,7 @@ class SurfaceCoordinates:
                 raise ConfigurationError(
                     f"J must have shape (6, n), got shape {J.shape}", name="J", value=J
                 )
-        out = np.zeros(1, dtype=kern.surface_sample_dtype(J.shape[1]))
+        out = np.empty(1, dtype=kern.surface_sample_dtype(J.shape[1]))  # the kernel writes it all
         feasible = self._update_into(p, ydot, J, Jdq, out)
         return _new_tuple(ManifoldState, (*_views(out), feasible))
 
@@ -198,11 +200,17 @@ class SurfaceCoordinates:
         surface = self.surface
         if not self._warm:
             self._cold(p)
-        code = kern.k_surface_step(surface._prm, surface._kind, self._st, p, ydot, Jdq, J, out)
+        # the kernel's compiled entry for these argument types (per joint count n): the
+        # dispatcher would type the two records on every call (~0.5 µs)
+        step = self._entries.get(J.shape[1])
+        if step is None:
+            args = (surface._prm, surface._kind, self._st, p, ydot, Jdq, J, out)
+            step = self._entries[J.shape[1]] = compiled_entry(kern.k_surface_step, args)
+        code = step(surface._prm, surface._kind, self._st, p, ydot, Jdq, J, out)
         if code == kern.NOT_CONVERGED:
             logger.debug("warm projection failed at p = %s; global search", p)
             self._cold(p)
-            code = kern.k_surface_step(surface._prm, surface._kind, self._st, p, ydot, Jdq, J, out)
+            code = step(surface._prm, surface._kind, self._st, p, ydot, Jdq, J, out)
         if code == kern.NONFINITE:
             self._raise_nonfinite(p, ydot, Jdq, J)
         if code == kern.NOT_CONVERGED:
