@@ -13,8 +13,12 @@ Read top to bottom, one sample of a manifold law (:func:`nb_law_step`) is:
   (29)/(43) (:func:`nb_feedback_velocity`);
 * for the dynamic laws, friction compensation on the torque (:func:`nb_torque_stage`).
 
-The arrays are views of the controller's workspace (:mod:`vfix.control.workspace` gives the
-row and block layouts). Every kernel returns a :class:`~vfix.control.workspace.LawStatus` int
+:func:`nb_law_step` reads everything by name: the law's record ``law`` (parameters ``P``,
+reference state ``S``, telemetry ``tel``, boundary law ``end``; :mod:`vfix.control.workspace`),
+the robot's terms ``robot`` (J_g, D, n, φ_e, R_e: :class:`RobotTerms`), the coordinates'
+terms ``coords`` (Ĵ, J̇̂q̇, η, ξ, ŷ̇, E: :class:`CoordinateTerms`), the orientation reference
+``ori`` (σ_r, S_r, c_r) and the wrench; all of them views of the controller's workspace, which
+:func:`vfix.control.sample_kernels.nb_law_inputs` hands over. Every kernel returns a :class:`~vfix.control.workspace.LawStatus` int
 instead of raising: the controller turns it into a :mod:`vfix.errors` exception.
 """
 
