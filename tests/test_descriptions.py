@@ -233,6 +233,25 @@ def test_package_dirs_find_a_package_elsewhere(tmp_path, pkg):
     assert_agree(robot, MujocoPlant.from_robot(robot))
 
 
+def test_collision_meshes_mujoco_cannot_read_are_dropped_and_listed(pkg):
+    ascii_stl = pkg / "meshes" / "ascii.stl"
+    ascii_stl.write_text(
+        "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\n"
+        "vertex 0 1 0\nendloop\nendfacet\nendsolid t\n"
+    )
+    (pkg / "meshes" / "base.dae").write_text("<COLLADA/>")
+    text = arm_urdf(base_mesh="../meshes/base.dae").replace(
+        "package://mypkg/meshes/link.stl", "package://mypkg/meshes/ascii.stl"
+    )
+    robot = Robot.from_urdf(_write(pkg, "arm_formats.urdf", text), tcp_frame="tcp")
+    plant = MujocoPlant.from_robot(robot, self_collision=True)
+    assert plant.build_report.dropped_meshes == [
+        "../meshes/base.dae",
+        "package://mypkg/meshes/ascii.stl",
+    ]
+    assert_agree(robot, plant)  # the dynamics come from <inertial>, not from the geoms
+
+
 def test_a_missing_mesh_file_names_the_file_and_the_fix(pkg):
     path = _write(pkg, "arm_nomesh.urdf", arm_urdf(base_mesh="package://mypkg/meshes/gone.stl"))
     robot = Robot.from_urdf(path, tcp_frame="tcp")  # the Pinocchio model needs no meshes

@@ -12,8 +12,8 @@ the file, its package directories, the locked joints) into a ``mujoco.MjSpec`` f
   ``fusestatic="false"`` (fixed links such as the TCP and sensor stay bodies),
   ``inertiafromgeom="false"``, ``balanceinertia="false"``, ``boundmass="0"``,
   ``boundinertia="0"`` (MuJoCo takes the file's inertias as Pinocchio does). Collision meshes in
-  a format MuJoCo cannot read (anything but STL, OBJ, MSH) are dropped with a note in the
-  report.
+  a format MuJoCo cannot read (anything but binary STL, OBJ, MSH; e.g. COLLADA or ASCII STL)
+  are dropped with a note in the report (they matter only with ``self_collision=True``).
 * MJCF: the file as it is, ``fusestatic`` off.
 * If MuJoCo refuses an inertia (``A + B >= C``: the triangle inequality of the principal
   moments, which a vendor's rounded numbers can break), the model is compiled again with
@@ -128,7 +128,7 @@ class BuildReport:
         refused: MuJoCo's message for the refused inertia ('' if none).
         mass_matrix_difference: max |D_mj(q) − D_pin(q)| [kg m²] over :func:`sample_configurations`.
         fk_difference: max TCP/sensor pose difference over the same q [m; rotation-matrix entry].
-        dropped_meshes: collision meshes MuJoCo cannot read (dropped).
+        dropped_meshes: collision meshes MuJoCo cannot read (binary STL, OBJ, MSH only), dropped.
         locked: locked joints removed, ``{name: position}``.
         tcp_site, sensor_site: site names of the TCP and sensor in the MuJoCo model.
         self_collision: collision geoms kept.
@@ -164,6 +164,20 @@ def _description(robot: Any) -> Any:
     return Description(path=path, kind=kind, joint_names=tuple(robot.joint_names))
 
 
+def _mujoco_reads(path: Path) -> bool:
+    """MuJoCo can read this mesh file: STL (binary only), OBJ or MSH."""
+    suffix = path.suffix.lower()
+    if suffix not in _MESH_FORMATS:
+        return False
+    if suffix != ".stl":
+        return True
+    size = path.stat().st_size
+    with path.open("rb") as f:
+        head = f.read(84)
+    # binary STL: an 80-byte header, a face count, 50 bytes per face (ASCII STL: "solid ...")
+    return len(head) == 84 and size == 84 + 50 * int.from_bytes(head[80:84], "little")
+
+
 def _urdf_xml(desc: Any, report: BuildReport) -> str:
     """The URDF text MuJoCo compiles: meshes resolved, visuals removed, compiler options set."""
     root = ET.parse(desc.path).getroot()
@@ -176,8 +190,9 @@ def _urdf_xml(desc: Any, report: BuildReport) -> str:
         for col in list(link.findall("collision")):
             for mesh in col.iter("mesh"):
                 path = meshes[mesh.get("filename", "")]
-                if path.suffix.lower() not in _MESH_FORMATS:
-                    report.dropped_meshes.append(str(mesh.get("filename")))
+                if not _mujoco_reads(path):
+                    if mesh.get("filename") not in report.dropped_meshes:
+                        report.dropped_meshes.append(str(mesh.get("filename")))
                     link.remove(col)
                     break
                 mesh.set("filename", str(path))
