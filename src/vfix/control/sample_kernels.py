@@ -4,7 +4,9 @@ One sample of a law on the hot path is one call of an ``nb_sample_*`` kernel, wh
 order: the robot stage (kinematic laws: the robot's compiled forward kinematics; dynamic laws:
 after one ``computeAllTerms``) into the workspace's robot block, J_a for the analytic-Jacobian
 laws (50), the wrench (optionally converted from sensor axes), the coordinates' kernel into the
-coordinates block and the law stage :func:`nb_law_sample`: the law's inputs by name
+coordinates record ``w.coords`` (``path_sample_dtype`` / ``surface_sample_dtype`` of the
+geometry kernels, written and read by field name) and the law stage :func:`nb_law_sample`:
+the law's inputs by name
 (:func:`nb_law_inputs`), the law :func:`vfix.control.law_kernels.nb_law_step` and, for the
 dynamic laws, the friction stage :func:`vfix.control.law_kernels.nb_torque_stage`. All of it
 on the one workspace record of :mod:`vfix.control.workspace` (``ws``, shape (1,)).
@@ -32,16 +34,6 @@ from vfix.control.workspace import (
     F_BAD_INPUT,
     F_COORDS,
     F_INFEASIBLE,
-    L_DMAP,
-    L_E,
-    L_ETA,
-    L_JDHQ,
-    L_JHAT,
-    L_K,
-    L_MARGIN,
-    L_SIZE,
-    L_XI,
-    L_YHD,
     STATUS_OK,
 )
 from vfix.geometry import _curve_kernels as ck
@@ -53,17 +45,21 @@ from vfix.robot.robot import (
     OUT_J,
     OUT_JDQ,
     OUT_N,
+    OUT_P,
     OUT_R,
+    OUT_YDOT,
     _chain_kinematics_into,
     _state_into,
 )
 
 
 @njit(cache=True)
-def nb_law_inputs(w: Any, lay: np.ndarray) -> tuple[RobotTerms, CoordinateTerms]:
+def nb_law_inputs(w: Any) -> tuple[RobotTerms, CoordinateTerms]:
     """The law's inputs by name from a workspace record ``w``: the robot block (J_g, D, n,
-    φ_e, R_e) and the coordinates block (Ĵ, J̇̂q̇, η, ξ, ŷ̇, E at the offsets ``lay``); the
-    coordinates' distances to the ends go into the law's ``end`` record."""
+    φ_e, R_e) and the coordinates record ``w.coords`` (Ĵ, J̇̂q̇, η, ξ, ŷ̇, E, passed on as plain
+    C arrays: one compiled law for paths and surfaces); with an end law (``end.mode`` not
+    none) the coordinates' distances to the ends ``margin`` = [lo (k), hi (k)] and their map
+    ``dmap`` (k, k) go into the law's ``end`` record."""
     n = w.J_a.shape[1]
     rb = w.robot
     robot = RobotTerms(
@@ -73,38 +69,34 @@ def nb_law_inputs(w: Any, lay: np.ndarray) -> tuple[RobotTerms, CoordinateTerms]
         rb[OUT_EULER : OUT_EULER + 3],
         rb[OUT_R : OUT_R + 9].reshape((3, 3)),
     )
-    cb = w.coords
-    k = lay[L_K]
-    o = lay[L_JHAT]
+    c = w.coords
     coords = CoordinateTerms(
-        cb[o : o + 6 * n].reshape((6, n)),
-        cb[lay[L_JDHQ] : lay[L_JDHQ] + 6],
-        cb[lay[L_ETA] : lay[L_ETA] + k],
-        cb[lay[L_XI] : lay[L_XI] + 3 - k],
-        cb[lay[L_YHD] : lay[L_YHD] + 6],
-        cb[lay[L_E] : lay[L_E] + 9].reshape((3, 3)),
+        c.J_hat.reshape((6, n)),
+        c.Jdot_hat_qdot[:],
+        c.eta[:],
+        c.xi[:],
+        c.y_hat_dot[:],
+        c.E.reshape((3, 3)),
     )
     end = w.law.end
-    o = lay[L_MARGIN]
-    if o >= 0:  # the coordinates' distances to the ends: [lo (k), hi (k)]
+    if end.mode != 0.0:
+        k = c.eta.shape[0]
         for j in range(k):
-            end.lo[j] = cb[o + j]
-            end.hi[j] = cb[o + k + j]
-        o = lay[L_DMAP]
-        if o >= 0:
-            for j in range(4):
-                end.dmap[j] = cb[o + j]
+            end.lo[j] = c.margin[j]
+            end.hi[j] = c.margin[k + j]
+            for i in range(k):
+                end.dmap[2 * j + i] = c.dmap[j, i]
     return robot, coords
 
 
 @njit(cache=True)
-def nb_law_sample(w: Any, lay: np.ndarray, dq: np.ndarray) -> int:
+def nb_law_sample(w: Any, dq: np.ndarray) -> int:
     """The law stage on a workspace record ``w`` whose robot and coordinates blocks and wrench
     are filled: :func:`~vfix.control.law_kernels.nb_law_step` on the law's record, its inputs
     (:func:`nb_law_inputs`), the orientation reference ``w.ori`` and the wrench ``w.wrench``;
     then, for a dynamic law that succeeded, the friction stage on ``w.fc``. Returns a
     LawStatus int."""
-    robot, coords = nb_law_inputs(w, lay)
+    robot, coords = nb_law_inputs(w)
     law = w.law
     status = nb_law_step(law, robot, coords, w.ori, w.wrench)
     if status == STATUS_OK and law.dynamic != 0.0:
@@ -132,14 +124,12 @@ def nb_wrench_ws(w_in: np.ndarray, sensor: bool, ws: np.ndarray) -> None:
 
 
 @njit(cache=True)
-def nb_law_ws(
-    ws: np.ndarray, lay: np.ndarray, w_in: np.ndarray, sensor: bool, dq: np.ndarray
-) -> int:
+def nb_law_ws(ws: np.ndarray, w_in: np.ndarray, sensor: bool, dq: np.ndarray) -> int:
     """:func:`nb_wrench_on`, then :func:`nb_law_sample` on the workspace ``ws`` (its (1,)
     array): the law stage of the split and the general path. Returns a LawStatus int."""
     w = ws[0]
     nb_wrench_on(w_in, sensor, w)
-    return nb_law_sample(w, lay, dq)
+    return nb_law_sample(w, dq)
 
 
 @njit(cache=True)
@@ -162,19 +152,41 @@ def _analytic_stage(dq: np.ndarray, w: Any) -> int:
     return 0 if ok else F_ANALYTIC
 
 
+@njit(cache=True, inline="always")
+def _coordinate_inputs(w: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The coordinates' inputs (p, ẏ, J̇q̇, J) from the workspace record ``w`` as plain C
+    arrays: the robot block's, or J_a q̇, J̇_a q̇, J_a for the analytic-Jacobian laws (50). Plain
+    arrays, not the record's nested ones: the Python API calls the same compiled step."""
+    n = w.J_a.shape[1]
+    rb = w.robot
+    p = rb[OUT_P : OUT_P + 3]
+    if w.law.analytic != 0.0:
+        return p, w.y_dot_a[:], w.Jdot_a_qdot[:], w.J_a.reshape((6, n))
+    return (
+        p,
+        rb[OUT_YDOT : OUT_YDOT + 6],
+        rb[OUT_JDQ : OUT_JDQ + 6],
+        rb[OUT_J : OUT_J + 6 * n].reshape((6, n)),
+    )
+
+
 @njit(cache=True)
-def _path_stage(meta, data, st, ws, lay):  # type: ignore[no-untyped-def]
-    """The path coordinates' kernel on the workspace: 0, F_INFEASIBLE or F_COORDS."""
-    err = ck.k_path_step_ws(meta, data, st, ws.view(np.float64), lay[L_SIZE:])
+def _path_stage(meta, data, st, w):  # type: ignore[no-untyped-def]
+    """The path coordinates (37)–(38) into ``w.coords`` (``st``: the (1,) PATH_STATE):
+    0, F_INFEASIBLE or F_COORDS."""
+    p, ydot, jdq, J = _coordinate_inputs(w)
+    err = ck.path_step(meta, data, st[0], p, ydot, jdq, J, w.coords)
     if err == ck.ERR_NONE:
         return 0
     return F_INFEASIBLE if err == ck.ERR_INFEASIBLE else F_COORDS
 
 
 @njit(cache=True)
-def _surface_stage(prm, kind, state, cdt, ws, lay):  # type: ignore[no-untyped-def]
-    """The surface coordinates' kernel on the workspace: 0, F_INFEASIBLE or F_COORDS."""
-    code = skern.coords_step_ws(prm, kind, state, cdt, ws.view(np.float64), lay[L_SIZE:])
+def _surface_stage(prm, kind, st, w):  # type: ignore[no-untyped-def]
+    """The surface coordinates (7)–(13) into ``w.coords`` (``st``: the (1,) SURFACE_STATE):
+    0, F_INFEASIBLE or F_COORDS."""
+    p, ydot, jdq, J = _coordinate_inputs(w)
+    code = skern.surface_step(prm, kind, st[0], p, ydot, jdq, J, w.coords)
     if code == skern.NOT_CONVERGED or code == skern.NONFINITE:
         return F_COORDS
     return 0 if code == skern.OK else F_INFEASIBLE
@@ -184,12 +196,12 @@ def _surface_stage(prm, kind, state, cdt, ws, lay):  # type: ignore[no-untyped-d
 # takes only the arrays it reads: the robot's compiled forward kinematics (``chain``,
 # ``params`` of Robot._hot_kit) or the state after computeAllTerms (``Ri`` … ``a6``, views of
 # Pinocchio's data), the coordinates' arrays (path: the curve's ``meta``, ``data`` and the
-# coordinates' state ``st``; surface: ``prm``, ``kind``, ``state``, ``cdt``), the workspace
-# ``ws`` and the law layout ``lay``.
+# coordinates' state ``st``; surface: ``prm``, ``kind`` and the coordinates' state ``st``)
+# and the workspace ``ws``.
 
 
 @njit(cache=True)
-def nb_sample_path_kin(q, dq, w_in, sensor, chain, params, meta, data, st, ws, lay):  # type: ignore[no-untyped-def]
+def nb_sample_path_kin(q, dq, w_in, sensor, chain, params, meta, data, st, ws):  # type: ignore[no-untyped-def]
     """Kinematic law on a path (compiled forward kinematics). Returns LawStatus + SampleFlag."""
     w = ws[0]
     if _chain_kinematics_into(chain, q, dq, params, w.robot):
@@ -198,15 +210,15 @@ def nb_sample_path_kin(q, dq, w_in, sensor, chain, params, meta, data, st, ws, l
     if code != 0:
         return code
     nb_wrench_on(w_in, sensor, w)
-    flag = _path_stage(meta, data, st, ws, lay)
+    flag = _path_stage(meta, data, st, w)
     if flag == F_COORDS:
         return flag
-    return nb_law_sample(w, lay, dq) + flag
+    return nb_law_sample(w, dq) + flag
 
 
 @njit(cache=True)
 def nb_sample_path_dyn(  # type: ignore[no-untyped-def]
-    q, dq, w_in, sensor, Ri, ti, Jw, Mt, nle, v6, a6, params, meta, data, st, ws, lay
+    q, dq, w_in, sensor, Ri, ti, Jw, Mt, nle, v6, a6, params, meta, data, st, ws
 ):
     """Dynamic law on a path, after ``computeAllTerms``. Returns LawStatus + SampleFlag."""
     w = ws[0]
@@ -216,15 +228,15 @@ def nb_sample_path_dyn(  # type: ignore[no-untyped-def]
     if code != 0:
         return code
     nb_wrench_on(w_in, sensor, w)
-    flag = _path_stage(meta, data, st, ws, lay)
+    flag = _path_stage(meta, data, st, w)
     if flag == F_COORDS:
         return flag
-    return nb_law_sample(w, lay, dq) + flag
+    return nb_law_sample(w, dq) + flag
 
 
 @njit(cache=True)
 def nb_sample_surface_kin(  # type: ignore[no-untyped-def]
-    q, dq, w_in, sensor, chain, params, prm, kind, state, cdt, ws, lay
+    q, dq, w_in, sensor, chain, params, prm, kind, st, ws
 ):
     """Kinematic law on a surface (compiled forward kinematics). Returns LawStatus + SampleFlag."""
     w = ws[0]
@@ -234,15 +246,15 @@ def nb_sample_surface_kin(  # type: ignore[no-untyped-def]
     if code != 0:
         return code
     nb_wrench_on(w_in, sensor, w)
-    flag = _surface_stage(prm, kind, state, cdt, ws, lay)
+    flag = _surface_stage(prm, kind, st, w)
     if flag == F_COORDS:
         return flag
-    return nb_law_sample(w, lay, dq) + flag
+    return nb_law_sample(w, dq) + flag
 
 
 @njit(cache=True)
 def nb_sample_surface_dyn(  # type: ignore[no-untyped-def]
-    q, dq, w_in, sensor, Ri, ti, Jw, Mt, nle, v6, a6, params, prm, kind, state, cdt, ws, lay
+    q, dq, w_in, sensor, Ri, ti, Jw, Mt, nle, v6, a6, params, prm, kind, st, ws
 ):
     """Dynamic law on a surface, after ``computeAllTerms``. Returns LawStatus + SampleFlag."""
     w = ws[0]
@@ -252,7 +264,7 @@ def nb_sample_surface_dyn(  # type: ignore[no-untyped-def]
     if code != 0:
         return code
     nb_wrench_on(w_in, sensor, w)
-    flag = _surface_stage(prm, kind, state, cdt, ws, lay)
+    flag = _surface_stage(prm, kind, st, w)
     if flag == F_COORDS:
         return flag
-    return nb_law_sample(w, lay, dq) + flag
+    return nb_law_sample(w, dq) + flag
