@@ -894,9 +894,9 @@ class ManifoldController(ControllerBase):
                 if fz.full_pass:
                     fz.pin_pass(fz.model, fz.data, q, dq)
                 if q.strides == _STRIDE1 and dq.strides == _STRIDE1 and w.strides == _STRIDE1:
-                    code = fz.entry(q, dq, w, sensor, *fz.args)  # C-contiguous: no typing
+                    code = fz.sample(q, dq, w, sensor)  # C-contiguous: the compiled entry
                 else:
-                    code = fz.kernel(q, dq, w, sensor, *fz.args)
+                    code = fz.sample_any(q, dq, w, sensor)
                 if path_out is not None:  # PathCoordinates._update_into's bookkeeping
                     coords = fz.coordinates
                     coords._last = path_out

@@ -10,6 +10,7 @@ one-kernel sample (``nb_sample_*`` of :mod:`vfix.control.sample_kernels`). Both 
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
@@ -66,17 +67,16 @@ class FusedPath(NamedTuple):
 
     robot: Any
     coordinates: Any
-    kernel: Callable[..., int]  # nb_sample_*(q, q̇, w, sensor, *args) -> LawStatus + SampleFlag
+    sample: Callable[..., int]  # sample(q, q̇, w, sensor) -> LawStatus + SampleFlag (compiled entry)
+    sample_any: Callable[..., int]  # the same through the dispatcher (any array layout)
     pin_pass: Callable[..., Any]  # computeAllTerms (dynamic laws)
     model: Any
     data: Any
     full_pass: bool
-    args: tuple[Any, ...]  # the kernel's arguments after (q, q̇, w, sensor)
     ms_feasible: ManifoldState
     ms_infeasible: ManifoldState
     path_out: np.ndarray | None  # the path coordinates' record ((1,) view; None: a surface)
     robot_state: Any
-    entry: Callable[..., int]  # the kernel compiled for these args (see compiled_entry)
 
 
 def compiled_entry(kernel: Any, args: tuple[Any, ...]) -> Callable[..., int]:
@@ -219,21 +219,22 @@ def build_fused_path(ctl: Any) -> FusedPath | None:
         srf = coords.surface
         kernel = nb_sample_surface_dyn if ctl.dynamic else nb_sample_surface_kin
         cargs = (srf._prm, int(srf._kind), coords._st)
-    static = (*views, *cargs, ctl._wsr)
+    # the kernel with its arrays bound by name: the robot's kit, the coordinates' arrays and
+    # the workspace; what is left are the sample's inputs (q, q̇, the wrench, sensor axes or not)
+    bound = (*views, *cargs, ctl._wsr)
     vec = np.zeros(ctl.nq)
-    entry = compiled_entry(kernel, (vec, vec, np.zeros(6), False, *static))
+    entry = compiled_entry(kernel, (*bound, vec, vec, np.zeros(6), False))
     return FusedPath(
         robot=robot,
         coordinates=coords,
-        kernel=kernel,
+        sample=functools.partial(entry, *bound),
+        sample_any=functools.partial(kernel, *bound),
         pin_pass=pin_pass,
         model=m,
         data=d,
         full_pass=ctl.dynamic,
-        args=static,
         ms_feasible=fast.ms_feasible,
         ms_infeasible=fast.ms_infeasible,
         path_out=cbuf,
         robot_state=fast.robot_state,
-        entry=entry,
     )

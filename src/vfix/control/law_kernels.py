@@ -18,8 +18,9 @@ reference state ``S``, telemetry ``tel``, boundary law ``end``; :mod:`vfix.contr
 the robot's terms ``robot`` (J_g, D, n, φ_e, R_e: :class:`RobotTerms`), the coordinates'
 terms ``coords`` (Ĵ, J̇̂q̇, η, ξ, ŷ̇, E: :class:`CoordinateTerms`), the orientation reference
 ``ori`` (σ_r, S_r, c_r) and the wrench; all of them views of the controller's workspace, which
-:func:`vfix.control.sample_kernels.nb_law_inputs` hands over. Every kernel returns a :class:`~vfix.control.workspace.LawStatus` int
-instead of raising: the controller turns it into a :mod:`vfix.errors` exception.
+:func:`vfix.control.sample_kernels.nb_law_inputs` hands over. Every kernel returns a
+:class:`~vfix.control.workspace.LawStatus` int instead of raising: the controller turns it into
+a :mod:`vfix.errors` exception.
 """
 
 from __future__ import annotations

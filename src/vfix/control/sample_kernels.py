@@ -193,15 +193,17 @@ def _surface_stage(prm, kind, st, w):  # type: ignore[no-untyped-def]
 
 
 # One whole sample in one call, four variants (kinematic/dynamic × path/surface) so that each
-# takes only the arrays it reads: the robot's compiled forward kinematics (``chain``,
+# takes only the arrays it reads, first the ones bound once per reset (build_fused_path binds
+# them by name into FusedPath.sample): the robot's compiled forward kinematics (``chain``,
 # ``params`` of Robot._hot_kit) or the state after computeAllTerms (``Ri`` … ``a6``, views of
 # Pinocchio's data), the coordinates' arrays (path: the curve's ``meta``, ``data`` and the
-# coordinates' state ``st``; surface: ``prm``, ``kind`` and the coordinates' state ``st``)
-# and the workspace ``ws``.
+# coordinates' state ``st``; surface: ``prm``, ``kind`` and the coordinates' state ``st``) and
+# the workspace ``ws``; then the sample's inputs q, q̇, the wrench and whether it is in sensor
+# axes.
 
 
 @njit(cache=True)
-def nb_sample_path_kin(q, dq, w_in, sensor, chain, params, meta, data, st, ws):  # type: ignore[no-untyped-def]
+def nb_sample_path_kin(chain, params, meta, data, st, ws, q, dq, w_in, sensor):  # type: ignore[no-untyped-def]
     """Kinematic law on a path (compiled forward kinematics). Returns LawStatus + SampleFlag."""
     w = ws[0]
     if _chain_kinematics_into(chain, q, dq, params, w.robot):
@@ -218,7 +220,7 @@ def nb_sample_path_kin(q, dq, w_in, sensor, chain, params, meta, data, st, ws): 
 
 @njit(cache=True)
 def nb_sample_path_dyn(  # type: ignore[no-untyped-def]
-    q, dq, w_in, sensor, Ri, ti, Jw, Mt, nle, v6, a6, params, meta, data, st, ws
+    Ri, ti, Jw, Mt, nle, v6, a6, params, meta, data, st, ws, q, dq, w_in, sensor
 ):
     """Dynamic law on a path, after ``computeAllTerms``. Returns LawStatus + SampleFlag."""
     w = ws[0]
@@ -236,7 +238,7 @@ def nb_sample_path_dyn(  # type: ignore[no-untyped-def]
 
 @njit(cache=True)
 def nb_sample_surface_kin(  # type: ignore[no-untyped-def]
-    q, dq, w_in, sensor, chain, params, prm, kind, st, ws
+    chain, params, prm, kind, st, ws, q, dq, w_in, sensor
 ):
     """Kinematic law on a surface (compiled forward kinematics). Returns LawStatus + SampleFlag."""
     w = ws[0]
@@ -254,7 +256,7 @@ def nb_sample_surface_kin(  # type: ignore[no-untyped-def]
 
 @njit(cache=True)
 def nb_sample_surface_dyn(  # type: ignore[no-untyped-def]
-    q, dq, w_in, sensor, Ri, ti, Jw, Mt, nle, v6, a6, params, prm, kind, st, ws
+    Ri, ti, Jw, Mt, nle, v6, a6, params, prm, kind, st, ws, q, dq, w_in, sensor
 ):
     """Dynamic law on a surface, after ``computeAllTerms``. Returns LawStatus + SampleFlag."""
     w = ws[0]
