@@ -84,7 +84,7 @@ from vfix.control.hot_path import (
     FusedPath,
     build_fast_path,
     build_fused_path,
-    coordinates_block_size,
+    coordinates_dtype,
     general_law_inputs,
 )
 from vfix.control.law_kernels import (  # noqa: F401 - re-exported
@@ -327,11 +327,15 @@ class ManifoldController(ControllerBase):
         nq = int(getattr(robot, "nq", 6))
         self.nq = nq
         self._shape_q = (nq,)
-        # the workspace (vfix.control.workspace): one record the kernels read by name, and its
-        # flat float64 view (the coordinates' kernels and the telemetry gather index it)
+        # the workspace (vfix.control.workspace): one record the kernels read by name (its
+        # ``coords`` the coordinates' record of this manifold), and its flat float64 view
+        # (the telemetry gather indexes it)
         self._wsr, self._ws = new_workspace(
-            manifold_workspace_dtype(nq, OUT_SIZE, coordinates_block_size(nq))
+            manifold_workspace_dtype(nq, OUT_SIZE, coordinates_dtype(k, nq))
         )
+        coords_rec = self._wsr["coords"]  # until a coordinates kernel writes them:
+        coords_rec["margin"] = math.inf  # no end in sight
+        coords_rec["dmap"][0] = np.eye(k)  # η increments are the edge coordinates' increments
         w = RecordViews(self._ws, self._wsr.dtype)  # the fields by name, as views
         law = w["law"]
         law["dynamic"] = 1.0 if self.dynamic else 0.0
@@ -399,7 +403,7 @@ class ManifoldController(ControllerBase):
         self._hot: FastPath | None = None  # self._fast once running (split hot path of step)
         self._fused: FusedPath | None = None  # the one-kernel sample (set by reset)
         self._hot_fused: FusedPath | None = None  # self._fused once running
-        # marks a sample measured into the workspace (its law kernel: nb_law_step_ws)
+        # marks a sample measured into the workspace (its law stage: nb_law_ws)
         self._fast_rs = None if self._fast is None else self._fast.robot_state
         self._tel_spec: tuple[tuple[str, tuple[int, ...], str], ...] | None = None
         self._tel_tables: tuple[Any, ...] | None = None
@@ -476,8 +480,10 @@ class ManifoldController(ControllerBase):
             self.mode_names = (self.name, "released")
         self._released = False
 
-    def _general_margins(self) -> None:
-        """Distances to the ends for the general path (coordinates with ``margins``)."""
+    def _general_margins(self, margin: np.ndarray | None = None) -> None:
+        """Distances to the ends for the general path (coordinates with ``margins``): into the
+        law's ``end`` record and into ``margin`` (the workspace coordinates record's, which
+        the law stage reads; it stays +inf for coordinates without margins)."""
         m = getattr(self.coordinates, "margins", None)
         if m is None:
             return
@@ -486,6 +492,8 @@ class ManifoldController(ControllerBase):
         if m.shape == (2 * k,):
             self._end["lo"][:k] = m[:k]
             self._end["hi"][:k] = m[k:]
+            if margin is not None:
+                margin[:] = m
 
     def _watch_ends(self, t: float) -> None:
         """Log the mode changes of a release fixture (called after each sample)."""
@@ -538,7 +546,7 @@ class ManifoldController(ControllerBase):
         rs = fast.robot_state
         if self.euler_mode:
             self._analytic_terms_fast(rs, dq, fast.arrays)
-        feasible = fast.update_ws(self._ws, fast.io, fast.arrays)
+        feasible = fast.update_into(*fast.arrays)
         return rs, (fast.ms_feasible if feasible else fast.ms_infeasible)
 
     def _analytic_terms_fast(self, rs: Any, dq: np.ndarray, arrays: CoordinateIO) -> None:
@@ -889,7 +897,7 @@ class ManifoldController(ControllerBase):
                     code = fz.entry(q, dq, w, sensor, *fz.args)  # C-contiguous: no typing
                 else:
                     code = fz.kernel(q, dq, w, sensor, *fz.args)
-                if path_out is not None:  # PathCoordinates._update_ws bookkeeping
+                if path_out is not None:  # PathCoordinates._update_into's bookkeeping
                     coords = fz.coordinates
                     coords._last = path_out
                     coords._state = None
@@ -912,30 +920,30 @@ class ManifoldController(ControllerBase):
             rs = hot.robot_state
             if self.euler_mode:
                 self._analytic_terms_fast(rs, dq, hot.arrays)
-            feasible = hot.update_ws(self._ws, hot.io, hot.arrays)
+            feasible = hot.update_into(*hot.arrays)
             ms = hot.ms_feasible if feasible else hot.ms_infeasible
             self._rs, self._ms = rs, ms
             if not self._plain:
                 self._update_references(ms, t)
             if w.__class__ is not np.ndarray or w.dtype is not _F64 or w.shape != _SHAPE6:
                 w = self._as_wrench(w, "wrench_sensor" if sensor else "wrench")
-            status = nb_law_ws(self._wsr, hot.layout, w, sensor, dq)
+            status = nb_law_ws(self._wsr, w, sensor, dq)
         else:
             rs, ms = self._measure_general(q, dq, t)
             self._update_references(ms, t)
             w = self._as_wrench(w, "wrench_sensor" if sensor else "wrench")
             if rs is self._fast_rs:  # measured into the workspace
                 dq = as_vector(dq, "dq", self.nq)
-                status = self._law_on_workspace(self._fast.layout, w, sensor, dq)
+                status = self._law_on_workspace(w, sensor, dq)
             else:
                 status = self._law_general(rs, ms, q, dq, w, sensor)
         if status != STATUS_OK:
             self._raise_status(status, ms)
         return self._cmd.copy()
 
-    def _law_on_workspace(self, lay: np.ndarray, w: np.ndarray, sensor: bool, dq: Any) -> int:
+    def _law_on_workspace(self, w: np.ndarray, sensor: bool, dq: Any) -> int:
         """The wrench, the law and (dynamic laws) the friction stage on the workspace."""
-        return nb_law_ws(self._wsr, lay, w, sensor, dq)
+        return nb_law_ws(self._wsr, w, sensor, dq)
 
     def _law_general(self, rs: Any, ms: Any, q: Any, dq: Any, w: np.ndarray, sensor: bool) -> int:
         """The law on robot and coordinates states that are not views of the workspace: they
@@ -944,9 +952,9 @@ class ManifoldController(ControllerBase):
         as on the hot path runs."""
         if sensor:
             w = self.robot.wrench_sensor_to_world_tcp(q, w)
+        robot, coords, margin = self._general_in
         if self._ends_mode != "none":
-            self._general_margins()
-        robot, coords, lay = self._general_in
+            self._general_margins(margin)
         robot.J[...] = rs.J
         robot.D[...] = rs.D
         robot.nle[...] = rs.n
@@ -958,7 +966,7 @@ class ManifoldController(ControllerBase):
         coords.xi[...] = ms.xi
         coords.y_hat_dot[...] = ms.y_hat_dot
         coords.E[...] = ms.E
-        return nb_law_ws(self._wsr, lay, w, False, as_vector(dq, "dq", self.nq))
+        return nb_law_ws(self._wsr, w, False, as_vector(dq, "dq", self.nq))
 
     def _fused_recover(self, code: int, q: np.ndarray, dq: np.ndarray) -> int:
         """Finish a fused sample whose kernel stopped at ``code`` >= F_BAD_INPUT: raise the
@@ -974,8 +982,8 @@ class ManifoldController(ControllerBase):
         if code == F_ANALYTIC:
             self._analytic_terms_fast(fast.robot_state, dq, fast.arrays)  # raises
         # COORDS_FAILED: robot block, J_a and the wrench are in the workspace
-        feasible = fast.update_ws(self._ws, fast.io, fast.arrays)
-        status = nb_law_ws(self._wsr, fast.layout, self._wbuf, False, dq)
+        feasible = fast.update_into(*fast.arrays)
+        status = nb_law_ws(self._wsr, self._wbuf, False, dq)
         return status + (0 if feasible else F_INFEASIBLE)
 
     def _update_references(self, ms: Any, t: float) -> None:
