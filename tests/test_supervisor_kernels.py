@@ -349,3 +349,21 @@ def test_the_supervisor_takes_sigma_min_from_the_laws_jacobian() -> None:
     sup.step(Q_HOME, z, np.zeros(6), 0.0)
     assert sup.fault_names == ("singular",)
     assert sup.telemetry()["sigma_min"] < 1e-12
+
+
+def test_surface_ratio_is_min_beta1_over_E_and_beta2_over_EG_minus_F2() -> None:
+    """The compiled feasibility ratio of a surface law uses the surface's first fundamental
+    form at θ* (the same numbers as Surface.derivatives)."""
+    from vfix.geometry import Paraboloid
+    from vfix.geometry.kernels import SURFACE_WK_SIZE, surface_arrays
+
+    surface = Paraboloid([0.8, 0.0, 0.5], [0.0, 0.0, 1.0], 3.0)
+    prm, kind, _bounds = surface_arrays(surface)
+    theta = np.array([0.07, -0.04])
+    d1 = np.asarray(surface.derivatives(theta).d1)
+    E, F, G = d1[0] @ d1[0], d1[0] @ d1[1], d1[1] @ d1[1]
+    for beta in (np.array([0.9 * E, 0.2 * (E * G - F * F)]), np.array([0.1 * E, E * G - F * F])):
+        ratio = sk.k_surface_ratio(
+            prm, kind, theta, beta, np.zeros((15, 3)), np.zeros(SURFACE_WK_SIZE)
+        )
+        assert ratio == pytest.approx(min(beta[0] / E, beta[1] / (E * G - F * F)), rel=1e-12)
