@@ -62,6 +62,7 @@ from typing import Any, Literal, NamedTuple
 import mujoco
 import numpy as np
 
+from vfix._jit import compiled_entry
 from vfix._validate import as_finite_float, as_nonnegative, as_positive, as_vector
 from vfix.errors import ConfigurationError, InvalidRobotModel, SimulationError
 from vfix.geometry.primitives import nb_wrench_world_to_sensor
@@ -707,6 +708,7 @@ class MujocoPlant:
         self._viscous_active[:] = self.model.dof_damping
         self._warn_badqacc = d.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]
         self._fn = _mjc.function_table()
+        self._period_entry = None  # see step
         r.velocity = int(self.command_mode == "velocity")
         r.substeps = self.substeps
         r.feedforward = int(bool(self.config.servo_feedforward))
@@ -832,8 +834,14 @@ class MujocoPlant:
                 f"got {cmd.shape} and {w.shape}"
             )
         if self._fn is not None and self.compiled:
-            ratio = _mjc.period(self._fn, self._maddr, self._daddr,
-                                *self._period_args(cmd, w, self._ws))  # fmt: skip
+            if not (cmd.flags.c_contiguous and w.flags.c_contiguous):
+                cmd, w = np.ascontiguousarray(cmd), np.ascontiguousarray(w)
+            args = (self._fn, self._maddr, self._daddr, *self._period_args(cmd, w, self._ws))
+            entry = self._period_entry
+            if entry is None:  # the kernel's machine code for this plant's argument types: the
+                # dispatcher would type 16 arguments per period, the workspace record slowly
+                entry = self._period_entry = compiled_entry(_mjc.period, args)
+            ratio = entry(*args)
         else:
             ratio = _mjc.period_py(*_mjc.PYTHON_CALLS, (self.model, self.data),
                                    *self._period_args(cmd, w, self._ws_py))  # fmt: skip
