@@ -47,7 +47,6 @@ from vfix.control import (
 )
 from vfix.geometry import Circle, Paraboloid
 from vfix.robot import Robot
-from vfix.robot.robot import OUT_SIZE
 
 SIG = np.array([0.0, math.pi / 4, math.pi - 0.1])
 DT = 1e-3
@@ -184,7 +183,7 @@ def main() -> None:
         tel_into = Row("tel_into", lambda i, c=ctl, r=row: c.telemetry_into(r))
         io_rows.append((name, sensor, conv_step, tel, tel_into))
         full = bool(getattr(ctl, "dynamic", False))  # admittance: kinematic pass
-        buf = np.empty(OUT_SIZE)
+        buf = np.empty(1, dtype=robot.state_dtype)
         rob = Row("robot", lambda i, b=buf, f=full, st=traj: robot._pass_into(*st[i], b, f))
         coords = getattr(ctl, "coordinates", None)
         crow = None

@@ -34,7 +34,8 @@ from vfix.geometry.orientation import FunctionOrientation
 from vfix.robot import Robot
 from vfix.robot.builtin import builtin_description_path
 from vfix.robot.friction import JointFriction
-from vfix.robot.robot import _chain_kinematics_into, _wrench_transform
+from vfix.robot.kinematics_kernels import chain_kinematics_into
+from vfix.robot.wrench import wrench_transform
 
 DT = 1e-3
 SIG = np.array([0.0, math.pi / 4, math.pi - 0.1])
@@ -308,7 +309,7 @@ def test_wrench_conversion_matches_the_frame_placement_formula_and_inverts(robot
         Hs = pin.updateFramePlacement(m, d, sid).homogeneous.copy()
         Ht = pin.updateFramePlacement(m, d, tid).homogeneous.copy()
         w_tcp = robot.wrench_sensor_to_world_tcp(q, w)
-        np.testing.assert_allclose(w_tcp, _wrench_transform(Hs, Ht, w, True), atol=1e-12)
+        np.testing.assert_allclose(w_tcp, wrench_transform(Hs, Ht, w, True), atol=1e-12)
         np.testing.assert_allclose(robot.wrench_world_tcp_to_sensor(q, w_tcp), w, atol=1e-12)
 
 
@@ -428,8 +429,8 @@ def test_fused_sample_recovers_a_failed_coordinates_stage_in_python(robot) -> No
     w = _push(3 * DT)
     u = a.step(q, dq, w, 3 * DT)
     # b: only the robot stage of the fused kernel, then the recovery
-    _none, _m, _d, (chain, params) = robot._hot_kit(False)
-    assert not _chain_kinematics_into(chain, q, dq, params, b._wsr[0]["robot"])
+    _none, _m, _d, (model,) = robot._hot_kit(False)
+    assert not chain_kinematics_into(model, q, dq, b._wsr[0]["robot"])
     ctlmod.nb_wrench_ws(w, False, b._wsr)
     code = b._fused_recover(ctlmod.F_COORDS, q, dq)
     assert code == ctlmod.STATUS_OK

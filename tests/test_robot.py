@@ -14,7 +14,8 @@ import pytest
 from vfix.errors import ConfigurationError, InvalidRobotModel, SingularityError
 from vfix.geometry.rotations import euler_zyx_from_matrix, matrix_from_euler_zyx
 from vfix.robot import JointFriction, Robot, RobotState, builtin_description_path
-from vfix.robot.robot import _finish_state
+from vfix.robot.kinematics_kernels import pass_kinematics
+from vfix.robot.records import robot_model_dtype, robot_state_dtype
 
 N_SAMPLES = 25
 
@@ -133,14 +134,18 @@ def test_compute_equals_individual_methods_over_repeated_calls(robot: Robot) -> 
 
 
 def test_compute_euler_kernel_equals_rotations_module_at_gimbal_lock() -> None:
-    params = np.concatenate((np.zeros(12), [100.0, 1e-9]))
+    model = np.zeros(1, robot_model_dtype(6))  # TCP at its joint's origin: R_tcp = R_joint
+    model["params"]["R_pl"][0] = np.eye(3)
+    out = np.zeros(1, robot_state_dtype(6))
     z6 = np.zeros(6)
     for theta in (math.pi / 2, -math.pi / 2, 0.3):
-        H = np.eye(4)
-        H[:3, :3] = matrix_from_euler_zyx(np.array([0.4, theta, -0.7]))
-        out = _finish_state(H, np.eye(6), z6, z6, z6, z6, params)
-        assert np.array_equal(out[12:15], euler_zyx_from_matrix(H[:3, :3]))
-        assert np.allclose(matrix_from_euler_zyx(out[12:15]), H[:3, :3], atol=1e-12)
+        R = matrix_from_euler_zyx(np.array([0.4, theta, -0.7]))
+        J_w = np.zeros((6, 6), order="F")
+        assert not pass_kinematics(np.asfortranarray(R), np.zeros(3), J_w, z6, z6, model, out)
+        e = out["euler_zyx"][0]
+        assert np.array_equal(out["R"][0], R)
+        assert np.array_equal(e, euler_zyx_from_matrix(R))
+        assert np.allclose(matrix_from_euler_zyx(e), R, atol=1e-12)
 
 
 def test_compute_rejects_non_finite_and_wrong_shapes(robot: Robot) -> None:

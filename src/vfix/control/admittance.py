@@ -53,18 +53,9 @@ from vfix.control.workspace import (
 from vfix.errors import ConfigurationError, SingularityError
 from vfix.geometry.primitives import nb_sensor_wrench, nb_T_inv
 from vfix.geometry.rotations import euler_zyx_from_matrix, matrix_from_euler_zyx
-from vfix.robot.robot import (
-    OUT_EULER,
-    OUT_J,
-    OUT_JDQ,
-    OUT_N,
-    OUT_P,
-    OUT_R,
-    OUT_SIZE,
-    OUT_YDOT,
-    RobotState,
-    _chain_kinematics_into,
-)
+from vfix.robot.kinematics_kernels import chain_kinematics_into
+from vfix.robot.records import robot_state_dtype
+from vfix.robot.robot import RobotState
 
 __all__ = ["AdmittanceController"]
 
@@ -100,7 +91,7 @@ def admittance_workspace_dtype(n: int) -> np.dtype:
         [
             ("law", law_dtype(n)),  # parameters, reference state, telemetry, dt of the law
             ("ori", f8, (5, 3)),  # orientation reference: σ_r = R_d's ZYX angles, S_r = c_r = 0
-            ("robot", f8, (OUT_SIZE,)),  # robot block, vfix.robot.robot OUT_* layout
+            ("robot", robot_state_dtype(n)),  # the robot pass (p, R, J_g, ...)
             ("wrench", f8, (6,)),  # the wrench [f; m] (world, about the TCP) last used
             ("sensor_pose", f8, (12,)),  # sensor in TCP coordinates: R_ts (9, row-major), p_ts
             ("eye", f8, (3, 3)),  # identity: the manifold map E of free motion
@@ -116,16 +107,15 @@ def nb_admittance_law(ws: np.ndarray, w_in: np.ndarray, sensor: bool) -> int:
     """The wrench (``sensor``: converted from sensor axes) and one sample of the law on the
     workspace (its (1,) array, robot block filled). Returns a LawStatus int."""
     a = ws[0]
-    n = a.law.tel.cmd.shape[0]
     rb = a.robot
-    R = rb[OUT_R : OUT_R + 9].reshape((3, 3))
+    R = rb.R
     wo = a.wrench
     if sensor:
         nb_sensor_wrench(R, a.sensor_pose, w_in, wo)
     else:
         for i in range(6):
             wo[i] = w_in[i]
-    J = rb[OUT_J : OUT_J + 6 * n].reshape((6, n))
+    J = rb.J
     zeros = a.zeros
     # the flags as run-time bools (False: kinematic law, geometric Jacobian): the argument
     # types of the manifold laws, so nb_law_step compiles once, not twice
@@ -138,10 +128,10 @@ def nb_admittance_law(ws: np.ndarray, w_in: np.ndarray, sensor: bool) -> int:
         J,
         J,  # D: not read by the kinematic law
         zeros,  # n: not read
-        rb[OUT_P : OUT_P + 3],
+        rb.p,
         zeros[:0],
-        rb[OUT_EULER : OUT_EULER + 3],
-        rb[OUT_YDOT : OUT_YDOT + 6],
+        rb.euler_zyx,
+        rb.y_dot,
         a.eye,
         R,
         a.ori,
@@ -151,10 +141,10 @@ def nb_admittance_law(ws: np.ndarray, w_in: np.ndarray, sensor: bool) -> int:
 
 
 @njit(cache=True)
-def nb_admittance_sample(q, dq, w, sensor, chain, params, ws):  # type: ignore[no-untyped-def]
+def nb_admittance_sample(q, dq, w, sensor, model, ws):  # type: ignore[no-untyped-def]
     """One sample: the robot's compiled forward kinematics into the workspace's robot block,
     then :func:`nb_admittance_law`. Returns a LawStatus int or F_BAD_INPUT."""
-    if _chain_kinematics_into(chain, q, dq, params, ws[0].robot):
+    if chain_kinematics_into(model, q, dq, ws[0].robot):
         return F_BAD_INPUT
     return nb_admittance_law(ws, w, sensor)
 
@@ -247,17 +237,9 @@ class AdmittanceController(ControllerBase):
         self._wbuf = a["wrench"]
         self._wbuf_ro = self._wbuf.view()
         self._wbuf_ro.flags.writeable = False
-        rb = a["robot"]
-        self._rbuf = rb
-        self._ws_rs = RobotState(
-            rb[OUT_P : OUT_P + 3],
-            rb[OUT_R : OUT_R + 9].reshape(3, 3),
-            rb[OUT_EULER : OUT_EULER + 3],
-            rb[OUT_J : OUT_J + 6 * nq].reshape(6, nq),
-            rb[OUT_JDQ : OUT_JDQ + 6],
-            np.zeros((nq, nq)),  # D, n: not computed by the kinematic pass
-            rb[OUT_N : OUT_N + 6],
-        )
+        self._rbuf = self._wsr["robot"]  # (1,) view of the robot record
+        # D, n: not computed by the kinematic pass
+        self._ws_rs = RobotState.from_record(self._rbuf)._replace(D=np.zeros((nq, nq)))
         self._sensor_local = self._load_sensor_pose()
         self._rs: Any = None
         self._is_reset = False
@@ -288,7 +270,7 @@ class AdmittanceController(ControllerBase):
         return True
 
     def _hot_path(self) -> tuple[Any, ...] | None:
-        """``(robot, (chain, params) or None)`` for a vfix Robot (None: its joints need the
+        """``(robot, (model record,) or None)`` for a vfix Robot (None: its joints need the
         Pinocchio pass, ``Robot._pass_into``), else None (``robot.compute``)."""
         from vfix.robot import robot as rob
 

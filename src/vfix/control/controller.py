@@ -149,7 +149,6 @@ from vfix.geometry.rotations import (
     euler_zyx_from_matrix,
     matrix_from_euler_zyx,
 )
-from vfix.robot.robot import OUT_SIZE
 
 __all__ = [
     "Controller",
@@ -283,7 +282,7 @@ class ManifoldController(ControllerBase):
         # the workspace (vfix.control.workspace): one record the kernels read by name, and its
         # flat float64 view (the coordinates' kernels and the telemetry gather index it)
         self._wsr, self._ws = new_workspace(
-            manifold_workspace_dtype(nq, OUT_SIZE, coordinates_block_size(nq))
+            manifold_workspace_dtype(nq, coordinates_block_size(nq))
         )
         w = RecordViews(self._ws, self._wsr.dtype)  # the fields by name, as views
         law = w["law"]

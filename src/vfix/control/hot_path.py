@@ -60,7 +60,7 @@ class FastPath(NamedTuple):
     robot: Any
     coordinates: Any
     pass_into: Callable[..., np.ndarray]  # Robot._pass_into(q, q̇, robot_block, full)
-    robot_block: np.ndarray  # the workspace's robot block
+    robot_block: np.ndarray  # the workspace's robot record, a (1,) array view
     full_pass: bool  # the full computeAllTerms pass (dynamic laws)
     robot_state: Any  # RobotState of views of robot_block
     update_ws: Callable[..., bool]  # coordinates._update_ws(ws, io, arrays) -> feasible
@@ -126,20 +126,12 @@ def build_fast_path(ctl: Any) -> FastPath | None:
         margin, dmap = km.C_MARGIN, km.C_DMAP
     else:
         return None
-    rbuf = w["robot"]
-    rs = rob.RobotState(
-        rbuf[rob.OUT_P : rob.OUT_P + 3],
-        rbuf[rob.OUT_R : rob.OUT_R + 9].reshape(3, 3),
-        rbuf[rob.OUT_EULER : rob.OUT_EULER + 3],
-        rbuf[rob.OUT_J : rob.OUT_J + 6 * n].reshape(6, n),
-        rbuf[rob.OUT_JDQ : rob.OUT_JDQ + 6],
-        rbuf[rob.OUT_D : rob.OUT_D + n * n].reshape(n, n),
-        rbuf[rob.OUT_N : rob.OUT_N + n],
-    )
+    rbuf = ctl._wsr["robot"]  # (1,) view of the robot record
+    rs = rob.RobotState.from_record(rbuf)
     if ctl.euler_mode:
         ydot, J, jdq = ctl._ydot_a, ctl._J_a, ctl._jdq_a
     else:
-        ydot, J, jdq = rbuf[rob.OUT_YDOT : rob.OUT_YDOT + 6], rs.J, rs.Jdot_qdot
+        ydot, J, jdq = rbuf["y_dot"][0], rs.J, rs.Jdot_qdot
     lay = np.zeros(L_SIZE + km.IO_SIZE, dtype=np.int64)
     lay[L_DYNAMIC] = int(ctl.dynamic)
     lay[L_EULER] = int(ctl.euler_mode)
@@ -150,17 +142,16 @@ def build_fast_path(ctl: Any) -> FastPath | None:
     lay[L_DMAP] = dmap if ends_on else -1
     # the coordinates' inputs/output (their IO_* layout) as offsets into the flat view
     dtype = ctl._wsr.dtype
-    robot_at = field_offset(dtype, "robot")
     io = lay[L_SIZE:]
-    io[km.IO_P] = robot_at + rob.OUT_P
+    io[km.IO_P] = field_offset(dtype, "robot", "p")
     if ctl.euler_mode:
         io[km.IO_YDOT] = field_offset(dtype, "y_dot_a")
         io[km.IO_JDQ] = field_offset(dtype, "Jdot_a_qdot")
         io[km.IO_J] = field_offset(dtype, "J_a")
     else:
-        io[km.IO_YDOT] = robot_at + rob.OUT_YDOT
-        io[km.IO_JDQ] = robot_at + rob.OUT_JDQ
-        io[km.IO_J] = robot_at + rob.OUT_J
+        io[km.IO_YDOT] = field_offset(dtype, "robot", "y_dot")
+        io[km.IO_JDQ] = field_offset(dtype, "robot", "Jdot_qdot")
+        io[km.IO_J] = field_offset(dtype, "robot", "J")
     io[km.IO_N] = n
     io[km.IO_OUT] = field_offset(dtype, "coords")
     return FastPath(

@@ -46,16 +46,7 @@ from vfix.control.workspace import (
 from vfix.geometry import _curve_kernels as ck
 from vfix.geometry import _surface_kernels as skern
 from vfix.geometry.primitives import nb_sensor_wrench
-from vfix.robot.robot import (
-    OUT_D,
-    OUT_EULER,
-    OUT_J,
-    OUT_JDQ,
-    OUT_N,
-    OUT_R,
-    _chain_kinematics_into,
-    _state_into,
-)
+from vfix.robot.kinematics_kernels import chain_kinematics_into, state_into
 
 
 @njit(cache=True)
@@ -65,11 +56,7 @@ def nb_law_on(w: Any, lay: np.ndarray, ori: np.ndarray) -> int:
     ``lay``) and the wrench the sample uses (``w.wrench``)."""
     n = w.J_a.shape[1]
     rb = w.robot
-    J_g = rb[OUT_J : OUT_J + 6 * n].reshape((6, n))
-    D = rb[OUT_D : OUT_D + n * n].reshape((n, n))
-    nle = rb[OUT_N : OUT_N + n]
-    euler_e = rb[OUT_EULER : OUT_EULER + 3]
-    R_e = rb[OUT_R : OUT_R + 9].reshape((3, 3))
+    J_g, D, nle, euler_e, R_e = rb.J, rb.D, rb.nle, rb.euler_zyx, rb.R
     cb = w.coords
     k = lay[L_K]
     o = lay[L_JHAT]
@@ -124,9 +111,9 @@ def nb_torque_on(w: Any, lay: np.ndarray, dq: np.ndarray) -> int:
     o = lay[L_JHAT]
     return nb_torque_stage(
         w.coords[o : o + 6 * n].reshape((6, n)),
-        rb[OUT_J : OUT_J + 6 * n].reshape((6, n)),
-        rb[OUT_D : OUT_D + n * n].reshape((n, n)),
-        rb[OUT_N : OUT_N + n],
+        rb.J,
+        rb.D,
+        rb.nle,
         w.wrench,
         dq,
         lay[L_EULER] != 0,
@@ -148,8 +135,7 @@ def nb_wrench_on(w_in: np.ndarray, sensor: bool, w: Any) -> None:
     sensor axes converted with the TCP rotation of the robot block."""
     out = w.wrench
     if sensor:
-        R_t = w.robot[OUT_R : OUT_R + 9].reshape((3, 3))
-        nb_sensor_wrench(R_t, w.sensor_pose, w_in, out)
+        nb_sensor_wrench(w.robot.R, w.sensor_pose, w_in, out)
     else:
         for i in range(6):
             out[i] = w_in[i]
@@ -176,13 +162,12 @@ def _after_robot(dq: np.ndarray, w: Any, euler: bool) -> int:
     """J_a, J̇_a q̇, J_a q̇ (analytic-Jacobian laws) from the robot block."""
     if not euler:
         return 0
-    n = w.J_a.shape[1]
     rb = w.robot
     ok = nb_analytic_terms_ydot(
-        rb[OUT_J : OUT_J + 6 * n].reshape((6, n)),
-        rb[OUT_JDQ : OUT_JDQ + 6],
+        rb.J,
+        rb.Jdot_qdot,
         dq,
-        rb[OUT_EULER : OUT_EULER + 3],
+        rb.euler_zyx,
         w.J_a,
         w.Jdot_a_qdot,
         w.y_dot_a,
@@ -224,34 +209,34 @@ def _surface_and_law(  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _kinematic_robot_stage(q, dq, chain, params, w, euler):  # type: ignore[no-untyped-def]
+def _kinematic_robot_stage(q, dq, model, w, euler):  # type: ignore[no-untyped-def]
     """The robot's compiled forward kinematics into the robot block, then J_a (analytic laws).
     Returns 0, F_BAD_INPUT or F_ANALYTIC."""
-    if _chain_kinematics_into(chain, q, dq, params, w.robot):
+    if chain_kinematics_into(model, q, dq, w.robot):
         return F_BAD_INPUT
     return _after_robot(dq, w, euler)
 
 
 @njit(cache=True)
-def _dynamic_robot_stage(q, dq, Ri, ti, Jw, Mt, nle, v6, a6, params, w, euler):  # type: ignore[no-untyped-def]
+def _dynamic_robot_stage(q, dq, Ri, ti, Jw, Mt, nle, v6, a6, model, w, euler):  # type: ignore[no-untyped-def]
     """The robot block from ``computeAllTerms``'s data, then J_a (analytic laws). Returns 0,
     F_BAD_INPUT or F_ANALYTIC."""
-    if _state_into(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, params, w.robot):
+    if state_into(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, model, w.robot):
         return F_BAD_INPUT
     return _after_robot(dq, w, euler)
 
 
 # One whole sample in one call: robot stage (kinematic laws: the compiled forward kinematics
-# of Robot._chain; dynamic laws: after computeAllTerms, with analytic terms), wrench,
+# of the robot model record; dynamic laws: after computeAllTerms, with analytic terms), wrench,
 # coordinates and law. Four variants (kinematic/dynamic × path/surface) so that each takes only
 # the arrays it reads.
 
 
 @njit(cache=True)
-def nb_sample_path_kin(q, dq, w_in, sensor, chain, params, meta, data, st, ori, ws, flat, lay):  # type: ignore[no-untyped-def]
+def nb_sample_path_kin(q, dq, w_in, sensor, model, meta, data, st, ori, ws, flat, lay):  # type: ignore[no-untyped-def]
     """Kinematic law on a path (compiled forward kinematics). Returns LawStatus + SampleFlag."""
     w = ws[0]
-    code = _kinematic_robot_stage(q, dq, chain, params, w, lay[L_EULER] != 0)
+    code = _kinematic_robot_stage(q, dq, model, w, lay[L_EULER] != 0)
     if code != 0:
         return code
     return _path_and_law(w_in, sensor, meta, data, st, ori, w, flat, lay)
@@ -259,11 +244,11 @@ def nb_sample_path_kin(q, dq, w_in, sensor, chain, params, meta, data, st, ori, 
 
 @njit(cache=True)
 def nb_sample_path_dyn(  # type: ignore[no-untyped-def]
-    q, dq, w_in, sensor, Ri, ti, Jw, Mt, nle, v6, a6, params, meta, data, st, ori, ws, flat, lay
+    q, dq, w_in, sensor, Ri, ti, Jw, Mt, nle, v6, a6, model, meta, data, st, ori, ws, flat, lay
 ):
     """Dynamic law on a path, after ``computeAllTerms``. Returns LawStatus + SampleFlag."""
     w = ws[0]
-    code = _dynamic_robot_stage(q, dq, Ri, ti, Jw, Mt, nle, v6, a6, params, w, lay[L_EULER] != 0)
+    code = _dynamic_robot_stage(q, dq, Ri, ti, Jw, Mt, nle, v6, a6, model, w, lay[L_EULER] != 0)
     if code != 0:
         return code
     code = _path_and_law(w_in, sensor, meta, data, st, ori, w, flat, lay)
@@ -272,11 +257,11 @@ def nb_sample_path_dyn(  # type: ignore[no-untyped-def]
 
 @njit(cache=True)
 def nb_sample_surface_kin(  # type: ignore[no-untyped-def]
-    q, dq, w_in, sensor, chain, params, prm, kind, state, cdt, ori, ws, flat, lay
+    q, dq, w_in, sensor, model, prm, kind, state, cdt, ori, ws, flat, lay
 ):
     """Kinematic law on a surface (compiled forward kinematics). Returns LawStatus + SampleFlag."""
     w = ws[0]
-    code = _kinematic_robot_stage(q, dq, chain, params, w, lay[L_EULER] != 0)
+    code = _kinematic_robot_stage(q, dq, model, w, lay[L_EULER] != 0)
     if code != 0:
         return code
     return _surface_and_law(w_in, sensor, prm, kind, state, cdt, ori, w, flat, lay)
@@ -295,7 +280,7 @@ def nb_sample_surface_dyn(  # type: ignore[no-untyped-def]
     nle,
     v6,
     a6,
-    params,
+    model,
     prm,
     kind,
     state,
@@ -307,7 +292,7 @@ def nb_sample_surface_dyn(  # type: ignore[no-untyped-def]
 ):
     """Dynamic law on a surface, after ``computeAllTerms``. Returns LawStatus + SampleFlag."""
     w = ws[0]
-    code = _dynamic_robot_stage(q, dq, Ri, ti, Jw, Mt, nle, v6, a6, params, w, lay[L_EULER] != 0)
+    code = _dynamic_robot_stage(q, dq, Ri, ti, Jw, Mt, nle, v6, a6, model, w, lay[L_EULER] != 0)
     if code != 0:
         return code
     code = _surface_and_law(w_in, sensor, prm, kind, state, cdt, ori, w, flat, lay)

@@ -15,9 +15,10 @@ joint count ``n`` by the factories below; the kernels read them by name::
 Rows ``i`` are the 6 task-space rows of every law (0..k−1 tangential η, k..2 transversal ξ,
 3..5 rotational); ``j`` runs over the n joints.
 
-What is still addressed by offsets: the robot block (``robot``, :mod:`vfix.robot.robot`'s
-``OUT_*`` layout) and the coordinates block (``coords``, their ``PC_*``/``C_*`` layout), which
-the robot's and the coordinates' kernels fill; the law finds its inputs there through the
+The robot block ``ws[0].robot`` is the robot pass's record
+(:func:`vfix.robot.records.robot_state_dtype`: ``robot.J``, ``robot.D``, ``robot.nle``, ...).
+What is still addressed by offsets: the coordinates block (``coords``, their ``PC_*``/``C_*``
+layout), which the coordinates' kernels fill; the law finds its inputs there through the
 int64 layout vector of :func:`nb_law_step_ws` (``L_*``).
 
 The results of the kernels are :class:`LawStatus` (the law itself) and :class:`SampleFlag`
@@ -31,6 +32,8 @@ import enum
 import functools
 
 import numpy as np
+
+from vfix.robot.records import robot_state_dtype
 
 ROWS = 6  # task-space rows of every law: 3 translational (k tangential, 3 − k transversal) + 3
 _F8 = np.float64
@@ -162,12 +165,11 @@ def friction_dtype(n: int) -> np.dtype:
 
 
 @functools.cache
-def manifold_workspace_dtype(n: int, robot_size: int, coords_size: int) -> np.dtype:
+def manifold_workspace_dtype(n: int, coords_size: int) -> np.dtype:
     """The whole workspace of a manifold controller with n joints.
 
     Args:
         n: number of joints (columns of J).
-        robot_size: length of the robot block (:data:`vfix.robot.robot.OUT_SIZE`).
         coords_size: length of the coordinates block (the larger of the path and surface
             coordinates' output layouts for n joints).
     """
@@ -178,7 +180,7 @@ def manifold_workspace_dtype(n: int, robot_size: int, coords_size: int) -> np.dt
             ("J_a", _F8, (ROWS, n)),  # J_a = blockdiag(I, T⁻¹) J_g (50), analytic laws
             ("Jdot_a_qdot", _F8, (ROWS,)),  # J̇_a q̇
             ("y_dot_a", _F8, (ROWS,)),  # J_a q̇
-            ("robot", _F8, (robot_size,)),  # robot block, vfix.robot.robot OUT_* layout
+            ("robot", robot_state_dtype(n)),  # the robot pass (p, R, J_g, D, n, ...)
             ("coords", _F8, (coords_size,)),  # coordinates block (PC_* or C_* layout)
             ("wrench", _F8, (6,)),  # the wrench [f; m] (world, about the TCP) last used
             ("sensor_pose", _F8, (12,)),  # sensor in TCP coordinates: R_ts (9, row-major), p_ts
