@@ -37,8 +37,9 @@ def test_law_status_and_sample_flags_do_not_overlap() -> None:
 @pytest.mark.parametrize("n", [6, 7])
 def test_workspace_records_are_sized_by_the_joint_count(n: int) -> None:
     """The command, J_a and the friction state follow n; the flat view aliases the record."""
-    ws, flat = new_workspace(manifold_workspace_dtype(n, 106, 43 + 6 * n))
+    ws, flat = new_workspace(manifold_workspace_dtype(n, 43 + 6 * n))
     w = ws[0]
+    assert w["robot"]["J"].shape == (6, n) and w["robot"]["D"].shape == (n, n)
     assert w["law"]["tel"]["cmd"].shape == (n,)
     assert w["J_a"].shape == (6, n)
     assert w["fc"]["D_prev"].shape == (n, n)

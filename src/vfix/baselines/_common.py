@@ -26,6 +26,7 @@ import numpy as np
 from numba import njit
 
 from vfix._validate import as_nonnegative, as_positive
+from vfix.control.square_arm import require_square_arm
 from vfix.errors import ConfigurationError, SingularityError
 from vfix.geometry.primitives import nb_solve
 from vfix.geometry.rotations import matrix_from_euler_zyx
@@ -491,11 +492,5 @@ def check_robot(robot: Any) -> Any:
             name="robot",
             value=robot,
         )
-    nq = int(getattr(robot, "nq", 6))
-    if nq != 6:
-        raise ConfigurationError(
-            f"the baselines need a 6-DOF robot (square J_g), got nq = {nq}",
-            name="robot",
-            value=nq,
-        )
+    require_square_arm(robot, "the baselines")
     return robot

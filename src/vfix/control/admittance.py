@@ -34,6 +34,7 @@ from vfix.control.contract import ControllerBase
 from vfix.control.controller import OrientationMode, ReferenceState, _choice
 from vfix.control.gains import AdmittanceGains, Impedance
 from vfix.control.law_kernels import nb_law_step, nb_law_step_array
+from vfix.control.square_arm import require_square_arm
 from vfix.control.telemetry import (
     fill_telemetry_row,
     nb_gather,
@@ -181,7 +182,7 @@ class AdmittanceController(ControllerBase):
         orientation: OrientationMode = "soft",
         orientation_reference: Any = None,
     ) -> None:
-        nq = int(getattr(robot, "nq", 6))
+        nq = require_square_arm(robot, type(self).__name__)
         self.nq = nq
         self._wsr = np.zeros(1, dtype=admittance_workspace_dtype(nq))
         self._ws = self._wsr.view(np.float64)  # flat view (telemetry gather)

@@ -103,6 +103,7 @@ from vfix.control.sample_kernels import (
     nb_torque_stage_ws,
     nb_wrench_ws,  # noqa: F401 - re-exported (tests)
 )
+from vfix.control.square_arm import require_square_arm
 from vfix.control.telemetry import (  # noqa: F401 - re-exported
     fill_telemetry_row,
     nb_gather,
@@ -276,7 +277,7 @@ class ManifoldController(ControllerBase):
                 value=manifold,
             )
         self.k = k
-        nq = int(getattr(robot, "nq", 6))
+        nq = require_square_arm(robot, type(self).__name__)  # J (6, n) square: n = 6
         self.nq = nq
         self._shape_q = (nq,)
         # the workspace (vfix.control.workspace): one record the kernels read by name, and its
@@ -303,12 +304,6 @@ class ManifoldController(ControllerBase):
         self._tel_flat = self._ws[tel_at : tel_at + law_telemetry_dtype(nq).itemsize // 8]
         # telemetry() keys as slices of the telemetry record's fields
         self._tel_keys = field_slices(law_telemetry_dtype(nq), _law_telemetry_rows(k))
-        if nq != 6:
-            raise ConfigurationError(
-                f"the manifold laws need a 6-DOF robot (square J), got nq = {nq}",
-                name="robot",
-                value=nq,
-            )
         self.impedance = Impedance.paper() if impedance is None else impedance
         if not isinstance(self.impedance, Impedance):
             raise ConfigurationError(

@@ -30,6 +30,7 @@ from vfix.control.contract import ControllerBase
 from vfix.control.controller import _choice
 from vfix.control.gains import Impedance, KinematicGains
 from vfix.control.orientation import CompliantOrientation
+from vfix.control.square_arm import require_square_arm
 from vfix.errors import ConfigurationError, SingularityError
 from vfix.geometry.primitives import nb_solve, t_euler, t_mat, t_mtm, t_mv, t_scale, t_T
 from vfix.geometry.rotations import (
@@ -111,6 +112,7 @@ class SetpointController(ControllerBase):
         orientation: str = "hard",
         orientation_reference: Any = None,
     ) -> None:
+        require_square_arm(robot, type(self).__name__)
         self.robot = robot
         self.dt = as_positive(dt, "dt")
         self.gains = KinematicGains.paper_table7() if gains is None else gains
