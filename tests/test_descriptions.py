@@ -210,6 +210,8 @@ def test_package_and_relative_mesh_paths_are_resolved(pkg):
         warnings.simplefilter("error")
         heavy = MujocoPlant.from_robot(robot.with_payload(1.0))
     assert np.isnan(heavy.build_report.mass_matrix_difference)
+    info = heavy.info()["build"]  # what a run's log records
+    assert info["mass_matrix_difference"] is None and info["tcp_site"] == "tcp"
 
 
 def test_package_dirs_find_a_package_elsewhere(tmp_path, pkg):
@@ -229,6 +231,25 @@ def test_package_dirs_find_a_package_elsewhere(tmp_path, pkg):
         == (other / "meshes" / "base.stl").resolve()
     )
     assert_agree(robot, MujocoPlant.from_robot(robot))
+
+
+def test_collision_meshes_mujoco_cannot_read_are_dropped_and_listed(pkg):
+    ascii_stl = pkg / "meshes" / "ascii.stl"
+    ascii_stl.write_text(
+        "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\n"
+        "vertex 0 1 0\nendloop\nendfacet\nendsolid t\n"
+    )
+    (pkg / "meshes" / "base.dae").write_text("<COLLADA/>")
+    text = arm_urdf(base_mesh="../meshes/base.dae").replace(
+        "package://mypkg/meshes/link.stl", "package://mypkg/meshes/ascii.stl"
+    )
+    robot = Robot.from_urdf(_write(pkg, "arm_formats.urdf", text), tcp_frame="tcp")
+    plant = MujocoPlant.from_robot(robot, self_collision=True)
+    assert plant.build_report.dropped_meshes == [
+        "../meshes/base.dae",
+        "package://mypkg/meshes/ascii.stl",
+    ]
+    assert_agree(robot, plant)  # the dynamics come from <inertial>, not from the geoms
 
 
 def test_a_missing_mesh_file_names_the_file_and_the_fix(pkg):
@@ -464,9 +485,11 @@ def test_vendor_seven_joint_arms(name, tcp, n_locked):
         raise
     assert robot.nq == 7 and len(robot.description.locked) == n_locked
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ModelDifferenceWarning)
+        warnings.simplefilter("error")  # no balanced inertia, no other difference
         plant = MujocoPlant.from_robot(robot)
     assert plant.nq == 7
+    # Franka: the fingers (one a URDF <mimic> of the other) locked in both models, D agrees
+    assert plant.build_report.mass_matrix_difference < D_TOL
     for q in sample_configurations(robot, 4, seed=5):
         plant.reset(q)
         p, R = plant.tcp_pose()
@@ -506,3 +529,60 @@ def test_vendor_xarm6_runs_a_guidance_fixture_on_its_plant(level):
         expected = force / fixture.impedance.normal.k  # the static deflection F / k_perp
         assert abs(np.mean(xi[pushed, 1]) - expected) < 0.05 * expected
         assert np.max(np.abs(xi[-1])) < 0.1 * expected  # springs back
+
+
+def test_vendor_xarm6_scenario_file(tmp_path):
+    """``[robot] model = "urdf"`` with a vendor file: the scenario builds robot and plant from
+    it (sensor at the TCP by default) and runs a soft fixture under a push."""
+    from vfix.scenarios.scenario import load_scenario
+
+    path = _pybullet_file("xarm/xarm6_robot.urdf")
+    scenario = tmp_path / "xarm.toml"
+    scenario.write_text(
+        f"""
+name = "xarm-soft"
+kind = "guidance"
+duration = 1.0
+seed = 0
+
+[robot]
+model = "urdf"
+path = {str(path)!r}
+tcp_frame = "link6"
+start_position = [0.43, 0.0, 0.25]
+start_orientation = [0.0, 3.141592653589793, 0.0]
+
+[plant]
+dt = 0.001
+
+[[manifold]]
+type = "circle"
+center = [0.35, 0.0, 0.25]
+radius = 0.08
+normal = [0.0, 0.0, 1.0]
+orientation = [0.0, 3.141592653589793, 0.0]
+
+[fixture]
+level = "soft"
+law = "dynamic"
+sensor = true
+orientation = "soft"
+
+[[operator]]
+type = "push"
+start = 0.2
+duration = 0.6
+direction = [0.0, 0.0, -1.0]
+magnitude = 20.0
+ramp = 0.1
+"""
+    )
+    with pytest.warns(ModelDifferenceWarning):
+        built = load_scenario(scenario).build()
+    assert built.robot.sensor_frame == "link6"
+    assert built.plant.build_report.tcp_site == "link6"
+    log = built.simulate()
+    circle = built.manifolds[0]
+    xi = np.array([circle.closest_point(p).xi for p in log.p_tcp])
+    pushed = (log.t > 0.6) & (log.t < 0.8)
+    assert 2e-3 < np.mean(np.abs(xi[pushed, 1])) < 6e-3  # 20 N on a soft fixture: mm, not cm

@@ -62,6 +62,7 @@ workspace with one precomputed index table.
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from typing import Any, ClassVar, Literal
@@ -83,7 +84,7 @@ from vfix.control.hot_path import (
     FusedPath,
     build_fast_path,
     build_fused_path,
-    coordinates_block_size,
+    coordinates_dtype,
     general_law_inputs,
 )
 from vfix.control.law_kernels import (  # noqa: F401 - re-exported
@@ -107,6 +108,7 @@ from vfix.control.telemetry import (  # noqa: F401 - re-exported
     telemetry_offsets,
     telemetry_size,
     telemetry_spec_of,
+    telemetry_spec_of_dtype,
     workspace_index_table,
     ws_index,
 )
@@ -131,6 +133,7 @@ from vfix.control.workspace import (
     law_telemetry_dtype,
     manifold_workspace_dtype,
     new_workspace,
+    record_view,
 )
 from vfix.errors import ConfigurationError, NumericalError, SingularityError
 from vfix.geometry.primitives import MIN_COS as _MIN_COS
@@ -180,10 +183,14 @@ Controller = ControllerBase
 under its old name)."""
 
 
-def _law_telemetry_rows(k: int) -> tuple[tuple[str, str, int, int | None], ...]:
-    """``(telemetry key, field of the law's telemetry record, lo, hi)`` of a manifold law with k
-    tangential coordinates: rows 0..k−1 η, k..2 ξ, 3..5 the orientation."""
-    return (
+@functools.cache
+def law_telemetry_keys(k: int, n: int) -> np.dtype:
+    """The telemetry keys of a manifold law with k tangential coordinates and n joints, as a
+    dtype over its telemetry record (:func:`~vfix.control.workspace.record_view` of
+    :func:`~vfix.control.workspace.law_telemetry_dtype`): rows 0..k−1 η, k..2 ξ, 3..5 the
+    orientation. The names and shapes :meth:`ManifoldController.telemetry` reports are this
+    dtype's fields."""
+    return record_view(law_telemetry_dtype(n), (
         ("eta_ref", "x_p", 0, k),
         ("eta_dot_ref", "v_p", 0, k),
         ("eta_ddot_ref", "a_p", 0, k),
@@ -202,7 +209,7 @@ def _law_telemetry_rows(k: int) -> tuple[tuple[str, str, int, int | None], ...]:
         ("v", "v", 0, None),
         ("error", "e", 0, None),
         ("command", "cmd", 0, None),
-    )
+    ))  # fmt: skip
 
 
 def _choice(value: Any, name: str, allowed: tuple[str, ...]) -> str:
@@ -320,11 +327,13 @@ class ManifoldController(ControllerBase):
         nq = require_square_arm(robot, type(self).__name__)  # J (6, n) square: n = 6
         self.nq = nq
         self._shape_q = (nq,)
-        # the workspace (vfix.control.workspace): one record the kernels read by name, and its
-        # flat float64 view (the coordinates' kernels and the telemetry gather index it)
-        self._wsr, self._ws = new_workspace(
-            manifold_workspace_dtype(nq, coordinates_block_size(nq))
-        )
+        # the workspace (vfix.control.workspace): one record the kernels read by name (its
+        # ``coords`` the coordinates' record of this manifold), and its flat float64 view
+        # (the telemetry gather indexes it)
+        self._wsr, self._ws = new_workspace(manifold_workspace_dtype(nq, coordinates_dtype(k, nq)))
+        coords_rec = self._wsr["coords"]  # until a coordinates kernel writes them:
+        coords_rec["margin"] = math.inf  # no end in sight
+        coords_rec["dmap"][0] = np.eye(k)  # η increments are the edge coordinates' increments
         w = RecordViews(self._ws, self._wsr.dtype)  # the fields by name, as views
         law = w["law"]
         law["dynamic"] = 1.0 if self.dynamic else 0.0
@@ -342,8 +351,8 @@ class ManifoldController(ControllerBase):
         law["dt"] = self._dt
         tel_at = field_offset(self._wsr.dtype, "law", "tel")
         self._tel_flat = self._ws[tel_at : tel_at + law_telemetry_dtype(nq).itemsize // 8]
-        # telemetry() keys as slices of the telemetry record's fields
-        self._tel_keys = field_slices(law_telemetry_dtype(nq), _law_telemetry_rows(k))
+        # telemetry() keys: the fields of law_telemetry_keys, slices of the telemetry record
+        self._tel_keys = field_slices(law_telemetry_keys(k, nq))
         self.impedance = Impedance.paper() if impedance is None else impedance
         if not isinstance(self.impedance, Impedance):
             raise ConfigurationError(
@@ -386,7 +395,7 @@ class ManifoldController(ControllerBase):
         self._hot: FastPath | None = None  # self._fast once running (split hot path of step)
         self._fused: FusedPath | None = None  # the one-kernel sample (set by reset)
         self._hot_fused: FusedPath | None = None  # self._fused once running
-        # marks a sample measured into the workspace (its law kernel: nb_law_step_ws)
+        # marks a sample measured into the workspace (its law stage: nb_law_ws)
         self._fast_rs = None if self._fast is None else self._fast.robot_state
         self._tel_spec: tuple[tuple[str, tuple[int, ...], str], ...] | None = None
         self._tel_tables: tuple[Any, ...] | None = None
@@ -463,8 +472,10 @@ class ManifoldController(ControllerBase):
             self.mode_names = (self.name, "released")
         self._released = False
 
-    def _general_margins(self) -> None:
-        """Distances to the ends for the general path (coordinates with ``margins``)."""
+    def _general_margins(self, margin: np.ndarray | None = None) -> None:
+        """Distances to the ends for the general path (coordinates with ``margins``): into the
+        law's ``end`` record and into ``margin`` (the workspace coordinates record's, which
+        the law stage reads; it stays +inf for coordinates without margins)."""
         m = getattr(self.coordinates, "margins", None)
         if m is None:
             return
@@ -473,6 +484,8 @@ class ManifoldController(ControllerBase):
         if m.shape == (2 * k,):
             self._end["lo"][:k] = m[:k]
             self._end["hi"][:k] = m[k:]
+            if margin is not None:
+                margin[:] = m
 
     def _watch_ends(self, t: float) -> None:
         """Log the mode changes of a release fixture (called after each sample)."""
@@ -525,7 +538,7 @@ class ManifoldController(ControllerBase):
         rs = fast.robot_state
         if self.euler_mode:
             self._analytic_terms_fast(rs, dq, fast.arrays)
-        feasible = fast.update_ws(self._ws, fast.io, fast.arrays)
+        feasible = fast.update_into(*fast.arrays)
         return rs, (fast.ms_feasible if feasible else fast.ms_infeasible)
 
     def _analytic_terms_fast(self, rs: Any, dq: np.ndarray, arrays: CoordinateIO) -> None:
@@ -847,6 +860,19 @@ class ManifoldController(ControllerBase):
         """
         return self._wbuf_ro
 
+    @property
+    def last_jacobian(self) -> np.ndarray | None:
+        """J_g (6, n) of the last sample (a view of the robot state the law used), or None
+        before the first :meth:`reset`."""
+        rs = self._rs
+        return None if rs is None else rs.J
+
+    @property
+    def last_manifold_state(self) -> Any:
+        """The :class:`~vfix.control.manifold_state.ManifoldState` of the last sample (views
+        of the workspace), or None before the first :meth:`reset`."""
+        return self._ms
+
     def _sample(self, q: Any, dq: Any, w: Any, t: float, sensor: bool) -> np.ndarray:
         """One sample; ``w`` in world axes about the TCP, or in sensor axes (``sensor``)."""
         fz = self._hot_fused
@@ -860,10 +886,10 @@ class ManifoldController(ControllerBase):
                 if fz.full_pass:
                     fz.pin_pass(fz.model, fz.data, q, dq)
                 if q.strides == _STRIDE1 and dq.strides == _STRIDE1 and w.strides == _STRIDE1:
-                    code = fz.entry(q, dq, w, sensor, *fz.args)  # C-contiguous: no typing
+                    code = fz.sample(q, dq, w, sensor)  # C-contiguous: the compiled entry
                 else:
-                    code = fz.kernel(q, dq, w, sensor, *fz.args)
-                if path_out is not None:  # PathCoordinates._update_ws bookkeeping
+                    code = fz.sample_any(q, dq, w, sensor)
+                if path_out is not None:  # PathCoordinates._update_into's bookkeeping
                     coords = fz.coordinates
                     coords._last = path_out
                     coords._state = None
@@ -886,30 +912,30 @@ class ManifoldController(ControllerBase):
             rs = hot.robot_state
             if self.euler_mode:
                 self._analytic_terms_fast(rs, dq, hot.arrays)
-            feasible = hot.update_ws(self._ws, hot.io, hot.arrays)
+            feasible = hot.update_into(*hot.arrays)
             ms = hot.ms_feasible if feasible else hot.ms_infeasible
             self._rs, self._ms = rs, ms
             if not self._plain:
                 self._update_references(ms, t)
             if w.__class__ is not np.ndarray or w.dtype is not _F64 or w.shape != _SHAPE6:
                 w = self._as_wrench(w, "wrench_sensor" if sensor else "wrench")
-            status = nb_law_ws(self._wsr, hot.layout, w, sensor, dq)
+            status = nb_law_ws(self._wsr, w, sensor, dq)
         else:
             rs, ms = self._measure_general(q, dq, t)
             self._update_references(ms, t)
             w = self._as_wrench(w, "wrench_sensor" if sensor else "wrench")
             if rs is self._fast_rs:  # measured into the workspace
                 dq = as_vector(dq, "dq", self.nq)
-                status = self._law_on_workspace(self._fast.layout, w, sensor, dq)
+                status = self._law_on_workspace(w, sensor, dq)
             else:
                 status = self._law_general(rs, ms, q, dq, w, sensor)
         if status != STATUS_OK:
             self._raise_status(status, ms)
         return self._cmd.copy()
 
-    def _law_on_workspace(self, lay: np.ndarray, w: np.ndarray, sensor: bool, dq: Any) -> int:
+    def _law_on_workspace(self, w: np.ndarray, sensor: bool, dq: Any) -> int:
         """The wrench, the law and (dynamic laws) the friction stage on the workspace."""
-        return nb_law_ws(self._wsr, lay, w, sensor, dq)
+        return nb_law_ws(self._wsr, w, sensor, dq)
 
     def _law_general(self, rs: Any, ms: Any, q: Any, dq: Any, w: np.ndarray, sensor: bool) -> int:
         """The law on robot and coordinates states that are not views of the workspace: they
@@ -918,9 +944,9 @@ class ManifoldController(ControllerBase):
         as on the hot path runs."""
         if sensor:
             w = self.robot.wrench_sensor_to_world_tcp(q, w)
+        robot, coords, margin = self._general_in
         if self._ends_mode != "none":
-            self._general_margins()
-        robot, coords, lay = self._general_in
+            self._general_margins(margin)
         robot.J[...] = rs.J
         robot.D[...] = rs.D
         robot.nle[...] = rs.n
@@ -932,7 +958,7 @@ class ManifoldController(ControllerBase):
         coords.xi[...] = ms.xi
         coords.y_hat_dot[...] = ms.y_hat_dot
         coords.E[...] = ms.E
-        return nb_law_ws(self._wsr, lay, w, False, as_vector(dq, "dq", self.nq))
+        return nb_law_ws(self._wsr, w, False, as_vector(dq, "dq", self.nq))
 
     def _fused_recover(self, code: int, q: np.ndarray, dq: np.ndarray) -> int:
         """Finish a fused sample whose kernel stopped at ``code`` >= F_BAD_INPUT: raise the
@@ -948,8 +974,8 @@ class ManifoldController(ControllerBase):
         if code == F_ANALYTIC:
             self._analytic_terms_fast(fast.robot_state, dq, fast.arrays)  # raises
         # COORDS_FAILED: robot block, J_a and the wrench are in the workspace
-        feasible = fast.update_ws(self._ws, fast.io, fast.arrays)
-        status = nb_law_ws(self._wsr, fast.layout, self._wbuf, False, dq)
+        feasible = fast.update_into(*fast.arrays)
+        status = nb_law_ws(self._wsr, self._wbuf, False, dq)
         return status + (0 if feasible else F_INFEASIBLE)
 
     def _update_references(self, ms: Any, t: float) -> None:
@@ -1114,28 +1140,64 @@ class ManifoldController(ControllerBase):
         ]
         return items
 
+    def telemetry_dtype(self) -> np.dtype:
+        """The fields of one telemetry row, in order: the keys of :meth:`telemetry` with their
+        shapes; ``mode`` int64, ``feasible`` bool, every other field float64. Fixed from
+        :meth:`reset` to the next reset.
+
+        The law's keys are the fields of :func:`law_telemetry_keys` (views of its telemetry
+        record), then the boundary law's (``end_state`` (1,), ``end_margin_lo``/``_hi`` (k,),
+        with ends or pull-in), the friction compensation's (``tau_friction``,
+        ``tau_disturbance`` (n,), dynamic laws) and the coordinates' (``theta``, ``eta``,
+        ``eta_dot`` (k,), ``xi``, ``xi_dot`` (3 − k,), ``beta``, ``feasible``, ``point`` (3,),
+        ``frame`` (3, 3); the shapes of ``beta`` and of foreign coordinates' values as
+        measured at :meth:`reset`).
+
+        Raises:
+            ConfigurationError: before :meth:`reset`.
+        """
+        if not self._is_reset:
+            raise ConfigurationError(
+                f"{type(self).__name__}.telemetry_spec called before reset(q, dq, t)",
+                name="reset",
+            )
+        k, n, f8 = self.k, self.nq, np.float64
+        keys = law_telemetry_keys(k, n)
+        fields: list[tuple[Any, ...]] = [("mode", np.int64)]
+        fields += [(name, f8, keys.fields[name][0].shape) for name in keys.names]
+        if self._ends_mode != "none" or self.pull_in is not None:
+            fields += [("end_state", f8, (1,)), ("end_margin_lo", f8, (k,))]
+            fields += [("end_margin_hi", f8, (k,))]
+        if self.dynamic:
+            fields += [("tau_friction", f8, (n,)), ("tau_disturbance", f8, (n,))]
+        ms = self._ms
+        if ms is not None:
+            fields += [
+                ("theta", f8, np.shape(np.array(ms.theta, ndmin=1))),
+                ("eta", f8, np.shape(ms.eta)),
+                ("eta_dot", f8, (k,)),
+                ("xi", f8, np.shape(ms.xi)),
+                ("xi_dot", f8, (3 - k,)),
+                ("beta", f8, np.shape(ms.beta)),
+                ("feasible", np.bool_),
+                ("point", f8, np.shape(ms.point)),
+                ("frame", f8, np.shape(ms.frame)),
+            ]
+        return np.dtype(fields)
+
     def telemetry_spec(self) -> tuple[tuple[str, tuple[int, ...], str], ...]:
-        """The layout of :meth:`telemetry_into`: ``(key, shape, kind)`` per :meth:`telemetry`
-        key, in order; kind ``'f'`` float, ``'i'`` int (``mode``), ``'b'`` bool
-        (``feasible``). Fixed from :meth:`reset` to the next reset.
+        """The layout of :meth:`telemetry_into`: ``(key, shape, kind)`` per field of
+        :meth:`telemetry_dtype`, in order; kind ``'f'`` float, ``'i'`` int (``mode``), ``'b'``
+        bool (``feasible``). Fixed from :meth:`reset` to the next reset.
 
         Raises:
             ConfigurationError: before :meth:`reset`.
         """
         spec = self._tel_spec
         if spec is None:
-            spec = self._build_telemetry_spec()
-        return spec
-
-    def _build_telemetry_spec(self) -> tuple[tuple[str, tuple[int, ...], str], ...]:
-        if not self._is_reset:
-            raise ConfigurationError(
-                f"{type(self).__name__}.telemetry_spec called before reset(q, dq, t)",
-                name="reset",
-            )
-        spec = telemetry_spec_of(self.telemetry())
-        self._tel_spec = spec
-        self._tel_tables = self._telemetry_tables(spec)
+            spec = telemetry_spec_of_dtype(self.telemetry_dtype())
+            self._tel_spec = spec
+            self._tel_tables = self._telemetry_tables(spec)
         return spec
 
     def _telemetry_tables(self, spec: tuple[tuple[str, tuple[int, ...], str], ...]) -> tuple:

@@ -68,7 +68,7 @@ def kinematics_into(Ri, ti, Jw, q, dq, par, out) -> bool:  # type: ignore[no-unt
         p[i] = (Ri[i, 0] * t_pl[0] + Ri[i, 1] * t_pl[1] + Ri[i, 2] * t_pl[2]) + ti[i]
         for j in range(3):
             R[i, j] = Ri[i, 0] * R_pl[0, j] + Ri[i, 1] * R_pl[1, j] + Ri[i, 2] * R_pl[2, j]
-    e = t_euler(t_mat(R))
+    e = t_euler(t_mat(R[:]))  # [:]: a plain C array, the type every t_mat caller passes
     for i in range(3):
         out.euler_zyx[i] = e[i]
     # frame Jacobian (LOCAL_WORLD_ALIGNED) and ẏ = J q̇
@@ -121,7 +121,7 @@ def chain_fk(model, q) -> None:  # type: ignore[no-untyped-def]
         jt = m.chain[j]
         u0, u1, u2 = jt.axis[0], jt.axis[1], jt.axis[2]
         x = q[jt.iq]
-        P = t_mat(jt.R_pl)
+        P = t_mat(jt.R_pl[:])
         pt0, pt1, pt2 = jt.t_pl[0], jt.t_pl[1], jt.t_pl[2]
         revolute = jt.type == REVOLUTE
         # local placement liMi = placement · joint transform
