@@ -35,6 +35,7 @@ from vfix.control.controller import OrientationMode, ReferenceState, _choice
 from vfix.control.gains import AdmittanceGains, Impedance
 from vfix.control.hot_path import compiled_entry
 from vfix.control.law_kernels import CoordinateTerms, RobotTerms, nb_law_step
+from vfix.control.square_arm import require_square_arm
 from vfix.control.telemetry import (
     fill_telemetry_row,
     nb_gather,
@@ -56,19 +57,9 @@ from vfix.control.workspace import (
 from vfix.errors import ConfigurationError, SingularityError
 from vfix.geometry.primitives import nb_sensor_wrench, nb_T_inv
 from vfix.geometry.rotations import euler_zyx_from_matrix, matrix_from_euler_zyx
-from vfix.robot.robot import (
-    OUT_D,
-    OUT_EULER,
-    OUT_J,
-    OUT_JDQ,
-    OUT_N,
-    OUT_P,
-    OUT_R,
-    OUT_SIZE,
-    OUT_YDOT,
-    RobotState,
-    _chain_kinematics_into,
-)
+from vfix.robot.kinematics_kernels import chain_kinematics_into
+from vfix.robot.records import robot_state_dtype
+from vfix.robot.robot import RobotState
 
 __all__ = ["AdmittanceController"]
 
@@ -109,7 +100,7 @@ def admittance_workspace_dtype(n: int) -> np.dtype:
         [
             ("law", law_dtype(n)),  # parameters, reference state, telemetry, dt of the law
             ("ori", ORIENTATION_REFERENCE),  # σ_r = R_d's ZYX angles, S_r = c_r = 0
-            ("robot", f8, (OUT_SIZE,)),  # robot block, vfix.robot.robot OUT_* layout
+            ("robot", robot_state_dtype(n)),  # the robot pass (p, R, J_g, ...)
             ("wrench", f8, (6,)),  # the wrench [f; m] (world, about the TCP) last used
             ("sensor_pose", f8, (12,)),  # sensor in TCP coordinates: R_ts (9, row-major), p_ts
             ("eye", f8, (3, 3)),  # identity: the manifold map E of free motion
@@ -125,42 +116,35 @@ def nb_admittance_law(ws: np.ndarray, w_in: np.ndarray, sensor: bool) -> int:
     """The wrench (``sensor``: converted from sensor axes) and one sample of the law on the
     workspace (its (1,) array, robot block filled). Returns a LawStatus int."""
     a = ws[0]
-    n = a.law.tel.cmd.shape[0]
-    rb = a.robot
-    R = rb[OUT_R : OUT_R + 9].reshape((3, 3))
+    rb = a.robot  # its fields as plain C arrays ([:]), as the manifold laws pass them
+    R = rb.R[:]
     wo = a.wrench
     if sensor:
         nb_sensor_wrench(R, a.sensor_pose, w_in, wo)
     else:
         for i in range(6):
             wo[i] = w_in[i]
-    J = rb[OUT_J : OUT_J + 6 * n].reshape((6, n))
+    J = rb.J[:]
     zeros = a.zeros
     # free motion as a manifold law with the identity map: Ĵ = J_g, E = I, "η" = p (k = 3);
     # a kinematic law (a.law.dynamic = 0) reads neither D, n nor J̇̂q̇
-    robot = RobotTerms(
-        J,
-        rb[OUT_D : OUT_D + n * n].reshape((n, n)),
-        rb[OUT_N : OUT_N + n],
-        rb[OUT_EULER : OUT_EULER + 3],
-        R,
-    )
+    robot = RobotTerms(J, rb.D[:], rb.nle[:], rb.euler_zyx[:], R)
     coords = CoordinateTerms(
         J,
         zeros[:6],
-        rb[OUT_P : OUT_P + 3],
+        rb.p[:],
         zeros[:0],
-        rb[OUT_YDOT : OUT_YDOT + 6],
+        rb.y_dot[:],
         a.eye.reshape((3, 3)),
     )
     return nb_law_step(a.law, robot, coords, a.ori, wo)
 
 
 @njit(cache=True)
-def nb_admittance_sample(q, dq, w, sensor, chain, params, ws):  # type: ignore[no-untyped-def]
+def nb_admittance_sample(q, dq, w, sensor, model, ws):  # type: ignore[no-untyped-def]
     """One sample: the robot's compiled forward kinematics into the workspace's robot block,
     then :func:`nb_admittance_law`. Returns a LawStatus int or F_BAD_INPUT."""
-    if _chain_kinematics_into(chain, q, dq, params, ws[0].robot):
+    if chain_kinematics_into(model, q, dq, ws[0].robot):
         return F_BAD_INPUT
     return nb_admittance_law(ws, w, sensor)
 
@@ -197,7 +181,7 @@ class AdmittanceController(ControllerBase):
         orientation: OrientationMode = "soft",
         orientation_reference: Any = None,
     ) -> None:
-        nq = int(getattr(robot, "nq", 6))
+        nq = require_square_arm(robot, type(self).__name__)
         self.nq = nq
         self._wsr = np.zeros(1, dtype=admittance_workspace_dtype(nq))
         self._ws = self._wsr.view(np.float64)  # flat view (telemetry gather)
@@ -251,17 +235,9 @@ class AdmittanceController(ControllerBase):
         self._wbuf = a["wrench"]
         self._wbuf_ro = self._wbuf.view()
         self._wbuf_ro.flags.writeable = False
-        rb = a["robot"]
-        self._rbuf = rb
-        self._ws_rs = RobotState(
-            rb[OUT_P : OUT_P + 3],
-            rb[OUT_R : OUT_R + 9].reshape(3, 3),
-            rb[OUT_EULER : OUT_EULER + 3],
-            rb[OUT_J : OUT_J + 6 * nq].reshape(6, nq),
-            rb[OUT_JDQ : OUT_JDQ + 6],
-            np.zeros((nq, nq)),  # D, n: not computed by the kinematic pass
-            rb[OUT_N : OUT_N + 6],
-        )
+        self._rbuf = self._wsr["robot"]  # (1,) view of the robot record
+        # D, n: not computed by the kinematic pass
+        self._ws_rs = RobotState.from_record(self._rbuf)._replace(D=np.zeros((nq, nq)))
         self._sensor_local = self._load_sensor_pose()
         self._rs: Any = None
         self._is_reset = False
@@ -292,7 +268,7 @@ class AdmittanceController(ControllerBase):
         return True
 
     def _hot_path(self) -> tuple[Any, ...] | None:
-        """``(robot, (chain, params, workspace) or None, their compiled entry or None)`` for a
+        """``(robot, (model record, workspace) or None, their compiled entry or None)`` for a
         vfix Robot (None: its joints need the Pinocchio pass, ``Robot._pass_into``), else None
         (``robot.compute``); the entry: :func:`vfix.control.hot_path.compiled_entry`."""
         from vfix.robot import robot as rob
@@ -420,12 +396,11 @@ class AdmittanceController(ControllerBase):
                 w = self.robot.wrench_sensor_to_world_tcp(q, w)
             # the robot's terms into the workspace's robot block, then the same law kernel
             rb = self._rbuf
-            n = self.nq
-            rb[OUT_P : OUT_P + 3] = rs.p
-            rb[OUT_R : OUT_R + 9] = np.ravel(rs.R)
-            rb[OUT_EULER : OUT_EULER + 3] = rs.euler_zyx
-            rb[OUT_J : OUT_J + 6 * n] = np.ravel(rs.J)
-            rb[OUT_YDOT : OUT_YDOT + 6] = rs.J @ np.asarray(dq, dtype=np.float64)
+            rb["p"][0] = rs.p
+            rb["R"][0] = rs.R
+            rb["euler_zyx"][0] = rs.euler_zyx
+            rb["J"][0] = rs.J
+            rb["y_dot"][0] = rs.J @ np.asarray(dq, dtype=np.float64)
             status = nb_admittance_law(self._wsr, w, False)
         if status == STATUS_BAD_WRENCH:
             wc = self._wbuf.copy()

@@ -101,6 +101,7 @@ from vfix.control.sample_kernels import (
     nb_law_ws,
     nb_wrench_ws,  # noqa: F401 - re-exported (tests)
 )
+from vfix.control.square_arm import require_square_arm
 from vfix.control.telemetry import (  # noqa: F401 - re-exported
     fill_telemetry_row,
     nb_gather,
@@ -149,7 +150,6 @@ from vfix.geometry.rotations import (
     euler_zyx_from_matrix,
     matrix_from_euler_zyx,
 )
-from vfix.robot.robot import OUT_SIZE
 
 __all__ = [
     "Controller",
@@ -324,15 +324,13 @@ class ManifoldController(ControllerBase):
                 value=manifold,
             )
         self.k = k
-        nq = int(getattr(robot, "nq", 6))
+        nq = require_square_arm(robot, type(self).__name__)  # J (6, n) square: n = 6
         self.nq = nq
         self._shape_q = (nq,)
         # the workspace (vfix.control.workspace): one record the kernels read by name (its
         # ``coords`` the coordinates' record of this manifold), and its flat float64 view
         # (the telemetry gather indexes it)
-        self._wsr, self._ws = new_workspace(
-            manifold_workspace_dtype(nq, OUT_SIZE, coordinates_dtype(k, nq))
-        )
+        self._wsr, self._ws = new_workspace(manifold_workspace_dtype(nq, coordinates_dtype(k, nq)))
         coords_rec = self._wsr["coords"]  # until a coordinates kernel writes them:
         coords_rec["margin"] = math.inf  # no end in sight
         coords_rec["dmap"][0] = np.eye(k)  # η increments are the edge coordinates' increments
@@ -355,12 +353,6 @@ class ManifoldController(ControllerBase):
         self._tel_flat = self._ws[tel_at : tel_at + law_telemetry_dtype(nq).itemsize // 8]
         # telemetry() keys: the fields of law_telemetry_keys, slices of the telemetry record
         self._tel_keys = field_slices(law_telemetry_keys(k, nq))
-        if nq != 6:
-            raise ConfigurationError(
-                f"the manifold laws need a 6-DOF robot (square J), got nq = {nq}",
-                name="robot",
-                value=nq,
-            )
         self.impedance = Impedance.paper() if impedance is None else impedance
         if not isinstance(self.impedance, Impedance):
             raise ConfigurationError(

@@ -85,19 +85,9 @@ def general_law_inputs(ctl: Any) -> tuple[RobotTerms, CoordinateTerms, np.ndarra
     of the coordinates' distances to the ends (``margin``). The general path copies
     ``robot.compute``'s and ``coordinates.update``'s values into them and runs the law stage
     of the hot path (:func:`vfix.control.sample_kernels.nb_law_ws`)."""
-    from vfix.robot import robot as rob
-
-    n = ctl.nq
-    w = ctl._fields
-    rbuf = w["robot"]
+    rbuf = ctl._wsr["robot"]  # (1,) view of the robot record
     cbuf = ctl._wsr["coords"]  # (1,) view of the coordinates record
-    robot = RobotTerms(
-        rbuf[rob.OUT_J : rob.OUT_J + 6 * n].reshape(6, n),
-        rbuf[rob.OUT_D : rob.OUT_D + n * n].reshape(n, n),
-        rbuf[rob.OUT_N : rob.OUT_N + n],
-        rbuf[rob.OUT_EULER : rob.OUT_EULER + 3],
-        rbuf[rob.OUT_R : rob.OUT_R + 9].reshape(3, 3),
-    )
+    robot = RobotTerms(*(rbuf[name][0] for name in ("J", "D", "nle", "euler_zyx", "R")))
     coords = CoordinateTerms(*(cbuf[name][0] for name in CoordinateTerms._fields))
     return robot, coords, cbuf["margin"][0]
 
@@ -123,8 +113,6 @@ def build_fast_path(ctl: Any) -> FastPath | None:
     robot, coords = ctl.robot, ctl.coordinates
     if type(robot) is not rob.Robot:
         return None
-    n = ctl.nq
-    w = ctl._wsr[0]
     cbuf = ctl._wsr["coords"]  # (1,) view of the coordinates record
     if type(coords) is pcm.PathCoordinates:
         views = pcm._views(cbuf)
@@ -132,20 +120,12 @@ def build_fast_path(ctl: Any) -> FastPath | None:
         views = scm._views(cbuf)
     else:
         return None
-    rbuf = w["robot"]
-    rs = rob.RobotState(
-        rbuf[rob.OUT_P : rob.OUT_P + 3],
-        rbuf[rob.OUT_R : rob.OUT_R + 9].reshape(3, 3),
-        rbuf[rob.OUT_EULER : rob.OUT_EULER + 3],
-        rbuf[rob.OUT_J : rob.OUT_J + 6 * n].reshape(6, n),
-        rbuf[rob.OUT_JDQ : rob.OUT_JDQ + 6],
-        rbuf[rob.OUT_D : rob.OUT_D + n * n].reshape(n, n),
-        rbuf[rob.OUT_N : rob.OUT_N + n],
-    )
+    rbuf = ctl._wsr["robot"]  # (1,) view of the robot record
+    rs = rob.RobotState.from_record(rbuf)
     if ctl.euler_mode:
         ydot, J, jdq = ctl._ydot_a, ctl._J_a, ctl._jdq_a
     else:
-        ydot, J, jdq = rbuf[rob.OUT_YDOT : rob.OUT_YDOT + 6], rs.J, rs.Jdot_qdot
+        ydot, J, jdq = rbuf["y_dot"][0], rs.J, rs.Jdot_qdot
     return FastPath(
         robot=robot,
         coordinates=coords,

@@ -21,9 +21,10 @@ The orientation reference of the sample (σ_r, S_r, c_r) is the record ``ws[0].o
 :mod:`vfix.geometry._curve_kernels` for a path ((37)–(38)), ``surface_sample_dtype(n)`` of
 :mod:`vfix.geometry._surface_kernels` for a surface ((7)–(13)), with the same names for the
 common fields (``c.J_hat``, ``c.eta``, ``c.xi``, ``c.E``, ``c.margin``, …); so the workspace's
-dtype depends on the manifold (:func:`manifold_workspace_dtype`). What is still addressed by
-offsets: the robot block (``robot``, :mod:`vfix.robot.robot`'s ``OUT_*`` layout), which the
-robot's kernels fill; :func:`vfix.control.sample_kernels.nb_law_inputs` hands the law both by
+dtype depends on the manifold (:func:`manifold_workspace_dtype`). The robot block
+``ws[0].robot`` is the robot pass's record (:func:`vfix.robot.records.robot_state_dtype`:
+``robot.J``, ``robot.D``, ``robot.nle``, …), which the robot's kernels fill;
+:func:`vfix.control.sample_kernels.nb_law_inputs` hands the law both by
 name (:class:`~vfix.control.law_kernels.RobotTerms`,
 :class:`~vfix.control.law_kernels.CoordinateTerms`).
 
@@ -38,6 +39,8 @@ import enum
 import functools
 
 import numpy as np
+
+from vfix.robot.records import robot_state_dtype
 
 ROWS = 6  # task-space rows of every law: 3 translational (k tangential, 3 − k transversal) + 3
 _F8 = np.float64
@@ -182,12 +185,11 @@ def friction_dtype(n: int) -> np.dtype:
 
 
 @functools.cache
-def manifold_workspace_dtype(n: int, robot_size: int, coords: np.dtype) -> np.dtype:
+def manifold_workspace_dtype(n: int, coords: np.dtype) -> np.dtype:
     """The whole workspace of a manifold controller with n joints.
 
     Args:
         n: number of joints (columns of J).
-        robot_size: length of the robot block (:data:`vfix.robot.robot.OUT_SIZE`).
         coords: the coordinates' sample record for n joints (``path_sample_dtype(n)`` or
             ``surface_sample_dtype(n)`` of the geometry kernels; all fields float64).
     """
@@ -199,7 +201,7 @@ def manifold_workspace_dtype(n: int, robot_size: int, coords: np.dtype) -> np.dt
             ("J_a", _F8, (ROWS, n)),  # J_a = blockdiag(I, T⁻¹) J_g (50), analytic laws
             ("Jdot_a_qdot", _F8, (ROWS,)),  # J̇_a q̇
             ("y_dot_a", _F8, (ROWS,)),  # J_a q̇
-            ("robot", _F8, (robot_size,)),  # robot block, vfix.robot.robot OUT_* layout
+            ("robot", robot_state_dtype(n)),  # the robot pass (p, R, J_g, D, n, ...)
             ("coords", coords),  # the manifold coordinates of the sample, by field name
             ("wrench", _F8, (6,)),  # the wrench [f; m] (world, about the TCP) last used
             ("sensor_pose", _F8, (12,)),  # sensor in TCP coordinates: R_ts (9, row-major), p_ts
