@@ -6,7 +6,8 @@ same arm with two finger joints, with an inertia MuJoCo refuses (xArm-like), wit
 frame and with a start posture in self-collision. Each failure asserts its message (the value
 and the fix); each success asserts that robot and plant agree (TCP and sensor poses to 1e-9,
 D(q) to 1e-8) and that the plant steps as the robot's model predicts. The vendor files of
-pybullet_data (optional extra ``robots``) run if pybullet is installed.
+pybullet_data (optional extra ``robots``: xArm6, Franka Panda with locked fingers, KUKA iiwa) run if
+pybullet is installed.
 """
 
 from __future__ import annotations
@@ -471,18 +472,20 @@ def test_vendor_xarm6_loads_into_robot_and_plant():
     assert np.all(np.isfinite(plant.q)) and np.max(np.abs(plant.q - robot.q_home)) < 1e-3
 
 
+_OPEN = {"panda_finger_joint1": 0.02, "panda_finger_joint2": 0.02}
+
+
 @pytest.mark.parametrize(
-    ("name", "tcp", "n_locked"),
-    [("franka_panda/panda.urdf", "panda_grasptarget", 2), ("kuka_iiwa/model.urdf", None, 0)],
+    ("name", "tcp", "locked", "n_locked"),
+    [
+        ("franka_panda/panda.urdf", "panda_grasptarget", None, 2),
+        ("franka_panda/panda.urdf", "panda_grasptarget", _OPEN, 2),  # docs/robot.md's example
+        ("kuka_iiwa/model.urdf", None, None, 0),
+    ],
 )
-def test_vendor_seven_joint_arms(name, tcp, n_locked):
+def test_vendor_seven_joint_arms(name, tcp, locked, n_locked):
     path = _pybullet_file(name)
-    try:
-        robot = Robot.from_urdf(path, tcp_frame=tcp)
-    except InvalidRobotModel as exc:
-        if "exactly 6" in str(exc):
-            pytest.skip("the n-joint Robot (issue 12) has not landed")
-        raise
+    robot = Robot.from_urdf(path, tcp_frame=tcp, sensor_frame=tcp, locked_joints=locked)
     assert robot.nq == 7 and len(robot.description.locked) == n_locked
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # no balanced inertia, no other difference
