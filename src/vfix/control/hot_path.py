@@ -10,11 +10,13 @@ one-kernel sample (``nb_sample_*`` of :mod:`vfix.control.sample_kernels`). Both 
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
 
+from vfix._jit import compiled_entry
 from vfix.control.law_kernels import CoordinateTerms, RobotTerms
 from vfix.control.manifold_state import ManifoldState
 from vfix.control.sample_kernels import (
@@ -66,36 +68,16 @@ class FusedPath(NamedTuple):
 
     robot: Any
     coordinates: Any
-    kernel: Callable[..., int]  # nb_sample_*(q, q̇, w, sensor, *args) -> LawStatus + SampleFlag
+    sample: Callable[..., int]  # sample(q, q̇, w, sensor) -> LawStatus + SampleFlag (compiled entry)
+    sample_any: Callable[..., int]  # the same through the dispatcher (any array layout)
     pin_pass: Callable[..., Any]  # computeAllTerms (dynamic laws)
     model: Any
     data: Any
     full_pass: bool
-    args: tuple[Any, ...]  # the kernel's arguments after (q, q̇, w, sensor)
     ms_feasible: ManifoldState
     ms_infeasible: ManifoldState
     path_out: np.ndarray | None  # the path coordinates' record ((1,) view; None: a surface)
     robot_state: Any
-    entry: Callable[..., int]  # the kernel compiled for these args (see compiled_entry)
-
-
-def compiled_entry(kernel: Any, args: tuple[Any, ...]) -> Callable[..., int]:
-    """The machine-code entry of ``kernel`` (a numba dispatcher) for arguments typed as ``args``.
-
-    Calling it skips the dispatcher's typing of every argument (about 0.06 µs each, 0.7 µs for
-    the eleven of a kinematic path sample). It unboxes its arguments as the types of ``args``
-    without checking them, so the caller passes only arrays of exactly those kinds (here:
-    the static arguments themselves, and q, q̇, the wrench as C-contiguous float64 vectors,
-    which :meth:`ManifoldController._sample` checks with their strides).
-    """
-    from numba import typeof
-
-    sig = tuple(typeof(a) for a in args)
-    cres = kernel.overloads.get(sig)
-    if cres is None:
-        kernel.compile(sig)
-        cres = kernel.overloads[sig]
-    return cres.entry_point
 
 
 def general_law_inputs(ctl: Any) -> tuple[RobotTerms, CoordinateTerms, np.ndarray]:
@@ -103,19 +85,9 @@ def general_law_inputs(ctl: Any) -> tuple[RobotTerms, CoordinateTerms, np.ndarra
     of the coordinates' distances to the ends (``margin``). The general path copies
     ``robot.compute``'s and ``coordinates.update``'s values into them and runs the law stage
     of the hot path (:func:`vfix.control.sample_kernels.nb_law_ws`)."""
-    from vfix.robot import robot as rob
-
-    n = ctl.nq
-    w = ctl._fields
-    rbuf = w["robot"]
+    rbuf = ctl._wsr["robot"]  # (1,) view of the robot record
     cbuf = ctl._wsr["coords"]  # (1,) view of the coordinates record
-    robot = RobotTerms(
-        rbuf[rob.OUT_J : rob.OUT_J + 6 * n].reshape(6, n),
-        rbuf[rob.OUT_D : rob.OUT_D + n * n].reshape(n, n),
-        rbuf[rob.OUT_N : rob.OUT_N + n],
-        rbuf[rob.OUT_EULER : rob.OUT_EULER + 3],
-        rbuf[rob.OUT_R : rob.OUT_R + 9].reshape(3, 3),
-    )
+    robot = RobotTerms(*(rbuf[name][0] for name in ("J", "D", "nle", "euler_zyx", "R")))
     coords = CoordinateTerms(*(cbuf[name][0] for name in CoordinateTerms._fields))
     return robot, coords, cbuf["margin"][0]
 
@@ -141,8 +113,6 @@ def build_fast_path(ctl: Any) -> FastPath | None:
     robot, coords = ctl.robot, ctl.coordinates
     if type(robot) is not rob.Robot:
         return None
-    n = ctl.nq
-    w = ctl._wsr[0]
     cbuf = ctl._wsr["coords"]  # (1,) view of the coordinates record
     if type(coords) is pcm.PathCoordinates:
         views = pcm._views(cbuf)
@@ -150,20 +120,12 @@ def build_fast_path(ctl: Any) -> FastPath | None:
         views = scm._views(cbuf)
     else:
         return None
-    rbuf = w["robot"]
-    rs = rob.RobotState(
-        rbuf[rob.OUT_P : rob.OUT_P + 3],
-        rbuf[rob.OUT_R : rob.OUT_R + 9].reshape(3, 3),
-        rbuf[rob.OUT_EULER : rob.OUT_EULER + 3],
-        rbuf[rob.OUT_J : rob.OUT_J + 6 * n].reshape(6, n),
-        rbuf[rob.OUT_JDQ : rob.OUT_JDQ + 6],
-        rbuf[rob.OUT_D : rob.OUT_D + n * n].reshape(n, n),
-        rbuf[rob.OUT_N : rob.OUT_N + n],
-    )
+    rbuf = ctl._wsr["robot"]  # (1,) view of the robot record
+    rs = rob.RobotState.from_record(rbuf)
     if ctl.euler_mode:
         ydot, J, jdq = ctl._ydot_a, ctl._J_a, ctl._jdq_a
     else:
-        ydot, J, jdq = rbuf[rob.OUT_YDOT : rob.OUT_YDOT + 6], rs.J, rs.Jdot_qdot
+        ydot, J, jdq = rbuf["y_dot"][0], rs.J, rs.Jdot_qdot
     return FastPath(
         robot=robot,
         coordinates=coords,
@@ -219,21 +181,22 @@ def build_fused_path(ctl: Any) -> FusedPath | None:
         srf = coords.surface
         kernel = nb_sample_surface_dyn if ctl.dynamic else nb_sample_surface_kin
         cargs = (srf._prm, int(srf._kind), coords._st)
-    static = (*views, *cargs, ctl._wsr)
+    # the kernel with its arrays bound by name: the robot's kit, the coordinates' arrays and
+    # the workspace; what is left are the sample's inputs (q, q̇, the wrench, sensor axes or not)
+    bound = (*views, *cargs, ctl._wsr)
     vec = np.zeros(ctl.nq)
-    entry = compiled_entry(kernel, (vec, vec, np.zeros(6), False, *static))
+    entry = compiled_entry(kernel, (*bound, vec, vec, np.zeros(6), False))
     return FusedPath(
         robot=robot,
         coordinates=coords,
-        kernel=kernel,
+        sample=functools.partial(entry, *bound),
+        sample_any=functools.partial(kernel, *bound),
         pin_pass=pin_pass,
         model=m,
         data=d,
         full_pass=ctl.dynamic,
-        args=static,
         ms_feasible=fast.ms_feasible,
         ms_infeasible=fast.ms_infeasible,
         path_out=cbuf,
         robot_state=fast.robot_state,
-        entry=entry,
     )

@@ -39,18 +39,7 @@ from vfix.control.workspace import (
 from vfix.geometry import _curve_kernels as ck
 from vfix.geometry import _surface_kernels as skern
 from vfix.geometry.primitives import nb_sensor_wrench
-from vfix.robot.robot import (
-    OUT_D,
-    OUT_EULER,
-    OUT_J,
-    OUT_JDQ,
-    OUT_N,
-    OUT_P,
-    OUT_R,
-    OUT_YDOT,
-    _chain_kinematics_into,
-    _state_into,
-)
+from vfix.robot.kinematics_kernels import chain_kinematics_into, state_into
 
 
 @njit(cache=True)
@@ -61,14 +50,8 @@ def nb_law_inputs(w: Any) -> tuple[RobotTerms, CoordinateTerms]:
     none) the coordinates' distances to the ends ``margin`` = [lo (k), hi (k)] and their map
     ``dmap`` (k, k) go into the law's ``end`` record."""
     n = w.J_a.shape[1]
-    rb = w.robot
-    robot = RobotTerms(
-        rb[OUT_J : OUT_J + 6 * n].reshape((6, n)),
-        rb[OUT_D : OUT_D + n * n].reshape((n, n)),
-        rb[OUT_N : OUT_N + n],
-        rb[OUT_EULER : OUT_EULER + 3],
-        rb[OUT_R : OUT_R + 9].reshape((3, 3)),
-    )
+    rb = w.robot  # [:]: plain C arrays, as the general path's and the admittance's
+    robot = RobotTerms(rb.J[:], rb.D[:], rb.nle[:], rb.euler_zyx[:], rb.R[:])
     c = w.coords
     coords = CoordinateTerms(
         c.J_hat.reshape((6, n)),
@@ -110,8 +93,7 @@ def nb_wrench_on(w_in: np.ndarray, sensor: bool, w: Any) -> None:
     sensor axes converted with the TCP rotation of the robot block."""
     out = w.wrench
     if sensor:
-        R_t = w.robot[OUT_R : OUT_R + 9].reshape((3, 3))
-        nb_sensor_wrench(R_t, w.sensor_pose, w_in, out)
+        nb_sensor_wrench(w.robot.R[:], w.sensor_pose, w_in, out)
     else:
         for i in range(6):
             out[i] = w_in[i]
@@ -138,13 +120,12 @@ def _analytic_stage(dq: np.ndarray, w: Any) -> int:
     F_ANALYTIC); nothing for the geometric laws."""
     if w.law.analytic == 0.0:
         return 0
-    n = w.J_a.shape[1]
     rb = w.robot
     ok = nb_analytic_terms_ydot(
-        rb[OUT_J : OUT_J + 6 * n].reshape((6, n)),
-        rb[OUT_JDQ : OUT_JDQ + 6],
+        rb.J[:],
+        rb.Jdot_qdot[:],
         dq,
-        rb[OUT_EULER : OUT_EULER + 3],
+        rb.euler_zyx[:],
         w.J_a,
         w.Jdot_a_qdot,
         w.y_dot_a,
@@ -159,15 +140,10 @@ def _coordinate_inputs(w: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
     arrays, not the record's nested ones: the Python API calls the same compiled step."""
     n = w.J_a.shape[1]
     rb = w.robot
-    p = rb[OUT_P : OUT_P + 3]
+    p = rb.p[:]
     if w.law.analytic != 0.0:
         return p, w.y_dot_a[:], w.Jdot_a_qdot[:], w.J_a.reshape((6, n))
-    return (
-        p,
-        rb[OUT_YDOT : OUT_YDOT + 6],
-        rb[OUT_JDQ : OUT_JDQ + 6],
-        rb[OUT_J : OUT_J + 6 * n].reshape((6, n)),
-    )
+    return p, rb.y_dot[:], rb.Jdot_qdot[:], rb.J[:]
 
 
 @njit(cache=True)
@@ -193,18 +169,20 @@ def _surface_stage(prm, kind, st, w):  # type: ignore[no-untyped-def]
 
 
 # One whole sample in one call, four variants (kinematic/dynamic × path/surface) so that each
-# takes only the arrays it reads: the robot's compiled forward kinematics (``chain``,
-# ``params`` of Robot._hot_kit) or the state after computeAllTerms (``Ri`` … ``a6``, views of
-# Pinocchio's data), the coordinates' arrays (path: the curve's ``meta``, ``data`` and the
-# coordinates' state ``st``; surface: ``prm``, ``kind`` and the coordinates' state ``st``)
-# and the workspace ``ws``.
+# takes only the arrays it reads, first the ones bound once per reset (build_fused_path binds
+# them by name into FusedPath.sample): the robot's compiled forward kinematics (``model``, the
+# robot's model record of Robot._hot_kit) or the state after computeAllTerms (``Ri`` …
+# ``a6``, views of Pinocchio's data, and ``model``), the coordinates' arrays (path: the
+# curve's ``meta``, ``data`` and the coordinates' state ``st``; surface: ``prm``, ``kind`` and
+# the coordinates' state ``st``) and the workspace ``ws``; then the sample's inputs q, q̇, the
+# wrench and whether it is in sensor axes.
 
 
 @njit(cache=True)
-def nb_sample_path_kin(q, dq, w_in, sensor, chain, params, meta, data, st, ws):  # type: ignore[no-untyped-def]
+def nb_sample_path_kin(model, meta, data, st, ws, q, dq, w_in, sensor):  # type: ignore[no-untyped-def]
     """Kinematic law on a path (compiled forward kinematics). Returns LawStatus + SampleFlag."""
     w = ws[0]
-    if _chain_kinematics_into(chain, q, dq, params, w.robot):
+    if chain_kinematics_into(model, q, dq, w.robot):
         return F_BAD_INPUT
     code = _analytic_stage(dq, w)
     if code != 0:
@@ -218,11 +196,11 @@ def nb_sample_path_kin(q, dq, w_in, sensor, chain, params, meta, data, st, ws): 
 
 @njit(cache=True)
 def nb_sample_path_dyn(  # type: ignore[no-untyped-def]
-    q, dq, w_in, sensor, Ri, ti, Jw, Mt, nle, v6, a6, params, meta, data, st, ws
+    Ri, ti, Jw, Mt, nle, v6, a6, model, meta, data, st, ws, q, dq, w_in, sensor
 ):
     """Dynamic law on a path, after ``computeAllTerms``. Returns LawStatus + SampleFlag."""
     w = ws[0]
-    if _state_into(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, params, w.robot):
+    if state_into(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, model, w.robot):
         return F_BAD_INPUT
     code = _analytic_stage(dq, w)
     if code != 0:
@@ -236,11 +214,11 @@ def nb_sample_path_dyn(  # type: ignore[no-untyped-def]
 
 @njit(cache=True)
 def nb_sample_surface_kin(  # type: ignore[no-untyped-def]
-    q, dq, w_in, sensor, chain, params, prm, kind, st, ws
+    model, prm, kind, st, ws, q, dq, w_in, sensor
 ):
     """Kinematic law on a surface (compiled forward kinematics). Returns LawStatus + SampleFlag."""
     w = ws[0]
-    if _chain_kinematics_into(chain, q, dq, params, w.robot):
+    if chain_kinematics_into(model, q, dq, w.robot):
         return F_BAD_INPUT
     code = _analytic_stage(dq, w)
     if code != 0:
@@ -254,11 +232,11 @@ def nb_sample_surface_kin(  # type: ignore[no-untyped-def]
 
 @njit(cache=True)
 def nb_sample_surface_dyn(  # type: ignore[no-untyped-def]
-    q, dq, w_in, sensor, Ri, ti, Jw, Mt, nle, v6, a6, params, prm, kind, st, ws
+    Ri, ti, Jw, Mt, nle, v6, a6, model, prm, kind, st, ws, q, dq, w_in, sensor
 ):
     """Dynamic law on a surface, after ``computeAllTerms``. Returns LawStatus + SampleFlag."""
     w = ws[0]
-    if _state_into(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, params, w.robot):
+    if state_into(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, model, w.robot):
         return F_BAD_INPUT
     code = _analytic_stage(dq, w)
     if code != 0:
