@@ -28,6 +28,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from vfix._jit import compiled_entry
 from vfix._validate import as_array, as_nonnegative, as_vector
 from vfix.errors import ConfigurationError, InvalidRobotModel
 from vfix.geometry.rotations import (
@@ -68,6 +69,8 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _BIG = 1e300  # Pinocchio's stand-in for "no limit" is +-max(double)
 _F64 = np.dtype(np.float64)
 _WRENCH = (TASK_ROWS,)  # shape of a wrench [f; m]
+_STRIDE1 = (8,)  # a C-contiguous float64 vector
+_ONE = (1,)
 MIN_JOINTS = 6  # the TCP's 6 task coordinates need at least 6 joints (J_g of full row rank)
 
 
@@ -166,6 +169,12 @@ def _check_joints(m: pin.Model, where: str) -> None:
             name="model",
             value=m.nq,
         )
+
+
+def _flat_field(dtype: np.dtype, name: str) -> slice:
+    """The float64 field ``name`` as a slice of the flat memory of ``dtype``."""
+    sub, offset = dtype.fields[name][:2]
+    return slice(offset // 8, (offset + sub.itemsize) // 8)
 
 
 def _limit_vector(values: np.ndarray) -> np.ndarray:
@@ -300,6 +309,17 @@ class Robot:
         self._data = m.createData()
         self._zeros = np.zeros(n)
         self._state_dtype = robot_state_dtype(n)
+        # RobotState's fields as slices of the record's flat float64 memory
+        self._slices = tuple(
+            _flat_field(self._state_dtype, name)
+            for name in ("p", "R", "euler_zyx", "J", "Jdot_qdot", "D", "nle")
+        )
+        self._J_shape, self._D_shape = (TASK_ROWS, n), (n, n)
+        self._entries: dict[str, Any] = {}  # compiled entries of the passes, by kind
+        # the record compute() fills (creating a structured array costs microseconds; a copy
+        # of its flat float64 memory a fraction of one)
+        self._out = np.zeros(1, dtype=self._state_dtype)
+        self._out_flat = self._out.view(np.float64)
         self._set_fast_buffers()
         D = self.mass_matrix(self.q_home)
         try:
@@ -757,9 +777,18 @@ class Robot:
             :class:`RobotState` ``(p, R, euler_zyx, J, Jdot_qdot, D, n)``, fresh arrays (views
             of one new buffer per call).
         """
-        out = np.empty(1, dtype=self._state_dtype)
-        self._pass_into(q, dq, out, True)
-        return RobotState.from_record(out)
+        self._pass_into(q, dq, self._out, True)
+        f = self._out_flat.copy()  # fresh arrays: views of one new buffer per call
+        p, R, e, J, jdq, D, n = self._slices
+        return RobotState(
+            f[p],
+            f[R].reshape(3, 3),
+            f[e],
+            f[J].reshape(self._J_shape),
+            f[jdq],
+            f[D].reshape(self._D_shape),
+            f[n],
+        )
 
     def compute_kinematics(self, q: Any) -> RobotKinematics:
         """TCP pose and geometric Jacobian only (what the kinematic laws (29)/(43) need).
@@ -775,9 +804,10 @@ class Robot:
         Returns:
             :class:`RobotKinematics` ``(p, R, euler_zyx, J)``, fresh arrays.
         """
-        out = np.empty(1, dtype=self._state_dtype)
-        self._pass_into(q, self._zeros, out, False)
-        return RobotKinematics(out["p"][0], out["R"][0], out["euler_zyx"][0], out["J"][0])
+        self._pass_into(q, self._zeros, self._out, False)
+        f = self._out_flat.copy()
+        p, R, e, J = self._slices[:4]
+        return RobotKinematics(f[p], f[R].reshape(3, 3), f[e], f[J].reshape(self._J_shape))
 
     def _hot_kit(self, full: bool) -> tuple[Any, Any, Any, tuple[np.ndarray, ...]] | None:
         """What a controller needs to make :meth:`_pass_into` itself inside one kernel.
@@ -829,18 +859,48 @@ class Robot:
             q = as_vector(q, "q", self.nq)
             dq = as_vector(dq, "dq", self.nq)
         m, d, Ri, ti, Jw, Mt, nle, v6, a6, rec = self._fast
+        # the compiled entries skip numba's typing of the arguments (~1 µs for the records):
+        # only for exactly the types they were compiled for (C-contiguous float64 q, q̇ and an
+        # output record of this robot's dtype); anything else goes through the dispatcher
+        entry = (
+            q.strides == _STRIDE1
+            and dq.strides == _STRIDE1
+            and out.__class__ is np.ndarray
+            and out.dtype is self._state_dtype
+            and out.shape == _ONE
+        )
         if full:
             pin.computeAllTerms(m, d, q, dq)
-            bad = pass_full(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, rec, out)
+            kernel = self._entry("full") if entry else pass_full
+            bad = kernel(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, rec, out)
         elif self._chain is not None:
-            bad = pass_chain(self._chain, q, dq, out)
+            kernel = self._entry("chain") if entry else pass_chain
+            bad = kernel(self._chain, q, dq, out)
         else:
             pin.computeJointJacobians(m, d, q)
-            bad = pass_kinematics(Ri, ti, Jw, q, dq, rec, out)
+            kernel = self._entry("pinocchio") if entry else pass_kinematics
+            bad = kernel(Ri, ti, Jw, q, dq, rec, out)
         if bad:
             as_vector(q, "q", self.nq)  # raises with the offending value
             as_vector(dq, "dq", self.nq)
         return dq
+
+    def _entry(self, kind: str) -> Any:
+        """The compiled entry (:func:`vfix._jit.compiled_entry`) of the pass ``kind``
+        (``"full"``, ``"chain"``, ``"pinocchio"``), built on first use."""
+        hit = self._entries.get(kind)
+        if hit is not None:
+            return hit
+        _m, _d, Ri, ti, Jw, Mt, nle, v6, a6, rec = self._fast
+        vec, out = np.zeros(self.nq), np.zeros(1, dtype=self._state_dtype)
+        if kind == "full":
+            hit = compiled_entry(pass_full, (Ri, ti, Jw, Mt, nle, v6, a6, vec, vec, rec, out))
+        elif kind == "chain":
+            hit = compiled_entry(pass_chain, (rec, vec, vec, out))
+        else:
+            hit = compiled_entry(pass_kinematics, (Ri, ti, Jw, vec, vec, rec, out))
+        self._entries[kind] = hit
+        return hit
 
     # ------------------------------------------------------------------ wrenches
     def _no_sensor_error(self) -> ConfigurationError:
