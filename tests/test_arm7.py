@@ -275,3 +275,68 @@ def test_plant_builtin_takes_the_arm_name():
     assert MujocoPlant.builtin().nq == 6
     with pytest.raises(ConfigurationError, match="'vfix9'"):
         MujocoPlant.builtin(name="vfix9")
+
+
+# ----------------------------------------------------------------------------- the vfix Robot
+@pytest.fixture(scope="module")
+def robot7():
+    from vfix.robot import Robot
+
+    return Robot.builtin(name="vfix7")
+
+
+def test_robot_builtin_loads_the_seven_axis_arm(robot7, pin_model):
+    assert robot7.nq == NJ and list(robot7.joint_names) == [f"joint{i}" for i in range(1, 8)]
+    assert (robot7.tcp_frame, robot7.sensor_frame) == ("tcp", "ft_sensor")
+    np.testing.assert_array_equal(robot7.q_home, VFIX7_Q_HOME)
+    np.testing.assert_array_equal(robot7.tau_max, TAU_MAX)
+    np.testing.assert_allclose(robot7.friction.coulomb, np.array(GAZ_PHI1) / 2, atol=5e-7)
+    data = pin_model.createData()
+    pin_model.gravity.linear[:] = (0.0, 0.0, -9.81)
+    fid = pin_model.getFrameId("tcp")
+    for q in _random_q(pin_model, 10, seed=5):
+        s = robot7.compute(q, np.zeros(NJ))
+        assert s.J.shape == (6, NJ) and s.D.shape == (NJ, NJ) and s.n.shape == (NJ,)
+        pin.framesForwardKinematics(pin_model, data, q)
+        np.testing.assert_allclose(s.p, data.oMf[fid].translation, atol=1e-12)
+        J = pin.computeFrameJacobian(pin_model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+        np.testing.assert_allclose(s.J, J, atol=1e-12)
+        D = pin.crba(pin_model, data, q)
+        np.testing.assert_allclose(s.D, np.triu(D) + np.triu(D, 1).T, atol=1e-12)
+        np.testing.assert_allclose(
+            robot7.gravity(q), pin.computeGeneralizedGravity(pin_model, data, q), atol=1e-12
+        )
+
+
+def test_plant_from_the_robot_matches_its_mass_matrix(robot7):
+    plant = MujocoPlant.from_robot(robot7, PlantConfig(command_mode="torque"))
+    q = np.array(VFIX7_Q_HOME) + 0.1
+    plant.reset(q)
+    D = robot7.mass_matrix(q)
+    assert np.abs(plant.mass_matrix() - D).max() < 1e-9 * np.abs(D).max()
+    np.testing.assert_array_equal(plant.tau_max, TAU_MAX)
+
+
+def test_reachability_of_the_seven_axis_arm(robot7):
+    from vfix.robot.reachability import REACHED, SampleGroup, reach_samples
+
+    p0 = robot7.fk(robot7.q_home)[0]
+    e0 = robot7.output(robot7.q_home)[3:]
+    pts = p0 + np.column_stack((np.linspace(-0.15, 0.15, 31), np.zeros(31), np.zeros(31)))
+    report = reach_samples(robot7, [SampleGroup("line", pts, e0)], progress=False)
+    assert np.all(report.status == REACHED)
+    row = report.groups[0]
+    assert row.min_sigma > 0.05 and row.min_limit_margin > 0.1 and row.max_residual < 1e-8
+    for q, p in zip(report.q, pts, strict=True):
+        assert np.linalg.norm(robot7.fk(q)[0] - p) < 1e-8
+    # the Panda's 0.855 m class reach: the reach estimate, the rigorous bound above it
+    assert 0.9 < report.reach_radius < report.reach_bound < 1.2
+
+
+def test_vfix_reach_says_the_paper_scene_is_beyond_the_seven_axis_arm(capsys):
+    from vfix.cli.main import main
+
+    # the paper's circle is ~1.1 m from the Panda's shoulder: out of its reach, no IK needed
+    assert main(["reach", "paper-ex1", "--robot", "vfix7", "--quiet"]) == 1
+    out = capsys.readouterr()
+    assert "manifold 1 (circle)" in out.out and "73 sample(s) unreachable" in out.err

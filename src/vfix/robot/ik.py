@@ -111,7 +111,7 @@ def solve_ik(
     while not done() and iterations < max_iterations:
         iterations += 1
         J = robot.jacobian(q)
-        free = np.ones(6, dtype=bool)
+        free = np.ones(robot.nq, dtype=bool)
         accepted = False
         for _ in range(12):  # LM retries with growing mu
             lam2 = mu * err + lam_min2

@@ -35,12 +35,7 @@ from vfix.geometry.rotations import (
     euler_rate_matrix_zyx_inv,
     euler_zyx_from_matrix,
 )
-from vfix.robot.builtin import (
-    BUILTIN_Q_HOME,
-    BUILTIN_SENSOR_FRAME,
-    BUILTIN_TCP_FRAME,
-    builtin_description_path,
-)
+from vfix.robot.builtin import builtin_arm
 from vfix.robot.friction import DEFAULT_V_SMOOTH, JointFriction
 from vfix.robot.kinematics_kernels import (
     add_friction,
@@ -315,17 +310,16 @@ class Robot:
 
     # ------------------------------------------------------------------ constructors
     @classmethod
-    def builtin(cls, **kwargs: Any) -> Robot:
-        """The built-in six-axis arm ``vfix6`` (docs/robot.md), TCP ``tcp``, sensor ``ft_sensor``.
+    def builtin(cls, name: str = "vfix6", **kwargs: Any) -> Robot:
+        """A built-in arm (docs/robot.md): ``vfix6`` (six axes, default) or ``vfix7`` (a Franka
+        Emika Panda class arm); TCP ``tcp``, sensor ``ft_sensor``.
 
         Keyword arguments go to the constructor (``friction_smoothing``, ``friction``, ``q_home``).
         """
-        kwargs.setdefault("q_home", BUILTIN_Q_HOME)
+        arm = builtin_arm(name)
+        kwargs.setdefault("q_home", arm.q_home)
         return cls.from_urdf(
-            builtin_description_path(),
-            tcp_frame=BUILTIN_TCP_FRAME,
-            sensor_frame=BUILTIN_SENSOR_FRAME,
-            **kwargs,
+            arm.description_path, tcp_frame=arm.tcp_frame, sensor_frame=arm.sensor_frame, **kwargs
         )
 
     @classmethod
