@@ -169,3 +169,32 @@ def test_direct_warm_projection_equals_surface_closest_point(robot) -> None:
             )
         np.testing.assert_array_equal(fast.valid, slow.valid)
     assert seen_near > 600  # the walk kept patches near: the warm path was exercised
+
+
+def test_strided_inputs_give_the_same_commands_and_rows_as_contiguous_ones(robot) -> None:
+    """q, q̇ and the wrench as views with strides (not C-contiguous) take the dispatcher's
+    path of the front end instead of its compiled entry: same commands, same telemetry."""
+    region = ForbiddenRegion.box_corner(CORNER)
+    ctls = [ForbiddenRegionController(robot, region, orientation_reference=SIGMA_R) for _ in "ab"]
+    q = robot.inverse_kinematics(CORNER + np.array([0.03, 0.03, 0.001]), SIGMA_R)
+    for c in ctls:
+        c.reset(q, np.zeros(6))
+    n = sum(math.prod(s) for _k, s, _c in ctls[0].telemetry_spec())
+    rows = [np.empty(n), np.empty(2 * n)[::2]]
+    w = np.array([1.0, 0.5, -15.0, 0.0, 0.0, 0.0])
+    dq = np.zeros(6)
+    modes = set()
+    for k in range(300):
+        wk = w * (1.0 + 0.5 * math.sin(0.02 * k))
+        wide = np.zeros((3, 12))
+        wide[0, ::2], wide[1, ::2], wide[2, ::2] = q, dq, wk
+        a = ctls[0].step(q.copy(), dq.copy(), wk.copy(), k * DT)
+        b = ctls[1].step(wide[0, ::2], wide[1, ::2], wide[2, ::2], k * DT)
+        np.testing.assert_array_equal(a, b)
+        for c, row in zip(ctls, rows, strict=True):
+            c.telemetry_into(row)
+        np.testing.assert_array_equal(rows[0], rows[1])
+        modes.add(ctls[0].mode_name)
+        dq = a
+        q = q + DT * a
+    assert any(m != "FREE" for m in modes)  # the contact path was exercised
