@@ -34,7 +34,7 @@ from vfix.control.contract import ControllerBase
 from vfix.control.controller import OrientationMode, ReferenceState, _choice
 from vfix.control.gains import AdmittanceGains, Impedance
 from vfix.control.hot_path import compiled_entry
-from vfix.control.law_kernels import CoordinateTerms, RobotTerms, nb_law_step
+from vfix.control.law_kernels import CoordinateTerms, nb_law_step
 from vfix.control.square_arm import require_square_arm
 from vfix.control.telemetry import (
     fill_telemetry_row,
@@ -128,7 +128,6 @@ def nb_admittance_law(ws: np.ndarray, w_in: np.ndarray, sensor: bool) -> int:
     zeros = a.zeros
     # free motion as a manifold law with the identity map: Ĵ = J_g, E = I, "η" = p (k = 3);
     # a kinematic law (a.law.dynamic = 0) reads neither D, n nor J̇̂q̇
-    robot = RobotTerms(J, rb.D[:], rb.nle[:], rb.euler_zyx[:], R)
     coords = CoordinateTerms(
         J,
         zeros[:6],
@@ -137,7 +136,7 @@ def nb_admittance_law(ws: np.ndarray, w_in: np.ndarray, sensor: bool) -> int:
         rb.y_dot[:],
         a.eye.reshape((3, 3)),
     )
-    return nb_law_step(a.law, robot, coords, a.ori, wo)
+    return nb_law_step(a.law, rb, coords, a.ori, wo)
 
 
 @njit(cache=True)

@@ -939,7 +939,7 @@ class ManifoldController(ControllerBase):
 
     def _law_general(self, rs: Any, ms: Any, q: Any, dq: Any, w: np.ndarray, sensor: bool) -> int:
         """The law on robot and coordinates states that are not views of the workspace: they
-        are copied into its blocks by name (:class:`~vfix.control.law_kernels.RobotTerms`,
+        are copied into its blocks by name (the robot record's fields,
         :class:`~vfix.control.law_kernels.CoordinateTerms` of views), then the same law stage
         as on the hot path runs."""
         if sensor:
@@ -947,11 +947,11 @@ class ManifoldController(ControllerBase):
         robot, coords, margin = self._general_in
         if self._ends_mode != "none":
             self._general_margins(margin)
-        robot.J[...] = rs.J
-        robot.D[...] = rs.D
-        robot.nle[...] = rs.n
-        robot.euler_zyx[...] = rs.euler_zyx
-        robot.R[...] = rs.R
+        robot["J"][...] = rs.J
+        robot["D"][...] = rs.D
+        robot["nle"][...] = rs.n
+        robot["euler_zyx"][...] = rs.euler_zyx
+        robot["R"][...] = rs.R
         coords.J_hat[...] = ms.J_hat
         coords.Jdot_hat_qdot[...] = ms.Jdot_hat_qdot
         coords.eta[...] = ms.eta

@@ -17,7 +17,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from vfix._jit import compiled_entry
-from vfix.control.law_kernels import CoordinateTerms, RobotTerms
+from vfix.control.law_kernels import CoordinateTerms
 from vfix.control.manifold_state import ManifoldState
 from vfix.control.sample_kernels import (
     nb_sample_path_dyn,
@@ -80,14 +80,14 @@ class FusedPath(NamedTuple):
     robot_state: Any
 
 
-def general_law_inputs(ctl: Any) -> tuple[RobotTerms, CoordinateTerms, np.ndarray]:
+def general_law_inputs(ctl: Any) -> tuple[dict[str, np.ndarray], CoordinateTerms, np.ndarray]:
     """Views of the workspace's robot block and coordinates record by the law's names, and
     of the coordinates' distances to the ends (``margin``). The general path copies
     ``robot.compute``'s and ``coordinates.update``'s values into them and runs the law stage
     of the hot path (:func:`vfix.control.sample_kernels.nb_law_ws`)."""
     rbuf = ctl._wsr["robot"]  # (1,) view of the robot record
     cbuf = ctl._wsr["coords"]  # (1,) view of the coordinates record
-    robot = RobotTerms(*(rbuf[name][0] for name in ("J", "D", "nle", "euler_zyx", "R")))
+    robot = {name: rbuf[name][0] for name in ("J", "D", "nle", "euler_zyx", "R")}
     coords = CoordinateTerms(*(cbuf[name][0] for name in CoordinateTerms._fields))
     return robot, coords, cbuf["margin"][0]
 

@@ -15,10 +15,11 @@ Read top to bottom, one sample of a manifold law (:func:`nb_law_step`) is:
 
 :func:`nb_law_step` reads everything by name: the law's record ``law`` (parameters ``P``,
 reference state ``S``, telemetry ``tel``, boundary law ``end``; :mod:`vfix.control.workspace`),
-the robot's terms ``robot`` (J_g, D, n, φ_e, R_e: :class:`RobotTerms`), the coordinates'
-terms ``coords`` (Ĵ, J̇̂q̇, η, ξ, ŷ̇, E: :class:`CoordinateTerms`), the orientation reference
-``ori`` (σ_r, S_r, c_r) and the wrench; all of them views of the controller's workspace, which
-:func:`vfix.control.sample_kernels.nb_law_inputs` hands over. Every kernel returns a
+the robot's record ``robot`` (J_g, D, n, φ_e, R_e: ``J``, ``D``, ``nle``, ``euler_zyx``,
+``R`` of :func:`vfix.robot.records.robot_state_dtype`), the coordinates' terms ``coords``
+(Ĵ, J̇̂q̇, η, ξ, ŷ̇, E: :class:`CoordinateTerms`), the orientation reference ``ori``
+(σ_r, S_r, c_r) and the wrench; all of them views of the controller's workspace, which
+:func:`vfix.control.sample_kernels.nb_law_sample` hands over. Every kernel returns a
 :class:`~vfix.control.workspace.LawStatus` int instead of raising: the controller turns it into
 a :mod:`vfix.errors` exception.
 """
@@ -485,16 +486,6 @@ def nb_kinematic_orientation_input(
         v_o[i] = out[i]
 
 
-class RobotTerms(NamedTuple):
-    """What the law reads of the robot at the sample (views of the robot block; n joints)."""
-
-    J: np.ndarray  # J_g (6, n), geometric Jacobian [v_tcp; ω] (world)
-    D: np.ndarray  # D (n, n), joint-space inertia [kg m²] (dynamic laws)
-    nle: np.ndarray  # n(q, q̇) (n,) of (14), Coriolis + gravity + friction [N m] (dynamic laws)
-    euler_zyx: np.ndarray  # φ_e (3,), ZYX angles of R_e [rad] (Euler rows)
-    R: np.ndarray  # R_e (3, 3), TCP orientation (world)
-
-
 class CoordinateTerms(NamedTuple):
     """What the law reads of the manifold coordinates (views of the coordinates block)."""
 
@@ -507,9 +498,7 @@ class CoordinateTerms(NamedTuple):
 
 
 @njit(cache=True)
-def nb_law_step(
-    law: Any, robot: RobotTerms, coords: CoordinateTerms, ori: Any, wrench: np.ndarray
-) -> int:
+def nb_law_step(law: Any, robot: Any, coords: CoordinateTerms, ori: Any, wrench: np.ndarray) -> int:
     """One sample of a manifold law (see the module docstring). Returns a LawStatus int.
 
     Args:
@@ -518,7 +507,9 @@ def nb_law_step(
             in ``tel.cmd``), the domain-boundary law ``end`` (:func:`nb_ends_rows`; mode 0 and
             no pull-in: none), the sample time ``dt`` [s] and the kind: ``dynamic`` (torque
             (17)/(39)) or not (velocity (29)/(43)), ``analytic`` (Euler rows with J_a) or not.
-        robot: J_g, D, n, φ_e, R_e by name (:class:`RobotTerms`).
+        robot: the robot's record of the sample
+            (:func:`vfix.robot.records.robot_state_dtype`): J_g ``J`` (6, n), ``D`` (n, n),
+            n(q, q̇) ``nle`` (n,), φ_e ``euler_zyx`` (3,), R_e ``R`` (3, 3), read by name.
         coords: Ĵ, J̇̂ q̇, η, ξ, ŷ̇, E by name (:class:`CoordinateTerms`); k = len(η).
         ori: the orientation reference record
             (:data:`vfix.control.workspace.ORIENTATION_REFERENCE`): σ_r, S_r, c_r.
@@ -718,7 +709,7 @@ def nb_feedback_velocity(J_hat: np.ndarray, v: np.ndarray, cmd: np.ndarray) -> i
 def nb_torque_stage(
     law: Any,
     fc: Any,
-    robot: RobotTerms,
+    robot: Any,
     coords: CoordinateTerms,
     wrench: np.ndarray,
     dq: np.ndarray,

@@ -7,7 +7,7 @@ laws (50), the wrench (optionally converted from sensor axes), the coordinates' 
 coordinates record ``w.coords`` (``path_sample_dtype`` / ``surface_sample_dtype`` of the
 geometry kernels, written and read by field name) and the law stage :func:`nb_law_sample`:
 the law's inputs by name
-(:func:`nb_law_inputs`), the law :func:`vfix.control.law_kernels.nb_law_step` and, for the
+(:func:`nb_coordinate_terms`), the law :func:`vfix.control.law_kernels.nb_law_step` and, for the
 dynamic laws, the friction stage :func:`vfix.control.law_kernels.nb_torque_stage`. All of it
 on the one workspace record of :mod:`vfix.control.workspace` (``ws``, shape (1,)).
 :func:`nb_law_ws` is the law stage alone (with the wrench), for the split and the general
@@ -24,7 +24,6 @@ from numba import njit
 
 from vfix.control.law_kernels import (
     CoordinateTerms,
-    RobotTerms,
     nb_analytic_terms_ydot,
     nb_law_step,
     nb_torque_stage,
@@ -43,15 +42,13 @@ from vfix.robot.kinematics_kernels import chain_kinematics_into, state_into
 
 
 @njit(cache=True)
-def nb_law_inputs(w: Any) -> tuple[RobotTerms, CoordinateTerms]:
-    """The law's inputs by name from a workspace record ``w``: the robot block (J_g, D, n,
-    φ_e, R_e) and the coordinates record ``w.coords`` (Ĵ, J̇̂q̇, η, ξ, ŷ̇, E, passed on as plain
-    C arrays: one compiled law for paths and surfaces); with an end law (``end.mode`` not
-    none) the coordinates' distances to the ends ``margin`` = [lo (k), hi (k)] and their map
-    ``dmap`` (k, k) go into the law's ``end`` record."""
+def nb_coordinate_terms(w: Any) -> CoordinateTerms:
+    """The coordinates' terms of the law by name from a workspace record ``w``: Ĵ, J̇̂q̇, η, ξ,
+    ŷ̇, E of the coordinates record ``w.coords``, passed on as plain C arrays (one compiled law
+    for paths and surfaces); with an end law (``end.mode`` not none) the coordinates'
+    distances to the ends ``margin`` = [lo (k), hi (k)] and their map ``dmap`` (k, k) go into
+    the law's ``end`` record."""
     n = w.J_a.shape[1]
-    rb = w.robot  # [:]: plain C arrays, as the general path's and the admittance's
-    robot = RobotTerms(rb.J[:], rb.D[:], rb.nle[:], rb.euler_zyx[:], rb.R[:])
     c = w.coords
     coords = CoordinateTerms(
         c.J_hat.reshape((6, n)),
@@ -69,21 +66,21 @@ def nb_law_inputs(w: Any) -> tuple[RobotTerms, CoordinateTerms]:
             end.hi[j] = c.margin[k + j]
             for i in range(k):
                 end.dmap[2 * j + i] = c.dmap[j, i]
-    return robot, coords
+    return coords
 
 
 @njit(cache=True)
 def nb_law_sample(w: Any, dq: np.ndarray) -> int:
-    """The law stage on a workspace record ``w`` whose robot and coordinates blocks and wrench
-    are filled: :func:`~vfix.control.law_kernels.nb_law_step` on the law's record, its inputs
-    (:func:`nb_law_inputs`), the orientation reference ``w.ori`` and the wrench ``w.wrench``;
-    then, for a dynamic law that succeeded, the friction stage on ``w.fc``. Returns a
-    LawStatus int."""
-    robot, coords = nb_law_inputs(w)
+    """The law stage on a workspace record ``w`` whose robot and coordinates records and
+    wrench are filled: :func:`~vfix.control.law_kernels.nb_law_step` on the law's record, the
+    robot record ``w.robot``, the coordinates' terms (:func:`nb_coordinate_terms`), the
+    orientation reference ``w.ori`` and the wrench ``w.wrench``; then, for a dynamic law that
+    succeeded, the friction stage on ``w.fc``. Returns a LawStatus int."""
+    coords = nb_coordinate_terms(w)
     law = w.law
-    status = nb_law_step(law, robot, coords, w.ori, w.wrench)
+    status = nb_law_step(law, w.robot, coords, w.ori, w.wrench)
     if status == STATUS_OK and law.dynamic != 0.0:
-        status = nb_torque_stage(law, w.fc, robot, coords, w.wrench, dq)
+        status = nb_torque_stage(law, w.fc, w.robot, coords, w.wrench, dq)
     return status
 
 

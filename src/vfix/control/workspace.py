@@ -24,9 +24,8 @@ common fields (``c.J_hat``, ``c.eta``, ``c.xi``, ``c.E``, ``c.margin``, …); so
 dtype depends on the manifold (:func:`manifold_workspace_dtype`). The robot block
 ``ws[0].robot`` is the robot pass's record (:func:`vfix.robot.records.robot_state_dtype`:
 ``robot.J``, ``robot.D``, ``robot.nle``, …), which the robot's kernels fill;
-:func:`vfix.control.sample_kernels.nb_law_inputs` hands the law both by
-name (:class:`~vfix.control.law_kernels.RobotTerms`,
-:class:`~vfix.control.law_kernels.CoordinateTerms`).
+:func:`vfix.control.sample_kernels.nb_law_sample` hands the law the robot record itself and
+the coordinates' terms by name (:class:`~vfix.control.law_kernels.CoordinateTerms`).
 
 The results of the kernels are :class:`LawStatus` (the law itself) and :class:`SampleFlag`
 (the stages before it, and the coordinates' feasibility); the kernels return plain ints made
