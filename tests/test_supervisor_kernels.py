@@ -155,7 +155,7 @@ def test_model_residual_bit_trips_exactly_above_its_thresholds() -> None:
     dq = np.zeros(6)
     r = np.array([6.0, 8.0, 0.0, 0.0, 0.0, 0.0])  # ‖f_r‖ = 10 N: at the threshold
     assert sk.k_residual(st, r, J, dq) == 0
-    assert st[0]["res"]["force"] == 10.0
+    assert st[0]["residual_force"] == 10.0
     r[1] = np.nextafter(8.0, 9.0)
     assert sk.k_residual(st, r, J, dq) == FAULT_BITS["model_residual"]
     r = np.array([0.0, 0.0, 0.0, 0.0, np.nextafter(2.0, 3.0), 0.0])  # ‖m_r‖ just above 2 N m
@@ -167,7 +167,7 @@ def test_model_residual_bit_trips_exactly_above_its_thresholds() -> None:
     res["band"] = 0.0
     r = np.full(6, 4.9)
     assert sk.k_residual(st, r, J, dq) == 0
-    assert st[0]["res"]["force"] == 0.0
+    assert st[0]["residual_force"] == 0.0
     # a singular J_g: no verdict (the singularity check speaks)
     assert sk.k_residual(st, np.full(6, 100.0), np.zeros((6, 6)), dq) == 0
 
