@@ -367,3 +367,26 @@ def test_surface_ratio_is_min_beta1_over_E_and_beta2_over_EG_minus_F2() -> None:
             prm, kind, theta, beta, np.zeros((15, 3)), np.zeros(SURFACE_WK_SIZE)
         )
         assert ratio == pytest.approx(min(beta[0] / E, beta[1] / (E * G - F * F)), rel=1e-12)
+
+
+def test_model_residual_on_a_7_joint_arm_detects_an_unexplained_tcp_force() -> None:
+    """n = 7 (the built-in redundant arm): J_g (6, 7), the residual wrench by least squares;
+    20 N unexplained at the TCP against a 10 N threshold latches ``model_residual`` alone."""
+    robot = Robot.builtin("vfix7")
+    n = robot.nq
+    assert n == 7
+    q = 0.5 * (np.asarray(robot.q_min) + np.asarray(robot.q_max))
+    J = np.asarray(robot.jacobian(q))
+    applied = np.asarray(robot.gravity(q)) - J.T @ np.array([0.0, 0.0, 20.0, 0.0, 0.0, 0.0])
+    cfg = SupervisorConfig(residual_force=10.0, residual_moment=2.0, stale_samples=None)
+    sup = SafetySupervisor(_Hold(robot), robot, cfg, torque_source=lambda: applied)
+    z = np.zeros(n)
+    sup.reset(q, z, 0.0)
+    for k in range(300):
+        out = sup.step(q, z, np.zeros(6), k * 1e-3)
+        if sup.latched:
+            break
+    assert sup.fault_names == ("model_residual",)
+    assert out.shape == (n,) and np.all(np.isfinite(out))
+    assert 0.03 <= sup.events[0]["time"] <= 0.1
+    assert sup.telemetry()["residual_force"] > 10.0
