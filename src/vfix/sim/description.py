@@ -248,9 +248,6 @@ def _lock_joints(spec: Any, locked: dict[str, float], where: str) -> None:
                 name="locked_joints",
                 value=name,
             )
-        for eq in list(spec.equalities):  # a URDF <mimic> of the removed joint goes with it
-            if eq.type == mujoco.mjtEq.mjEQ_JOINT and name in (eq.name1, eq.name2):
-                spec.delete(eq)
         spec.delete(joint)
 
 
