@@ -380,3 +380,24 @@ def test_reset_may_go_back_in_time_and_non_finite_values_reach_the_supervisor(ro
     q_nan[2] = np.nan
     cmd = sup.step(q_nan, np.zeros(6), np.zeros(6), 1e-3)  # a value fault, not misuse
     assert np.all(np.isfinite(cmd)) and "state_nonfinite" in sup.fault_names
+
+
+def test_the_released_constructor_keywords_curve_and_surface_still_work(robot: Robot) -> None:
+    # DynamicPFC(robot, curve, *, ...) / KinematicSFC(robot, surface, *, ...) shipped with these
+    # names; the folded ManifoldController must not break a call that passes them by keyword
+    from vfix.control import DynamicPFC, DynamicSFC, KinematicPFC, KinematicSFC
+    from vfix.geometry import Circle, Plane
+
+    circle = Circle(center=[0.83, 0, 0.9], radius=0.15, normal=[0, 0, 1])
+    plane = Plane([0.83, 0, 0.9], [0, 0, 1])
+    for cls, kw, manifold in (
+        (DynamicPFC, "curve", circle),
+        (KinematicPFC, "curve", circle),
+        (DynamicSFC, "surface", plane),
+        (KinematicSFC, "surface", plane),
+    ):
+        by_keyword = cls(robot, **{kw: manifold}, dt=2e-3)
+        positional = cls(robot, manifold, dt=2e-3)
+        assert by_keyword.manifold is manifold and by_keyword.dt == 2e-3
+        assert type(by_keyword.coordinates) is type(positional.coordinates)
+        assert by_keyword.k == positional.k == manifold.k

@@ -9,7 +9,7 @@ See :mod:`vfix.control.controller` for the sample ordering and the state.
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import Any, ClassVar
 
 from vfix.control.controller import DynamicManifoldController, KinematicManifoldController
 
@@ -30,6 +30,10 @@ class DynamicPFC(DynamicManifoldController):
     name: ClassVar[str] = "dynamic_pfc"
     manifold_k: ClassVar[int] = 1
 
+    def __init__(self, robot: Any, curve: Any, coordinates: Any = None, **options: Any) -> None:
+        # the released signature: ``DynamicPFC(robot, curve=...)`` by keyword keeps working
+        super().__init__(robot, curve, coordinates, **options)
+
 
 class KinematicPFC(KinematicManifoldController):
     """Kinematic PFC: q̇_ref = Ĵ_p⁻¹ v_{p,k} (43), v_{p,k} from (45), (42), (32).
@@ -45,3 +49,7 @@ class KinematicPFC(KinematicManifoldController):
 
     name: ClassVar[str] = "kinematic_pfc"
     manifold_k: ClassVar[int] = 1
+
+    def __init__(self, robot: Any, curve: Any, coordinates: Any = None, **options: Any) -> None:
+        # the released signature: ``KinematicPFC(robot, curve=...)`` by keyword keeps working
+        super().__init__(robot, curve, coordinates, **options)

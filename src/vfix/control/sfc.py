@@ -9,7 +9,7 @@ See :mod:`vfix.control.controller` for the sample ordering and the state.
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import Any, ClassVar
 
 from vfix.control.controller import DynamicManifoldController, KinematicManifoldController
 
@@ -31,6 +31,10 @@ class DynamicSFC(DynamicManifoldController):
     name: ClassVar[str] = "dynamic_sfc"
     manifold_k: ClassVar[int] = 2
 
+    def __init__(self, robot: Any, surface: Any, coordinates: Any = None, **options: Any) -> None:
+        # the released signature: ``DynamicSFC(robot, surface=...)`` by keyword keeps working
+        super().__init__(robot, surface, coordinates, **options)
+
 
 class KinematicSFC(KinematicManifoldController):
     """Kinematic SFC: q̇_ref = Ĵ_s⁻¹ v_{s,k} (29), v_{s,k} from (31), (23), (32).
@@ -46,3 +50,7 @@ class KinematicSFC(KinematicManifoldController):
 
     name: ClassVar[str] = "kinematic_sfc"
     manifold_k: ClassVar[int] = 2
+
+    def __init__(self, robot: Any, surface: Any, coordinates: Any = None, **options: Any) -> None:
+        # the released signature: ``KinematicSFC(robot, surface=...)`` by keyword keeps working
+        super().__init__(robot, surface, coordinates, **options)
