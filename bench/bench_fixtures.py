@@ -22,7 +22,7 @@ import numpy as np
 
 from vfix.fixtures import GuidanceFixture, MomentumObserver, SafetySupervisor
 from vfix.fixtures.guidance import WorldPathDeviation
-from vfix.fixtures.supervisor import _sigma_min
+from vfix.fixtures.supervisor_kernels import k_singular, new_state
 from vfix.geometry import Circle
 from vfix.robot import Robot
 
@@ -128,10 +128,11 @@ def main() -> None:
     obs.reset(*states[0])
     tau = robot.gravity(q0)
     rows.append(("MomentumObserver.update", *_timeit(lambda i: obs.update(*states[i], tau), n)))
+    sup_state = new_state(robot.nq)
     rows.append(
         (
             "supervisor sigma_min check (jacobian + kernel)",
-            *_timeit(lambda i: _sigma_min(robot.jacobian(states[i][0])), n),
+            *_timeit(lambda i: k_singular(sup_state, robot.jacobian(states[i][0])), n),
         )
     )
 
