@@ -120,7 +120,7 @@ def nb_admittance_law(ws: np.ndarray, w_in: np.ndarray, sensor: bool) -> int:
     R = rb.R[:]
     wo = a.wrench
     if sensor:
-        nb_sensor_wrench(R, a.sensor_pose, w_in, wo)
+        nb_sensor_wrench(R, a.sensor_pose[:], w_in, wo[:])
     else:
         for i in range(6):
             wo[i] = w_in[i]

@@ -700,8 +700,8 @@ def nb_feedback_velocity(J_hat: np.ndarray, v: np.ndarray, cmd: np.ndarray) -> i
     Returns STATUS_JHAT_SINGULAR if Ĵ is singular, STATUS_NONFINITE_COMMAND if q̇_ref is not
     finite, else STATUS_OK.
     """
-    if not nb_solve(J_hat, v, cmd):
-        return STATUS_JHAT_SINGULAR
+    if not nb_solve(J_hat, v, cmd[:]):  # [:]: a plain array even for a record field, so the
+        return STATUS_JHAT_SINGULAR  # solve compiles once for every caller
     return nb_command_status(cmd)
 
 

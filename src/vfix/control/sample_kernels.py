@@ -90,7 +90,7 @@ def nb_wrench_on(w_in: np.ndarray, sensor: bool, w: Any) -> None:
     sensor axes converted with the TCP rotation of the robot block."""
     out = w.wrench
     if sensor:
-        nb_sensor_wrench(w.robot.R[:], w.sensor_pose, w_in, out)
+        nb_sensor_wrench(w.robot.R[:], w.sensor_pose[:], w_in, out[:])
     else:
         for i in range(6):
             out[i] = w_in[i]

@@ -77,6 +77,16 @@ def _push_frame(out, scale, st, a0, a1, a2, b0, b1, b2, n0, n1, n2):
     )
 
 
+@njit(cache=True, inline="always")
+def _writable(p):
+    """A writable copy (3,) of the (read-only) TCP position: the projections are compiled for
+    the writable arrays the coordinates pass, and a read-only one would compile them again."""
+    y = np.empty(3)
+    for i in range(3):
+        y[i] = p[i]
+    return y
+
+
 @njit(cache=True)
 def _push_curve(meta, data, st, p, out, scale):
     """Manifold-frame push on a built-in curve: warm-started closest point (cold on the first
@@ -85,7 +95,7 @@ def _push_curve(meta, data, st, p, out, scale):
         gk.curve_unpack(meta, data)
     )
     theta, status, d = gk.curve_project(
-        kind, par, knots, coef, samp_t, samp_p, closed, lo, hi, maxstep, p, st[_P_TH],
+        kind, par, knots, coef, samp_t, samp_p, closed, lo, hi, maxstep, _writable(p), st[_P_TH],
         st[_P_WARM] != 0.0,
     )  # fmt: skip
     if status == gk.CURVE_NONFINITE:
@@ -113,8 +123,8 @@ def _push_surface(prm, kind, st, p, out, scale):
     jet = st[_P_JET : _P_JET + 45].reshape((15, 3))
     wk = st[_P_WK : _P_WK + gk.SURFACE_WK_SIZE]
     status = gk.surface_project(
-        prm, kind, p, st[_P_TH : _P_TH + 2], st[_P_BOUNDS : _P_BOUNDS + 4], gk.SURFACE_MAX_ITER,
-        res, jet, wk,
+        prm, kind, _writable(p), st[_P_TH : _P_TH + 2], st[_P_BOUNDS : _P_BOUNDS + 4],
+        gk.SURFACE_MAX_ITER, res, jet, wk,
     )  # fmt: skip
     if status > gk.SURFACE_PINNED:
         return status
