@@ -45,6 +45,7 @@ from vfix.control.telemetry import (
 from vfix.control.workspace import (
     F_BAD_INPUT,
     ORIENTATION_REFERENCE,
+    SHARED_TELEMETRY_KEYS,
     STATUS_BAD_WRENCH,
     STATUS_OK,
     RecordViews,
@@ -81,13 +82,7 @@ def admittance_telemetry_keys(n: int) -> np.dtype:
         ("p_ddot_ref", "a_p", 0, 3),
         ("p_desired", "x_d", 0, 3),
         ("force", "force", 0, 3),
-        ("mu", "force", 3, 6),
-        ("phi_pd", "x_p", 3, 6),
-        ("phi_pd_dot", "v_p", 3, 6),
-        ("phi_ed", "phi_ed", 0, None),
-        ("phi_ep", "phi_ep", 0, None),
-        ("omega_d", "omega_d", 0, None),
-        ("v", "v", 0, None),
+        *SHARED_TELEMETRY_KEYS,
         ("command", "cmd", 0, None),
     ))  # fmt: skip
 

@@ -348,6 +348,19 @@ def record_view(dtype: np.dtype, parts: tuple[tuple[str, str, int, int | None], 
     )
 
 
+#: The telemetry keys every law shares (:func:`record_view` rows): the orientation rows 3..5
+#: (μ^d, φ_pd, φ̇_pd, φ_ed, φ_ep, ω_d) and the input v of the linearized system.
+SHARED_TELEMETRY_KEYS = (
+    ("mu", "force", 3, 6),
+    ("phi_pd", "x_p", 3, 6),
+    ("phi_pd_dot", "v_p", 3, 6),
+    ("phi_ed", "phi_ed", 0, None),
+    ("phi_ep", "phi_ep", 0, None),
+    ("omega_d", "omega_d", 0, None),
+    ("v", "v", 0, None),
+)
+
+
 def field_slices(dtype: np.dtype) -> tuple[tuple[str, slice], ...]:
     """``(name, slice)`` per field of ``dtype`` (float64 fields, e.g. a :func:`record_view`):
     the field's entries as a slice of the record's flat float64 memory."""
