@@ -128,7 +128,7 @@ def nb_analytic_terms_ydot(
     return True
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def nb_impedance_accel(i: int, tau: float, wrap: bool, P: np.ndarray, S: np.ndarray) -> float:
     """ẍ^p of a soft row from the impedance (23)/(42): ẍ^d + (τ − d ė^pd − k e^pd)/m."""
     epd = S.x_p[i] - S.x_d[i]
@@ -137,7 +137,7 @@ def nb_impedance_accel(i: int, tau: float, wrap: bool, P: np.ndarray, S: np.ndar
     return S.a_d[i] + (tau - P.d[i] * (S.v_p[i] - S.v_d[i]) - P.k[i] * epd) / P.m[i]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def nb_row(
     i: int,
     yi: float,
