@@ -28,6 +28,7 @@ from numba import njit
 from vfix._validate import as_nonnegative, as_positive
 from vfix.control.square_arm import require_square_arm
 from vfix.errors import ConfigurationError, SingularityError
+from vfix.geometry.manifold import manifold_dimension
 from vfix.geometry.primitives import nb_solve
 from vfix.geometry.rotations import matrix_from_euler_zyx
 
@@ -145,15 +146,8 @@ class ManifoldTracker:
     """
 
     def __init__(self, manifold: Any) -> None:
-        k = getattr(manifold, "k", None)
-        if k not in (1, 2):
-            raise ConfigurationError(
-                f"manifold must be a Curve (k = 1) or a Surface (k = 2), got {manifold!r}",
-                name="manifold",
-                value=manifold,
-            )
+        self.k = manifold_dimension(manifold)
         self.manifold = manifold
-        self.k = int(k)
         self._theta: Any = None
 
     def reset(self) -> None:

@@ -137,6 +137,7 @@ from vfix.control.workspace import (
     record_view,
 )
 from vfix.errors import ConfigurationError, NumericalError, SingularityError
+from vfix.geometry.manifold import manifold_dimension
 from vfix.geometry.primitives import MIN_COS as _MIN_COS
 from vfix.geometry.primitives import (  # noqa: F401 - re-exported (old import paths)
     nb_euler_from_matrix,
@@ -311,13 +312,7 @@ class ManifoldController(ControllerBase):
         self.manifold = manifold
         self.coordinates = self._coordinates_for(manifold, dt, coordinates)
         self.dt = dt
-        k = int(getattr(manifold, "k", 0))
-        if k not in (1, 2):
-            raise ConfigurationError(
-                f"manifold must have k = 1 (curve) or 2 (surface), got k = {k!r}",
-                name="manifold",
-                value=manifold,
-            )
+        k = manifold_dimension(manifold)
         self.k = k
         nq = require_square_arm(robot, type(self).__name__)  # J (6, n) square: n = 6
         self.nq = nq

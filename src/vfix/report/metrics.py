@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from vfix.errors import ConfigurationError
+from vfix.geometry.manifold import manifold_dimension
 
 __all__ = [
     "compute_metrics",
@@ -36,22 +37,6 @@ __all__ = [
     "transversal_deviation",
     "write_metrics_json",
 ]
-
-
-def manifold_dimension(manifold: Any) -> int:
-    """k of a manifold the report measures against: 1 for a Curve, 2 for a Surface.
-
-    Raises:
-        ConfigurationError: ``manifold`` is neither (names the value).
-    """
-    k = getattr(manifold, "k", None)
-    if k not in (1, 2):
-        raise ConfigurationError(
-            f"manifold must be a Curve (k=1) or Surface (k=2), got {manifold!r}",
-            name="manifold",
-            value=manifold,
-        )
-    return int(k)
 
 
 def _window(log: Any, t_start: float, t_end: float | None, stride: int) -> np.ndarray:
