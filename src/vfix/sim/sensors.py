@@ -15,14 +15,17 @@ y_k = y_{k−1} + α (x_k − y_{k−1}), α = 1 − exp(−2π f_c dt), exact s
 for a step), a constant bias, white Gaussian noise (std per force / torque component), and
 faults.
 
-Performance: one :meth:`ForceTorqueSensor.sample` is one compiled call on a packed state
-buffer (filter, bias, noise, fault windows); the noise is drawn ``NOISE_BLOCK`` samples at a
+Performance: one :meth:`ForceTorqueSensor.sample` is one compiled call on the sensor's named
+state record (filter, bias, noise: :func:`sensor_dtype`) and its fault windows
+(:func:`fault_dtype`); the noise is drawn ``NOISE_BLOCK`` samples at a
 time (numpy's generator fills a block with the same stream as per-sample draws, so a seed gives
 the same sequence as drawing 6 values per sample).
 """
 
 from __future__ import annotations
 
+import enum
+import functools
 import math
 from collections.abc import Callable, Sequence
 from typing import Any, Literal, NamedTuple
@@ -35,9 +38,12 @@ from vfix.errors import ConfigurationError
 from vfix.geometry.primitives import nb_wrench_sensor_to_world, nb_wrench_world_to_sensor
 
 __all__ = [
+    "FaultCode",
     "FaultKind",
     "ForceTorqueSensor",
     "SensorFault",
+    "fault_dtype",
+    "sensor_dtype",
     "sensor_wrench_from_world",
     "world_wrench_from_sensor",
 ]
@@ -49,53 +55,97 @@ _FAULT_KINDS = ("stale", "dropout", "nan")
 NOISE_BLOCK = 256
 """Noise samples (rows of 6) drawn per call of the generator (the stream does not depend on it)."""
 
-# state buffer: α, filter started, next noise row, noisy, number of faults, then y (6),
-# bias (6), last output (6), faults (n × [kind code, start, stop]), noise block (B × 6,
-# already multiplied by the per-component std)
-_S_ALPHA, _S_STARTED, _S_K, _S_NOISY, _S_NF = 0, 1, 2, 3, 4
-_S_Y, _S_BIAS, _S_LAST, _S_FAULTS = 8, 14, 20, 26
+_F8, _I8 = np.float64, np.int64
+
+
+class FaultCode(enum.IntEnum):
+    """The kernel's code of a :data:`FaultKind` (``FaultCode[kind.upper()]``)."""
+
+    STALE = 0  # the output freezes at its last value
+    DROPOUT = 1  # zeros
+    NAN = 2  # NaN
+
+
+_STALE, _DROPOUT = int(FaultCode.STALE), int(FaultCode.DROPOUT)
+
+
+@functools.cache
+def sensor_dtype() -> np.dtype:
+    """The sensor's state record (shape (1,) array; the kernel reads it by name).
+
+    Filter, bias, last output and the current block of noise draws; the fault windows are the
+    separate array :func:`fault_dtype` (their number changes, this record's layout does not).
+    """
+    return np.dtype(
+        [
+            ("alpha", _F8),  # low-pass coefficient α = 1 − exp(−2π f_c dt) (1: no filter)
+            ("started", _I8),  # 1 once the filter holds its first sample
+            ("k", _I8),  # next row of ``noise`` (NOISE_BLOCK: used up, refill)
+            ("noisy", _I8),  # 1: white noise is added
+            ("y", _F8, (6,)),  # low-pass output y_k [N, N m], sensor axes
+            ("bias", _F8, (6,)),  # constant offset [N, N m], sensor axes
+            ("last", _F8, (6,)),  # the last output (what a stale fault repeats) [N, N m]
+            ("noise", _F8, (NOISE_BLOCK, 6)),  # noise draws, std · N(0, 1), row by row
+        ]
+    )
+
+
+@functools.cache
+def fault_dtype() -> np.dtype:
+    """One fault window of the sensor output (an array (n_faults,) of these)."""
+    return np.dtype(
+        [
+            ("kind", _I8),  # a FaultCode
+            ("start", _F8),  # window start [s]
+            ("stop", _F8),  # window end [s] (exclusive)
+        ]
+    )
 
 
 @njit(cache=True)
-def _sensor_kernel(st, w, t, out):
-    """One sensor sample into out (6,) (and st's last output); True when the noise block is
-    used up (the caller refills it)."""
-    alpha = st[_S_ALPHA]
-    if st[_S_STARTED] == 0.0 or alpha == 1.0:
+def _sensor_kernel(st, faults, w, t, out):
+    """One sensor sample of the true wrench w (6,) at time t [s] into out (6,) (and the
+    record's ``last``): low-pass, bias, noise, the first fault window containing t.
+
+    ``st`` is the state record (:func:`sensor_dtype`, shape (1,)), ``faults`` the windows
+    (:func:`fault_dtype`, shape (n_faults,)). True when the noise block is used up (the caller
+    refills it)."""
+    s = st[0]
+    alpha = s.alpha
+    y = s.y
+    if s.started == 0 or alpha == 1.0:
         for i in range(6):
-            st[_S_Y + i] = w[i]
-        st[_S_STARTED] = 1.0
+            y[i] = w[i]
+        s.started = 1
     else:
         for i in range(6):
-            y = st[_S_Y + i]
-            st[_S_Y + i] = y + alpha * (w[i] - y)
+            yi = y[i]
+            y[i] = yi + alpha * (w[i] - yi)
     for i in range(6):
-        out[i] = st[_S_Y + i] + st[_S_BIAS + i]
-    nf = int(st[_S_NF])
+        out[i] = y[i] + s.bias[i]
     refill = False
-    if st[_S_NOISY] != 0.0:
-        k = int(st[_S_K])
+    if s.noisy != 0:
+        k = s.k
         if k >= NOISE_BLOCK:  # memory safety only: the caller refills when the block is used up
             k = 0
-        o = _S_FAULTS + 3 * nf + 6 * k
         for i in range(6):
-            out[i] = out[i] + st[o + i]
-        st[_S_K] = k + 1
+            out[i] = out[i] + s.noise[k, i]
+        s.k = k + 1
         refill = k + 1 >= NOISE_BLOCK
-    for j in range(nf):
-        f = _S_FAULTS + 3 * j
-        if st[f + 1] <= t < st[f + 2]:
-            code = st[f]
+    for j in range(faults.shape[0]):
+        f = faults[j]
+        if f.start <= t < f.stop:
+            code = f.kind
             for i in range(6):
-                if code == 0.0:  # stale
-                    out[i] = st[_S_LAST + i]
-                elif code == 1.0:  # dropout
+                if code == _STALE:
+                    out[i] = s.last[i]
+                elif code == _DROPOUT:
                     out[i] = 0.0
                 else:
                     out[i] = np.nan
             break
     for i in range(6):
-        st[_S_LAST + i] = out[i]
+        s.last[i] = out[i]
     return refill
 
 
@@ -194,7 +244,9 @@ class ForceTorqueSensor:
         self._std = np.array([self.noise_std_force] * 3 + [self.noise_std_torque] * 3)
         self._noisy = bool(self.noise_std_force > 0.0 or self.noise_std_torque > 0.0)
         self._faults: list[SensorFault] = []
-        self._st = np.zeros(_S_FAULTS)
+        self._st = np.zeros(1, dtype=sensor_dtype())
+        self._s = self._st.view(np.recarray)[0]
+        self._fault_windows = np.zeros(0, dtype=fault_dtype())
         self.bias = np.zeros(6) if bias is None else bias
         for f in faults:
             self.inject_fault(f.kind, f.start, f.stop - f.start)
@@ -211,7 +263,7 @@ class ForceTorqueSensor:
         b = as_vector(value, "bias", 6).copy()
         b.setflags(write=False)
         self._bias = b
-        self._st[_S_BIAS : _S_BIAS + 6] = b
+        self._s.bias[:] = b
 
     @property
     def alpha(self) -> float:
@@ -230,7 +282,7 @@ class ForceTorqueSensor:
             self._alpha = 1.0
         else:
             self._alpha = 1.0 - math.exp(-2.0 * math.pi * self.cutoff_hz * self._dt)
-        self._st[_S_ALPHA] = self._alpha
+        self._s.alpha = self._alpha
 
     @property
     def faults(self) -> tuple[SensorFault, ...]:
@@ -256,44 +308,32 @@ class ForceTorqueSensor:
         self._repack()
 
     def _repack(self) -> None:
-        """Rebuild the state buffer for the current fault list (keeps filter and noise state)."""
-        old = self._st
-        nf = len(self._faults)
-        n_noise = 6 * NOISE_BLOCK if self._noisy else 0
-        st = np.zeros(_S_FAULTS + 3 * nf + n_noise)
-        st[:_S_FAULTS] = old[:_S_FAULTS]
-        st[_S_NF] = nf
+        """Rebuild the fault windows' array for the current fault list (the state record, with
+        filter and noise, is kept)."""
+        fw = np.zeros(len(self._faults), dtype=fault_dtype())
         for j, f in enumerate(self._faults):
-            st[_S_FAULTS + 3 * j : _S_FAULTS + 3 * j + 3] = (
-                _FAULT_KINDS.index(f.kind), f.start, f.stop
-            )  # fmt: skip
-        o_old = _S_FAULTS + 3 * int(old[_S_NF])
-        if n_noise and old.size == o_old + n_noise:
-            st[_S_FAULTS + 3 * nf :] = old[o_old:]
-        self._st = st
+            fw[j] = (FaultCode[f.kind.upper()], f.start, f.stop)
+        self._fault_windows = fw
 
     def reset(self) -> None:
         """Restart the noise generator and the filter (the next sample initializes it)."""
         self._rng = np.random.default_rng(self.seed)
-        self._repack()
-        st = self._st
-        st[_S_ALPHA] = self._alpha
-        st[_S_STARTED] = 0.0
-        st[_S_NOISY] = 1.0 if self._noisy else 0.0
-        st[_S_Y : _S_Y + 6] = 0.0
-        st[_S_BIAS : _S_BIAS + 6] = self._bias
-        st[_S_LAST : _S_LAST + 6] = 0.0
+        s = self._s
+        s.alpha = self._alpha
+        s.started = 0
+        s.noisy = 1 if self._noisy else 0
+        s.y[:] = 0.0
+        s.bias[:] = self._bias
+        s.last[:] = 0.0
         self._last_t = math.nan
         if self._noisy:
             self._refill()
 
     def _refill(self) -> None:
         """Next noise block: std · N(0, 1), NOISE_BLOCK rows of 6, in sample order."""
-        st = self._st
-        o = _S_FAULTS + 3 * int(st[_S_NF])
         z = self._rng.standard_normal((NOISE_BLOCK, 6))
-        st[o:] = (self._std * z).ravel()
-        st[_S_K] = 0.0
+        self._s.noise[:] = self._std * z
+        self._s.k = 0
 
     def sample(self, t: float, wrench_sensor_true: np.ndarray) -> np.ndarray:
         """One measurement (6,) [N, Nm] in sensor axes at time t [s].
@@ -307,7 +347,7 @@ class ForceTorqueSensor:
                 (see :func:`sensor_wrench_from_world`).
         """
         if t == self._last_t:
-            return self._st[_S_LAST : _S_LAST + 6].copy()
+            return self._s.last.copy()
         w = wrench_sensor_true
         if w.__class__ is not np.ndarray or w.dtype is not _F64 or w.shape != (6,):
             w = np.ascontiguousarray(w, dtype=np.float64)
@@ -318,10 +358,10 @@ class ForceTorqueSensor:
                     value=wrench_sensor_true,
                 )
         out = np.empty(6)
-        if _sensor_kernel(self._st, w, t, out):
+        if _sensor_kernel(self._st, self._fault_windows, w, t, out):
             self._refill()
         if self.fault_hook is not None:
             out = np.array(self.fault_hook(t, out), dtype=np.float64).reshape(6)
-            self._st[_S_LAST : _S_LAST + 6] = out
+            self._s.last[:] = out
         self._last_t = t
         return out

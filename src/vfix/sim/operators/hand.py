@@ -3,9 +3,9 @@
 The usual hand model of haptics (e.g. Abbott & Okamura, the paper's ref. [9]):
 f = K_h (p_d(t) − p) + D_h (ṗ_d(t) − v), an optional rotational spring-damper, force
 saturation and seeded tremor noise (:mod:`vfix.sim.operators.noise`), all in one ``@njit``
-kernel call on a packed float64 buffer per sample. A hand target with a compiled description
-(``Trajectory.compiled``: waypoints, the scenarios' manifold waypoints on the built-in curves
-and surfaces) is evaluated inside the kernel, any other comes as six floats from
+kernel call per sample on the hand's named record (:func:`hand_dtype`). A hand target with a
+compiled description (``Trajectory.compiled``: waypoints, the scenarios' manifold waypoints on
+the built-in curves and surfaces) is evaluated inside the kernel, any other comes as six floats from
 ``Trajectory.evaluate_flat``. The results equal the plain numpy formulas of the docstrings bit
 for bit, except where numpy went through BLAS (R_d Rᵀ, ‖m‖), which may round a sum
 differently by an ulp.
@@ -13,6 +13,7 @@ differently by an ulp.
 
 from __future__ import annotations
 
+import enum
 import functools
 import math
 from typing import Any
@@ -25,10 +26,10 @@ from vfix.errors import ConfigurationError
 from vfix.geometry.primitives import t_mat, t_rotvec
 from vfix.sim import trajectory as tj
 from vfix.sim.operators.base import Operator, Vec
-from vfix.sim.operators.noise import _N_K, _N_SIZE, NOISE_BLOCK, _Noise, _noise_draw
+from vfix.sim.operators.noise import NOISE_BLOCK, _Noise, _noise_draw, noise_dtype
 from vfix.sim.trajectory import ConstantTarget, Trajectory
 
-__all__ = ["HandOperator", "rotation_vector"]
+__all__ = ["HandOperator", "HandStatus", "hand_dtype", "rotation_vector"]
 
 
 def rotation_vector(R: np.ndarray) -> np.ndarray:
@@ -41,11 +42,43 @@ def rotation_vector(R: np.ndarray) -> np.ndarray:
     return np.array(_rotvec(np.ascontiguousarray(R, dtype=np.float64)))
 
 
-# hand buffer: K (3), D (3), K_r (3), D_r (3), max force, max torque, rot on, R_d valid,
-# R_d (9, row-major), noise on; then (if on) the noise buffer
-_H_K, _H_D, _H_KR, _H_DR, _H_FMAX, _H_MMAX, _H_ROT, _H_HOLD, _H_RD, _H_NOISE, _H_SIZE = (
-    0, 3, 6, 9, 12, 13, 14, 15, 16, 25, 26
-)  # fmt: skip
+_F8, _I8 = np.float64, np.int64
+
+
+@functools.cache
+def hand_dtype() -> np.dtype:
+    """The hand model's record (shape (1,) array; the kernels read it by name).
+
+    Gains and saturations are set at construction, ``hold``/``R_d`` at ``reset`` or on the
+    first call, ``noise`` is the tremor generator's record (:func:`~vfix.sim.operators.noise.
+    noise_dtype`, unused when ``noise_on`` is 0).
+    """
+    return np.dtype(
+        [
+            ("K", _F8, (3,)),  # translational stiffness K_h per world axis [N/m]
+            ("D", _F8, (3,)),  # translational damping D_h [N s/m]
+            ("K_r", _F8, (3,)),  # rotational stiffness K_r [N m/rad]
+            ("D_r", _F8, (3,)),  # rotational damping D_r [N m s/rad]
+            ("max_force", _F8),  # saturation of ‖f‖ [N] (inf: none)
+            ("max_torque", _F8),  # saturation of ‖m‖ [N m] (inf: none)
+            ("rot", _I8),  # 1: the rotational spring-damper acts
+            ("hold", _I8),  # 1: R_d holds the target orientation (0: capture it next call)
+            ("R_d", _F8, (3, 3)),  # target orientation R_d (tool-to-world)
+            ("noise_on", _I8),  # 1: tremor noise is added to the force
+            ("noise", noise_dtype()),  # the tremor generator's state
+        ]
+    )
+
+
+class HandStatus(enum.IntEnum):
+    """What a hand kernel returns."""
+
+    OK = 0  # the wrench was added
+    REFILL = 1  # the wrench was added and the noise block is used up (refill it)
+    BAD_INPUT = -1  # an input was too short: nothing computed
+
+
+_OK, _REFILL, _BAD_INPUT = int(HandStatus.OK), int(HandStatus.REFILL), int(HandStatus.BAD_INPUT)
 
 
 @njit(cache=True, inline="always")
@@ -69,48 +102,52 @@ def _saturate(x, y, z, limit):
 def _hand_core(ws, p, R, v, omega, out, pdx, pdy, pdz, vdx, vdy, vdz):
     """out (6,) += the HandOperator wrench for the target (p_d, ṗ_d).
 
-    Returns 0, 1 when the noise block is used up (the caller refills it), or -1 (nothing
-    computed) if an input is too short.
+    ``ws`` is the hand record (:func:`hand_dtype`, shape (1,)). Returns a :class:`HandStatus`
+    code: OK, REFILL when the noise block is used up (the caller refills it), or BAD_INPUT
+    (nothing computed) if an input is too short.
     """
     if p.shape[0] < 3 or v.shape[0] < 3 or omega.shape[0] < 3 or out.shape[0] < 6:
-        return -1
+        return _BAD_INPUT
     if R.shape[0] < 3 or R.shape[1] < 3:
-        return -1
-    fx = ws[_H_K] * (pdx - p[0]) + ws[_H_D] * (vdx - v[0])
-    fy = ws[_H_K + 1] * (pdy - p[1]) + ws[_H_D + 1] * (vdy - v[1])
-    fz = ws[_H_K + 2] * (pdz - p[2]) + ws[_H_D + 2] * (vdz - v[2])
-    refill = 0
-    if ws[_H_NOISE] != 0.0:
-        n0, n1, n2 = _noise_draw(ws, _H_SIZE)
+        return _BAD_INPUT
+    h = ws[0]
+    K = h.K
+    D = h.D
+    fx = K[0] * (pdx - p[0]) + D[0] * (vdx - v[0])
+    fy = K[1] * (pdy - p[1]) + D[1] * (vdy - v[1])
+    fz = K[2] * (pdz - p[2]) + D[2] * (vdz - v[2])
+    status = _OK
+    if h.noise_on != 0:
+        nz = h.noise
+        n0, n1, n2 = _noise_draw(nz)
         fx = fx + n0
         fy = fy + n1
         fz = fz + n2
-        if ws[_H_SIZE + _N_K] >= NOISE_BLOCK:
-            refill = 1
-    fx, fy, fz = _saturate(fx, fy, fz, ws[_H_FMAX])
+        if nz.k >= NOISE_BLOCK:
+            status = _REFILL
+    fx, fy, fz = _saturate(fx, fy, fz, h.max_force)
     m0 = 0.0
     m1 = 0.0
     m2 = 0.0
-    rot = ws[_H_ROT] != 0.0
+    rot = h.rot != 0
     if rot:
-        if ws[_H_HOLD] == 0.0:  # hold the first seen orientation
+        Rd = h.R_d
+        if h.hold == 0:  # hold the first seen orientation
             for i in range(3):
                 for j in range(3):
-                    ws[_H_RD + 3 * i + j] = R[i, j]
-            ws[_H_HOLD] = 1.0
+                    Rd[i, j] = R[i, j]
+            h.hold = 1
         M = np.empty((3, 3))  # R_d Rᵀ
         for i in range(3):
             for j in range(3):
-                M[i, j] = (
-                    ws[_H_RD + 3 * i] * R[j, 0]
-                    + ws[_H_RD + 3 * i + 1] * R[j, 1]
-                    + ws[_H_RD + 3 * i + 2] * R[j, 2]
-                )
+                M[i, j] = Rd[i, 0] * R[j, 0] + Rd[i, 1] * R[j, 1] + Rd[i, 2] * R[j, 2]
         r0, r1, r2 = _rotvec(M)
-        m0 = ws[_H_KR] * r0 - ws[_H_DR] * omega[0]
-        m1 = ws[_H_KR + 1] * r1 - ws[_H_DR + 1] * omega[1]
-        m2 = ws[_H_KR + 2] * r2 - ws[_H_DR + 2] * omega[2]
-        m0, m1, m2 = _saturate(m0, m1, m2, ws[_H_MMAX])
+        Kr = h.K_r
+        Dr = h.D_r
+        m0 = Kr[0] * r0 - Dr[0] * omega[0]
+        m1 = Kr[1] * r1 - Dr[1] * omega[1]
+        m2 = Kr[2] * r2 - Dr[2] * omega[2]
+        m0, m1, m2 = _saturate(m0, m1, m2, h.max_torque)
     out[0] += fx
     out[1] += fy
     out[2] += fz
@@ -118,7 +155,7 @@ def _hand_core(ws, p, R, v, omega, out, pdx, pdy, pdz, vdx, vdy, vdz):
         out[3] += m0
         out[4] += m1
         out[5] += m2
-    return refill
+    return status
 
 
 @njit(cache=True)
@@ -221,18 +258,19 @@ class HandOperator(Operator):
         noise_dt = as_positive(noise_dt, "noise_dt")
         self.start_time = as_finite_float(start_time, "start_time")
         self._rot_on = bool(np.any(self.rot_stiffness > 0.0) or np.any(self.rot_damping > 0.0))
-        ws = np.zeros(_H_SIZE + (_N_SIZE if std > 0.0 else 0))
+        ws = np.zeros(1, dtype=hand_dtype())
+        h = self._h = ws.view(np.recarray)[0]
         self._noise = None
         if std > 0.0:
-            self._noise = _Noise(std, cutoff, noise_dt, seed, buf=ws[_H_SIZE:])
-            ws[_H_NOISE] = 1.0
-        ws[_H_K : _H_K + 3] = self.stiffness
-        ws[_H_D : _H_D + 3] = self.damping
-        ws[_H_KR : _H_KR + 3] = self.rot_stiffness
-        ws[_H_DR : _H_DR + 3] = self.rot_damping
-        ws[_H_FMAX] = math.inf if self.max_force is None else self.max_force
-        ws[_H_MMAX] = math.inf if self.max_torque is None else self.max_torque
-        ws[_H_ROT] = 1.0 if self._rot_on else 0.0
+            self._noise = _Noise(std, cutoff, noise_dt, seed, buf=ws["noise"])
+            h.noise_on = 1
+        h.K[:] = self.stiffness
+        h.D[:] = self.damping
+        h.K_r[:] = self.rot_stiffness
+        h.D_r[:] = self.rot_damping
+        h.max_force = math.inf if self.max_force is None else self.max_force
+        h.max_torque = math.inf if self.max_torque is None else self.max_torque
+        h.rot = 1 if self._rot_on else 0
         self._ws = ws
         self.target = target
         self.reset()
@@ -274,18 +312,18 @@ class HandOperator(Operator):
     @property
     def _R_hold(self) -> np.ndarray | None:
         """The held grip orientation R_d (3, 3), or None (not captured yet, or ``rot_target``)."""
-        if self.rot_target is not None or self._ws[_H_HOLD] == 0.0:
+        if self.rot_target is not None or self._h.hold == 0:
             return None
-        return self._ws[_H_RD : _H_RD + 9].reshape(3, 3).copy()
+        return self._h.R_d.copy()
 
     def reset(self) -> None:
         """Forget the held orientation and restart the noise generator."""
-        ws = self._ws
+        h = self._h
         if self.rot_target is not None:
-            ws[_H_RD : _H_RD + 9] = self.rot_target.ravel()
-            ws[_H_HOLD] = 1.0
+            h.R_d[:] = self.rot_target
+            h.hold = 1
         else:
-            ws[_H_HOLD] = 0.0
+            h.hold = 0
         if self._noise is not None:
             self._noise.reset()
 
@@ -295,15 +333,16 @@ class HandOperator(Operator):
             return
         call = self._call
         if call is not None:
-            refill = call(p, R, v, omega, acc, t)
+            code = call(p, R, v, omega, acc, t)
         else:
-            refill = _hand_flat(self._ws, p, R, v, omega, acc, *self._flat(t))
-        if refill:
-            self._after_kernel(refill, p, R, v, omega)
+            code = _hand_flat(self._ws, p, R, v, omega, acc, *self._flat(t))
+        if code:
+            self._after_kernel(code, p, R, v, omega)
 
     def _after_kernel(self, code: int, p: Any, R: Any, v: Any, omega: Any) -> None:
-        """Refill the noise block (code 1) or raise on inputs the kernel rejected (code -1)."""
-        if code > 0:
+        """Refill the noise block (``HandStatus.REFILL``) or raise on inputs the kernel rejected
+        (``HandStatus.BAD_INPUT``)."""
+        if code == _REFILL:
             self._noise.refill()  # type: ignore[union-attr]
             return
         raise ConfigurationError(

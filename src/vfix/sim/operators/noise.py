@@ -1,13 +1,14 @@
 """Seeded (optionally low-passed) random force: hand tremor, a sensor-independent disturbance.
 
 The tremor samples are drawn in blocks of ``NOISE_BLOCK`` (numpy's generator fills a block with
-the same stream as per-sample draws, so a seed gives the same sequence) into a float64 buffer
-the compiled kernels consume row by row; :class:`~vfix.sim.operators.hand.HandOperator` keeps
-the same buffer inside its own kernel buffer.
+the same stream as per-sample draws, so a seed gives the same sequence) into the generator's named
+record (:func:`noise_dtype`), which the compiled kernels consume row by row;
+:class:`~vfix.sim.operators.hand.HandOperator` keeps the same record inside its own.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -16,54 +17,71 @@ from numba import njit
 from vfix._validate import as_positive
 from vfix.sim.operators.base import Operator, Vec
 
-__all__ = ["NOISE_BLOCK", "TremorNoise"]
+__all__ = ["NOISE_BLOCK", "TremorNoise", "noise_dtype"]
 
 NOISE_BLOCK = 256
 """Tremor samples drawn per call of the generator (the stream does not depend on it)."""
 
-# noise buffer (offsets from its start): k (next row), a, c = (1 − a)·gain, started, y (3),
-# then the block (B, 3)
-_N_K, _N_A, _N_C, _N_STARTED, _N_Y, _N_HDR = 0, 1, 2, 3, 4, 8
-_N_SIZE = _N_HDR + 3 * NOISE_BLOCK
+_F8, _I8 = np.float64, np.int64
+
+
+@functools.cache
+def noise_dtype() -> np.dtype:
+    """The tremor generator's state record (one per generator; the kernels read it by name).
+
+    :class:`TremorNoise` keeps it as a (1,) array, :class:`~vfix.sim.operators.hand.HandOperator`
+    as the ``noise`` field of its own record.
+    """
+    return np.dtype(
+        [
+            ("k", _I8),  # next row of ``block`` to consume (NOISE_BLOCK: used up, refill)
+            ("started", _I8),  # 1 once the low-pass holds its first output
+            ("a", _F8),  # low-pass pole a = exp(−2π f_c dt) (0: white noise)
+            ("c", _F8),  # low-pass input gain (1 − a) g, g = √((1 + a)/(1 − a))
+            ("y", _F8, (3,)),  # the last output n_{k−1} [N] (world axes)
+            ("block", _F8, (NOISE_BLOCK, 3)),  # raw draws x_k ~ N(0, std²) [N], row by row
+        ]
+    )
 
 
 @njit(cache=True, inline="always")
-def _noise_draw(buf, o):
-    """Next tremor sample (3 floats) from the noise buffer at offset o; advances the filter."""
-    k = int(buf[o + _N_K])
+def _noise_draw(nz):
+    """Next tremor sample (3 floats) [N] of the noise record ``nz``; advances the filter."""
+    k = nz.k
     if k >= NOISE_BLOCK:  # memory safety only: the callers refill when the block is used up
         k = 0
-    j = o + _N_HDR + 3 * k
-    x0 = buf[j]
-    x1 = buf[j + 1]
-    x2 = buf[j + 2]
-    buf[o + _N_K] = k + 1
-    a = buf[o + _N_A]
+    x0 = nz.block[k, 0]
+    x1 = nz.block[k, 1]
+    x2 = nz.block[k, 2]
+    nz.k = k + 1
+    a = nz.a
     if a == 0.0:
         return x0, x1, x2
-    y = o + _N_Y
-    if buf[o + _N_STARTED] == 0.0:  # start in the stationary distribution
-        buf[o + _N_STARTED] = 1.0
+    y = nz.y
+    if nz.started == 0:  # start in the stationary distribution
+        nz.started = 1
         y0, y1, y2 = x0, x1, x2
     else:
-        c = buf[o + _N_C]
-        y0 = a * buf[y] + c * x0
-        y1 = a * buf[y + 1] + c * x1
-        y2 = a * buf[y + 2] + c * x2
-    buf[y] = y0
-    buf[y + 1] = y1
-    buf[y + 2] = y2
+        c = nz.c
+        y0 = a * y[0] + c * x0
+        y1 = a * y[1] + c * x1
+        y2 = a * y[2] + c * x2
+    y[0] = y0
+    y[1] = y1
+    y[2] = y2
     return y0, y1, y2
 
 
 @njit(cache=True)
 def _noise_into(buf, out):
-    """out[0:3] += next tremor sample; returns True when the block is used up."""
-    n0, n1, n2 = _noise_draw(buf, 0)
+    """out[0:3] += next tremor sample of the noise record buf[0]; True when the block is used
+    up."""
+    nz = buf[0]
+    n0, n1, n2 = _noise_draw(nz)
     out[0] += n0
     out[1] += n1
     out[2] += n2
-    return buf[_N_K] >= NOISE_BLOCK
+    return nz.k >= NOISE_BLOCK
 
 
 class _Noise:
@@ -72,7 +90,8 @@ class _Noise:
     x_k ~ N(0, std²) per axis; white: n_k = x_k; low-passed: n_0 = x_0 (stationary start),
     n_k = a n_{k−1} + (1 − a) g x_k with a = exp(−2π f_c dt) and g = √((1 + a)/(1 − a)), which
     keeps the stationary std at ``std``. The x_k are drawn ``NOISE_BLOCK`` samples at a time
-    into ``buf`` (layout ``_N_*``, refilled in place); the kernels consume them row by row.
+    into the record ``buf`` (:func:`noise_dtype`, shape (1,), refilled in place); the kernels
+    consume them row by row.
     """
 
     def __init__(
@@ -93,23 +112,24 @@ class _Noise:
             self._a = a
             # stationary std of y_k = a y_{k-1} + (1 - a) g x_k equals std for white x of std
             self._gain = math.sqrt((1.0 + a) / (1.0 - a))
-        # the buffer (_N_SIZE,) may be a view into the owner's kernel buffer
-        self.buf = np.zeros(_N_SIZE) if buf is None else buf
-        self.buf[_N_A] = self._a
-        self.buf[_N_C] = (1.0 - self._a) * self._gain
+        # the record (1,) may be a view into the owner's kernel record
+        self.buf = np.zeros(1, dtype=noise_dtype()) if buf is None else buf
+        self._r = self.buf.view(np.recarray)[0]
+        self._r.a = self._a
+        self._r.c = (1.0 - self._a) * self._gain
         self.reset()
 
     def reset(self) -> None:
         """Restart the generator from the seed and the filter."""
         self._rng = np.random.default_rng(self.seed)
-        self.buf[_N_STARTED] = 0.0
-        self.buf[_N_Y : _N_Y + 3] = 0.0
+        self._r.started = 0
+        self._r.y[:] = 0.0
         self.refill()
 
     def refill(self) -> None:
         """Draw the next block of raw samples (in place: the kernels hold ``buf``)."""
-        self.buf[_N_HDR:] = self._rng.normal(0.0, self.std, (NOISE_BLOCK, 3)).ravel()
-        self.buf[_N_K] = 0.0
+        self._r.block[:] = self._rng.normal(0.0, self.std, (NOISE_BLOCK, 3))
+        self._r.k = 0
 
     def sample(self) -> np.ndarray:
         """Next sample (3,) [N]."""

@@ -10,6 +10,7 @@ differently from numpy's BLAS by an ulp.
 
 from __future__ import annotations
 
+import enum
 import functools
 import math
 from typing import Any, Literal
@@ -23,7 +24,7 @@ from vfix.geometry import kernels as gk
 from vfix.geometry.primitives import t_cross
 from vfix.sim.operators.base import Operator, Vec
 
-__all__ = ["ScriptedPush", "smooth_window"]
+__all__ = ["PushMode", "ScriptedPush", "push_dtype", "smooth_window"]
 
 
 def smooth_window(t: float, start: float, duration: float, ramp: float) -> float:
@@ -45,13 +46,36 @@ def smooth_window(t: float, start: float, duration: float, ramp: float) -> float
     return 1.0
 
 
-# push state: θ (2), warm, direction coefficients (3); surfaces add bounds (4), res, jet, wk
-_P_TH, _P_WARM, _P_C, _P_BOUNDS, _P_RES = 0, 2, 3, 6, 10
-_P_JET = _P_RES + gk.SURFACE_RES_SIZE
-_P_WK = _P_JET + 45
-_P_SIZE_SURFACE = _P_WK + gk.SURFACE_WK_SIZE
-_P_SIZE = 6
-_PUSH_WORLD, _PUSH_CURVE, _PUSH_SURFACE, _PUSH_PY = 0, 1, 2, 3
+_F8, _I8 = np.float64, np.int64
+
+
+@functools.cache
+def push_dtype() -> np.dtype:
+    """The manifold-frame push's state record (shape (1,) array; the kernels read it by name).
+
+    The projection's work fields (``bounds``, ``res``, ``jet``, ``wk``) are used on a surface
+    only; a curve uses ``theta[0]``.
+    """
+    return np.dtype(
+        [
+            ("theta", _F8, (2,)),  # warm start θ* of the closest point (a curve: theta[0])
+            ("warm", _I8),  # 1: theta holds a warm start (0: cold, after reset)
+            ("c", _F8, (3,)),  # direction coefficients in the manifold frame (unit)
+            ("bounds", _F8, (4,)),  # surface: the domain box the projection stays in
+            ("res", _F8, (gk.SURFACE_RES_SIZE,)),  # surface: the projection's result (θ*, n, …)
+            ("jet", _F8, (15, 3)),  # surface: σ and its derivatives at θ* [m]
+            ("wk", _F8, (gk.SURFACE_WK_SIZE,)),  # surface: the evaluators' work space
+        ]
+    )
+
+
+class PushMode(enum.IntEnum):
+    """How :class:`ScriptedPush` finds its direction."""
+
+    WORLD = 0  # a fixed world direction
+    CURVE = 1  # the frame of a built-in curve, compiled
+    SURFACE = 2  # the frame of a built-in surface, compiled
+    PYTHON = 3  # the frame through ``closest_point`` (a Python manifold)
 
 
 @njit(cache=True)
@@ -63,11 +87,11 @@ def _push_out(out, scale, d0, d1, d2):
 
 
 @njit(cache=True, inline="always")
-def _push_frame(out, scale, st, a0, a1, a2, b0, b1, b2, n0, n1, n2):
-    """out[:3] += scale · [a b n] c: the frame's columns a, b, n times the coefficients c in st."""
-    c0 = st[_P_C]
-    c1 = st[_P_C + 1]
-    c2 = st[_P_C + 2]
+def _push_frame(out, scale, c, a0, a1, a2, b0, b1, b2, n0, n1, n2):
+    """out[:3] += scale · [a b n] c: the frame's columns a, b, n times the coefficients c (3,)."""
+    c0 = c[0]
+    c1 = c[1]
+    c2 = c[2]
     _push_out(
         out,
         scale,
@@ -90,22 +114,24 @@ def _writable(p):
 @njit(cache=True)
 def _push_curve(meta, data, st, p, out, scale):
     """Manifold-frame push on a built-in curve: warm-started closest point (cold on the first
-    call), frame (e_∥, e_⊥, e_⋔) there, out[:3] += scale · F c. Returns the status."""
+    call), frame (e_∥, e_⊥, e_⋔) there, out[:3] += scale · F c; ``st`` the push record
+    (:func:`push_dtype`, shape (1,)). Returns the status."""
+    s = st[0]
     kind, closed, lo, hi, _t, maxstep, par, knots, coef, fgrid, fcoef, _c, samp_t, samp_p = (
         gk.curve_unpack(meta, data)
     )
     theta, status, d = gk.curve_project(
-        kind, par, knots, coef, samp_t, samp_p, closed, lo, hi, maxstep, _writable(p), st[_P_TH],
-        st[_P_WARM] != 0.0,
+        kind, par, knots, coef, samp_t, samp_p, closed, lo, hi, maxstep, _writable(p), s.theta[0],
+        s.warm != 0,
     )  # fmt: skip
     if status == gk.CURVE_NONFINITE:
         return status
     F = np.empty((3, 3, 3))
     gk.curve_frame_into(kind, par, fgrid, fcoef, closed, lo, hi, theta, d, F)
-    st[_P_TH] = theta
-    st[_P_WARM] = 1.0
+    s.theta[0] = theta
+    s.warm = 1
     _push_frame(
-        out, scale, st, F[0, 0, 0], F[0, 1, 0], F[0, 2, 0], F[0, 0, 1], F[0, 1, 1], F[0, 2, 1],
+        out, scale, s.c, F[0, 0, 0], F[0, 1, 0], F[0, 2, 0], F[0, 0, 1], F[0, 1, 1], F[0, 2, 1],
         F[0, 0, 2], F[0, 1, 2], F[0, 2, 2],
     )  # fmt: skip
     return status
@@ -114,24 +140,26 @@ def _push_curve(meta, data, st, p, out, scale):
 @njit(cache=True)
 def _push_surface(prm, kind, st, p, out, scale):
     """Manifold-frame push on a built-in surface from the warm start in st: frame
-    (t1, t2, e_⊥), out[:3] += scale · F c. Returns the projection status; above PINNED
+    (t1, t2, e_⊥), out[:3] += scale · F c; ``st`` the push record (:func:`push_dtype`, shape
+    (1,)). Returns the projection status; above PINNED
     nothing is written (the caller falls back to ``Surface.closest_point``, which also does
     the global search of a cold start: without a warm start this returns NOT_CONVERGED)."""
-    if st[_P_WARM] == 0.0:
+    s = st[0]
+    if s.warm == 0:
         return gk.SURFACE_NOT_CONVERGED
-    res = st[_P_RES : _P_RES + gk.SURFACE_RES_SIZE]
-    jet = st[_P_JET : _P_JET + 45].reshape((15, 3))
-    wk = st[_P_WK : _P_WK + gk.SURFACE_WK_SIZE]
+    # slices: plain arrays, so the projection is compiled once for every caller
+    res = s.res[:]
+    jet = s.jet[:]
+    wk = s.wk[:]
     status = gk.surface_project(
-        prm, kind, _writable(p), st[_P_TH : _P_TH + 2], st[_P_BOUNDS : _P_BOUNDS + 4],
-        gk.SURFACE_MAX_ITER, res, jet, wk,
-    )  # fmt: skip
+        prm, kind, _writable(p), s.theta[:], s.bounds[:], gk.SURFACE_MAX_ITER, res, jet, wk
+    )
     if status > gk.SURFACE_PINNED:
         return status
     t1 = res[0]
     t2 = res[1]
-    st[_P_TH] = t1
-    st[_P_TH + 1] = t2
+    s.theta[0] = t1
+    s.theta[1] = t2
     gk.surface_eval_jet(prm, kind, t1, t2, np.int64(3), jet, wk)
     u0 = jet[1, 0]
     u1 = jet[1, 1]
@@ -146,10 +174,11 @@ def _push_surface(prm, kind, st, p, out, scale):
     b0 = n1 * a2 - n2 * a1  # t2 = e_⊥ × t1
     b1 = n2 * a0 - n0 * a2
     b2 = n0 * a1 - n1 * a0
-    _push_frame(out, scale, st, a0, a1, a2, b0, b1, b2, n0, n1, n2)
+    _push_frame(out, scale, s.c, a0, a1, a2, b0, b1, b2, n0, n1, n2)
     return status
 
 
+_WORLD = PushMode.WORLD
 _CURVE_AXES = {"tangent": 0, "normal": 1, "binormal": 2}
 _SURFACE_AXES = {"tangent": 0, "tangent1": 0, "tangent2": 1, "normal": 2}
 
@@ -207,8 +236,9 @@ class ScriptedPush(Operator):
             )
         self.frame = frame
         self.manifold = manifold
-        self._st = np.zeros(_P_SIZE)
-        self._mode = _PUSH_WORLD
+        self._st = np.zeros(1, dtype=push_dtype())
+        self._s = self._st.view(np.recarray)[0]
+        self._mode = PushMode.WORLD
         curve = surface = None  # the compiled arrays of a built-in manifold
         if frame == "world":
             if isinstance(direction, str):
@@ -242,24 +272,23 @@ class ScriptedPush(Operator):
                 self._coeffs = c
             else:
                 self._coeffs = self._unit(direction)
-            self._mode = _PUSH_PY
+            self._mode = PushMode.PYTHON
             curve = gk.curve_arrays(manifold)
             surface = gk.surface_arrays(manifold)
             if curve is not None:
-                self._mode = _PUSH_CURVE
+                self._mode = PushMode.CURVE
             elif surface is not None:
-                self._mode = _PUSH_SURFACE
-                self._st = np.zeros(_P_SIZE_SURFACE)
-                self._st[_P_BOUNDS : _P_BOUNDS + 4] = surface[2]
-        self._st[_P_C : _P_C + 3] = self._coeffs
+                self._mode = PushMode.SURFACE
+                self._s.bounds[:] = surface[2]
+        self._s.c[:] = self._coeffs
         self._cw = tuple(self._coeffs.tolist())
         # compiled frame: call(p, acc, scale) -> status; acc was added to if status <= _ok_max
         self._kcall: Any = None
         self._ok_max = -1
-        if self._mode == _PUSH_CURVE:
+        if self._mode == PushMode.CURVE:
             self._kcall = functools.partial(_push_curve, *curve, self._st)
             self._ok_max = gk.CURVE_NONFINITE - 1
-        elif self._mode == _PUSH_SURFACE:
+        elif self._mode == PushMode.SURFACE:
             prm, kind, _bounds = surface
             self._kcall = functools.partial(_push_surface, prm, kind, self._st)
             self._ok_max = gk.SURFACE_PINNED
@@ -267,19 +296,19 @@ class ScriptedPush(Operator):
     @property
     def _theta(self) -> Any:
         """Warm start θ* of the closest point (float for a curve, (2,) for a surface) or None."""
-        st = self._st
-        if st[_P_WARM] == 0.0:
+        s = self._s
+        if s.warm == 0:
             return None
-        return float(st[_P_TH]) if self._k == 1 else st[_P_TH : _P_TH + 2].copy()
+        return float(s.theta[0]) if self._k == 1 else s.theta.copy()
 
     @_theta.setter
     def _theta(self, value: Any) -> None:
-        st = self._st
+        s = self._s
         if value is None:
-            st[_P_WARM] = 0.0
+            s.warm = 0
             return
-        st[_P_TH : _P_TH + self._k] = value
-        st[_P_WARM] = 1.0
+        s.theta[: self._k] = value
+        s.warm = 1
 
     @staticmethod
     def _unit(direction: Any) -> np.ndarray:
@@ -314,7 +343,7 @@ class ScriptedPush(Operator):
         if w == 0.0:
             return
         scale = self.magnitude * w
-        if self._mode == _PUSH_WORLD:
+        if self._mode is _WORLD:
             c0, c1, c2 = self._cw
             _push_out(acc, scale, c0, c1, c2)
             return
