@@ -33,8 +33,9 @@ PLACES = {
     "baselines": (-0.3, 3),
     "report": (-1.6, 4),
     "scenarios": (0.6, 5),
-    "campaign": (-1.0, 6),
-    "play": (2.2, 6),
+    "campaign": (-1.8, 6),
+    "play": (1.0, 6),
+    "drivers": (3.6, 6),
     "cli": (0.6, 7),
 }
 """Hand-placed (x, row) of the packages, so that no arrow passes behind a box; a package not
@@ -49,6 +50,7 @@ NOTES = {
     "robot": "Pinocchio",
     "report": "reads logs it is given",
     "play": "viser",
+    "drivers": "UR, Franka, the\nplant in real time",
 }
 
 

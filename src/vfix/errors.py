@@ -16,6 +16,13 @@ Hierarchy::
     ├── IKError                                 inverse kinematics did not converge
     ├── SimulationError                         the plant diverged or was misused
     ├── OutputError                             a run's output files could not be written
+    ├── DriverError                             a robot driver (vfix.drivers) faulted
+    │   ├── ConnectionLost                      the robot stopped answering / the link dropped
+    │   ├── DeadlineMissed                      too many control periods missed in a row
+    │   ├── StaleWrench                         the operator wrench reading stopped updating
+    │   ├── SafetyLimit                         a hardware safety limit (joint, rate, box) hit
+    │   ├── StartupCheckFailed                  a check before enabling motion failed
+    │   └── MotionNotEnabled                    commanding hardware without --enable-motion
     └── MissingDependency (also ImportError)    an optional extra is not installed
 """
 
@@ -124,6 +131,41 @@ class OutputError(VfixError):
     """A run's outputs could not be written (disk full, permissions); nothing partial is left."""
 
 
+class DriverError(VfixError):
+    """A robot driver of :mod:`vfix.drivers` faulted; the robot was brought to a safe stop
+    (or never commanded). ``value`` holds the offending value (a count, an age, a joint)."""
+
+    def __init__(self, message: str, *, value: Any = None) -> None:
+        super().__init__(elide(message))
+        self.value = value
+
+
+class ConnectionLost(DriverError):
+    """The robot (or the simulated plant behind the driver contract) stopped answering."""
+
+
+class DeadlineMissed(DriverError):
+    """More control periods than allowed were missed in a row (libfranka aborts after 20)."""
+
+
+class StaleWrench(DriverError):
+    """The operator wrench reading is older than the allowed age [s]."""
+
+
+class SafetyLimit(DriverError):
+    """A hardware safety limit on top of the fixture was reached: a joint near its limit, a
+    velocity / acceleration / torque-rate limit, the workspace box."""
+
+
+class StartupCheckFailed(DriverError):
+    """A start-up check failed (pose far from the scenario's start, limits not readable, the
+    F/T bias not zeroed): motion is not started."""
+
+
+class MotionNotEnabled(DriverError):
+    """A hardware robot would be commanded without the explicit ``--enable-motion``."""
+
+
 class MissingDependency(VfixError, ImportError):
     """An optional dependency is missing; the message names the extra to install."""
 
@@ -131,17 +173,24 @@ class MissingDependency(VfixError, ImportError):
 __all__ = [
     "MESSAGE_LIMIT",
     "ConfigurationError",
+    "ConnectionLost",
+    "DeadlineMissed",
+    "DriverError",
     "IKError",
     "InvalidGeometry",
     "InvalidRobotModel",
     "MissingDependency",
+    "MotionNotEnabled",
     "NumericalError",
     "OutputError",
     "OutsideFeasibleRegion",
     "ProjectionError",
+    "SafetyLimit",
     "ScenarioError",
     "SimulationError",
     "SingularityError",
+    "StaleWrench",
+    "StartupCheckFailed",
     "VfixError",
     "elide",
 ]
