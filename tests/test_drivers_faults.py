@@ -1,0 +1,178 @@
+"""Faults through the driver contract, and the real vendor packages where no robot is needed.
+
+There is no UR and no Franka on this machine. The fault tests run the adapters on STAND-INS
+(tests/standins/), not robots. The tests of the real packages import ur_rtde and pylibfranka
+(skipped if not installed), check that the stand-ins have the same call names and parameters
+as the real bindings, construct the value types, and check that connecting to an address
+without a robot fails with vfix's ConnectionLost (in a subprocess with a time-out, so that a
+hang would fail the test instead of blocking it).
+"""
+
+from __future__ import annotations
+
+import inspect
+import re
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from standins import fake_franka, fake_rtde
+
+# ---------------------------------------------------------------- the real packages
+
+
+def _params(doc: str, name: str) -> list[str]:
+    """Parameter names of a pybind11 signature line ``name(a: T, b: U = d) -> R``."""
+    lines = [ln.strip() for ln in doc.splitlines()]
+    line = next(
+        ln.split(". ", 1)[-1] if ln[:1].isdigit() else ln
+        for ln in lines
+        if re.match(rf"^(\d+\. )?{re.escape(name)}\(self", ln)
+    )
+    inner = line[line.index("(") + 1 : line.rindex(") ->")]
+    parts, depth, cur = [], 0, ""
+    for ch in inner:
+        depth += ch in "[("
+        depth -= ch in "])"
+        if ch == "," and depth == 0:
+            parts.append(cur)
+            cur = ""
+        else:
+            cur += ch
+    parts.append(cur)
+    return [p.split(":")[0].strip() for p in parts]
+
+
+def _same_call(real_cls: type, fake_cls: type, name: str) -> None:
+    doc = getattr(real_cls, name).__doc__
+    real = _params(doc, name)
+    fake = list(inspect.signature(getattr(fake_cls, name)).parameters)
+    assert len(fake) == len(real), (name, real, fake)
+    for r, f in zip(real, fake, strict=True):
+        assert r == f or re.fullmatch(r"arg\d+", r), (name, real, fake)
+
+
+UR_RECEIVE_CALLS = (
+    "__init__",
+    "isConnected",
+    "initPeriod",
+    "waitPeriod",
+    "getActualQ",
+    "getActualQd",
+    "getActualTCPForce",
+    "getActualTCPPose",
+    "getTimestamp",
+    "getSafetyStatusBits",
+    "disconnect",
+)
+UR_CONTROL_CALLS = (
+    "__init__",
+    "isConnected",
+    "initPeriod",
+    "waitPeriod",
+    "speedJ",
+    "speedStop",
+    "zeroFtSensor",
+    "stopScript",
+    "disconnect",
+)
+
+
+def test_real_ur_rtde_imports_and_the_standins_match_its_calls():
+    rtde_control = pytest.importorskip("rtde_control")
+    rtde_receive = pytest.importorskip("rtde_receive")
+    ctl, rcv = fake_rtde.modules(fake_rtde.FakeUR())
+    for name in UR_RECEIVE_CALLS:
+        _same_call(rtde_receive.RTDEReceiveInterface, rcv.RTDEReceiveInterface, name)
+    for name in UR_CONTROL_CALLS:
+        _same_call(rtde_control.RTDEControlInterface, ctl.RTDEControlInterface, name)
+    real_flag = int(rtde_control.RTDEControlInterface.FLAG_UPLOAD_SCRIPT)
+    assert ctl.RTDEControlInterface.FLAG_UPLOAD_SCRIPT == real_flag
+
+
+def test_real_pylibfranka_imports_constructs_values_and_the_standin_matches_its_calls():
+    fl = pytest.importorskip("pylibfranka")
+    t = fl.Torques([0.0] * 7)
+    assert list(t.tau_J) == [0.0] * 7 and t.motion_finished is False
+    t.motion_finished = True
+    with pytest.raises(TypeError):
+        fl.Torques([0.0] * 6)
+    assert {fl.RealtimeConfig.kEnforce.value, fl.RealtimeConfig.kIgnore.value} == {0, 1}
+    fake = fake_franka.module(fake_franka.FakeFranka())
+    robot_calls = (
+        "set_collision_behavior",
+        "read_once",
+        "load_model",
+        "start_torque_control",
+        "automatic_error_recovery",
+        "stop",
+    )
+    for name in robot_calls:
+        _same_call(fl.Robot, fake.Robot, name)
+    _same_call(fl.Robot, fake.Robot, "__init__")
+    active = fake.Robot("x").start_torque_control().__class__
+    for name in ("readOnce", "writeOnce"):
+        _same_call(fl.ActiveControlBase, active, name)
+    _same_call(fl.Model, fake.Robot("x").load_model().__class__, "gravity")
+    for field in ("q", "dq", "tau_J", "O_F_ext_hat_K", "O_T_EE", "EE_T_K", "time"):
+        assert isinstance(getattr(fl.RobotState, field), property), field
+    for exc in ("NetworkException", "ControlException", "CommandException", "FrankaException"):
+        assert issubclass(getattr(fl, exc), Exception)
+        assert issubclass(getattr(fl, exc), RuntimeError) == issubclass(
+            getattr(fake, exc), RuntimeError
+        )
+
+
+def _run_isolated(code: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)],
+        capture_output=True,
+        text=True,
+        timeout=120,  # a hang fails the test here instead of blocking the suite
+    )
+
+
+@pytest.mark.parametrize(
+    "module, cls, extra",
+    [("rtde_receive", "URAdapter", "ur"), ("pylibfranka", "FrankaAdapter", "franka")],
+)
+def test_real_package_without_a_robot_raises_connection_lost(module, cls, extra):
+    pytest.importorskip(module)
+    # 127.0.0.1: nothing listens on RTDE's 30004 nor FCI's port, the connect is refused at
+    # once (an unroutable address would wait for the vendor's own TCP time-out instead)
+    proc = _run_isolated(
+        f"""
+        from vfix.drivers.{extra} import {cls}
+        from vfix.errors import ConnectionLost
+        try:
+            {cls}("127.0.0.1").connect()
+        except ConnectionLost as exc:
+            print("CONNECTION_LOST:", exc)
+        """
+    )
+    assert "CONNECTION_LOST:" in proc.stdout, proc.stdout + proc.stderr
+    assert "127.0.0.1" in proc.stdout and "docs/hardware.md" in proc.stdout
+
+
+def test_missing_vendor_package_names_the_extra(monkeypatch):
+    from vfix.drivers.ur import URAdapter
+    from vfix.errors import MissingDependency
+
+    monkeypatch.setitem(sys.modules, "rtde_control", None)  # import fails
+    with pytest.raises(MissingDependency, match=r"vfix\[ur\]"):
+        URAdapter("x").connect()
+    from vfix.drivers.franka import FrankaAdapter
+
+    monkeypatch.setitem(sys.modules, "pylibfranka", None)
+    with pytest.raises(MissingDependency, match=r"vfix\[franka\]"):
+        FrankaAdapter("x").connect()
+
+
+def test_standin_values_are_numpy_like_the_real_state():
+    # the adapter copies with reading.q[:] = state.q: lists (ur_rtde) and arrays both work
+    arm = fake_franka.FakeFranka()
+    s = fake_franka.State(arm)
+    assert np.asarray(s.O_T_EE).shape == (16,)
