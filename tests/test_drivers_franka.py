@@ -215,3 +215,15 @@ def test_standin_franka_connect_refused_and_velocity_refused():
         a.start(CommandKind.VELOCITY)
     lim = a.joint_limits()
     assert lim.n == 7 and np.all(lim.dtau_max == 1000.0) and a.period == 0.001
+
+
+def test_standin_franka_without_realtime_kernel_refused_clearly():
+    arm = FakeFranka()
+    arm.realtime_kernel = False
+    with pytest.raises(DriverError, match="real-time kernel"):
+        adapter(arm).start(CommandKind.TORQUE)
+    arm = FakeFranka()
+    arm.realtime_kernel = False
+    a = adapter(arm, realtime=False)  # kIgnore: a rehearsal
+    a.start(CommandKind.TORQUE)
+    assert a.command_kind is CommandKind.TORQUE

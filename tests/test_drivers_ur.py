@@ -210,6 +210,9 @@ def test_standin_ur_safe_stop_and_close():
     a.start(CommandKind.VELOCITY)
     a.safe_stop()
     assert ("speedStop", 6.0) in arm.calls
+    with pytest.raises(ConfigurationError, match="before start"):
+        a.write(np.zeros(6))  # no speedJ after a safe stop until start() again
+    assert arm.speedj == []
     a.close()
     a.close()  # idempotent
     names = [c[0] for c in arm.calls]

@@ -101,6 +101,8 @@ class FakeFranka:
         reflex: the next readOnce raises a reflex ControlException (mode "Reflex").
         wrench_O: O_F_ext_hat_K (base axes, about K, the robot's force on the environment).
         gravity: the robot's own g(q) (``Model.gravity``).
+        realtime_kernel: False → start_torque_control raises RealtimeException under
+            ``RealtimeConfig.kEnforce`` (libfranka cannot set real-time scheduling).
     """
 
     def __init__(self, q0=None) -> None:
@@ -118,6 +120,7 @@ class FakeFranka:
         self.late = 1
         self.abort_after_late = 20
         self.reflex = False
+        self.realtime_kernel = True
         self.collision: tuple | None = None
         self.realtime_config = None
         self.torques: list[list[float]] = []
@@ -223,6 +226,8 @@ def module(arm: FakeFranka) -> types.SimpleNamespace:
             return Model()
 
         def start_torque_control(self) -> ActiveControl:
+            if not arm.realtime_kernel and arm.realtime_config == RealtimeConfig.kEnforce:
+                raise RealtimeException("libfranka: unable to set realtime scheduling (stand-in)")
             if arm.mode == "Reflex":
                 raise ControlException("libfranka: robot in Reflex mode (stand-in)")
             arm.controlling = True

@@ -329,6 +329,13 @@ class FrankaAdapter(RobotInterface):
             )
         self._active = None
         self._command_kind = None
+        if isinstance(exc, fl.RealtimeException):
+            return DriverError(
+                f"libfranka refused real-time control ({where}): {text}. It needs a real-time "
+                "kernel and rtprio for the user with RealtimeConfig.kEnforce (docs/hardware.md, "
+                "Franka); realtime=False (kIgnore) is for rehearsals only",
+                value=text,
+            )
         if "communication_constraints_violation" in text:
             return DeadlineMissed(
                 f"libfranka aborted the motion for missed cycles ({where}): {text}. The loop "

@@ -170,7 +170,6 @@ class URAdapter(RobotInterface):
         self._t_start: Any = None
         self._last_stamp = -math.inf
         self._command_kind: CommandKind | None = None
-        self._stopped = True
 
     # ------------------------------------------------------------------ description
     @property
@@ -258,7 +257,6 @@ class URAdapter(RobotInterface):
         self._check_connected("start")
         self._command_kind = kind
         self._t_start = None
-        self._stopped = False
 
     def _check_connected(self, where: str) -> None:
         ok = False
@@ -359,14 +357,15 @@ class URAdapter(RobotInterface):
 
     def safe_stop(self) -> None:
         """``speedStop(deceleration)``: the robot decelerates on its own controller from the
-        next RTDE package on (within one period). Never raises."""
+        next RTDE package on (within one period); :meth:`write` is refused until
+        :meth:`start`. Never raises."""
         if self._ctl is None:
             return
         try:
             self._ctl.speedStop(self.deceleration)
         except Exception as exc:  # a dead link: the robot's own watchdog stops it
             logger.warning("UR speedStop failed (%s); the controller stops on its own", exc)
-        self._stopped = True
+        self._command_kind = None  # no speedJ until start() again
         self._t_start = None
 
     def close(self) -> None:
