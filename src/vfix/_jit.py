@@ -20,15 +20,29 @@ Example::
 from __future__ import annotations
 
 import contextlib
+import inspect
+import os
 import sys
 import threading
 import time
+import warnings
 from collections.abc import Iterator
 from typing import Any, TextIO
 
+import numba
 from numba.core import event as _event
 
-__all__ = ["FIRST_RUN_ESTIMATE_S", "CompileNotice", "compile_notice", "compiled_entry"]
+from vfix.errors import ConfigurationError
+
+__all__ = [
+    "CHECK_ENV",
+    "FIRST_RUN_ESTIMATE_S",
+    "CompileNotice",
+    "CompiledEntry",
+    "EntryFallbackWarning",
+    "compile_notice",
+    "compiled_entry",
+]
 
 #: Typical compile time [s] of the kernels one scenario needs on a fresh install (the notice's
 #: "~N s"): numba compiles single-threaded; measured in CPU seconds of the first run, 60-70 s for
@@ -169,24 +183,192 @@ def python_function(kernel: Any) -> Any:
     return getattr(kernel, "py_func", kernel)
 
 
+CHECK_ENV = "VFIX_CHECK_ENTRIES"
+"""Environment variable: set to ``1`` to check the argument types of every call of every
+:class:`CompiledEntry` (a debugging aid; the check costs more than numba's dispatcher)."""
+
+
+class EntryFallbackWarning(RuntimeWarning):
+    """numba's internals that :func:`compiled_entry` uses are missing (another numba version):
+    the kernel is called through its dispatcher (correct, a little slower)."""
+
+
+_warned_fallback = False
+
+
+def _fallback(kernel: Any, why: str) -> None:
+    global _warned_fallback
+    if not _warned_fallback:
+        _warned_fallback = True
+        warnings.warn(
+            f"vfix._jit.compiled_entry: numba {numba.__version__} {why}; kernels such as "
+            f"{_qualname(kernel)} are called through numba's dispatcher instead (same results, "
+            "a little slower per call)",
+            EntryFallbackWarning,
+            stacklevel=3,
+        )
+
+
+def _qualname(kernel: Any) -> str:
+    fn = getattr(kernel, "py_func", kernel)
+    return f"{getattr(fn, '__module__', '?')}.{getattr(fn, '__qualname__', repr(fn))}"
+
+
+def _arg_name(entry: CompiledEntry, i: int) -> str:
+    names = entry.names
+    return f"argument {i} ({names[i]!r})" if names and i < len(names) else f"argument {i}"
+
+
+def _same_kind(expected: Any, got: Any) -> bool:
+    """True if a value typed ``got`` may be passed where the entry unboxes ``expected``: equal
+    types, or arrays that differ only in being read-only (the kernels only read those)."""
+    if got == expected:
+        return True
+    copy = getattr(got, "copy", None)
+    if copy is not None and hasattr(got, "mutable") and hasattr(expected, "mutable"):
+        try:
+            return copy(readonly=not expected.mutable) == expected
+        except TypeError:  # pragma: no cover - array types of other numba versions
+            return False
+    return False
+
+
+class CompiledEntry:
+    """The machine-code entry of a numba kernel for one signature (see :func:`compiled_entry`).
+
+    Calling it (``entry(*args)``) runs the kernel without the dispatcher's typing of the
+    arguments and without checking them; :meth:`check` compares arguments with the bound
+    signature and raises naming the first that differs; :meth:`checked` checks, then calls.
+    With ``VFIX_CHECK_ENTRIES=1`` in the environment every call is checked.
+
+    Attributes:
+        kernel: the numba dispatcher.
+        signature: the numba types of the bound arguments (a tuple).
+        names: the arguments' names (the kernel's parameters), for the error messages.
+        compiled: False when numba's internals were missing and calls go to the dispatcher.
+    """
+
+    __slots__ = ("compiled", "kernel", "names", "signature")
+
+    def __init__(self, kernel: Any, signature: tuple[Any, ...], compiled: bool) -> None:
+        self.kernel = kernel
+        self.signature = signature
+        self.compiled = compiled
+        try:
+            params = tuple(inspect.signature(python_function(kernel)).parameters)
+        except (TypeError, ValueError):  # pragma: no cover - not a Python function
+            params = ()
+        self.names = params
+
+    def __call__(self, *args: Any) -> Any:  # replaced per entry (see _bind): documentation only
+        """Run the kernel on ``args`` (unchecked)."""
+        raise NotImplementedError  # pragma: no cover
+
+    def check(self, *args: Any) -> None:
+        """Raise unless ``args`` have the bound signature's types (numba's ``typeof``: dtype,
+        dimensions, C-contiguity; a read-only array passes for a writable one).
+
+        Raises:
+            ConfigurationError: the wrong number of arguments, or the first argument whose
+                type differs, named with the expected and the given type.
+        """
+        from numba import typeof
+
+        sig = self.signature
+        if len(args) != len(sig):
+            raise ConfigurationError(
+                f"{_qualname(self.kernel)} takes {len(sig)} arguments, got {len(args)}",
+                name="args",
+                value=len(args),
+            )
+        for i, (a, want) in enumerate(zip(args, sig, strict=True)):
+            try:
+                got = typeof(a)
+            except ValueError:
+                got = type(a).__name__
+            if not _same_kind(want, got):
+                raise ConfigurationError(
+                    f"{_arg_name(self, i)} of {_qualname(self.kernel)} must be {want}, got {got}",
+                    name=self.names[i] if i < len(self.names) else f"args[{i}]",
+                    value=a,
+                )
+
+    def checked(self, *args: Any) -> Any:
+        """:meth:`check`, then the call."""
+        self.check(*args)
+        return self._call(*args)  # type: ignore[attr-defined]
+
+
+def _bind(kernel: Any, signature: tuple[Any, ...], call: Any, compiled: bool) -> CompiledEntry:
+    """A :class:`CompiledEntry` whose call is ``call`` itself (a class per entry, so that
+    ``entry(*args)`` costs one C-level call, no Python frame), or checked per call when
+    ``VFIX_CHECK_ENTRIES`` is set."""
+    body: dict[str, Any] = {"__slots__": (), "_call": staticmethod(call)}
+    if os.environ.get(CHECK_ENV, "") not in ("", "0"):
+        body["__call__"] = CompiledEntry.checked
+    else:
+        body["__call__"] = staticmethod(call)
+    cls = type("CompiledEntry", (CompiledEntry,), body)
+    return cls(kernel, signature, compiled)
+
+
 def compiled_entry(kernel: Any, args: tuple[Any, ...]) -> Any:
     """The machine-code entry of ``kernel`` (a numba dispatcher) for arguments typed as ``args``.
 
     Calling it skips the dispatcher's typing of every argument (about 0.06 µs each, 0.7 µs for
-    the eleven of a kinematic path sample; microseconds for a structured-array record, which
-    numba's C dispatcher does not fingerprint). It unboxes its arguments as the types of
-    ``args`` without checking them, so the caller passes only arrays of exactly those kinds
-    (the same dtypes, dimensions and C-contiguity; read-only or not does not matter to a kernel
-    that only reads them). With numba's JIT disabled it is ``kernel`` itself.
+    the eleven of a kinematic path sample; more for a structured-array record). It unboxes its
+    arguments as the types of ``args`` without checking them, so the caller passes only arrays
+    of exactly those kinds (the same dtypes, dimensions and C-contiguity; read-only or not does
+    not matter to a kernel that only reads them): a wrong kind is not detected per call (numba
+    reinterprets an int64 array as float64, a 2-d array as 1-d). :meth:`CompiledEntry.check`
+    compares arguments with the bound types once (at the caller's bind time) and raises a
+    :class:`~vfix.errors.ConfigurationError` naming the argument and the expected type;
+    ``VFIX_CHECK_ENTRIES=1`` checks every call. The arguments' types are taken once, here.
+
+    Returns a :class:`CompiledEntry`. With numba's JIT disabled it is ``kernel`` itself. If
+    numba's internals this relies on (``dispatcher.overloads[sig].entry_point``) are missing,
+    an :class:`EntryFallbackWarning` is issued once and the entry calls the dispatcher.
+
+    Raises:
+        ConfigurationError: an argument numba cannot type, or a signature the kernel cannot be
+            compiled for (named).
     """
     overloads = getattr(kernel, "overloads", None)
     if overloads is None:  # NUMBA_DISABLE_JIT=1: njit returned the function
         return kernel
     from numba import typeof
+    from numba.core.errors import TypingError
 
-    sig = tuple(typeof(a) for a in args)
-    cres = overloads.get(sig)
+    sig = []
+    for i, a in enumerate(args):
+        try:
+            sig.append(typeof(a))
+        except ValueError as exc:
+            raise ConfigurationError(
+                f"argument {i} of {_qualname(kernel)}: numba cannot type {type(a).__name__} {a!r}",
+                name=f"args[{i}]",
+                value=a,
+            ) from exc
+    sig_t = tuple(sig)
+    get = getattr(overloads, "get", None)
+    if get is None:
+        _fallback(kernel, "has no dispatcher.overloads mapping")
+        return _bind(kernel, sig_t, kernel, False)
+    cres = get(sig_t)
     if cres is None:
-        kernel.compile(sig)
-        cres = kernel.overloads[sig]
-    return cres.entry_point
+        try:
+            kernel.compile(sig_t)
+        except TypingError as exc:
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise ConfigurationError(
+                f"{_qualname(kernel)} cannot be compiled for the argument types "
+                f"({', '.join(str(t) for t in sig_t)}): {first}",
+                name="args",
+                value=sig_t,
+            ) from exc
+        cres = kernel.overloads.get(sig_t)
+    ep = getattr(cres, "entry_point", None)
+    if ep is None or not callable(ep):
+        _fallback(kernel, "compile results have no entry_point")
+        return _bind(kernel, sig_t, kernel, False)
+    return _bind(kernel, sig_t, ep, True)
