@@ -18,6 +18,9 @@ overrides only what it can do faster:
   Default: convert with ``self.robot.wrench_sensor_to_world_tcp`` (f = R_s f_s,
   m = R_s m_s + (p_s − p_tcp) × f), then :meth:`~ControllerBase.step`; the manifold laws convert
   inside their compiled sample instead.
+* :meth:`ControllerBase.step_unchecked`: :meth:`~ControllerBase.step` without the input check
+  below, for a caller that has checked the same inputs (a controller calling the law of its
+  current state).
 * :attr:`ControllerBase.last_wrench`: the wrench (world axes, about the TCP) the last sample
   used — what the runner logs as ``wrench_meas``.
 * :attr:`ControllerBase.last_jacobian` / :attr:`ControllerBase.last_manifold_state`: J_g and
@@ -302,6 +305,10 @@ class ControllerBase(ABC):
             ):
                 continue
             setattr(cls, name, check(fn))
+            if name == "step" and "step_unchecked" not in cls.__dict__:
+                # the class's own step without the check (a bound method of it costs what
+                # calling that step directly costs: no extra frame)
+                cls.step_unchecked = fn  # type: ignore[method-assign]
 
     # ------------------------------------------------------------------ the contract
     @abstractmethod
@@ -328,6 +335,27 @@ class ControllerBase(ABC):
     @abstractmethod
     def telemetry(self) -> dict[str, Any]:
         """Signals of the last sample (``mode`` indexes :attr:`mode_names`)."""
+
+    def step_unchecked(
+        self, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray, t: float
+    ) -> np.ndarray:
+        """:meth:`step` without the contract's per-call input check (same arguments, same
+        command (n,)).
+
+        For a caller that has checked the same inputs itself, in its own checked ``step``: q,
+        q̇ float64 (n,), the wrench float64 (6,) [N, N m] (world axes, about the TCP), t a
+        finite float [s] not before the last checked call — e.g. the forbidden-region
+        controller calling the law of its current state once per sample. Anything else is
+        not refused here (the law may raise or misread it). The check's record of the last
+        time is not advanced (the next checked call compares with the last *checked* one;
+        ``reset`` re-bases it).
+
+        Every subclass that defines ``step`` gets its own ``step`` before the check as this
+        method (set at class creation, with no call in between); a wrapper
+        (:class:`ForwardingController`) forwards it to the wrapped controller unless it
+        overrides ``step``.
+        """
+        return inspect.unwrap(type(self).step)(self, q, dq, wrench, t)
 
     # ------------------------------------------------------------------ fast I/O (defaults)
     def step_sensor(
@@ -574,6 +602,13 @@ class ForwardingController(ControllerBase):
     def step(self, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray, t: float) -> np.ndarray:
         """The wrapped controller's sample."""
         return self._inner.step(q, dq, wrench, t)
+
+    def step_unchecked(
+        self, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray, t: float
+    ) -> np.ndarray:
+        """The wrapped controller's :meth:`~ControllerBase.step_unchecked` (a wrapper that
+        overrides ``step`` gets its own ``step`` without the check instead)."""
+        return self._inner.step_unchecked(q, dq, wrench, t)
 
     def step_sensor(
         self, q: np.ndarray, dq: np.ndarray, wrench_sensor: np.ndarray, t: float
