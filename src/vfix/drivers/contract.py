@@ -236,11 +236,18 @@ class RobotInterface(abc.ABC):
         hardware: True for a real robot: the safety layer then requires the explicit
             ``enable_motion`` (``--enable-motion``) before :meth:`start`.
         command_kinds: the :class:`CommandKind` values this robot accepts.
+        sensor_wrench: False (default): :attr:`RobotReading.wrench` is filled (world axes about
+            the TCP) and the runner calls the controller's ``step``. True: the robot carries
+            the F/T sensor of the controller's robot model (its sensor frame) and fills
+            :attr:`RobotReading.wrench_sensor` only; the runner hands that raw reading to the
+            controller's ``step_sensor`` (which converts it inside its compiled sample, as
+            ``vfix run`` does) and logs the converted wrench.
     """
 
     name: str = "robot"
     hardware: bool = True
     command_kinds: tuple[CommandKind, ...] = (CommandKind.TORQUE, CommandKind.VELOCITY)
+    sensor_wrench: bool = False
 
     # ------------------------------------------------------------------ description
     @property

@@ -34,7 +34,7 @@ from vfix.errors import ConfigurationError, SimulationError, VfixError
 from vfix.sim import _kernels
 from vfix.sim.log import SimLog
 
-__all__ = ["run"]
+__all__ = ["flat_telemetry", "run", "telemetry_columns"]
 
 _F64 = np.dtype(np.float64)
 
@@ -188,7 +188,7 @@ def run(
     joint_torque = plant.joint_torque
     fill_truth, truth = _truth_source(plant)
     p, R, v, om = truth[0:3], truth[3:12].reshape(3, 3), truth[12:15], truth[15:18]
-    tel = _flat_telemetry(ctl, n) if telemetry else None
+    tel = flat_telemetry(ctl, n) if telemetry else None
     ctrl_tm = ctl.telemetry if telemetry and tel is None else None
     tel_into, tel_rows = (tel[0], tel[1]) if tel is not None else (None, None)
     every = max(1, n // 100)
@@ -284,7 +284,7 @@ def _truth_source(plant: Any) -> tuple[Callable[[], None] | None, np.ndarray]:
     return fill, view
 
 
-def _flat_telemetry(controller: Any, n: int) -> tuple[Any, np.ndarray, tuple] | None:
+def flat_telemetry(controller: Any, n: int) -> tuple[Any, np.ndarray, tuple] | None:
     """(``telemetry_into``, (n, m) rows, spec) if the controller has a fixed telemetry layout.
 
     The contract (:class:`vfix.control.contract.ControllerBase`): ``telemetry_spec()`` ->
@@ -299,6 +299,34 @@ def _flat_telemetry(controller: Any, n: int) -> tuple[Any, np.ndarray, tuple] | 
     spec = tuple((str(key), tuple(int(x) for x in shape), str(kind)) for key, shape, kind in raw)
     width = sum(math.prod(shape) for _key, shape, _kind in spec)
     return into, np.full((n, width), np.nan), spec
+
+
+def telemetry_columns(
+    tel_rows: np.ndarray, spec: tuple, n: int
+) -> tuple[np.ndarray | None, dict[str, np.ndarray]]:
+    """The log's telemetry arrays from the first ``n`` flat rows ``tel_rows`` (n, m) of
+    ``telemetry_into`` in the layout ``spec`` ((key, shape, kind), ...): key -> (n, *shape)
+    (kind 'b' as bool, 'i' as int64, 'f' copied), with ``mode`` returned apart ((n,) int64,
+    or None if the spec has none). The real-time runner (:mod:`vfix.drivers.runner`) builds
+    its log with it too."""
+    columns: dict[str, np.ndarray] = {}
+    mode = None
+    offset = 0
+    for key, shape, kind in spec:
+        size = math.prod(shape)
+        block = tel_rows[:n, offset : offset + size].reshape(n, *shape)
+        offset += size
+        if kind == "b":
+            values = block != 0.0
+        elif kind == "i":  # a row never written (a real-time run's fault sample) reads 0
+            values = np.where(np.isnan(block), 0.0, block).astype(np.int64)
+        else:
+            values = block.copy()
+        if key == "mode":
+            mode = values.reshape(n).astype(np.int64)
+        else:
+            columns[key] = values
+    return mode, columns
 
 
 def _make_log(
@@ -356,20 +384,9 @@ def _make_log(
     telemetry = {k: v[:n] for k, v in tm.arrays.items()}
     if tel is not None:
         _into, tel_rows, spec = tel
-        offset = 0
-        for key, shape, kind in spec:
-            size = math.prod(shape)
-            block = tel_rows[:n, offset : offset + size].reshape(n, *shape)
-            offset += size
-            if kind == "b":
-                values = block != 0.0
-            elif kind == "i":
-                values = block.astype(np.int64)
-            else:
-                values = block.copy()
-            if key == "mode":
-                core["mode"] = values.reshape(n).astype(np.int64)
-            else:
-                telemetry[key] = values
+        mode_col, columns = telemetry_columns(tel_rows, spec, n)
+        telemetry.update(columns)
+        if mode_col is not None:
+            core["mode"] = mode_col
     _log.debug("run finished: %d samples in %.3f s wall", n, wall)
     return SimLog(**core, mode_names=names, telemetry=telemetry, meta=meta)
