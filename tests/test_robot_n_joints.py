@@ -242,7 +242,7 @@ def test_multi_dof_joint_is_refused() -> None:
         Robot(m, description_path="sph.urdf", tcp_frame="tcp")
 
 
-def test_controllers_refuse_a_seven_joint_robot_at_construction(robot: Robot) -> None:
+def test_other_controllers_refuse_a_seven_joint_robot_at_construction(robot: Robot) -> None:
     from vfix.baselines import ProximitySpringFixture
     from vfix.control.admittance import AdmittanceController
     from vfix.control.pfc import DynamicPFC, KinematicPFC
@@ -253,11 +253,12 @@ def test_controllers_refuse_a_seven_joint_robot_at_construction(robot: Robot) ->
     from vfix.geometry import Line, Paraboloid, Plane
 
     line = Line(np.array([0.4, 0.0, 0.5]), np.array([0.6, 0.0, 0.5]))
+    # the four manifold laws take n > 6 (vfix.control.redundancy, tests/test_redundancy.py)
+    for law in (KinematicSFC, DynamicSFC):
+        assert law(robot, Paraboloid.paper()).nq == N
+    for law in (KinematicPFC, DynamicPFC):
+        assert law(robot, line).nq == N
     builds = {
-        "KinematicSFC": lambda: KinematicSFC(robot, Paraboloid.paper()),
-        "DynamicSFC": lambda: DynamicSFC(robot, Paraboloid.paper()),
-        "KinematicPFC": lambda: KinematicPFC(robot, line),
-        "DynamicPFC": lambda: DynamicPFC(robot, line),
         "AdmittanceController": lambda: AdmittanceController(robot),
         "SetpointController": lambda: SetpointController(robot),
         "ForbiddenRegionController": lambda: ForbiddenRegionController(

@@ -95,13 +95,14 @@ from vfix.control.law_kernels import (  # noqa: F401 - re-exported
     nb_law_step,
     nb_torque_stage,
 )
+from vfix.control.redundancy import NullSpace, null_space_record
 from vfix.control.reference_state import ReferenceState
 from vfix.control.references import Deviation, OrientationReference, ZeroDeviation, as_deviation
 from vfix.control.sample_kernels import (
     nb_law_ws,
     nb_wrench_ws,  # noqa: F401 - re-exported (tests)
 )
-from vfix.control.square_arm import require_square_arm
+from vfix.control.square_arm import require_arm
 from vfix.control.telemetry import (  # noqa: F401 - re-exported
     fill_telemetry_row,
     nb_gather,
@@ -225,7 +226,7 @@ class ManifoldController(ControllerBase):
     ``friction_compensation``, the kinematic laws ``gains``).
 
     Args:
-        robot: a :class:`vfix.robot.Robot` (``compute(q, dq) -> RobotState``), 6 DOF.
+        robot: a :class:`vfix.robot.Robot` (``compute(q, dq) -> RobotState``), n >= 6 joints.
         manifold: the surface (k = 2) or curve (k = 1).
         coordinates: its manifold coordinates (``SurfaceCoordinates``/``PathCoordinates``), or
             None: new ones (:meth:`_coordinates_for`).
@@ -252,6 +253,10 @@ class ManifoldController(ControllerBase):
         pull_in: :class:`vfix.control.ends.PullIn` (or True for its defaults, or a mapping):
             hard transversal rows that start off the manifold pull in at a bounded speed;
             None: the position loop corrects any offset directly.
+        null_space: the null-space behaviour of a redundant arm (n > 6 joints,
+            :class:`vfix.control.redundancy.NullSpace`: posture impedance toward a rest posture
+            and joint-limit avoidance, docs/redundancy.md); None: ``NullSpace()`` for n > 6.
+            Refused for n = 6 (there is no null space; the laws are the paper's square ones).
     """
 
     command_mode: ClassVar[str] = ""
@@ -307,6 +312,7 @@ class ManifoldController(ControllerBase):
         orientation_reference: Any = None,
         ends: Any = None,
         pull_in: Any = None,
+        null_space: NullSpace | None = None,
     ) -> None:
         self.robot = robot
         self.manifold = manifold
@@ -314,7 +320,7 @@ class ManifoldController(ControllerBase):
         self.dt = dt
         k = manifold_dimension(manifold)
         self.k = k
-        nq = require_square_arm(robot, type(self).__name__)  # J (6, n) square: n = 6
+        nq = require_arm(robot, type(self).__name__)  # J (6, n), n >= 6
         self.nq = nq
         self._shape_q = (nq,)
         # the workspace (vfix.control.workspace): one record the kernels read by name (its
@@ -370,6 +376,7 @@ class ManifoldController(ControllerBase):
         self._fill_impedance()
         self._fill_gains()
         self._configure_ends(ends, pull_in)
+        self._configure_null_space(null_space)
 
         self._wbuf_ro = self._wbuf.view()
         self._wbuf_ro.flags.writeable = False
@@ -427,6 +434,51 @@ class ManifoldController(ControllerBase):
 
     def _fill_gains(self) -> None:  # pragma: no cover - overridden
         raise NotImplementedError
+
+    def _configure_null_space(self, null_space: NullSpace | None) -> None:
+        """The law's null-space record ``ns`` (:mod:`vfix.control.redundancy`) for n > 6.
+
+        Raises:
+            ConfigurationError: a NullSpace for a 6-joint robot, not a NullSpace, or one that
+                does not fit the robot (length, rest posture outside the limits, margin).
+        """
+        n = self.nq
+        if null_space is not None and not isinstance(null_space, NullSpace):
+            raise ConfigurationError(
+                f"null_space must be a vfix.control.NullSpace or None, got {null_space!r}",
+                name="null_space",
+                value=null_space,
+            )
+        if n == 6:
+            if null_space is not None:
+                raise ConfigurationError(
+                    f"{type(self).__name__}: null_space given for a 6-joint robot, which has no "
+                    "null space (J_g (6, 6) is square): leave null_space out (None)",
+                    name="null_space",
+                    value=null_space,
+                )
+            self.null_space: NullSpace | None = None
+            return
+        self.null_space = NullSpace() if null_space is None else null_space
+        self._ns_limits = (
+            np.asarray(getattr(self.robot, "q_min", np.full(n, -np.inf)), dtype=float),
+            np.asarray(getattr(self.robot, "q_max", np.full(n, np.inf)), dtype=float),
+        )
+        q_home = getattr(self.robot, "q_home", None)
+        q0 = np.zeros(n) if q_home is None else np.asarray(q_home, dtype=float)
+        self._fill_null_space(q0)  # checks the parameters against the robot now
+
+    def _fill_null_space(self, q_reset: np.ndarray) -> None:
+        ns = self._wsr["law"]["ns"]
+        null_space_record(self.null_space, self.nq, *self._ns_limits, q_reset, out=ns)
+
+    @property
+    def rest_posture(self) -> np.ndarray | None:
+        """The null-space rest posture q_r (n,) [rad] in use (n > 6; the configuration at
+        :meth:`reset` unless :attr:`null_space` gives one); None for n = 6."""
+        if self.null_space is None:
+            return None
+        return self._wsr["law"]["ns"]["q_rest"][0].copy()
 
     def _configure_ends(self, ends: Any, pull_in: Any) -> None:
         """The ``end`` record from :class:`~vfix.control.ends.Ends` and :class:`PullIn`."""
@@ -649,6 +701,8 @@ class ManifoldController(ControllerBase):
             "s_prev",
         ):
             fc[name][...] = 0.0  # the observer's state (the rest are parameters)
+        if self.null_space is not None:
+            self._fill_null_space(q)
         self._primed = (t, q.copy(), dq.copy())
         self._is_reset = True
         self._running = False
@@ -942,6 +996,10 @@ class ManifoldController(ControllerBase):
         robot["nle"][...] = rs.n
         robot["euler_zyx"][...] = rs.euler_zyx
         robot["R"][...] = rs.R
+        if self.nq > 6:  # the null-space behaviour reads q, q̇ from the robot record
+            rb = self._fields["robot"]
+            rb["q"][...] = q
+            rb["dq"][...] = dq
         coords.J_hat[...] = ms.J_hat
         coords.Jdot_hat_qdot[...] = ms.Jdot_hat_qdot
         coords.eta[...] = ms.eta
@@ -1079,7 +1137,21 @@ class ManifoldController(ControllerBase):
 
     def _telemetry_items(self, tel: np.ndarray, ms: Any, copy: bool) -> list[tuple[str, Any]]:
         """(key, value) pairs of :meth:`telemetry` in order; ``tel`` the flat telemetry record
-        (a copy, or the workspace's for the index tables); ``copy``: copy the state's arrays."""
+        (a copy, or the workspace's for the index tables); ``copy``: copy the state's arrays.
+        For n > 6 the null space's ``posture_error`` (1,) ‖q_r − q‖ [rad] and
+        ``null_task`` (n,) the secondary task before projection (τ0 [N m] or q̇0 [rad/s]) come
+        last."""
+        items = self._telemetry_items_base(tel, ms, copy)
+        if self.null_space is not None:
+            ns = self._fields["law"]["ns"]
+            e, x0 = ns["e_norm"].reshape(1), ns["x0"]
+            items += [
+                ("posture_error", e.copy() if copy else e),
+                ("null_task", x0.copy() if copy else x0),
+            ]
+        return items
+
+    def _telemetry_items_base(self, tel: np.ndarray, ms: Any, copy: bool) -> list[tuple[str, Any]]:
         k = self.k
         items: list[tuple[str, Any]] = [("mode", 0)]
         items += [(key, tel[at]) for key, at in self._tel_keys]
@@ -1173,6 +1245,8 @@ class ManifoldController(ControllerBase):
                 ("point", f8, np.shape(ms.point)),
                 ("frame", f8, np.shape(ms.frame)),
             ]
+        if self.null_space is not None:
+            fields += [("posture_error", f8, (1,)), ("null_task", f8, (n,))]
         return np.dtype(fields)
 
     def telemetry_spec(self) -> tuple[tuple[str, tuple[int, ...], str], ...]:

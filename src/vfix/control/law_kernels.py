@@ -32,6 +32,12 @@ from typing import Any, NamedTuple
 import numpy as np
 from numba import njit
 
+from vfix.control.redundancy import (
+    TASK_DOF,
+    nb_posture_torque,
+    nb_posture_velocity,
+    nb_resolve,
+)
 from vfix.control.workspace import (
     END_RELEASE,
     END_SPRING,
@@ -642,12 +648,23 @@ def nb_law_step(law: Any, robot: Any, coords: CoordinateTerms, ori: Any, wrench:
                 S.v_p[j] = dphi_pd[i] + dt * ddphi_pd[i]
     for i in range(6):
         tel.v[i] = v[i]
-    # Feedback transformation: τ_d of (17)/(39), or q̇_ref = Ĵ⁻¹ v of (29)/(43).
+    # Feedback transformation: τ_d of (17)/(39), or q̇_ref = Ĵ⁻¹ v of (29)/(43); for n > 6
+    # with the null-space behaviour law.ns (vfix.control.redundancy).
     if dynamic:
         return nb_feedback_torque(
-            coords.J_hat, v, coords.Jdot_hat_qdot, robot.J, robot.D, robot.nle, wrench, tel.cmd
+            coords.J_hat,
+            v,
+            coords.Jdot_hat_qdot,
+            robot.J,
+            robot.D,
+            robot.nle,
+            wrench,
+            tel.cmd,
+            law.ns,
+            robot.q[:],
+            robot.dq[:],
         )
-    return nb_feedback_velocity(coords.J_hat, v, tel.cmd)
+    return nb_feedback_velocity(coords.J_hat, v, tel.cmd, law.ns, robot.q[:])
 
 
 @njit(cache=True)
@@ -669,19 +686,36 @@ def nb_feedback_torque(
     nle: np.ndarray,
     wrench: np.ndarray,
     cmd: np.ndarray,
+    ns: Any,
+    q: np.ndarray,
+    dq: np.ndarray,
 ) -> int:
     """Dynamic feedback transformation (17)/(39): τ_d = n − J_gᵀ f_op + D Ĵ⁻¹ (v − J̇̂ q̇).
 
     ``v`` (6,) the new input of the linearized system (overwritten with v − J̇̂ q̇), ``cmd``
     (n,) receives τ_d [N m]. Returns STATUS_JHAT_SINGULAR if Ĵ is singular,
     STATUS_NONFINITE_COMMAND if τ_d is not finite, else STATUS_OK.
+
+    For n > 6 joints Ĵ⁻¹ is the dynamically consistent resolution
+    (:func:`vfix.control.redundancy.nb_resolve` with W = D): q̈ = D⁻¹τ0 + D⁻¹Ĵᵀ Λ (v − J̇̂ q̇
+    − Ĵ D⁻¹ τ0), so D q̈ = Ĵᵀ Λ (v − J̇̂ q̇) + N̄ᵀ τ0 with the posture torque τ0 of the
+    null-space record ``ns`` at q, q̇ (n,) (:func:`~vfix.control.redundancy.nb_posture_torque`);
+    Ĵ q̈ = v − J̇̂ q̇ exactly, as for n = 6.
     """
     for i in range(v.shape[0]):
         v[i] -= jdhq[i]
     n = J_g.shape[1]
     x = np.empty(n)
-    if not nb_solve(J_hat, v, x):
-        return STATUS_JHAT_SINGULAR
+    if n == TASK_DOF:
+        if not nb_solve(J_hat, v, x):
+            return STATUS_JHAT_SINGULAR
+    else:
+        tau0 = np.empty(n)
+        nb_posture_torque(ns, q, dq, tau0)
+        x0 = np.empty(n)
+        Dp = D.reshape((n, n))  # a plain array: nb_solve and nb_resolve compile once
+        if not (nb_solve(Dp, tau0, x0) and nb_resolve(J_hat, Dp, v, x0, x)):
+            return STATUS_JHAT_SINGULAR
     for i in range(n):
         s = nle[i]
         for j in range(6):
@@ -693,15 +727,29 @@ def nb_feedback_torque(
 
 
 @njit(cache=True)
-def nb_feedback_velocity(J_hat: np.ndarray, v: np.ndarray, cmd: np.ndarray) -> int:
+def nb_feedback_velocity(
+    J_hat: np.ndarray, v: np.ndarray, cmd: np.ndarray, ns: Any, q: np.ndarray
+) -> int:
     """Kinematic feedback transformation (29)/(43): q̇_ref = Ĵ⁻¹ v.
 
     ``v`` (6,) the new input of the linearized system, ``cmd`` (n,) receives q̇_ref [rad/s].
     Returns STATUS_JHAT_SINGULAR if Ĵ is singular, STATUS_NONFINITE_COMMAND if q̇_ref is not
     finite, else STATUS_OK.
+
+    For n > 6 joints the projected secondary task (:func:`vfix.control.redundancy.nb_resolve`
+    with W = I): q̇_ref = Ĵ⁺ v + (I − Ĵ⁺Ĵ) q̇0 with the posture velocity q̇0 of the null-space
+    record ``ns`` at q (n,) (:func:`~vfix.control.redundancy.nb_posture_velocity`); Ĵ q̇_ref
+    = v exactly, as for n = 6.
     """
-    if not nb_solve(J_hat, v, cmd[:]):  # [:]: a plain array even for a record field, so the
-        return STATUS_JHAT_SINGULAR  # solve compiles once for every caller
+    n = J_hat.shape[1]
+    if n == TASK_DOF:
+        if not nb_solve(J_hat, v, cmd[:]):  # [:]: a plain array even for a record field, so
+            return STATUS_JHAT_SINGULAR  # the solve compiles once for every caller
+        return nb_command_status(cmd)
+    dq0 = np.empty(n)
+    nb_posture_velocity(ns, q, dq0)
+    if not nb_resolve(J_hat, ns.eye.reshape((n, n)), v, dq0, cmd[:]):
+        return STATUS_JHAT_SINGULAR
     return nb_command_status(cmd)
 
 
@@ -724,7 +772,8 @@ def nb_torque_stage(
     With τ_f(q̇) the model's friction inside n (``nle``), n_rb = n − τ_f(q̇) and the command
     of :func:`nb_law_step` τ = n − J_gᵀ f + D x, the new command is
     ``τ_d = τ − τ_f(q̇) + τ_ff + b̂ + ĉ ⊙ s`` (docs/equations.md, "Friction"): τ_ff the
-    feedforward (``fc.mode``: the model's friction at q̇_r = Ĵ⁻¹ ŷ̇^p, at q̇, or none),
+    feedforward (``fc.mode``: the model's friction at q̇_r = Ĵ⁻¹ ŷ̇^p (n > 6: the least-norm
+    solution Ĵ⁺ ŷ̇^p, the null space's reference velocity being zero), at q̇, or none),
     s = tanh(q̇_r / v_ff) and (b̂, ĉ) the disturbance estimate. Over the period [t_{k−1}, t_k]
     the plant obeys ∫ D q̈ = ∫ (τ_d + J_gᵀ f − n_rb − τ_f,plant); with D̄ = (D_{k−1} + D_k)/2 the
     momentum balance gives the unexplained torque
@@ -763,7 +812,11 @@ def nb_torque_stage(
             for i in range(3):
                 yr[3 + i] = tel.omega_d[i] + w_pd[i]
         qr = np.empty(n)
-        if nb_solve(J_hat, yr, qr):
+        if n == TASK_DOF:
+            solved = nb_solve(J_hat, yr, qr)
+        else:  # the least-norm q̇_r (no null-space reference velocity; vfix.control.redundancy)
+            solved = nb_resolve(J_hat, law.ns.eye.reshape((n, n)), yr, np.zeros(n), qr)
+        if solved:
             inv_ff = fc.inv_vs_ff
             for i in range(n):
                 fc.qdr[i] = qr[i]

@@ -10,6 +10,7 @@ joint count ``n`` by the factories below; the kernels read them by name::
     law.S.x_p[i], law.S.v_p[i]       # the reference state x^p, ẋ^p         (ReferenceState)
     law.tel.v[i], law.tel.cmd[j]     # the sample's signals, the command    (telemetry)
     law.end.mode, law.end.lo[j]      # domain-boundary law and pull-in      (vfix.control.ends)
+    law.ns.q_rest[j], law.ns.k[j]    # null-space posture of n > 6 joints   (control.redundancy)
     ws[0].fc.dhat[j]                 # friction compensation of the dynamic laws
 
 Rows ``i`` are the 6 task-space rows of every law (0..k−1 tangential η, k..2 transversal ξ,
@@ -39,6 +40,7 @@ import functools
 
 import numpy as np
 
+from vfix.control.redundancy import null_space_dtype
 from vfix.robot.records import robot_state_dtype
 
 ROWS = 6  # task-space rows of every law: 3 translational (k tangential, 3 − k transversal) + 3
@@ -140,7 +142,9 @@ fills it; the orientation laws (26)/(32) and the Euler rows read it)."""
 
 @functools.cache
 def law_dtype(n: int) -> np.dtype:
-    """One law's parameters, reference state, telemetry, boundary law, sample time and kind."""
+    """One law's parameters, reference state, telemetry, boundary law, sample time, kind and
+    null-space behaviour (``ns``, :func:`vfix.control.redundancy.null_space_dtype`; read for
+    n > 6 only)."""
     return np.dtype(
         [
             ("P", LAW_PARAMS),
@@ -150,6 +154,7 @@ def law_dtype(n: int) -> np.dtype:
             ("dt", _F8),  # sample time T_s [s]
             ("dynamic", _F8),  # 1.0: dynamic law, τ_d of (17)/(39); 0.0: kinematic, q̇_ref (29)/(43)
             ("analytic", _F8),  # 1.0: Euler rows of (19)/(31) with J_a (50); 0.0: (26)/(32)
+            ("ns", null_space_dtype(n)),  # null-space behaviour, n > 6 (vfix.control.redundancy)
         ]
     )
 

@@ -46,7 +46,7 @@ __all__ = [
 
 @njit(cache=True)
 def kinematics_into(Ri, ti, Jw, q, dq, par, out) -> bool:  # type: ignore[no-untyped-def]
-    """p, R, euler_zyx, J_g (48), y_dot = J_g q̇ and the finiteness flag into ``out``.
+    """p, R, euler_zyx, J_g (48), y_dot = J_g q̇, q, q̇ and the finiteness flag into ``out``.
 
     Args:
         Ri: rotation (3, 3) of the TCP's parent joint (``data.oMi[j].rotation``, F order).
@@ -93,7 +93,10 @@ def kinematics_into(Ri, ti, Jw, q, dq, par, out) -> bool:  # type: ignore[no-unt
             J[i, j] = col[i]
             y_dot[i] += col[i] * dq[j]
     bad = 0.0
+    q_out, dq_out = out.q, out.dq
     for i in range(q.shape[0]):
+        q_out[i] = q[i]
+        dq_out[i] = dq[i]
         if not (math.isfinite(q[i]) and math.isfinite(dq[i])):
             bad = 1.0
     out.bad = bad

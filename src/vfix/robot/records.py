@@ -63,10 +63,12 @@ def robot_state_dtype(n: int) -> np.dtype:
     * ``nle`` (n,) [N m]: n(q, q̇) = C q̇ + g + τ_f(q̇) of (14);
     * ``bad``: 1.0 if q or q̇ had a non-finite entry (the pass then is not valid), else 0.0;
     * ``J`` (6, n): the geometric Jacobian J_g (48), rows [ṗ; ω];
-    * ``y_dot`` (6,): J_g q̇ = [ṗ; ω] [m/s; rad/s].
+    * ``y_dot`` (6,): J_g q̇ = [ṗ; ω] [m/s; rad/s];
+    * ``q`` (n,) [rad], ``dq`` (n,) [rad/s]: the joint state of the pass (the null-space
+      behaviour of a redundant arm's laws reads them, :mod:`vfix.control.redundancy`).
 
     The kinematic pass (:func:`vfix.robot.kinematics_kernels.chain_kinematics_into`) writes
-    ``p, R, euler_zyx, J, y_dot, bad`` only; the full pass every field.
+    ``p, R, euler_zyx, J, y_dot, bad, q, dq`` only; the full pass every field.
     """
     return np.dtype(
         [
@@ -79,6 +81,8 @@ def robot_state_dtype(n: int) -> np.dtype:
             ("bad", _F8),
             ("J", _F8, (TASK_ROWS, n)),
             ("y_dot", _F8, (TASK_ROWS,)),
+            ("q", _F8, (n,)),
+            ("dq", _F8, (n,)),
         ]
     )
 
