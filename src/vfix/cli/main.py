@@ -55,6 +55,12 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--out", default=None, help="output directory (default out/<name>)")
     r.add_argument("--seed", type=int, default=None, help="random seed (default: the file's)")
     r.add_argument(
+        "--robot",
+        default=None,
+        metavar="NAME",
+        help="run on this built-in arm instead of the file's (vfix6, vfix7; docs/robot.md)",
+    )
+    r.add_argument(
         "--duration", type=float, default=None, help="override the simulated duration [s]"
     )
     r.add_argument("--no-figures", action="store_true", help="skip the figures")
@@ -220,6 +226,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 figures=not args.no_figures,
                 progress=not args.quiet,
                 force=args.force,
+                robot=args.robot,
             )
     except (KeyboardInterrupt, VfixError) as exc:
         _print_abort(exc, args.scenario)

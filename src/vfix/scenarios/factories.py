@@ -116,6 +116,37 @@ def _description_keys(t: Table, scenario_file: Path) -> tuple[Path, dict[str, An
     return file, {"package_dirs": [here(d) for d in dirs], "locked_joints": locked}
 
 
+def _builtin_robot(t: Table, tcp: str, sensor: str | None, friction_scale: float) -> Any:
+    """``model = "builtin"``: the arm ``name`` (default vfix6), mounted at ``base_position``,
+    ``base_rpy`` (:mod:`vfix.scenarios.robots`), with the frames and friction scale of
+    ``[robot]``."""
+    from vfix.robot import Robot
+    from vfix.robot.builtin import BUILTIN_ARMS, builtin_arm
+    from vfix.scenarios.robots import DEFAULT_ROBOT, mounted_description
+
+    name = t.str("name", DEFAULT_ROBOT, choices=BUILTIN_ARMS)
+    base = t.vector("base_position", 3, None)
+    rpy = t.vector("base_rpy", 3, None)
+    arm = builtin_arm(name)
+    mounted = base is not None or rpy is not None
+    path = (
+        mounted_description(
+            name, np.zeros(3) if base is None else base, np.zeros(3) if rpy is None else rpy
+        )
+        if mounted
+        else arm.description_path
+    )
+    kw: dict[str, Any] = {
+        "tcp_frame": tcp if "tcp_frame" in t else arm.tcp_frame,
+        "sensor_frame": sensor or arm.sensor_frame,
+        "q_home": arm.q_home,
+    }
+    robot = Robot.from_urdf(path, **kw)
+    if friction_scale != 1.0:
+        robot = Robot.from_urdf(path, friction=robot.friction.scaled(friction_scale), **kw)
+    return robot
+
+
 def build_robot(t: Table, scenario_file: Path) -> tuple[Any, dict[str, Any]]:
     """The controller's robot model and the start specification from ``[robot]``."""
     from vfix.robot import Robot
@@ -126,30 +157,7 @@ def build_robot(t: Table, scenario_file: Path) -> tuple[Any, dict[str, Any]]:
     friction_scale = t.float("friction_scale", 1.0, min=0.0)
     try:
         if model == "builtin":
-            kw: dict[str, Any] = {}
-            if "tcp_frame" in t or "sensor_frame" in t:
-                # frames of the built-in description other than the defaults (e.g. the flange)
-                from vfix.robot.builtin import (
-                    BUILTIN_Q_HOME,
-                    BUILTIN_SENSOR_FRAME,
-                    builtin_description_path,
-                )
-
-                kw = {
-                    "tcp_frame": tcp,
-                    "sensor_frame": sensor or BUILTIN_SENSOR_FRAME,
-                    "q_home": BUILTIN_Q_HOME,
-                }
-                robot = Robot.from_urdf(builtin_description_path(), **kw)
-            else:
-                robot = Robot.builtin()
-            if friction_scale != 1.0:
-                friction = robot.friction.scaled(friction_scale)
-                robot = (
-                    Robot.from_urdf(builtin_description_path(), friction=friction, **kw)
-                    if kw
-                    else Robot.builtin(friction=friction)
-                )
+            robot = _builtin_robot(t, tcp, sensor, friction_scale)
         else:
             file, description = _description_keys(t, scenario_file)
             # documented default: without a sensor frame the F/T sensor sits at the TCP
@@ -169,7 +177,7 @@ def build_robot(t: Table, scenario_file: Path) -> tuple[Any, dict[str, Any]]:
     except ConfigurationError as exc:
         raise ScenarioError(str(exc), file=t.file, key=t.key("model"), value=exc.value) from exc
     start = {
-        "q0": t.vector("q0", 6, None),
+        "q0": t.vector("q0", None, None),
         "position": t.vector("start_position", 3, None),
         "orientation": t.vector("start_orientation", 3, None),
     }
@@ -186,19 +194,75 @@ def build_robot(t: Table, scenario_file: Path) -> tuple[Any, dict[str, Any]]:
     return robot, start
 
 
-def start_configuration(robot: Any, start: dict[str, Any], top: Table) -> np.ndarray:
-    """q0 from the file, or the IK solution of the start pose."""
-    if start["q0"] is not None:
-        return start["q0"]
-    orientation = start["orientation"]
+def start_configuration(
+    robot: Any, start: dict[str, Any], top: Table, file_robot: dict[str, Any] | None = None
+) -> np.ndarray:
+    """q0 from the file, or the IK solution of the start pose.
+
+    ``file_robot``: the file's own ``[robot]`` table when the run is on another arm
+    (``--robot``, :func:`vfix.scenarios.robots.select_robot`); a ``q0`` of that arm's length
+    is then turned into its TCP pose, solved on ``robot``. A redundant arm's start is the IK
+    solution nearest its ready posture ``q_home`` (seeded with it, then the default search).
+    """
+    q0 = start["q0"]
+    position, orientation = start["position"], start["orientation"]
+    if q0 is not None:
+        if q0.shape[0] == robot.nq:
+            return q0
+        if file_robot is None:
+            raise top.error(
+                "robot.q0",
+                f"has {q0.shape[0]} joints, the robot has {robot.nq} "
+                f"({', '.join(robot.joint_names)}): "
+                "give q0 with one value per joint, or the start as a TCP pose "
+                "(start_position + start_orientation)",
+                q0.tolist(),
+            )
+        position, orientation = _file_robot_pose(file_robot, q0, top.file)
     if orientation is None:
         raise top.error("robot.start_orientation", "is required with start_position")
+    name = Path(str(robot.description_path)).stem
     try:
-        return np.asarray(robot.inverse_kinematics(start["position"], orientation), float)
+        return _solve_start(robot, position, orientation)
     except IKError as exc:
         raise ScenarioError(
-            f"start pose not reachable: {exc}", file=top.file, key="robot.start_position"
+            f"start pose p = {np.round(position, 4).tolist()} m, euler_zyx = "
+            f"{np.round(orientation, 4).tolist()} rad is not reachable by the robot {name!r} "
+            f"({robot.nq} joints; check it with `vfix reach`, or move the start or the robot's "
+            f"base_position): {exc}",
+            file=top.file,
+            key="robot.start_position",
         ) from exc
+
+
+def _file_robot_pose(file_robot: dict[str, Any], q0: np.ndarray, file: str) -> tuple:
+    """The TCP pose ``(p (3,) [m], euler_zyx (3,) [rad])`` of the file's own arm at ``q0``."""
+    table = {
+        k: v for k, v in file_robot.items() if k not in ("start_position", "start_orientation")
+    }
+    table["q0"] = [float(x) for x in q0]
+    own, _ = build_robot(Table(table, file, "robot"), Path(file))
+    if own.nq != q0.shape[0]:
+        raise ScenarioError(
+            f"has {q0.shape[0]} joints, the file's own arm {own.nq}",
+            file=file,
+            key="robot.q0",
+            value=q0.tolist(),
+        )
+    return own.fk(q0)[0], own.output(q0)[3:]
+
+
+def _solve_start(robot: Any, position: Any, orientation: Any) -> np.ndarray:
+    """IK of the start pose; a redundant arm first from its ready posture (the solution the
+    null space keeps), then the default search (nearest to q_home)."""
+    if robot.nq > 6:
+        try:
+            return np.asarray(
+                robot.inverse_kinematics(position, orientation, q0=robot.q_home), float
+            )
+        except IKError:
+            pass
+    return np.asarray(robot.inverse_kinematics(position, orientation), float)
 
 
 def _sensor_faults(t: Table) -> list[Any]:

@@ -84,6 +84,7 @@ def run_scenario(
     figures: bool = True,
     progress: bool = True,
     force: bool = False,
+    robot: str | None = None,
 ) -> dict:
     """Load, build, simulate, judge and write one scenario (module docstring).
 
@@ -95,6 +96,9 @@ def run_scenario(
         figures: also write the figures (not for aborted runs).
         progress: show a progress bar on stderr.
         force: replace a previous run in ``out``.
+        robot: a built-in arm name (``vfix run --robot``; :data:`vfix.robot.BUILTIN_ARMS`)
+            that replaces the file's arm (:func:`vfix.scenarios.robots.select_robot`); None:
+            the file's ``[robot]``.
 
     Returns:
         The metrics dict (``"status"`` ``"ok"`` or ``"failed"``).
@@ -111,10 +115,14 @@ def run_scenario(
             f"--seed must be an integer >= 0, got {seed!r}", name="--seed", value=seed
         )
     sc = load_scenario(scenario)
+    if robot is not None:
+        from vfix.scenarios.robots import check_robot_name
+
+        check_robot_name(robot, file=str(sc.file))
     target = OutputDir(out if out is not None else Path("out") / sc.name, force=force)
     target.prepare()
     try:
-        return _run_staged(sc, target, seed, duration, figures, progress)
+        return _run_staged(sc, target, seed, duration, figures, progress, robot)
     finally:
         target.discard()  # no-op after a commit
 
@@ -126,6 +134,7 @@ def _run_staged(
     duration: float | None,
     figures: bool,
     progress: bool,
+    robot: str | None = None,
 ) -> dict:
     from vfix._progress import ProgressBar
     from vfix.scenarios.fit import fit_cache
@@ -133,7 +142,7 @@ def _run_staged(
 
     # manifolds of type "fit" are fitted once and cached next to the output (OUT/../fits)
     with fit_cache(target.final.parent / "fits"):
-        built = sc.build(seed=seed)
+        built = sc.build(seed=seed) if robot is None else sc.build(seed=seed, robot=robot)
     if duration is not None:
         built.duration = check_resources(
             duration,

@@ -89,9 +89,11 @@ class Scenario:
     def kind(self) -> str:
         return str(self.data.get("kind", "guidance"))
 
-    def build(self, seed: int | None = None) -> BuiltScenario:
-        """Create robot, plant, controller and operator. ``seed`` overrides the file's."""
-        return _build(self, seed)
+    def build(self, seed: int | None = None, robot: str | None = None) -> BuiltScenario:
+        """Create robot, plant, controller and operator. ``seed`` overrides the file's;
+        ``robot`` (a built-in arm name, ``vfix run --robot``) the file's arm
+        (:func:`vfix.scenarios.robots.select_robot`)."""
+        return _build(self, seed, robot)
 
 
 @dataclass
@@ -215,7 +217,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
 
 
 # ---------------------------------------------------------------------------------- building
-def _build(sc: Scenario, seed_override: int | None) -> BuiltScenario:
+def _build(sc: Scenario, seed_override: int | None, robot: str | None = None) -> BuiltScenario:
     """:func:`_build_objects`, with every vfix error re-raised as a ScenarioError naming the
     file (an object that refuses its arguments after construction, an IK failure, ...)."""
     if seed_override is not None and (
@@ -227,7 +229,7 @@ def _build(sc: Scenario, seed_override: int | None) -> BuiltScenario:
             key="seed",
         )
     try:
-        return _build_objects(sc, seed_override)
+        return _build_objects(sc, seed_override, robot)
     except ScenarioError:
         raise
     except VfixError as exc:
@@ -239,10 +241,14 @@ def _build(sc: Scenario, seed_override: int | None) -> BuiltScenario:
         ) from exc
 
 
-def _build_objects(sc: Scenario, seed_override: int | None) -> BuiltScenario:
+def _build_objects(
+    sc: Scenario, seed_override: int | None, robot_name: str | None = None
+) -> BuiltScenario:
     from vfix.scenarios import factories as fx
+    from vfix.scenarios.robots import select_robot
 
-    top = Table(sc.data, str(sc.file))
+    top = Table(select_robot(sc.data, robot_name, str(sc.file)), str(sc.file))
+    file_robot = top.raw("_file_robot", None)
     top.str("name", sc.name)
     top.str("title", sc.name)
     top.str("description", "")
@@ -278,7 +284,7 @@ def _build_objects(sc: Scenario, seed_override: int | None) -> BuiltScenario:
         region, controller = fx.build_forbidden_region(
             region_table, manifold_tables, manifolds, robot, plant_table
         )
-    q0 = fx.start_configuration(robot, start, top)
+    q0 = fx.start_configuration(robot, start, top, file_robot)
     plant = fx.build_plant(plant_table, robot, controller.command_mode, seed)
     operator = fx.build_operators(top.tables("operator"), manifolds, region, seed, plant.config.dt)
     supervisor = fx.build_supervisor(
