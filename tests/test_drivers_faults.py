@@ -75,6 +75,8 @@ UR_CONTROL_CALLS = (
     "waitPeriod",
     "speedJ",
     "speedStop",
+    "setWatchdog",
+    "kickWatchdog",
     "zeroFtSensor",
     "stopScript",
     "disconnect",

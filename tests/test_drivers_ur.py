@@ -105,6 +105,7 @@ def test_standin_ur_speedj_paced_by_init_and_wait_period():
     assert np.all(np.diff(idx) == 1)
     assert all(c == (cmd.tolist(), 8.0, pytest.approx(0.002)) for c in arm.speedj)
     assert len(arm.speedj) == 50
+    assert ("setWatchdog", 50.0) in arm.calls and arm.kicks == 50  # kicked every period
     # the stand-in's joints followed the command (sign and direction)
     dq_dir = np.sign(arm.q - q0)
     np.testing.assert_array_equal(dq_dir, np.sign(cmd))

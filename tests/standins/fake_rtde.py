@@ -26,6 +26,10 @@ class FakeUR:
         tcp_pose: getActualTCPPose (x, y, z, rx, ry, rz).
         safety_bits: getSafetyStatusBits (bit 2: protective stop → speedJ returns False).
         extra_delay: seconds the next waitPeriod overruns by (a late period).
+        skip: RTDE packages the next period jumps over (its time stamp advances by 1 + skip
+            periods: missed periods).
+        drop_at_step: the link drops at the end of this period (``steps`` counts them).
+        stop_clocks: the virtual clock at each ``speedStop`` (against the faulty read's).
     """
 
     def __init__(self, q0=None, frequency: float = 500.0) -> None:
@@ -44,6 +48,11 @@ class FakeUR:
         self.refuse_connect = False
         self.freeze_stamp = False
         self.extra_delay = 0.0
+        self.skip = 0
+        self.steps = 0
+        self.drop_at_step: int | None = None
+        self.stop_clocks: list[float] = []
+        self.kicks = 0
         self.script_running = False
         self.calls: list[tuple] = []
         self.speedj: list[tuple[list[float], float, float]] = []
@@ -53,14 +62,20 @@ class FakeUR:
 
     def step(self) -> None:
         """One period: q̇ moves toward the target at ``acc`` (speedJ), q integrates."""
-        self.clock += self.dt + self.extra_delay
+        self.steps += 1
+        if self.steps == self.drop_at_step:
+            self.connected = False
+        periods = 1 + self.skip
+        self.skip = 0
+        self.clock += periods * self.dt + self.extra_delay
         self.extra_delay = 0.0
         if self.freeze_stamp:
             return
-        dmax = self.acc * self.dt
-        self.dq += np.clip(self.target - self.dq, -dmax, dmax)
-        self.q += self.dq * self.dt
-        self.stamp += self.dt
+        for _ in range(periods):
+            dmax = self.acc * self.dt
+            self.dq += np.clip(self.target - self.dq, -dmax, dmax)
+            self.q += self.dq * self.dt
+            self.stamp += self.dt
 
     def check(self) -> None:
         if not self.connected:
@@ -159,10 +174,21 @@ def modules(arm: FakeUR) -> tuple[types.SimpleNamespace, types.SimpleNamespace]:
             return True
 
         def speedStop(self, a: float = 10.0) -> bool:
+            arm.stop_clocks.append(arm.clock)  # the attempt, also on a dead link
             arm.check()
             arm.calls.append(("speedStop", a))
             arm.target[:] = 0.0
             arm.acc = a
+            return True
+
+        def setWatchdog(self, min_frequency: float = 10.0) -> bool:
+            arm.check()
+            arm.calls.append(("setWatchdog", min_frequency))
+            return True
+
+        def kickWatchdog(self) -> bool:
+            arm.check()
+            arm.kicks += 1
             return True
 
         def zeroFtSensor(self) -> bool:

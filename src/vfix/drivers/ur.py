@@ -2,7 +2,9 @@
 
 What it does each period (500 Hz, the e-Series RTDE rate; docs/hardware.md "UR e-Series")::
 
+    start:          setWatchdog(watchdog)
     wait_and_read:  waitPeriod(t_start) (end of the previous period); t_start = initPeriod()
+                    kickWatchdog()
                     q = getActualQ(), q̇ = getActualQd(), w = getActualTCPForce(),
                     t = getTimestamp(), getSafetyStatusBits()
     write:          speedJ(q̇_ref, acceleration, period)     (ur_rtde's speedj example)
@@ -117,6 +119,9 @@ class URAdapter(RobotInterface):
             about its origin) used instead of ``getActualTCPForce``; needs ``model``.
         model: the vfix :class:`~vfix.robot.Robot` (its sensor frame, for ``ft_sensor``).
         limits: the joint limits (default :data:`UR_E_SERIES_LIMITS`).
+        watchdog: ur_rtde's communication watchdog [Hz] (``setWatchdog(min_frequency)`` at
+            :meth:`start`, ``kickWatchdog()`` every period after): the controller stops the
+            control script if the periods stop arriving (a dead PC or link). None: off.
         rt_priority: ur_rtde's receive/control thread priority (0: unchanged).
         backend: the two modules ``(rtde_control, rtde_receive)``; None imports ur_rtde's
             (stand-ins for tests: tests/standins/).
@@ -143,6 +148,7 @@ class URAdapter(RobotInterface):
         ft_sensor: Callable[[np.ndarray], float] | None = None,
         model: Any = None,
         limits: JointLimits | None = None,
+        watchdog: float | None = 50.0,
         rt_priority: int = 0,
         backend: tuple[Any, Any] | None = None,
         clock: Callable[[], float] = time.monotonic,
@@ -154,6 +160,13 @@ class URAdapter(RobotInterface):
         ):
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
                 raise ConfigurationError(f"{name} must be > 0, got {v!r}", name=name, value=v)
+        if watchdog is not None and not (math.isfinite(watchdog) and 0 < watchdog <= frequency):
+            raise ConfigurationError(
+                f"watchdog must be in (0, frequency] [Hz] or None, got {watchdog!r}",
+                name="watchdog",
+                value=watchdog,
+            )
+        self.watchdog = watchdog
         self.address = str(address)
         self.frequency = float(frequency)
         self.acceleration = float(acceleration)
@@ -198,6 +211,7 @@ class URAdapter(RobotInterface):
             frequency=self.frequency,
             acceleration=self.acceleration,
             wrench_source="ft_sensor" if self._ext is not None else "getActualTCPForce",
+            watchdog=self.watchdog,
             tcp_offset=self._wrench.offset.tolist(),
             base_rotation=self._wrench.R_wb.tolist(),
         )
@@ -255,6 +269,13 @@ class URAdapter(RobotInterface):
                 value=kind.value,
             )
         self._check_connected("start")
+        if self.watchdog is not None:
+            try:
+                self._ctl.setWatchdog(self.watchdog)
+            except RuntimeError as exc:
+                raise ConnectionLost(
+                    f"setWatchdog on the UR at {self.address!r} failed: {exc}", value=self.address
+                ) from exc
         self._command_kind = kind
         self._t_start = None
 
@@ -293,6 +314,8 @@ class URAdapter(RobotInterface):
                 pacer.waitPeriod(self._t_start)
             self._t_start = pacer.initPeriod()
             self._check_connected("read")
+            if self._command_kind is not None and self.watchdog is not None:
+                self._ctl.kickWatchdog()
             rcv = self._rcv
             reading.q[:] = rcv.getActualQ()
             reading.dq[:] = rcv.getActualQd()
