@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from test_control_laws import designed_sampled_response
 from vfix.control.redundancy import (
     NullSpace,
     nb_posture_torque,
@@ -188,3 +189,222 @@ def test_record_checks_against_the_robot() -> None:
         null_space_record(NullSpace(rest_posture=[0, 0, 2.5, 0, 0, 0, 0]), N, lo, hi, np.zeros(N))
     with pytest.raises(ConfigurationError, match="limit_margin"):
         null_space_record(NullSpace(limit_margin=2.0), N, lo, hi, np.zeros(N))
+
+
+# ============================================================ the laws on the 7-joint arm
+SIG7 = np.array([0.0, 0.0, np.pi])  # tool pointing down
+CENTRE7 = np.array([0.45, 0.0, 0.4])
+RADIUS7 = 0.1
+DT = 1e-3
+
+
+@pytest.fixture(scope="module")
+def robot7():  # type: ignore[no-untyped-def]
+    from vfix.robot import Robot
+    from vfix.robot.friction import JointFriction
+
+    return Robot.builtin(name="vfix7", friction=JointFriction(np.zeros(N), np.zeros(N)))
+
+
+@pytest.fixture(scope="module")
+def robot6():  # type: ignore[no-untyped-def]
+    from vfix.robot import Robot
+    from vfix.robot.friction import JointFriction
+
+    return Robot.builtin(friction=JointFriction(np.zeros(6), np.zeros(6)))
+
+
+def _circle7():  # type: ignore[no-untyped-def]
+    from vfix.geometry import Circle
+
+    return Circle(CENTRE7, RADIUS7, orientation=SIG7)
+
+
+def _start7(robot7, theta: float, radial: float, up: float) -> np.ndarray:  # type: ignore[no-untyped-def]
+    u = np.array([np.cos(theta), np.sin(theta), 0.0])
+    p = CENTRE7 + (RADIUS7 + radial) * u + np.array([0.0, 0.0, up])
+    return robot7.inverse_kinematics(p, SIG7, q0=robot7.q_home, min_limit_margin=0.1)
+
+
+def _self_motion(robot7, q: np.ndarray, angle: float, steps: int = 30) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """A configuration with the same TCP pose as ``q``, ``angle`` [rad] along the arm's
+    self-motion (the null space of J_g), polished by Gauss-Newton on the pose."""
+    from scipy.spatial.transform import Rotation
+
+    p0, R0 = robot7.fk(q)
+    q = q.copy()
+    prev = None
+    for _ in range(steps):
+        n_vec = np.linalg.svd(robot7.jacobian(q))[2][-1]
+        if (prev is None and n_vec[0] < 0) or (prev is not None and n_vec @ prev < 0):
+            n_vec = -n_vec
+        prev = n_vec
+        q = q + (angle / steps) * n_vec
+        for _ in range(3):
+            p, R = robot7.fk(q)
+            w = Rotation.from_matrix(R0 @ R.T).as_rotvec()
+            q = q + np.linalg.pinv(robot7.jacobian(q)) @ np.concatenate([p0 - p, w])
+    return q
+
+
+def test_seven_joint_commands_solve_the_task_equations_exactly(robot7) -> None:  # type: ignore[no-untyped-def]
+    from vfix.control import DynamicPFC, KinematicPFC
+
+    q = _start7(robot7, 0.3, 0.004, 0.003)
+    rng = np.random.default_rng(5)
+    dq = 0.05 * rng.normal(size=N)
+    rest = q + np.array([0.2, 0.0, -0.2, 0.0, 0.0, 0.0, 0.1])
+    wrench = np.array([3.0, -2.0, 1.0, 0.1, 0.2, -0.1])
+    kin = KinematicPFC(robot7, _circle7(), null_space=NullSpace(rest_posture=rest))
+    kin.reset(q, dq, 0.0)
+    cmd = kin.step(q, dq, wrench, 0.0)
+    tel = kin.telemetry()
+    # q̇_ref = Ĵ⁺ v + (I − Ĵ⁺Ĵ) q̇0: the task rows are v exactly, the rest the posture velocity
+    J_hat = np.asarray(kin._ms.J_hat)
+    np.testing.assert_allclose(J_hat @ cmd, tel["v"], atol=1e-10)
+    P = np.eye(N) - np.linalg.pinv(J_hat) @ J_hat
+    np.testing.assert_allclose(P @ cmd, P @ tel["null_task"], atol=1e-10)
+    assert np.linalg.norm(P @ tel["null_task"]) > 1e-3
+    assert tel["posture_error"][0] == pytest.approx(np.linalg.norm(rest - q))
+
+    dyn = DynamicPFC(robot7, _circle7(), null_space=NullSpace(rest_posture=rest))
+    dyn.reset(q, dq, 0.0)
+    tau = dyn.step(q, dq, wrench, 0.0)
+    tel = dyn.telemetry()
+    rs, ms = robot7.compute(q, dq), dyn._ms
+    J_hat = np.asarray(ms.J_hat)
+    # the resulting acceleration q̈ = D⁻¹(τ − n + J_gᵀ f) meets Ĵ q̈ = v − J̇̂ q̇ exactly ...
+    fric = tel["tau_friction"] + tel["tau_disturbance"]  # the friction stage's additions
+    qdd = np.linalg.solve(rs.D, tau - fric - rs.n + rs.J.T @ wrench)
+    np.testing.assert_allclose(J_hat @ qdd, tel["v"] - np.asarray(ms.Jdot_hat_qdot), atol=1e-8)
+    # ... and the posture torque enters through N̄ᵀ only
+    Lam = np.linalg.inv(J_hat @ np.linalg.solve(rs.D, J_hat.T))
+    Nbar_T = np.eye(N) - J_hat.T @ Lam @ J_hat @ np.linalg.inv(rs.D)
+    task = J_hat.T @ Lam @ (tel["v"] - np.asarray(ms.Jdot_hat_qdot))
+    np.testing.assert_allclose(
+        tau - fric, rs.n - rs.J.T @ wrench + task + Nbar_T @ tel["null_task"], atol=1e-8
+    )
+
+
+def test_six_joint_command_is_the_square_law(robot6) -> None:  # type: ignore[no-untyped-def]
+    from vfix.control import KinematicPFC
+    from vfix.geometry import Circle
+
+    sig = np.array([0.0, np.pi / 4, np.pi - 0.1])
+    ctl = KinematicPFC(robot6, Circle([0.83, 0.0, 0.9], 0.15, orientation=sig))
+    q = robot6.inverse_kinematics(np.array([0.985, 0.01, 0.9]), sig)
+    dq = np.full(6, 0.01)
+    ctl.reset(q, dq, 0.0)
+    cmd = ctl.step(q, dq, np.zeros(6), 0.0)
+    square = np.linalg.solve(ctl._ms.J_hat, ctl.telemetry()["v"])
+    np.testing.assert_allclose(cmd, square, rtol=1e-12)
+    assert ctl.null_space is None and ctl.rest_posture is None
+    assert "posture_error" not in ctl.telemetry()
+    with pytest.raises(ConfigurationError, match=r"6-joint robot.*null_space") as info:
+        KinematicPFC(robot6, Circle([0.83, 0.0, 0.9], 0.15), null_space=NullSpace())
+    assert info.value.name == "null_space"
+
+
+def test_seven_joint_law_checks_its_null_space(robot7) -> None:  # type: ignore[no-untyped-def]
+    from vfix.control import DynamicSFC, KinematicPFC
+    from vfix.geometry import Plane
+
+    with pytest.raises(ConfigurationError, match="null_space must be"):
+        KinematicPFC(robot7, _circle7(), null_space={"stiffness": 3.0})
+    with pytest.raises(ConfigurationError, match="n = 7"):
+        DynamicSFC(robot7, Plane(CENTRE7, [0, 0, 1.0]), null_space=NullSpace(damping=[1.0] * 6))
+    ctl = KinematicPFC(robot7, _circle7())
+    assert ctl.null_space == NullSpace()
+    q = _start7(robot7, 0.0, 0.0, 0.0)
+    ctl.reset(q, np.zeros(N), 0.0)
+    np.testing.assert_array_equal(ctl.rest_posture, q)  # the posture at reset
+
+
+DEFAULT_K = NullSpace().stiffness
+
+
+def test_dynamic_pfc_on_the_plant_seven_joints_task_error_as_designed_posture_returns(
+    robot7,
+) -> None:  # type: ignore[no-untyped-def]
+    """MuJoCo plant of vfix7 (torque mode, no friction): ξ follows the designed third-order
+    response within 1 % while the null space, started 0.3 rad along the self-motion from its
+    rest posture, returns: the posture energy ½ e_qᵀ K e_q decreases monotonically."""
+    from vfix.control import DynamicGains, DynamicPFC
+    from vfix.sim.plant import MujocoPlant, PlantConfig
+
+    q0 = _start7(robot7, 0.4, 0.006, 0.008)
+    rest = _self_motion(robot7, q0, 0.3)
+    np.testing.assert_allclose(robot7.output(rest), robot7.output(q0), atol=1e-9)
+    ctl = DynamicPFC(
+        robot7,
+        _circle7(),
+        transversal="hard",
+        orientation="hard",
+        null_space=NullSpace(rest_posture=rest),
+    )
+    plant = MujocoPlant.builtin(PlantConfig(command_mode="torque", friction=False), name="vfix7")
+    plant.reset(q0)
+    m = plant.measure()
+    ctl.reset(m.q, m.dq, m.t)
+    xi, energy = [], []
+    for _ in range(500):
+        m = plant.measure()
+        tau = ctl.step(m.q, m.dq, np.zeros(6), m.t)
+        xi.append(ctl.telemetry()["xi"])
+        e_q = rest - m.q
+        energy.append(0.5 * DEFAULT_K * e_q @ e_q)
+        plant.step(tau, np.zeros(6))
+    xi = np.array(xi)
+    gains = DynamicGains.paper().a_xi
+    for j in range(2):
+        assert abs(xi[0, j]) > 5e-3
+        designed = designed_sampled_response(gains, xi[0, j], len(xi))
+        assert np.max(np.abs(xi[:, j] - designed)) < 0.01 * abs(xi[0, j])
+    energy = np.array(energy)
+    assert energy[0] > 0.5 * DEFAULT_K * 0.29**2
+    assert np.all(np.diff(energy) <= 1e-12)
+    assert energy[-1] < 0.2 * energy[0]
+
+
+def test_kinematic_pfc_seven_joints_task_error_decays_like_exp_posture_returns(robot7) -> None:  # type: ignore[no-untyped-def]
+    """q̇ = q̇_ref held over dt (exact, as the 6-joint tests): ξ decays like e^(−a_ξ t) within
+    1 % while the posture error, 0.3 rad along the self-motion, decays at K_n / B_n."""
+    from vfix.control import KinematicGains, KinematicPFC
+
+    q = q_start = _start7(robot7, 0.4, 0.006, 0.008)
+    rest = _self_motion(robot7, q, 0.3)
+    ns = NullSpace(rest_posture=rest)
+    ctl = KinematicPFC(robot7, _circle7(), null_space=ns)
+    dq = np.zeros(N)
+    ctl.reset(q, dq, 0.0)
+    xi, pe = [], []
+    for k in range(1000):
+        u = ctl.step(q, dq, np.zeros(6), k * DT)
+        tel = ctl.telemetry()
+        xi.append(tel["xi"])
+        pe.append(tel["posture_error"][0])
+        q = q + DT * u
+        dq = u
+    xi = np.array(xi)
+    t = np.arange(len(xi)) * DT
+    a = KinematicGains.paper_table6().a_xi
+    for j in range(2):
+        assert np.max(np.abs(xi[:, j] - xi[0, j] * np.exp(-a * t))) < 0.01 * abs(xi[0, j])
+    pe = np.array(pe)
+    assert pe[0] == pytest.approx(np.linalg.norm(rest - q_start))
+    assert np.all(np.diff(pe[50:]) < 0.0)
+    # a self-motion error decays at about K_n / B_n (the massless spring-damper; slower by
+    # the curvature of the self-motion manifold: the chord q_r − q is not all in the null
+    # space of Ĵ): e^(−2.5) ≈ 0.08 after 1 s, less than 0.25 here
+    assert pe[-1] < 0.25 * pe[0]
+    # a rest posture the task does not allow (here: the start posture itself while the task
+    # moves) only pulls within the null space: the same ξ
+    ctl0 = KinematicPFC(robot7, _circle7(), null_space=NullSpace(rest_posture=q_start))
+    q, dq = q_start.copy(), np.zeros(N)
+    ctl0.reset(q, dq, 0.0)
+    xi0 = []
+    for k in range(300):
+        u = ctl0.step(q, dq, np.zeros(6), k * DT)
+        xi0.append(ctl0.telemetry()["xi"])
+        q, dq = q + DT * u, u
+    np.testing.assert_allclose(np.array(xi0), xi[:300], atol=1e-4 * np.abs(xi[0]).max())
