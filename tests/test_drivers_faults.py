@@ -178,3 +178,139 @@ def test_standin_values_are_numpy_like_the_real_state():
     arm = fake_franka.FakeFranka()
     s = fake_franka.State(arm)
     assert np.asarray(s.O_T_EE).shape == (16,)
+
+
+# ---------------------------------------------------------------- faults through the runner
+
+
+@pytest.fixture(scope="module")
+def runner():
+    return pytest.importorskip("vfix.drivers.runner", reason="the real-time runner not landed")
+
+
+class Hold:
+    """A duck-typed controller (the law is not what these tests are about): q̇_ref = 0 or
+    τ_d = 0 + a constant, every period."""
+
+    def __init__(self, mode: str, n: int, value: float = 0.0) -> None:
+        self.command_mode = mode
+        self.cmd = np.full(n, value)
+        self.steps = 0
+
+    def reset(self, q, dq, t=0.0) -> None:
+        self.steps = 0
+
+    def step(self, q, dq, wrench, t):
+        self.steps += 1
+        return self.cmd
+
+    def telemetry(self) -> dict:
+        return {"mode": 0}
+
+
+@pytest.fixture(scope="module")
+def robots():
+    from vfix.robot import Robot
+
+    return Robot.builtin(), Robot.builtin("vfix7")
+
+
+def _ur(arm, **kw):
+    from vfix.drivers.ur import URAdapter
+
+    a = URAdapter("192.0.2.10", backend=fake_rtde.modules(arm), clock=arm.now, **kw)
+    a.connect()
+    return a
+
+
+def _franka(arm, **kw):
+    from vfix.drivers.franka import FrankaAdapter
+
+    kw.setdefault("gravity", fake_franka.gravity_fr3_like)
+    a = FrankaAdapter("192.0.2.20", backend=fake_franka.module(arm), clock=lambda: arm.time, **kw)
+    a.connect()
+    return a
+
+
+def test_standin_ur_runs_through_the_runner_and_stops_at_the_end(robots, runner):
+    arm = fake_rtde.FakeUR()
+    a = _ur(arm)
+    ctl = Hold("velocity", 6, 0.05)
+    res = runner.run_realtime(a, ctl, 0.2, robot=robots[0])
+    assert res.status == "ok" and res.faults == []
+    assert len(arm.speedj) == 100 == ctl.steps  # 0.2 s at 500 Hz
+    assert arm.stop_clocks  # the run's end is a safe stop too
+    assert res.realtime["robot"]["name"] == "ur"
+
+
+def test_standin_ur_dropped_link_safe_stop_in_the_same_period(robots, runner):
+    arm = fake_rtde.FakeUR()
+    arm.drop_at_step = 30  # the link drops at the end of period 30
+    a = _ur(arm)
+    res = runner.run_realtime(a, Hold("velocity", 6, 0.05), 1.0, robot=robots[0])
+    assert res.status == "stopped" and res.faults[0]["kind"] == "ConnectionLost"
+    k = res.faults[0]["sample"]
+    assert len(arm.speedj) == k  # no command after the fault
+    # the stop was attempted at the faulty read's clock: no period passed in between
+    assert arm.stop_clocks and arm.stop_clocks[0] == pytest.approx(30 * arm.dt)
+    assert ("setWatchdog", 50.0) in arm.calls  # the robot stops by itself on a dead link
+
+
+def test_standin_ur_missed_periods_counted_then_deadline_stop(robots, runner):
+    arm = fake_rtde.FakeUR()
+    a = _ur(arm)
+
+    class Late(Hold):
+        def step(self, q, dq, wrench, t):
+            if self.steps == 10:
+                arm.skip = 2  # 2 RTDE packages missed: counted, not fatal
+            if self.steps == 40:
+                arm.skip = 12  # > 10 in a row at 500 Hz (20 ms): the runner stops
+            return super().step(q, dq, wrench, t)
+
+    res = runner.run_realtime(a, Late("velocity", 6), 1.0, robot=robots[0])
+    assert res.status == "stopped" and res.faults[0]["kind"] == "DeadlineMissed"
+    k = res.faults[0]["sample"]
+    assert len(arm.speedj) == k and arm.stop_clocks[-1] == pytest.approx(arm.clock)
+    assert [11, 2] in res.realtime["missed_per_sample_nonzero"]
+
+
+def test_standin_franka_late_reads_counted_and_libfranka_abort_safe_stop(robots, runner):
+    arm = fake_franka.FakeFranka()
+    a = _franka(arm)
+
+    class Late(Hold):
+        def step(self, q, dq, wrench, t):
+            if self.steps == 5:
+                arm.late = 4  # 3 cycles missed: counted
+            if self.steps == 50:
+                arm.late = 25  # libfranka aborts (communication_constraints_violation)
+            return super().step(q, dq, wrench, t)
+
+    res = runner.run_realtime(a, Late("torque", 7, 0.5), 1.0, robot=robots[1])
+    assert res.status == "stopped" and res.faults[0]["kind"] == "DeadlineMissed"
+    assert "communication_constraints_violation" in res.faults[0]["message"]
+    assert [6, 3] in res.realtime["missed_per_sample_nonzero"]
+    k = res.faults[0]["sample"]
+    assert len(arm.torques) == k and arm.stops == 1  # nothing written after the abort
+    assert arm.double_writes == 0
+
+
+def test_standin_franka_reflex_safe_stop_and_torques_sent(robots, runner):
+    arm = fake_franka.FakeFranka()
+    a = _franka(arm)
+
+    class Reflex(Hold):
+        def step(self, q, dq, wrench, t):
+            if self.steps == 20:
+                arm.reflex = True
+            return super().step(q, dq, wrench, t)
+
+    res = runner.run_realtime(a, Reflex("torque", 7, 0.5), 1.0, robot=robots[1])
+    assert res.status == "stopped" and res.faults[0]["kind"] == "DriverError"
+    assert "cartesian_reflex" in res.faults[0]["message"]
+    # every torque sent was τ_d − g(q) of the given gravity model at that period's q
+    q_log = res.log.q[: len(arm.torques)]
+    for tau, q in zip(arm.torques, q_log, strict=True):
+        np.testing.assert_allclose(tau, 0.5 - fake_franka.gravity_fr3_like(q), atol=1e-12)
+    assert arm.recoveries == 0  # max_recoveries = 0: never recovered on its own

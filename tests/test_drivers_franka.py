@@ -227,3 +227,25 @@ def test_standin_franka_without_realtime_kernel_refused_clearly():
     a = adapter(arm, realtime=False)  # kIgnore: a rehearsal
     a.start(CommandKind.TORQUE)
     assert a.command_kind is CommandKind.TORQUE
+
+
+def test_standin_franka_external_ft_sensor_and_bias():
+    raw = np.array([0.5, 0.0, -3.0, 0.0, 0.01, 0.0])
+    stamp = [0.0]
+
+    def ft(out: np.ndarray) -> float:
+        out[:] = raw
+        stamp[0] += 0.001
+        return stamp[0]
+
+    arm = FakeFranka()
+    arm.wrench_O[:] = W_FRANKA  # ignored with an external sensor
+    a = adapter(arm, ft_sensor=ft)
+    assert a.sensor_wrench is True
+    assert adapter(FakeFranka()).zero_wrench_bias() is False  # the estimate has no bias
+    assert a.zero_wrench_bias() is True
+    raw += [2.0, 0, 0, 0, 0, 0]
+    r = RobotReading.zeros(7)
+    a.wait_and_read(r)
+    np.testing.assert_allclose(r.wrench_sensor, [2.0, 0, 0, 0, 0, 0], atol=1e-12)
+    assert r.wrench_age == 0.0

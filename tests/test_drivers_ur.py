@@ -131,10 +131,7 @@ def test_standin_ur_bias_zeroed_by_zero_ft_sensor():
     np.testing.assert_allclose(read(a).wrench, [5.0, 0, 0, 0, 0, 0], atol=1e-12)
 
 
-def test_standin_ur_external_ft_sensor_through_the_model_sensor_frame():
-    from vfix.robot import Robot
-
-    robot = Robot.builtin()
+def test_standin_ur_external_ft_sensor_goes_raw_to_step_sensor():
     raw = np.array([1.0, -2.0, 8.0, 0.05, 0.02, -0.01])
     stamp = [0.0]
 
@@ -145,16 +142,19 @@ def test_standin_ur_external_ft_sensor_through_the_model_sensor_frame():
 
     arm = FakeUR()
     arm.wrench_base[:] = 99.0  # ignored: the external sensor replaces getActualTCPForce
-    a = adapter(arm, ft_sensor=ft, model=robot)
+    a = adapter(arm, ft_sensor=ft)
+    # the contract: the controller's step_sensor converts in its compiled sample
+    assert a.sensor_wrench is True and URAdapter("x").sensor_wrench is False
     assert a.zero_wrench_bias()
-    raw += [0.0, 0.0, 4.0, 0.0, 0.0, 0.0]
-    r = read(a)
-    expected = robot.wrench_sensor_to_world_tcp(r.q, np.array([0, 0, 4.0, 0, 0, 0]))
-    np.testing.assert_allclose(r.wrench, expected, atol=1e-12)
-    np.testing.assert_array_equal(r.wrench_sensor, raw)
-    assert r.wrench_age == 0.0
-    with pytest.raises(ConfigurationError, match="model"):
-        URAdapter("x", ft_sensor=ft)
+    raw += [0.0, 0.0, 4.0, 0.0, 0.0, 0.0]  # the hand pushes along the sensor's z
+    r = RobotReading.zeros(6)
+    for _ in range(3):  # periods pass: a live sensor stays fresh
+        a.wait_and_read(r)
+    np.testing.assert_allclose(r.wrench_sensor, [0, 0, 4.0, 0, 0, 0], atol=1e-12)
+    np.testing.assert_array_equal(r.wrench, np.zeros(6))  # not this adapter's job then
+    assert r.wrench_age == 0.0 and a.info()["wrench_source"] == "ft_sensor"
+    with pytest.raises(ConfigurationError, match="ft_sensor"):
+        URAdapter("x", ft_sensor=3.0)
 
 
 def test_standin_ur_stale_stamp_and_zero_wrench_age():

@@ -8,7 +8,8 @@
   :func:`vfix.geometry.primitives.nb_wrench_sensor_to_world` with the vendor's base axes as the
   "sensor" axes;
 - :class:`WrenchFreshness`: the age of a wrench reading that stopped updating;
-- :class:`ExternalFT`: an external F/T sensor given as a callable.
+- :class:`ExternalFT`: an external F/T sensor given as a callable (the raw reading goes to
+  the controller's ``step_sensor``: ``sensor_wrench = True``).
 """
 
 from __future__ import annotations
@@ -162,39 +163,31 @@ class WrenchFreshness:
 class ExternalFT:
     """An external F/T sensor: ``read(out) -> stamp`` fills the raw wrench (6,) [N; N m] in
     the sensor's axes about its origin and returns the reading's time stamp [s] on the
-    adapter's clock; the vfix model's sensor frame (``Robot.wrench_sensor_to_world_tcp``)
-    maps it to world axes about the TCP. The bias is the reading with the hand off the tool
-    (:meth:`zero_bias`), subtracted in the sensor's axes.
+    adapter's clock. The adapter then declares ``sensor_wrench = True`` (the driver contract):
+    it fills :attr:`RobotReading.wrench_sensor` with the reading minus the bias, and the
+    controller's ``step_sensor`` maps it through the vfix model's sensor frame to world axes
+    about the TCP inside its compiled sample (as ``vfix run`` does with the simulated sensor).
+    The bias is the reading with the hand off the tool (:meth:`zero_bias`), in sensor axes.
     """
 
-    def __init__(self, read: Callable[[np.ndarray], float], model: Any) -> None:
+    def __init__(self, read: Callable[[np.ndarray], float]) -> None:
         if not callable(read):
             raise ConfigurationError(
                 f"ft_sensor must be a callable read(out) -> stamp, got {read!r}",
                 name="ft_sensor",
                 value=read,
             )
-        if model is None or not hasattr(model, "wrench_sensor_to_world_tcp"):
-            raise ConfigurationError(
-                "an external ft_sensor needs the vfix robot model (model=Robot with a sensor "
-                f"frame) to map its reading to the TCP, got model={model!r}",
-                name="model",
-                value=model,
-            )
         self.read = read
-        self.model = model
         self.raw = np.zeros(6)
         self.bias = np.zeros(6)
         self.stamp = -math.inf
-        self._w = np.zeros(6)
 
-    def sample(self, q: np.ndarray, out: np.ndarray) -> bool:
-        """Read the sensor, write the world/TCP wrench into ``out``; True if its stamp moved."""
+    def sample(self, out: np.ndarray) -> bool:
+        """Read the sensor, write reading − bias (6,) into ``out``; True if its stamp moved."""
         stamp = float(self.read(self.raw))
         advanced = stamp > self.stamp
         self.stamp = stamp
-        np.subtract(self.raw, self.bias, out=self._w)
-        out[:] = self.model.wrench_sensor_to_world_tcp(q, self._w)
+        np.subtract(self.raw, self.bias, out=out)
         return advanced
 
     def zero_bias(self) -> bool:

@@ -102,14 +102,15 @@ class FrankaAdapter(RobotInterface):
     Args:
         address: the robot's IP address or host name (the FCI interface).
         model: the vfix :class:`~vfix.robot.Robot` the law runs on; its ``gravity(q)`` is
-            subtracted from every command (libfranka adds its own) and its sensor frame maps
-            an ``ft_sensor``.
+            subtracted from every command (libfranka adds its own).
         gravity: instead of ``model``, a callable g(q (7,)) -> (7,) [N m].
         base_pose: Franka's base frame O in vfix's world: None, a rotation (3, 3) or a
             placement (4, 4).
         tcp_offset: vfix's TCP point in the stiffness frame K's axes [m] (3,).
         ft_sensor: an external F/T sensor ``read(out (6,)) -> stamp [s]`` used instead of
-            ``O_F_ext_hat_K``; needs ``model``.
+            ``O_F_ext_hat_K``: its raw reading (minus the bias) goes to
+            ``RobotReading.wrench_sensor`` and the controller's ``step_sensor``
+            (``sensor_wrench``), which maps it through its model's sensor frame.
         collision_torque, collision_force: (lower, upper) thresholds of
             ``set_collision_behavior`` ((7,) [N m], (6,) [N, N m]).
         realtime: True: ``RealtimeConfig.kEnforce`` (libfranka refuses a non-real-time
@@ -188,7 +189,8 @@ class FrankaAdapter(RobotInterface):
         self.max_recoveries = int(max_recoveries)
         self.recoveries = 0
         self._wrench = VendorWrench(-1.0, base_pose, tcp_offset)
-        self._ext = ExternalFT(ft_sensor, model) if ft_sensor is not None else None
+        self._ext = ExternalFT(ft_sensor) if ft_sensor is not None else None
+        self.sensor_wrench = self._ext is not None  # the contract: step_sensor converts
         self._limits = limits
         self._fl = backend
         self._fresh = WrenchFreshness(clock)
@@ -380,8 +382,7 @@ class FrankaAdapter(RobotInterface):
         reading.tau[:] = state.tau_J
         self._q[:] = reading.q
         if self._ext is not None:
-            advanced = self._ext.sample(reading.q, reading.wrench)
-            reading.wrench_sensor[:] = self._ext.raw
+            advanced = self._ext.sample(reading.wrench_sensor)
         else:
             R_k = None
             if self._wrench.has_offset:
@@ -390,7 +391,9 @@ class FrankaAdapter(RobotInterface):
             advanced = True
         reading.t = float(state.time.to_sec())
         reading.period_index = self._ticks
-        reading.wrench_age = self._fresh.age(reading.wrench, advanced)
+        reading.wrench_age = self._fresh.age(
+            reading.wrench_sensor if self._ext is not None else reading.wrench, advanced
+        )
 
     def write(self, command: np.ndarray) -> None:
         """``writeOnce(Torques(τ_d − g(q)))``, τ_d (7,) [N m] from the law, g of the vfix model
@@ -447,6 +450,20 @@ class FrankaAdapter(RobotInterface):
             self.safe_stop()
         self._robot = None
         self._franka_model = None
+
+    def zero_wrench_bias(self) -> bool:
+        """The external F/T sensor's bias, with the hand off the tool.
+
+        Returns:
+            True if zeroed; False without ``ft_sensor``: libfranka's ``O_F_ext_hat_K`` is a
+            model-based estimate with no bias to zero (an offset at rest means the end effector
+            or load set in Desk is wrong).
+        """
+        if self._ext is None:
+            return False
+        ok = self._ext.zero_bias()
+        self._fresh.reset()
+        return ok
 
     # ------------------------------------------------------------------ faults
     def recover(self) -> bool:

@@ -21,8 +21,8 @@ read it the same way). vfix's wrench is the operator's force on the tool in worl
 vfix's TCP: the sign is kept (``wrench_sign=+1``), the axes rotated by ``base_pose`` and the
 moment moved by ``tcp_offset`` (vfix's TCP in the controller TCP's axes [m]), read with
 ``getActualTCPPose`` when the offset is non-zero (:class:`vfix.drivers._vendor.VendorWrench`).
-An external F/T sensor replaces it with ``ft_sensor`` (a callable, mapped through the vfix
-model's sensor frame).
+An external F/T sensor replaces it with ``ft_sensor`` (a callable; its raw reading goes to
+the controller's ``step_sensor``, which maps it through the vfix model's sensor frame).
 
 UR has no torque interface this adapter uses: :meth:`URAdapter.start` refuses
 :attr:`CommandKind.TORQUE` (a dynamic law needs a Franka, ``franka:ADDRESS``, or the simulated
@@ -116,8 +116,9 @@ class URAdapter(RobotInterface):
         wrench_sign: +1 (UR reports the force applied to the tool); −1 only if a check with
             a known push shows the opposite.
         ft_sensor: an external F/T sensor ``read(out (6,)) -> stamp [s]`` (raw, sensor axes
-            about its origin) used instead of ``getActualTCPForce``; needs ``model``.
-        model: the vfix :class:`~vfix.robot.Robot` (its sensor frame, for ``ft_sensor``).
+            about its origin) used instead of ``getActualTCPForce``: the adapter then fills
+            ``RobotReading.wrench_sensor`` (minus the bias) and sets ``sensor_wrench``, and
+            the controller maps it through its model's sensor frame (``step_sensor``).
         limits: the joint limits (default :data:`UR_E_SERIES_LIMITS`).
         watchdog: ur_rtde's communication watchdog [Hz] (``setWatchdog(min_frequency)`` at
             :meth:`start`, ``kickWatchdog()`` every period after): the controller stops the
@@ -146,7 +147,6 @@ class URAdapter(RobotInterface):
         tcp_offset: Any = (0.0, 0.0, 0.0),
         wrench_sign: float = 1.0,
         ft_sensor: Callable[[np.ndarray], float] | None = None,
-        model: Any = None,
         limits: JointLimits | None = None,
         watchdog: float | None = 50.0,
         rt_priority: int = 0,
@@ -173,7 +173,8 @@ class URAdapter(RobotInterface):
         self.deceleration = float(deceleration)
         self.rt_priority = int(rt_priority)
         self._wrench = VendorWrench(wrench_sign, base_pose, tcp_offset)
-        self._ext = ExternalFT(ft_sensor, model) if ft_sensor is not None else None
+        self._ext = ExternalFT(ft_sensor) if ft_sensor is not None else None
+        self.sensor_wrench = self._ext is not None  # the contract: step_sensor converts
         self._limits = limits
         self._backend = backend
         self._clock = clock
@@ -220,7 +221,7 @@ class URAdapter(RobotInterface):
     # ------------------------------------------------------------------ life cycle
     def connect(self) -> None:
         """Open RTDE receive and control (the control script is uploaded: the robot must be
-        in remote control; it holds still until :meth:`start`), read the state once.
+        in remote control; it holds still until :meth:`start`).
 
         Raises:
             ConnectionLost: ur_rtde could not connect (its message is kept).
@@ -324,8 +325,7 @@ class URAdapter(RobotInterface):
             advanced = stamp > self._last_stamp
             self._last_stamp = stamp
             if self._ext is not None:
-                advanced = self._ext.sample(reading.q, reading.wrench)
-                reading.wrench_sensor[:] = self._ext.raw
+                advanced = self._ext.sample(reading.wrench_sensor)
             else:
                 R_tcp = None
                 if self._wrench.has_offset:
@@ -338,7 +338,9 @@ class URAdapter(RobotInterface):
             ) from exc
         reading.t = stamp
         reading.period_index = round(stamp / self.period)
-        reading.wrench_age = self._fresh.age(reading.wrench, advanced)
+        reading.wrench_age = self._fresh.age(
+            reading.wrench_sensor if self._ext is not None else reading.wrench, advanced
+        )
         if bits & SAFETY_STOP_BITS:
             raise DriverError(
                 f"the UR at {self.address!r} is stopped by its safety system (safety status "
