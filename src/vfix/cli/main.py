@@ -12,6 +12,7 @@ Examples::
     vfix play paper-ex1                  # browser playground: drag the hand (vfix[play])
     vfix fit scan.csv --out patch.toml   # fit a surface to data, write its manifold table
     vfix reach paper-ex4 --robot vfix6   # can the arm reach the scenario? margins, in seconds
+    vfix drive paper-ex4 --robot sim     # the fixture in real time (sim, ur:ADDR, franka:ADDR)
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import logging
 import sys
 from pathlib import Path
 
+from vfix.cli import drive as _drive_cli
 from vfix.cli import fit as _fit_cli
 from vfix.cli import play as _play_cli
 from vfix.cli import reach as _reach_cli
@@ -155,6 +157,7 @@ def _parser() -> argparse.ArgumentParser:
     _play_cli.add_parser(sub)
     _fit_cli.add_parser(sub)
     _reach_cli.add_parser(sub)
+    _drive_cli.add_parser(sub)
     return p
 
 
@@ -381,6 +384,8 @@ def _dispatch(args: argparse.Namespace) -> int:
         return _fit_cli.run(args)
     if args.command == "reach":
         return _reach_cli.run(args)
+    if args.command == "drive":
+        return _drive_cli.run(args)
     return 1  # pragma: no cover - argparse enforces a command
 
 
