@@ -202,7 +202,7 @@ class Hold:
 
     def step(self, q, dq, wrench, t):
         self.steps += 1
-        return self.cmd
+        return self.cmd.copy()  # the safety layer limits the command in place
 
     def telemetry(self) -> dict:
         return {"mode": 0}
@@ -314,3 +314,128 @@ def test_standin_franka_reflex_safe_stop_and_torques_sent(robots, runner):
     for tau, q in zip(arm.torques, q_log, strict=True):
         np.testing.assert_allclose(tau, 0.5 - fake_franka.gravity_fr3_like(q), atol=1e-12)
     assert arm.recoveries == 0  # max_recoveries = 0: never recovered on its own
+
+
+# ---------------------------------------------------------------- start-up checks, safety layer
+
+
+@pytest.fixture(scope="module")
+def safety():
+    return pytest.importorskip("vfix.drivers.safety", reason="the safety layer not landed")
+
+
+def _startup(safety, iface, q_start, robot):
+    from vfix.drivers.contract import JointLimits, RobotReading
+
+    reading = RobotReading.zeros(iface.n_joints)
+    iface.wait_and_read(reading)
+    return safety.startup_checks(
+        iface,
+        reading,
+        q_start=q_start,
+        model_limits=JointLimits.of_robot(robot),
+        limits=safety.SafetyLimits(),
+    )
+
+
+def test_standin_ur_startup_zeroes_the_bias_and_refuses_a_far_pose(robots, safety):
+    from vfix.errors import StartupCheckFailed
+
+    arm = fake_rtde.FakeUR()
+    arm.wrench_base[:] = [4.0, 0.0, -12.0, 0.2, 0.0, 0.0]  # the tool's weight, unzeroed
+    a = _ur(arm)
+    far = arm.q.copy()
+    far[2] += 0.3  # the elbow 0.3 rad away from the scenario's start
+    with pytest.raises(StartupCheckFailed, match=r"not at the scenario's start: joint 3"):
+        _startup(safety, a, far, robots[0])
+    assert ("zeroFtSensor",) in arm.calls  # the bias was zeroed first (zeroFtSensor)
+    merged, checks = _startup(safety, a, arm.q.copy(), robots[0])
+    assert [c["check"] for c in checks] == ["limits", "ft_bias", "start_pose"]
+    assert "zeroed by the robot" in checks[1]["message"]
+    # the merged limits: the tighter of UR's datasheet and the model's
+    np.testing.assert_allclose(merged.q_max, np.minimum(robots[0].q_max, 2 * np.pi))
+    assert arm.speedj == [] and not any(c[0] == "setWatchdog" for c in arm.calls)  # no motion
+
+
+def test_standin_franka_startup_without_bias_zeroing_checks_the_rest_reading(robots, safety):
+    from vfix.errors import StartupCheckFailed
+
+    arm = fake_franka.FakeFranka()
+    arm.wrench_O[:] = [0.0, 0.0, 9.0, 0.0, 0.0, 0.0]  # 9 N at rest: a wrong load in Desk
+    a = _franka(arm)
+    with pytest.raises(StartupCheckFailed, match=r"\|f\| = 9\.00 N"):
+        _startup(safety, a, arm.q.copy(), robots[1])
+    arm.wrench_O[:] = [0.3, -0.2, 0.5, 0.01, 0.0, 0.02]
+    merged, checks = _startup(safety, a, arm.q.copy(), robots[1])
+    assert checks[1]["check"] == "ft_bias" and checks[1]["ok"]
+    assert merged.dtau_max[0] == 1000.0  # FR3's torque rate, kept by the merge
+    assert arm.torques == [] and not arm.controlling  # no motion
+
+
+def _layer(safety, iface, robot, kind):
+    from vfix.drivers.contract import JointLimits
+
+    merged = safety.merge_limits(iface.joint_limits(), JointLimits.of_robot(robot))
+    return safety.SafetyLayer(safety.SafetyLimits(), merged, kind, iface.period, robot)
+
+
+def test_standin_ur_stale_wrench_stops_within_the_period(robots, runner, safety):
+    from vfix.drivers.contract import CommandKind
+
+    arm = fake_rtde.FakeUR()
+    arm.wrench_base[:] = [0.4, -0.1, 0.2, 0.01, 0.0, 0.0]  # a live reading (not exact zeros)
+    a = _ur(arm)
+
+    class Freeze(Hold):
+        def step(self, q, dq, wrench, t):
+            if self.steps == 25:
+                arm.freeze_stamp = True  # RTDE packages stop arriving
+            return super().step(q, dq, wrench, t)
+
+    layer = _layer(safety, a, robots[0], CommandKind.VELOCITY)
+    res = runner.run_realtime(a, Freeze("velocity", 6, 0.02), 1.0, robot=robots[0], safety=layer)
+    assert res.status == "stopped" and res.faults[0]["kind"] == "StaleWrench"
+    k = res.faults[0]["sample"]
+    # 20 ms allowed: about 10 periods of 2 ms after the last fresh package, then the stop
+    assert 25 + 8 <= k <= 25 + 12 and "ms old" in res.faults[0]["message"]
+    assert len(arm.speedj) == k and arm.stop_clocks[-1] == pytest.approx(arm.clock)
+
+
+def test_standin_franka_zero_wrench_singularity_stops_as_stale(robots, runner, safety):
+    from vfix.drivers.contract import CommandKind
+
+    arm = fake_franka.FakeFranka()
+    arm.wrench_O[:] = [0.5, 0.0, 0.2, 0.0, 0.0, 0.0]
+    a = _franka(arm)
+
+    class Singular(Hold):
+        def step(self, q, dq, wrench, t):
+            if self.steps == 10:
+                arm.wrench_O[:] = 0.0  # libfranka: exactly zero near a singularity
+            return super().step(q, dq, wrench, t)
+
+    layer = _layer(safety, a, robots[1], CommandKind.TORQUE)
+    res = runner.run_realtime(a, Singular("torque", 7), 1.0, robot=robots[1], safety=layer)
+    assert res.status == "stopped" and res.faults[0]["kind"] == "StaleWrench"
+    k = res.faults[0]["sample"]
+    # k law commands, then in the same period the stop: zero torque, motion_finished, stop()
+    assert len(arm.torques) == k + 1 and arm.torques[-1] == [0.0] * 7
+    assert arm.finished and arm.stops == 1 and arm.double_writes == 0
+
+
+def test_standin_ur_joint_limit_approach_stops_within_the_period(robots, runner, safety):
+    from vfix.drivers.contract import CommandKind
+
+    arm = fake_rtde.FakeUR()
+    arm.q[0] = 2.90  # joint 1 near the model's limit 2.967 rad
+    arm.wrench_base[:] = [0.4, -0.1, 0.2, 0.01, 0.0, 0.0]  # a live reading (not exact zeros)
+    a = _ur(arm)
+    layer = _layer(safety, a, robots[0], CommandKind.VELOCITY)
+    # +0.5 rad/s toward the limit (the layer's acceleration limit ramps it up)
+    res = runner.run_realtime(a, Hold("velocity", 6, 0.5), 2.0, robot=robots[0], safety=layer)
+    assert res.status == "stopped" and res.faults[0]["kind"] == "SafetyLimit"
+    assert "joint 1" in res.faults[0]["message"]
+    k = res.faults[0]["sample"]
+    assert len(arm.speedj) == k and arm.stop_clocks[-1] == pytest.approx(arm.clock)
+    q_fault = res.log.q[k]
+    assert robots[0].q_max[0] - 0.02 < q_fault[0] < robots[0].q_max[0]  # stopped before it
