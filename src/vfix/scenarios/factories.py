@@ -180,6 +180,8 @@ def build_robot(t: Table, scenario_file: Path) -> tuple[Any, dict[str, Any]]:
         "q0": t.vector("q0", None, None),
         "position": t.vector("start_position", 3, None),
         "orientation": t.vector("start_orientation", 3, None),
+        # the null-space rest posture of a redundant arm (build_null_space)
+        "rest_posture": t.vector("rest_posture", None, None),
     }
     t.finish()
     if start["q0"] is None and start["position"] is None:
@@ -551,12 +553,79 @@ def _deviation(t: Table, dim: int) -> Any:
     return construct(ref.ConstantDeviation, t)
 
 
-def build_guidance(t: Table, manifold: Any, robot: Any, plant_table: Table) -> tuple[Any, Any]:
-    """A :class:`vfix.fixtures.GuidanceFixture` and its controller from ``[fixture]``."""
+NULL_SPACE_KEYS = ("stiffness", "damping", "limit_margin", "limit_stiffness")
+"""The keys of a scenario's ``[null_space]`` table (:class:`vfix.control.NullSpace` fields)."""
+
+
+def build_null_space(
+    t: Table | None, rest_posture: np.ndarray | None, robot: Any, *, switched: bool = False
+) -> Any:
+    """The :class:`vfix.control.redundancy.NullSpace` of a redundant arm (n > 6 joints) from
+    ``[null_space]`` (stiffness [N m/rad], damping [N m s/rad], each a number or one per
+    joint, limit_margin [rad], limit_stiffness [N m/rad]) and ``[robot] rest_posture`` (n,)
+    [rad]; None for a 6-joint arm.
+
+    ``switched``: the run is on another arm than the file's (``--robot``): on a 6-joint arm
+    the file's null-space keys are then dropped, not refused.
+
+    Raises:
+        ScenarioError: a key given for a 6-joint robot (naming it), an unknown key, or a value
+            the NullSpace refuses (naming the key).
+    """
+    from vfix.control.redundancy import NullSpace, null_space_record
+
+    n = int(robot.nq)
+    if n <= 6:
+        if switched:
+            return None
+        if rest_posture is not None:
+            raise ScenarioError(
+                f"robot.rest_posture is given, but the robot has {n} joints: a null-space rest "
+                'posture needs a redundant arm (n > 6, e.g. [robot] name = "vfix7"); remove '
+                "the key",
+                file=None if t is None else t.file,
+                key="robot.rest_posture",
+                value=rest_posture.tolist(),
+            )
+        if t is not None:
+            raise t.error(
+                None,
+                f"is given, but the robot has {n} joints: the null-space behaviour needs a "
+                'redundant arm (n > 6, e.g. [robot] name = "vfix7"); remove the table',
+            )
+        return None
+    kw: dict[str, Any] = {}
+    if t is not None:
+        for key in NULL_SPACE_KEYS:
+            if key in t:
+                kw[key] = t.raw(key)
+        t.finish()
+    if rest_posture is not None:
+        kw["rest_posture"] = rest_posture
+    try:
+        ns = NullSpace(**kw)
+        # the checks against the robot (lengths, limits) now, with the key in the message
+        null_space_record(ns, n, robot.q_min, robot.q_max, robot.q_home)
+        return ns
+    except ConfigurationError as exc:
+        name = exc.name or "null_space"
+        key = "robot.rest_posture" if name == "rest_posture" else f"null_space.{name}"
+        raise ScenarioError(
+            str(exc), file=None if t is None else t.file, key=key, value=exc.value
+        ) from exc
+
+
+def build_guidance(
+    t: Table, manifold: Any, robot: Any, plant_table: Table, null_space: Any = None
+) -> tuple[Any, Any]:
+    """A :class:`vfix.fixtures.GuidanceFixture` and its controller from ``[fixture]``
+    (``null_space``: the law's :class:`~vfix.control.redundancy.NullSpace`, n > 6 joints)."""
     from vfix.fixtures import GuidanceFixture
 
     law = t.str("law", "dynamic", choices=("dynamic", "kinematic"))
     extra: dict[str, Any] = {"manifold": manifold}
+    if null_space is not None:
+        extra["null_space"] = null_space
     if "gains" in t:
         extra["gains"] = _gains(t.table("gains"), law)
     if "impedance" in t:

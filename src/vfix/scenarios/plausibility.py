@@ -253,9 +253,10 @@ def _reach(robot: Any) -> float:
     rng = np.random.default_rng(0)
     lo = np.where(np.isfinite(robot.q_min), robot.q_min, -np.pi)
     hi = np.where(np.isfinite(robot.q_max), robot.q_max, np.pi)
-    base = np.asarray(robot.fk(np.zeros(6), frame=None)[0]) * 0.0
+    n = int(robot.nq)
+    base = np.asarray(robot.fk(np.zeros(n), frame=None)[0]) * 0.0
     reach = 0.0
-    for q in rng.uniform(lo, hi, size=(400, 6)):
+    for q in rng.uniform(lo, hi, size=(400, n)):
         reach = max(reach, float(np.linalg.norm(np.asarray(robot.fk(q)[0]) - base)))
     with contextlib.suppress(AttributeError):
         robot._vfix_reach = reach

@@ -60,6 +60,7 @@ DESCRIPTION_KEYS = (
     "sensor_frame",
     "package_dirs",
     "locked_joints",
+    "rest_posture",  # one angle per joint of that arm (the null space's, n > 6)
 )
 """``[robot]`` keys that describe one particular arm (dropped when ``--robot`` picks another)."""
 

@@ -269,6 +269,12 @@ def _build_objects(
     if not manifolds:
         raise top.error("manifold", "at least one [[manifold]] table is required")
 
+    null_space = fx.build_null_space(
+        top.table("null_space", None) if "null_space" in top else None,
+        start["rest_posture"],
+        robot,
+        switched=file_robot is not None,
+    )
     fixture = region = None
     if kind == "guidance":
         if len(manifolds) != 1:
@@ -276,7 +282,9 @@ def _build_objects(
                 "manifold", f"a guidance fixture takes one manifold, got {len(manifolds)}"
             )
         fixture_table = top.table("fixture")
-        fixture, controller = fx.build_guidance(fixture_table, manifolds[0], robot, plant_table)
+        fixture, controller = fx.build_guidance(
+            fixture_table, manifolds[0], robot, plant_table, null_space
+        )
     else:
         region_table = (
             top.table("region", None) if "region" in top else Table({}, str(sc.file), "region")
