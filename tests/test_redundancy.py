@@ -156,7 +156,7 @@ def test_rest_posture_defaults_to_the_reset_configuration() -> None:
     rec = _record(NullSpace(), q_reset)
     np.testing.assert_array_equal(rec["q_rest"][0], q_reset)
     assert rec["active"][0] == 1.0
-    np.testing.assert_array_equal(rec["eye"][0], np.eye(N))
+    np.testing.assert_array_equal(rec["w_vel"][0], 6.0 * np.eye(N))  # diag(B_n)
     assert null_space_record(NullSpace(), 6, -np.ones(6), np.ones(6), np.zeros(6))["active"] == 0
     assert null_space_dtype(N) is null_space_dtype(N)
 
@@ -408,3 +408,21 @@ def test_kinematic_pfc_seven_joints_task_error_decays_like_exp_posture_returns(r
         xi0.append(ctl0.telemetry()["xi"])
         q, dq = q + DT * u, u
     np.testing.assert_allclose(np.array(xi0), xi[:300], atol=1e-4 * np.abs(xi[0]).max())
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_velocity_weight_keeps_the_posture_gradient_a_descent_direction(seed: int) -> None:
+    """With per-joint dampings B_n the velocity laws project q̇0 = −B_n⁻¹ ∇V in the metric
+    W = B_n (the record's ``w_vel``): ∇Vᵀ x ≤ 0 for the null-space part x of the command."""
+    rng = np.random.default_rng(200 + seed)
+    J = rng.normal(size=(6, N))
+    b = rng.uniform(0.5, 20.0, N)
+    rec = null_space_record(NullSpace(damping=b), N, -np.ones(N), np.ones(N), np.zeros(N))[0]
+    W = rec["w_vel"]
+    np.testing.assert_array_equal(W, np.diag(b))
+    for _ in range(20):
+        dq0 = rng.normal(size=N)
+        grad = -b * dq0  # ∇V = −B_n q̇0
+        x = _resolve(J, W, np.zeros(6), dq0)
+        np.testing.assert_allclose(J @ x, 0.0, atol=1e-10)
+        assert grad @ x <= 1e-12 * np.linalg.norm(grad) * np.linalg.norm(x)

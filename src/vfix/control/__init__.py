@@ -55,5 +55,7 @@ __getattr__, __all__ = lazy_exports(
         "KinematicPFC": ".pfc",
         "AdmittanceController": ".admittance",
         "SetpointController": ".setpoint",
+        # redundant arms (n > 6): the null-space behaviour of the manifold laws
+        "NullSpace": ".redundancy",
     },
 )

@@ -737,7 +737,8 @@ def nb_feedback_velocity(
     finite, else STATUS_OK.
 
     For n > 6 joints the projected secondary task (:func:`vfix.control.redundancy.nb_resolve`
-    with W = I): q̇_ref = Ĵ⁺ v + (I − Ĵ⁺Ĵ) q̇0 with the posture velocity q̇0 of the null-space
+    with W = B_n, = I for a scalar damping): q̇_ref = Ĵ⁺ v + (I − Ĵ⁺Ĵ) q̇0 with the posture
+    velocity q̇0 of the null-space
     record ``ns`` at q (n,) (:func:`~vfix.control.redundancy.nb_posture_velocity`); Ĵ q̇_ref
     = v exactly, as for n = 6.
     """
@@ -748,7 +749,7 @@ def nb_feedback_velocity(
         return nb_command_status(cmd)
     dq0 = np.empty(n)
     nb_posture_velocity(ns, q, dq0)
-    if not nb_resolve(J_hat, ns.eye.reshape((n, n)), v, dq0, cmd[:]):
+    if not nb_resolve(J_hat, ns.w_vel.reshape((n, n)), v, dq0, cmd[:]):
         return STATUS_JHAT_SINGULAR
     return nb_command_status(cmd)
 
@@ -772,8 +773,8 @@ def nb_torque_stage(
     With τ_f(q̇) the model's friction inside n (``nle``), n_rb = n − τ_f(q̇) and the command
     of :func:`nb_law_step` τ = n − J_gᵀ f + D x, the new command is
     ``τ_d = τ − τ_f(q̇) + τ_ff + b̂ + ĉ ⊙ s`` (docs/equations.md, "Friction"): τ_ff the
-    feedforward (``fc.mode``: the model's friction at q̇_r = Ĵ⁻¹ ŷ̇^p (n > 6: the least-norm
-    solution Ĵ⁺ ŷ̇^p, the null space's reference velocity being zero), at q̇, or none),
+    feedforward (``fc.mode``: the model's friction at q̇_r = Ĵ⁻¹ ŷ̇^p (n > 6: the B_n-weighted
+    least-norm solution, the null space's reference velocity being zero), at q̇, or none),
     s = tanh(q̇_r / v_ff) and (b̂, ĉ) the disturbance estimate. Over the period [t_{k−1}, t_k]
     the plant obeys ∫ D q̈ = ∫ (τ_d + J_gᵀ f − n_rb − τ_f,plant); with D̄ = (D_{k−1} + D_k)/2 the
     momentum balance gives the unexplained torque
@@ -814,8 +815,8 @@ def nb_torque_stage(
         qr = np.empty(n)
         if n == TASK_DOF:
             solved = nb_solve(J_hat, yr, qr)
-        else:  # the least-norm q̇_r (no null-space reference velocity; vfix.control.redundancy)
-            solved = nb_resolve(J_hat, law.ns.eye.reshape((n, n)), yr, np.zeros(n), qr)
+        else:  # the B_n-weighted least-norm q̇_r (no null-space reference velocity)
+            solved = nb_resolve(J_hat, law.ns.w_vel.reshape((n, n)), yr, np.zeros(n), qr)
         if solved:
             inv_ff = fc.inv_vs_ff
             for i in range(n):

@@ -15,8 +15,8 @@ which is the solution of Ĵ x = a closest to the secondary-task value x0 in the 
   projector N̄ᵀ = I − Ĵᵀ Λ Ĵ D⁻¹ (Khatib 1987); Ĵ D⁻¹ N̄ᵀ = 0, so the posture torque τ0
   produces no task acceleration and the task-space error dynamics are exactly the designed
   ones.
-* Velocity laws (29)/(43): x = q̇_ref, a = v, W = I, x0 = q̇0: q̇_ref = Ĵ⁺ v + (I − Ĵ⁺ Ĵ) q̇0,
-  the projected secondary task (Ĵ N = 0).
+* Velocity laws (29)/(43): x = q̇_ref, a = v, W = B_n (the damping; W = I for a scalar one),
+  x0 = q̇0: q̇_ref = Ĵ⁺ v + (I − Ĵ⁺ Ĵ) q̇0, the projected secondary task (Ĵ N = 0).
 
 τ0 is a joint-space posture impedance K (q_r − q) − B q̇ plus a joint-limit spring
 (:func:`nb_posture_torque`); q̇0 = B⁻¹ (K (q_r − q) + limit term) is the massless limit of the
@@ -103,7 +103,7 @@ class NullSpace:
     the null space of the task Jacobian Ĵ (docs/redundancy.md): the torque laws (17)/(39) apply
     τ0 = K_n (q_r − q) − B_n q̇ + τ_lim through the dynamically consistent projector N̄ᵀ, the
     velocity laws (29)/(43) command q̇0 = B_n⁻¹ (K_n (q_r − q) + τ_lim) projected by
-    I − Ĵ⁺Ĵ (:func:`nb_resolve`).
+    I − Ĵ⁺Ĵ (weighted by B_n for per-joint dampings; :func:`nb_resolve`).
 
     Attributes:
         rest_posture: q_r (n,) [rad] the posture the null space returns to; None: the
@@ -162,7 +162,9 @@ def null_space_dtype(n: int) -> np.dtype:
     * ``q_rest`` (n,) [rad], ``k`` (n,) K_n [N m/rad], ``b`` (n,) B_n [N m s/rad];
     * ``margin`` (n,) [rad], ``k_lim`` (n,) [N m/rad], ``q_lo``, ``q_hi`` (n,) [rad] the joint
       limits (±inf: none);
-    * ``eye`` (n, n): the identity, W of the velocity laws;
+    * ``w_vel`` (n, n): diag(B_n), W of the velocity laws (the identity times B_n for a scalar
+      damping, the weight that keeps the projected posture gradient a descent direction for
+      per-joint dampings, docs/redundancy.md);
     * ``active``: 1.0 for n > 6 (the laws resolve the redundancy), 0.0 for n = 6;
     * telemetry of the last sample: ``x0`` (n,) the secondary task before projection (τ0 [N m]
       or q̇0 [rad/s]), ``e_norm`` ‖q_r − q‖ [rad].
@@ -177,7 +179,7 @@ def null_space_dtype(n: int) -> np.dtype:
             ("k_lim", _F8, vec),
             ("q_lo", _F8, vec),
             ("q_hi", _F8, vec),
-            ("eye", _F8, (n, n)),
+            ("w_vel", _F8, (n, n)),
             ("active", _F8),
             ("x0", _F8, vec),
             ("e_norm", _F8),
@@ -266,7 +268,7 @@ def null_space_record(
     rec["k_lim"] = np.full(n, null_space.limit_stiffness)
     rec["q_lo"] = lo
     rec["q_hi"] = hi
-    rec["eye"] = np.eye(n)
+    rec["w_vel"] = np.diag(rec["b"][0])
     rec["active"] = 1.0 if n > TASK_DOF else 0.0
     rec["x0"] = 0.0
     rec["e_norm"] = 0.0
@@ -378,7 +380,7 @@ def nb_resolve(
 
     The solution of Ĵ x = a nearest to x0 in the metric W; with W = D and x0 = D⁻¹ τ0 the
     dynamically consistent resolution of the torque laws (17)/(39), with W = I and x0 = q̇0 the
-    projected secondary task of the velocity laws (29)/(43) (module docstring).
+    projected secondary task of the velocity laws (29)/(43) with W = B_n (module docstring).
 
     Args:
         J_hat: Ĵ (6, n), full row rank.
