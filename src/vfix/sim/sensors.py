@@ -33,6 +33,7 @@ from typing import Any, Literal, NamedTuple
 import numpy as np
 from numba import njit
 
+from vfix._jit import compiled_entry
 from vfix._validate import as_finite_float, as_nonnegative, as_positive, as_vector
 from vfix.errors import ConfigurationError
 from vfix.geometry.primitives import nb_wrench_sensor_to_world, nb_wrench_world_to_sensor
@@ -149,6 +150,20 @@ def _sensor_kernel(st, faults, w, t, out):
     return refill
 
 
+_entry: Any = None
+
+
+def _sensor_entry() -> Any:
+    """:func:`_sensor_kernel`'s compiled entry (:func:`vfix._jit.compiled_entry`) for the state
+    and fault records, a C-contiguous float64 wrench (6,), a float t and out (6,): the
+    dispatcher would type the two records on every sample."""
+    global _entry
+    if _entry is None:
+        st, faults = np.zeros(1, dtype=sensor_dtype()), np.zeros(0, dtype=fault_dtype())
+        _entry = compiled_entry(_sensor_kernel, (st, faults, np.zeros(6), 0.0, np.empty(6)))
+    return _entry
+
+
 def _wrench_args(w: Any, p_tcp: Any, p_sensor: Any, R_sensor: Any) -> tuple[np.ndarray, ...]:
     return (
         np.ascontiguousarray(w, dtype=np.float64).reshape(6),
@@ -244,6 +259,7 @@ class ForceTorqueSensor:
         self._std = np.array([self.noise_std_force] * 3 + [self.noise_std_torque] * 3)
         self._noisy = bool(self.noise_std_force > 0.0 or self.noise_std_torque > 0.0)
         self._faults: list[SensorFault] = []
+        self._kernel = _sensor_entry()
         self._st = np.zeros(1, dtype=sensor_dtype())
         self._s = self._st.view(np.recarray)[0]
         self._fault_windows = np.zeros(0, dtype=fault_dtype())
@@ -349,7 +365,12 @@ class ForceTorqueSensor:
         if t == self._last_t:
             return self._s.last.copy()
         w = wrench_sensor_true
-        if w.__class__ is not np.ndarray or w.dtype is not _F64 or w.shape != (6,):
+        if (
+            w.__class__ is not np.ndarray
+            or w.dtype is not _F64
+            or w.shape != (6,)
+            or not w.flags.c_contiguous
+        ):
             w = np.ascontiguousarray(w, dtype=np.float64)
             if w.shape != (6,):
                 raise ConfigurationError(
@@ -358,7 +379,7 @@ class ForceTorqueSensor:
                     value=wrench_sensor_true,
                 )
         out = np.empty(6)
-        if _sensor_kernel(self._st, self._fault_windows, w, t, out):
+        if self._kernel(self._st, self._fault_windows, w, t, out):
             self._refill()
         if self.fault_hook is not None:
             out = np.array(self.fault_hook(t, out), dtype=np.float64).reshape(6)
