@@ -426,3 +426,54 @@ def test_velocity_weight_keeps_the_posture_gradient_a_descent_direction(seed: in
         x = _resolve(J, W, np.zeros(6), dq0)
         np.testing.assert_allclose(J @ x, 0.0, atol=1e-10)
         assert grad @ x <= 1e-12 * np.linalg.norm(grad) * np.linalg.norm(x)
+
+
+def test_surface_laws_seven_joints_transversal_error_as_designed(robot7) -> None:  # type: ignore[no-untyped-def]
+    """The SFC pair on a plane: dynamic SFC on the MuJoCo vfix7 plant (designed third-order
+    response within 1 %), kinematic SFC with q̇ = q̇_ref (e^(−a_ξ t) within 1 %), both with a
+    0.3 rad self-motion posture error at the start that decreases."""
+    from vfix.control import DynamicGains, DynamicSFC, KinematicGains, KinematicSFC
+    from vfix.geometry import Plane
+    from vfix.sim.plant import MujocoPlant, PlantConfig
+
+    plane = Plane([0.45, 0.0, 0.35], [0.0, 0.0, 1.0], orientation=SIG7)
+    q0 = robot7.inverse_kinematics(
+        np.array([0.47, 0.03, 0.356]), SIG7, q0=robot7.q_home, min_limit_margin=0.1
+    )
+    rest = _self_motion(robot7, q0, 0.3)
+    ns = NullSpace(rest_posture=rest)
+
+    dyn = DynamicSFC(robot7, plane, transversal="hard", orientation="hard", null_space=ns)
+    plant = MujocoPlant.builtin(PlantConfig(command_mode="torque", friction=False), name="vfix7")
+    plant.reset(q0)
+    m = plant.measure()
+    dyn.reset(m.q, m.dq, m.t)
+    xi, pe = [], []
+    for _ in range(400):
+        m = plant.measure()
+        tau = dyn.step(m.q, m.dq, np.zeros(6), m.t)
+        tel = dyn.telemetry()
+        xi.append(tel["xi"][0])
+        pe.append(tel["posture_error"][0])
+        plant.step(tau, np.zeros(6))
+    xi = np.array(xi)
+    assert abs(xi[0]) > 5e-3
+    designed = designed_sampled_response(DynamicGains.paper().a_xi, xi[0], len(xi))
+    assert np.max(np.abs(xi - designed)) < 0.01 * abs(xi[0])
+    assert pe[-1] < 0.7 * pe[0]
+
+    kin = KinematicSFC(robot7, plane, null_space=ns)
+    q, dq = q0.copy(), np.zeros(N)
+    kin.reset(q, dq, 0.0)
+    xi, pe = [], []
+    for k in range(400):
+        u = kin.step(q, dq, np.zeros(6), k * DT)
+        tel = kin.telemetry()
+        xi.append(tel["xi"][0])
+        pe.append(tel["posture_error"][0])
+        q, dq = q + DT * u, u
+    xi = np.array(xi)
+    t = np.arange(len(xi)) * DT
+    a = KinematicGains.paper_table6().a_xi
+    assert np.max(np.abs(xi - xi[0] * np.exp(-a * t))) < 0.01 * abs(xi[0])
+    assert pe[-1] < 0.7 * pe[0]
