@@ -429,6 +429,11 @@ def bench_run() -> list[Row]:
 
 
 # -------------------------------------------------------------------------------- scripts
+SCRIPT_ARGS = {"bench_realtime.py": ["--duration", "3"]}
+"""Arguments of scripts whose defaults outlast the per-script limit (bench_realtime: 60 s per
+case by default; the suite's short run shows the table, not the measurement)."""
+
+
 def run_scripts(timeout: float, deadline: float) -> list[dict[str, Any]]:
     out = []
     for path in sorted(HERE.glob("bench_*.py")):
@@ -441,7 +446,7 @@ def run_scripts(timeout: float, deadline: float) -> list[dict[str, Any]]:
         t0 = time.perf_counter()
         try:
             res = subprocess.run(
-                [sys.executable, str(path)],
+                [sys.executable, str(path), *SCRIPT_ARGS.get(path.name, [])],
                 cwd=HERE.parent,
                 capture_output=True,
                 text=True,

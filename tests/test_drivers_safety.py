@@ -194,3 +194,15 @@ def test_drive_dry_run_on_the_sim_reads_never_moves_and_writes_its_outputs(tmp_p
     assert [c["check"] for c in rt["startup_checks"]] == ["limits", "ft_bias", "start_pose"]
     assert json.loads((out / "metrics.json").read_text())["dry_run"] is True
     assert (out / "log.npz").is_file()
+
+
+def test_without_reported_rate_limits_the_commands_within_bounds_pass_unchanged():
+    lim = JointLimits(q_min=[-3] * 3, q_max=[3] * 3, dq_max=2.0, tau_max=100.0)
+    for kind, cap in ((CommandKind.TORQUE, 100.0), (CommandKind.VELOCITY, 1.8)):
+        layer = SafetyLayer(SafetyLimits(), lim, kind, 0.001)
+        layer.reset(RobotReading.zeros(3))
+        rng = np.random.default_rng(0)
+        for _ in range(50):  # jumps far beyond any rate limit, within the magnitude caps
+            cmd = rng.uniform(-cap, cap, 3)
+            np.testing.assert_array_equal(layer.limit(cmd.copy()), cmd)
+        assert sum(layer.clipped.values()) == 0

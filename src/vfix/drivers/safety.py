@@ -17,7 +17,8 @@ a driver run has
   ``workspace`` box;
 * **command limits** (:meth:`SafetyLayer.limit`, in place, counted): velocity mode — |q̇_ref,i|
   ≤ ``dq_ratio`` q̇_max,i and |Δq̇_ref,i| ≤ q̈_max,i dt (acceleration); torque mode —
-  |τ_i| ≤ ``tau_ratio`` τ_max,i and |Δτ_i| ≤ τ̇_max,i dt (torque rate; Franka's 1000 N m/s).
+  |τ_i| ≤ ``tau_ratio`` τ_max,i and |Δτ_i| ≤ τ̇_max,i dt (torque rate; Franka's 1000 N m/s);
+  the rate limits are the robot's (``JointLimits``) or set in :class:`SafetyLimits`.
 
 docs/hardware.md has the checklist to go through before enabling motion.
 """
@@ -45,12 +46,6 @@ __all__ = [
 
 _log = logging.getLogger(__name__)
 
-DEFAULT_DDQ_MAX = 10.0
-"""Acceleration limit of the velocity command [rad/s²] where the robot reports none."""
-
-DEFAULT_DTAU_MAX = 1000.0
-"""Torque-rate limit [N m/s] where the robot reports none (libfranka's ``kMaxTorqueRate``)."""
-
 
 @dataclass
 class SafetyLimits:
@@ -59,11 +54,14 @@ class SafetyLimits:
     Attributes:
         q_margin: a joint this close to (or beyond) its limit stops the run [rad].
         dq_ratio: velocity commands are clipped at this fraction of q̇_max (0, 1].
-        ddq_max: acceleration limit of the velocity command [rad/s²] (None: the robot's, else
-            :data:`DEFAULT_DDQ_MAX`).
+        ddq_max: acceleration limit of the velocity command [rad/s²] (None: the robot's,
+            ``JointLimits.ddq_max``; none where it reports none).
         tau_ratio: torque commands are clipped at this fraction of τ_max (0, 1].
-        dtau_max: torque-rate limit [N m/s] (None: the robot's, else
-            :data:`DEFAULT_DTAU_MAX`).
+        dtau_max: torque-rate limit [N m/s] (None: the robot's, ``JointLimits.dtau_max``, e.g.
+            Franka's 1000 on the command without gravity; none where it reports none). A
+            rate limit the law does not know changes its closed loop: the simulated plant's
+            torque includes gravity, and 1000 N m/s would clip most periods of a dynamic
+            law on the built-in arm.
         workspace: the TCP box ``((x0, y0, z0), (x1, y1, z1))`` [m], world, or None.
         wrench_max_age: a wrench reading older than this stops the run [s].
         pose_tolerance: the start-up pose may differ from the scenario's start by this much
@@ -284,19 +282,13 @@ class SafetyLayer:
         self._hi = jl.q_max - limits.q_margin
         self._dq_max = jl.dq_max.copy()
         self._v_cap = limits.dq_ratio * jl.dq_max
-        ddq = limits.ddq_max if limits.ddq_max is not None else None
-        self._a_step = (
-            np.full(jl.n, ddq)
-            if ddq is not None
-            else np.where(np.isfinite(jl.ddq_max), jl.ddq_max, DEFAULT_DDQ_MAX)
-        ) * self.period
+        ddq = limits.ddq_max
+        self._a_step = (np.full(jl.n, ddq) if ddq is not None else jl.ddq_max) * self.period
         self._tau_cap = limits.tau_ratio * jl.tau_max
         dtau = limits.dtau_max
-        self._r_step = (
-            np.full(jl.n, dtau)
-            if dtau is not None
-            else np.where(np.isfinite(jl.dtau_max), jl.dtau_max, DEFAULT_DTAU_MAX)
-        ) * self.period
+        self._r_step = (np.full(jl.n, dtau) if dtau is not None else jl.dtau_max) * self.period
+        self._a_on = bool(np.isfinite(self._a_step).any())
+        self._r_on = bool(np.isfinite(self._r_step).any())
         self._prev = np.zeros(jl.n)
         self._have_prev = False
         self._lo_box = self._hi_box = None
@@ -361,12 +353,14 @@ class SafetyLayer:
         prev = self._prev
         if self.kind is CommandKind.VELOCITY:
             cap, step, k1, k2 = self._v_cap, self._a_step, "velocity", "acceleration"
+            rate_on = self._a_on
         else:
             cap, step, k1, k2 = self._tau_cap, self._r_step, "torque", "torque_rate"
+            rate_on = self._r_on
         if np.any(np.abs(cmd) > cap):
             np.clip(cmd, -cap, cap, out=cmd)
             self.clipped[k1] += 1
-        if self._have_prev:
+        if self._have_prev and rate_on:
             lo, hi = prev - step, prev + step
             if np.any(cmd < lo) or np.any(cmd > hi):
                 np.clip(cmd, lo, hi, out=cmd)
@@ -381,8 +375,8 @@ class SafetyLayer:
         return {
             "q_margin": lim.q_margin,
             "dq_ratio": lim.dq_ratio,
-            "accel_step": self._a_step.tolist() if self.kind is CommandKind.VELOCITY else None,
-            "torque_rate_step": self._r_step.tolist() if self.kind is CommandKind.TORQUE else None,
+            "accel_step": _finite(self._a_step) if self.kind is CommandKind.VELOCITY else None,
+            "torque_rate_step": _finite(self._r_step) if self.kind is CommandKind.TORQUE else None,
             "workspace": None
             if lim.workspace is None
             else [np.asarray(b).tolist() for b in lim.workspace],
@@ -390,6 +384,10 @@ class SafetyLayer:
             "clipped": dict(self.clipped),
             "joint_limits": self.joint_limits.to_dict(),
         }
+
+
+def _finite(a: np.ndarray) -> list[float | None]:
+    return [float(x) if math.isfinite(x) else None for x in a]
 
 
 def supervised(built: Any) -> Any:

@@ -210,7 +210,9 @@ class SimRobot(RobotInterface):
         if self.realtime:
             deadline = self._t0 + self._k * self._dt
             now = self._clock()
-            late = int((now - deadline) / self._dt) if now > deadline else 0
+            if now < deadline:  # (a sleep that overshoots a whole period is a miss too)
+                now = wait_until(deadline, self.spin, self._clock, self._sleep)
+            late = int((now - deadline) / self._dt)
             if late >= 1 and self._started and not self._stopped:
                 # the loop missed `late` periods: the drives ran them with the held command
                 for _ in range(min(late, self.max_catch_up)):
@@ -220,8 +222,6 @@ class SimRobot(RobotInterface):
                     self._t0 = now - self._k * self._dt
             elif late >= 1 and not self._started:
                 self._k += late  # a dry run's reads: count the periods that went by
-            else:
-                wait_until(deadline, self.spin, self._clock, self._sleep)
         m = self.plant.measure()
         reading.q[:] = m.q
         reading.dq[:] = m.dq
