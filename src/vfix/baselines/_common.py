@@ -479,7 +479,14 @@ def step_wrench(fixture: str, is_reset: bool | None, wrench: Any) -> np.ndarray:
 
 
 def check_robot(robot: Any) -> Any:
-    """The robot must have ``compute`` and 6 joints (square J_g)."""
+    """The robot must have ``compute`` and exactly 6 joints (square J_g): the baselines are
+    the paper's comparison methods on its 6-joint arm
+    (:func:`~vfix.control.square_arm.require_square_arm`).
+
+    Raises:
+        ConfigurationError: no ``compute``, or ``robot.nq`` != 6 (naming nq, why, and what to
+            use instead).
+    """
     if not hasattr(robot, "compute"):
         raise ConfigurationError(
             f"robot must be a vfix.robot.Robot (with compute(q, dq)), got {robot!r}",
