@@ -431,3 +431,26 @@ def nb_resolve(
             s += Y[i, r] * res[r]
         x_out[i] = s
     return True
+
+
+def robot_null_space_record(
+    null_space: NullSpace | None,
+    robot: Any,
+    q_reset: np.ndarray,
+    out: np.ndarray | None = None,
+) -> np.ndarray:
+    """:func:`null_space_record` of ``null_space`` (None: ``NullSpace()``) for ``robot``: its
+    ``nq`` joints and joint limits ``q_min``/``q_max`` [rad] (a robot model without them:
+    none, ±inf). ``q_reset`` (n,) [rad] is the rest posture if ``null_space.rest_posture`` is
+    None; ``out`` as for :func:`null_space_record`."""
+    n = int(robot.nq)
+    lo = getattr(robot, "q_min", None)
+    hi = getattr(robot, "q_max", None)
+    return null_space_record(
+        NullSpace() if null_space is None else null_space,
+        n,
+        np.full(n, -np.inf) if lo is None else lo,
+        np.full(n, np.inf) if hi is None else hi,
+        q_reset,
+        out,
+    )

@@ -30,7 +30,13 @@ from vfix.control.contract import ControllerBase
 from vfix.control.controller import _choice
 from vfix.control.gains import Impedance, KinematicGains
 from vfix.control.orientation import CompliantOrientation
-from vfix.control.square_arm import require_square_arm
+from vfix.control.redundancy import (
+    NullSpace,
+    nb_posture_velocity,
+    nb_resolve,
+    robot_null_space_record,
+)
+from vfix.control.square_arm import TASK_DOF, require_arm
 from vfix.errors import ConfigurationError, SingularityError
 from vfix.geometry.primitives import nb_solve, t_euler, t_mat, t_mtm, t_mv, t_scale, t_T
 from vfix.geometry.rotations import (
@@ -47,6 +53,7 @@ logger = logging.getLogger(__name__)
 @njit(cache=True)
 def _setpoint_kernel(
     J: np.ndarray,
+    q: np.ndarray,
     dq: np.ndarray,
     p: np.ndarray,
     R_e: np.ndarray,
@@ -56,11 +63,16 @@ def _setpoint_kernel(
     omega_p: np.ndarray,
     a_xi: float,
     a_r: float,
+    ns: Any,
     out: np.ndarray,
 ) -> bool:
-    """(32): out[0:6] = q̇_ref, out[6:9] = φ_ep, out[9:12] = ṗ = J q̇ (translational);
+    """(32): out[0:n] = q̇_ref, out[n:n+3] = φ_ep, out[n+3:n+6] = ṗ = J q̇ (translational);
     False if J is singular. The rotations, T(φ_ep) of (47) and the LU solve are
-    :mod:`vfix.geometry.primitives`."""
+    :mod:`vfix.geometry.primitives`; for n > 6 (``ns.active``, the null-space record of
+    :mod:`vfix.control.redundancy`) q̇_ref = J⁺ v + (I − J⁺J) q̇0 with the posture velocity
+    q̇0 (:func:`~vfix.control.redundancy.nb_posture_velocity`,
+    :func:`~vfix.control.redundancy.nb_resolve` with W = I)."""
+    n = q.shape[0]
     Rp = t_mat(R_p)
     phi = t_euler(t_mtm(Rp, t_mat(R_e)))  # φ_ep = ZYX(R_pᵀ R_e)
     w = t_mv(Rp, t_mv(t_T(phi), t_scale(a_r, phi)))  # R_p T(φ_ep) a_r φ_ep
@@ -68,14 +80,19 @@ def _setpoint_kernel(
     for i in range(3):
         v[i] = v_v[i] - a_xi * (p[i] - p_v[i])
         v[3 + i] = omega_p[i] - w[i]
-    if not nb_solve(J, v, out[:6]):
+    if ns.active != 0.0:
+        dq0 = np.empty(n)
+        nb_posture_velocity(ns, q, dq0)
+        if not nb_resolve(J, ns.eye[:, :], v, dq0, out[:n]):
+            return False
+    elif not nb_solve(J, v, out[:6]):
         return False
     for i in range(3):
-        out[6 + i] = phi[i]
+        out[n + i] = phi[i]
         s = 0.0
-        for j in range(6):
+        for j in range(n):
             s += J[i, j] * dq[j]
-        out[9 + i] = s
+        out[n + 3 + i] = s
     return True
 
 
@@ -83,7 +100,7 @@ class SetpointController(ControllerBase):
     """Kinematic set-point controller (velocity command), law (32) with a position set point.
 
     Args:
-        robot: :class:`vfix.robot.Robot` (6 DOF; ``compute(q, dq) -> RobotState``).
+        robot: :class:`vfix.robot.Robot` (n >= 6 joints; ``compute(q, dq) -> RobotState``).
         point: set point p_v (3,) [m] in the world frame, or None: hold the TCP position
             measured at :meth:`reset`.
         dt: sample time [s] (> 0; integration of a soft orientation's impedance).
@@ -93,6 +110,9 @@ class SetpointController(ControllerBase):
         orientation: ``"hard"`` (default: R_p = R_d) or ``"soft"`` (compliant about R_d).
         orientation_reference: R_d as ZYX angles (3,) [rad], or None: the orientation measured
             at :meth:`reset`.
+        null_space: the null-space behaviour of a redundant arm (n > 6):
+            :class:`~vfix.control.redundancy.NullSpace` (None: its defaults; the rest posture
+            None is q at :meth:`reset`); not used for n = 6.
 
     Attributes:
         command_mode: ``"velocity"``.
@@ -111,9 +131,19 @@ class SetpointController(ControllerBase):
         impedance: Impedance | None = None,
         orientation: str = "hard",
         orientation_reference: Any = None,
+        null_space: NullSpace | None = None,
     ) -> None:
-        require_square_arm(robot, type(self).__name__)
+        self.nq = nq = require_arm(robot, type(self).__name__)
         self.robot = robot
+        self.null_space = NullSpace() if null_space is None else null_space
+        if not isinstance(self.null_space, NullSpace):
+            raise ConfigurationError(
+                f"null_space must be a NullSpace or None, got {null_space!r}",
+                name="null_space",
+                value=null_space,
+            )
+        # the null-space record (n > 6: filled again at reset, rest posture None = that q)
+        self._ns = robot_null_space_record(self.null_space, robot, np.zeros(nq))
         self.dt = as_positive(dt, "dt")
         self.gains = KinematicGains.paper_table7() if gains is None else gains
         if not isinstance(self.gains, KinematicGains):
@@ -138,7 +168,7 @@ class SetpointController(ControllerBase):
         self._R_d = np.eye(3)
         self._R_p = np.eye(3)
         self._omega_p = np.zeros(3)
-        self._out = np.zeros(12)
+        self._out = np.zeros(nq + 6)
         self._p = np.full(3, np.nan)
         self._p_used = np.full(3, np.nan)
         self._v_used = np.zeros(3)
@@ -161,8 +191,8 @@ class SetpointController(ControllerBase):
         """Initialise from the measured state.
 
         Args:
-            q: joint positions (6,) [rad].
-            dq: joint velocities (6,) [rad/s].
+            q: joint positions (n,) [rad].
+            dq: joint velocities (n,) [rad/s].
             t: time [s].
             point: new set point (3,) [m]; None keeps the configured one, or holds the
                 measured TCP position if none is configured.
@@ -170,9 +200,11 @@ class SetpointController(ControllerBase):
         Raises:
             SingularityError: a soft orientation starting at a relative ZYX ϑ of ±90°.
         """
-        q = as_vector(q, "q", 6)
-        dq = as_vector(dq, "dq", 6)
+        q = as_vector(q, "q", self.nq)
+        dq = as_vector(dq, "dq", self.nq)
         rs = self.robot.compute(q, dq)
+        if self.nq > TASK_DOF:  # the posture (rest posture None: this q)
+            robot_null_space_record(self.null_space, self.robot, q, self._ns)
         if point is not None:
             self._point = as_vector(point, "point", 3)
         if self._point is None:
@@ -194,11 +226,11 @@ class SetpointController(ControllerBase):
         self._is_reset = True
 
     def step(self, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray, t: float) -> np.ndarray:
-        """One sample of (32): q̇_ref (6,) [rad/s].
+        """One sample of (32): q̇_ref (n,) [rad/s] (n > 6: with the null-space posture).
 
         Args:
-            q: joint positions (6,) [rad].
-            dq: joint velocities (6,) [rad/s].
+            q: joint positions (n,) [rad].
+            dq: joint velocities (n,) [rad/s].
             wrench: operator wrench [f (3,) N; m (3,) N m], world axes about the TCP (used by
                 a soft orientation only).
             t: time [s] (unused; a moving set point is given through :meth:`set_point`).
@@ -229,6 +261,7 @@ class SetpointController(ControllerBase):
             self._R_p = self._R_d
         ok = _setpoint_kernel(
             rs.J,
+            np.ascontiguousarray(q, dtype=np.float64),
             np.ascontiguousarray(dq, dtype=np.float64),
             rs.p,
             rs.R,
@@ -238,6 +271,7 @@ class SetpointController(ControllerBase):
             self._omega_p,
             self.gains.a_xi,
             self.gains.a_r,
+            self._ns[0],
             self._out,
         )
         if not ok:
@@ -249,19 +283,19 @@ class SetpointController(ControllerBase):
         self._p = rs.p
         self._p_used = self._point
         self._v_used = self._velocity
-        return self._out[:6].copy()
+        return self._out[: self.nq].copy()
 
     def telemetry(self) -> dict[str, Any]:
         """Signals of the last sample (copies): ``mode`` (0), ``p`` (3,) [m], ``p_ref`` (3,)
         the set point used [m], ``p_dot_ref`` (3,) [m/s], ``error`` (3,) p − p_v [m],
-        ``phi_ep`` (3,) [rad], ``phi_pd`` (3,) [rad], ``command`` (6,) [rad/s]."""
+        ``phi_ep`` (3,) [rad], ``phi_pd`` (3,) [rad], ``command`` (n,) [rad/s]."""
         return {
             "mode": 0,
             "p": np.array(self._p, dtype=float),
             "p_ref": np.array(self._p_used, dtype=float),
             "p_dot_ref": np.array(self._v_used, dtype=float),
             "error": np.asarray(self._p, dtype=float) - np.asarray(self._p_used, dtype=float),
-            "phi_ep": self._out[6:9].copy(),
+            "phi_ep": self._out[self.nq : self.nq + 3].copy(),
             "phi_pd": np.array(self._phi_pd, dtype=float),
-            "command": self._out[:6].copy(),
+            "command": self._out[: self.nq].copy(),
         }
