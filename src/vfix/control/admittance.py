@@ -10,6 +10,11 @@ loop tracks it with
 
     q̇_ref = J_g⁻¹ [ẋ^p − a_t (p − x^p); ω_p − B_p(φ_ep) a_r φ_ep]     ((32) for the rotation).
 
+For a redundant arm (n > 6 joints) J_g⁻¹ is the kinematic laws' projected secondary task
+(:mod:`vfix.control.redundancy`): q̇_ref = J_g⁺ v + (I − J_g⁺ J_g) q̇0 with the posture velocity
+q̇0 of a :class:`~vfix.control.redundancy.NullSpace` (the same kernel as the manifold laws'
+(29)), so J_g q̇_ref = v and the TCP's admittance is the 6-joint one.
+
 The reference integration (explicit Euler) and its ordering are those of
 :mod:`vfix.control.controller`; in fact the same kernel runs, with the identity as manifold map
 (E = I, Ĵ = J_g, "η" = p).
@@ -24,7 +29,8 @@ from __future__ import annotations
 
 import functools
 import logging
-from typing import Any, ClassVar
+from collections.abc import Callable
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -35,7 +41,8 @@ from vfix.control.controller import OrientationMode, ReferenceState, _choice
 from vfix.control.gains import AdmittanceGains, Impedance
 from vfix.control.hot_path import compiled_entry
 from vfix.control.law_kernels import CoordinateTerms, nb_law_step
-from vfix.control.square_arm import require_square_arm
+from vfix.control.redundancy import NullSpace, robot_null_space_record
+from vfix.control.square_arm import TASK_DOF, require_arm
 from vfix.control.telemetry import (
     fill_telemetry_row,
     nb_gather,
@@ -135,19 +142,37 @@ def nb_admittance_law(ws: np.ndarray, w_in: np.ndarray, sensor: bool) -> int:
 
 
 @njit(cache=True)
-def nb_admittance_sample(q, dq, w, sensor, model, ws):  # type: ignore[no-untyped-def]
-    """One sample: the robot's compiled forward kinematics into the workspace's robot block,
-    then :func:`nb_admittance_law`. Returns a LawStatus int or F_BAD_INPUT."""
+def nb_admittance_sample(model, ws, q, dq, w, sensor):  # type: ignore[no-untyped-def]
+    """One sample: the robot's compiled forward kinematics (``model`` its chain record) into
+    the workspace's robot block, then :func:`nb_admittance_law`. Returns a LawStatus int or
+    F_BAD_INPUT."""
     if chain_kinematics_into(model, q, dq, ws[0].robot):
         return F_BAD_INPUT
     return nb_admittance_law(ws, w, sensor)
+
+
+class AdmittancePath(NamedTuple):
+    """The admittance's hot path for a :class:`vfix.robot.Robot` (built at :meth:`reset`).
+
+    Attributes:
+        robot: the robot it was built for.
+        sample: ``sample(q, q̇, w, sensor) -> status``: :func:`nb_admittance_sample` with the
+            robot's chain record and the workspace bound by name, through its compiled entry
+            (C-contiguous float64 inputs only); None: the robot's joints need the Pinocchio
+            pass (``Robot._pass_into``, then :func:`nb_admittance_law`).
+        sample_any: the same through the dispatcher (any strides).
+    """
+
+    robot: Any
+    sample: Callable[..., int] | None
+    sample_any: Callable[..., int] | None
 
 
 class AdmittanceController(ControllerBase):
     """Kinematic Cartesian admittance controller (velocity command).
 
     Args:
-        robot: :class:`vfix.robot.Robot` (6 DOF).
+        robot: :class:`vfix.robot.Robot` (n >= 6 joints).
         dt: sample time [s] (default 1 ms).
         impedance: :class:`Impedance`; ``tangential`` gives M, D, K of all three translational
             axes, ``rotational`` the rotational impedance (default Table IV).
@@ -155,6 +180,10 @@ class AdmittanceController(ControllerBase):
         orientation: ``"soft"`` (default: compliant about R_d, (25)) or ``"hard"`` (hold R_d).
         orientation_reference: R_d as ZYX angles (3,) [rad], or None: the orientation measured
             at :meth:`reset`.
+        null_space: the null-space behaviour of a redundant arm (n > 6 joints,
+            :class:`vfix.control.redundancy.NullSpace`: posture toward a rest posture, joint-limit
+            avoidance); None: ``NullSpace()`` for n > 6 (rest posture: q at :meth:`reset`).
+            Refused for n = 6 (no null space).
 
     Attributes:
         command_mode: ``"velocity"``.
@@ -174,8 +203,9 @@ class AdmittanceController(ControllerBase):
         gains: AdmittanceGains | None = None,
         orientation: OrientationMode = "soft",
         orientation_reference: Any = None,
+        null_space: NullSpace | None = None,
     ) -> None:
-        nq = require_square_arm(robot, type(self).__name__)
+        nq = require_arm(robot, type(self).__name__)
         self.nq = nq
         self._wsr = np.zeros(1, dtype=admittance_workspace_dtype(nq))
         self._ws = self._wsr.view(np.float64)  # flat view (telemetry gather)
@@ -233,9 +263,10 @@ class AdmittanceController(ControllerBase):
         # D, n: not computed by the kinematic pass
         self._ws_rs = RobotState.from_record(self._rbuf)._replace(D=np.zeros((nq, nq)))
         self._sensor_local = self._load_sensor_pose()
+        self.null_space = self._null_space(null_space, np.zeros(nq))
         self._rs: Any = None
         self._is_reset = False
-        self._hot: tuple[Any, ...] | None = None
+        self._hot: AdmittancePath | None = None
         self._tel_spec: tuple[tuple[str, tuple[int, ...], str], ...] | None = None
         self._tel_index: np.ndarray | None = None
 
@@ -247,6 +278,33 @@ class AdmittanceController(ControllerBase):
     @dt.setter
     def dt(self, value: float) -> None:
         self._wsr["law"]["dt"] = as_positive(value, "dt")
+
+    def _null_space(self, null_space: NullSpace | None, q: np.ndarray) -> NullSpace | None:
+        """The null-space behaviour (n > 6) into the law's record ``ns`` at the posture q
+        (n,) [rad] (the rest posture if it gives none); None for n = 6.
+
+        Raises:
+            ConfigurationError: not a NullSpace, one for a 6-joint robot, or one that does not
+                fit the robot (:func:`~vfix.control.redundancy.null_space_record`).
+        """
+        if null_space is not None and not isinstance(null_space, NullSpace):
+            raise ConfigurationError(
+                f"null_space must be a vfix.control.NullSpace or None, got {null_space!r}",
+                name="null_space",
+                value=null_space,
+            )
+        if self.nq == TASK_DOF:
+            if null_space is not None:
+                raise ConfigurationError(
+                    "AdmittanceController: null_space given for a 6-joint robot, which has no "
+                    "null space (J_g (6, 6) is square): leave null_space out (None)",
+                    name="null_space",
+                    value=null_space,
+                )
+            return None
+        ns = NullSpace() if null_space is None else null_space
+        robot_null_space_record(ns, self.robot, q, self._wsr["law"]["ns"])
+        return ns
 
     def _load_sensor_pose(self) -> bool:
         """R_ts, p_ts into the workspace if the sensor frame is fixed to the TCP's link."""
@@ -261,21 +319,25 @@ class AdmittanceController(ControllerBase):
         sensor_pose[9:] = np.asarray(pose[1], dtype=np.float64)
         return True
 
-    def _hot_path(self) -> tuple[Any, ...] | None:
-        """``(robot, (model record, workspace) or None, their compiled entry or None)`` for a
-        vfix Robot (None: its joints need the Pinocchio pass, ``Robot._pass_into``), else None
-        (``robot.compute``); the entry: :func:`vfix.control.hot_path.compiled_entry`."""
+    def _hot_path(self) -> AdmittancePath | None:
+        """The :class:`AdmittancePath` for a vfix Robot, else None (``robot.compute``)."""
         from vfix.robot import robot as rob
 
         if type(self.robot) is not rob.Robot:
             return None
         kit = self.robot._hot_kit(False)
         if kit is None:
-            return (self.robot, None, None)
-        views = (*kit[3], self._wsr)
+            return AdmittancePath(self.robot, None, None)
+        (model,) = kit[3]  # the robot's chain record
         vec = np.zeros(self.nq)
-        entry = compiled_entry(nb_admittance_sample, (vec, vec, np.zeros(6), False, *views))
-        return (self.robot, views, entry)
+        entry = compiled_entry(
+            nb_admittance_sample, (model, self._wsr, vec, vec, np.zeros(6), False)
+        )
+        return AdmittancePath(
+            self.robot,
+            functools.partial(entry, model, self._wsr),
+            functools.partial(nb_admittance_sample, model, self._wsr),
+        )
 
     def reset(
         self,
@@ -291,6 +353,8 @@ class AdmittanceController(ControllerBase):
         at φ_pd = ZYX(R_dᵀ R_e) with the measured rate (no jump)."""
         q = as_vector(q, "q", self.nq)
         dq = as_vector(dq, "dq", self.nq)
+        if self.null_space is not None:  # the rest posture (None: this q)
+            self._null_space(self.null_space, q)
         self._hot = self._hot_path()
         if self._hot is not None:
             self.robot._pass_into(q, dq, self._rbuf, False)
@@ -330,10 +394,11 @@ class AdmittanceController(ControllerBase):
         self._S["x_d"][:3] = as_vector(x_desired, "x_desired", 3)
 
     def step(self, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray, t: float) -> np.ndarray:
-        """One sample: q̇_ref (6,) [rad/s] from the operator wrench [f; m] (world, about TCP).
+        """One sample: q̇_ref (n,) [rad/s] from the operator wrench [f; m] (world, about TCP).
 
         Raises:
-            ConfigurationError: before :meth:`reset`; q, q̇ or the wrench not finite or (6,).
+            ConfigurationError: before :meth:`reset`; q, q̇ not finite or (n,), the wrench not
+                finite or (6,).
             SingularityError: J_g singular.
         """
         return self._sample(q, dq, wrench, t, False)
@@ -367,14 +432,14 @@ class AdmittanceController(ControllerBase):
             )
         name = "wrench_sensor" if sensor else "wrench"
         hot = self._hot
-        if hot is not None and hot[0] is self.robot:
-            _r, views, entry = hot
+        if hot is not None and hot.robot is self.robot:
             # q, dq (n,) and w (6,) are float64 arrays: the controller contract checked them
-            if views is not None:
+            sample = hot.sample
+            if sample is not None:
                 if q.strides == _STRIDE1 and dq.strides == _STRIDE1 and w.strides == _STRIDE1:
-                    status = entry(q, dq, w, sensor, *views)  # C-contiguous: no typing
+                    status = sample(q, dq, w, sensor)  # C-contiguous: no typing
                 else:
-                    status = nb_admittance_sample(q, dq, w, sensor, *views)
+                    status = hot.sample_any(q, dq, w, sensor)
                 if status == F_BAD_INPUT:
                     as_vector(q, "q", self.nq)  # raises with the offending value
                     as_vector(dq, "dq", self.nq)
@@ -395,6 +460,9 @@ class AdmittanceController(ControllerBase):
             rb["euler_zyx"][0] = rs.euler_zyx
             rb["J"][0] = rs.J
             rb["y_dot"][0] = rs.J @ np.asarray(dq, dtype=np.float64)
+            if self.null_space is not None:  # the null-space behaviour (n > 6) reads q
+                rb["q"][0] = q
+                rb["dq"][0] = dq
             status = nb_admittance_law(self._wsr, w, False)
         if status == STATUS_BAD_WRENCH:
             wc = self._wbuf.copy()
@@ -424,7 +492,7 @@ class AdmittanceController(ControllerBase):
     def telemetry(self) -> dict[str, Any]:
         """Signals of the last sample (copies): ``mode`` (0), ``p``, ``p_ref``, ``p_dot_ref``,
         ``p_ddot_ref``, ``p_desired`` (3,) [m...], ``force`` (3,) [N], ``mu`` (3,) [N m],
-        ``phi_ed``/``phi_pd``/``phi_pd_dot``/``phi_ep`` (3,) [rad], ``v`` (6,), ``command`` (6,),
+        ``phi_ed``/``phi_pd``/``phi_pd_dot``/``phi_ep`` (3,) [rad], ``v`` (6,), ``command`` (n,),
         ``feasible`` (always True)."""
         rs = self._rs
         return dict(
