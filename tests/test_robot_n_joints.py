@@ -242,7 +242,9 @@ def test_multi_dof_joint_is_refused() -> None:
         Robot(m, description_path="sph.urdf", tcp_frame="tcp")
 
 
-def test_other_controllers_refuse_a_seven_joint_robot_at_construction(robot: Robot) -> None:
+def test_the_controllers_take_a_seven_joint_robot_and_the_baselines_refuse_it(
+    robot: Robot,
+) -> None:
     from vfix.baselines import ProximitySpringFixture
     from vfix.control.admittance import AdmittanceController
     from vfix.control.pfc import DynamicPFC, KinematicPFC
@@ -253,21 +255,24 @@ def test_other_controllers_refuse_a_seven_joint_robot_at_construction(robot: Rob
     from vfix.geometry import Line, Paraboloid, Plane
 
     line = Line(np.array([0.4, 0.0, 0.5]), np.array([0.6, 0.0, 0.5]))
-    # the four manifold laws take n > 6 (vfix.control.redundancy, tests/test_redundancy.py)
+    # the controllers take n > 6 (vfix.control.redundancy, tests/test_redundancy.py and
+    # tests/test_redundancy_controllers.py)
     for law in (KinematicSFC, DynamicSFC):
         assert law(robot, Paraboloid.paper()).nq == N
     for law in (KinematicPFC, DynamicPFC):
         assert law(robot, line).nq == N
-    builds = {
-        "AdmittanceController": lambda: AdmittanceController(robot),
-        "SetpointController": lambda: SetpointController(robot),
-        "ForbiddenRegionController": lambda: ForbiddenRegionController(
-            robot, ForbiddenRegion([Patch(Plane([0.9, 0.0, 0.8], [0.0, 0.0, 1.0]), +1, "floor")])
-        ),
-        "the baselines": lambda: ProximitySpringFixture(robot, Paraboloid.paper()),
-    }
-    for who, build in builds.items():
-        pattern = rf"{who} needs a 6-joint arm.*nq = 7.*null-space behaviour.*not in this release"
-        with pytest.raises(ConfigurationError, match=pattern) as err:
-            build()
-        assert err.value.value == N
+    region = ForbiddenRegion([Patch(Plane([0.9, 0.0, 0.8], [0.0, 0.0, 1.0]), +1, "floor")])
+    for ctl in (
+        AdmittanceController(robot),
+        SetpointController(robot),
+        ForbiddenRegionController(robot, region),
+    ):
+        assert ctl.nq == N
+    # the baselines (the paper's comparison methods) stay 6-joint, and say so
+    pattern = (
+        r"the baselines need a 6-joint arm, got a robot with nq = 7 joints: they are the "
+        r"paper's comparison methods.*Robot\.builtin\(\)\); for a redundant arm use vfix's own"
+    )
+    with pytest.raises(ConfigurationError, match=pattern) as err:
+        ProximitySpringFixture(robot, Paraboloid.paper())
+    assert err.value.value == N
