@@ -326,3 +326,12 @@ def test_sensorless_fixture_on_vfix7_estimates_the_push_within_6_percent(robot):
     k = fx.impedance.normal.k
     assert xi.mean() == pytest.approx(est_perp.mean() / k, rel=0.02)
     assert est_perp.mean() == pytest.approx(-30.0, rel=0.06)
+
+
+def test_setpoint_null_space_parameters_are_checked(robot):
+    with pytest.raises(ConfigurationError, match="null_space must be"):
+        SetpointController(robot, null_space={"stiffness": 1.0})
+    with pytest.raises(ConfigurationError, match=r"6-joint robot.*no null space"):
+        SetpointController(Robot.builtin(), null_space=NullSpace())
+    assert SetpointController(Robot.builtin()).null_space is None
+    assert SetpointController(robot).null_space == NullSpace()

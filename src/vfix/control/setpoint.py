@@ -34,6 +34,7 @@ from vfix.control.redundancy import (
     NullSpace,
     nb_posture_velocity,
     nb_resolve,
+    null_space_dtype,
     robot_null_space_record,
 )
 from vfix.control.square_arm import TASK_DOF, require_arm
@@ -112,7 +113,7 @@ class SetpointController(ControllerBase):
             at :meth:`reset`.
         null_space: the null-space behaviour of a redundant arm (n > 6):
             :class:`~vfix.control.redundancy.NullSpace` (None: its defaults; the rest posture
-            None is q at :meth:`reset`); not used for n = 6.
+            None is q at :meth:`reset`); refused for n = 6 (no null space).
 
     Attributes:
         command_mode: ``"velocity"``.
@@ -135,15 +136,24 @@ class SetpointController(ControllerBase):
     ) -> None:
         self.nq = nq = require_arm(robot, type(self).__name__)
         self.robot = robot
-        self.null_space = NullSpace() if null_space is None else null_space
-        if not isinstance(self.null_space, NullSpace):
+        if null_space is not None and not isinstance(null_space, NullSpace):
             raise ConfigurationError(
-                f"null_space must be a NullSpace or None, got {null_space!r}",
+                f"null_space must be a vfix.control.NullSpace or None, got {null_space!r}",
                 name="null_space",
                 value=null_space,
             )
-        # the null-space record (n > 6: filled again at reset, rest posture None = that q)
-        self._ns = robot_null_space_record(self.null_space, robot, np.zeros(nq))
+        if nq == TASK_DOF and null_space is not None:
+            raise ConfigurationError(
+                "SetpointController: null_space given for a 6-joint robot, which has no null "
+                "space (J_g (6, 6) is square): leave null_space out (None)",
+                name="null_space",
+                value=null_space,
+            )
+        self.null_space = None
+        self._ns = np.zeros(1, dtype=null_space_dtype(nq))  # n = 6: not active, not read
+        if nq > TASK_DOF:  # filled again at reset (rest posture None: that q)
+            self.null_space = NullSpace() if null_space is None else null_space
+            robot_null_space_record(self.null_space, robot, np.zeros(nq), self._ns)
         self.dt = as_positive(dt, "dt")
         self.gains = KinematicGains.paper_table7() if gains is None else gains
         if not isinstance(self.gains, KinematicGains):
