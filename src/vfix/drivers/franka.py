@@ -256,9 +256,9 @@ class FrankaAdapter(RobotInterface):
         except (fl.NetworkException, fl.FrankaException, RuntimeError) as exc:
             self.close()
             raise ConnectionLost(
-                f"could not connect to the Franka at {self.address!r}: {exc}. Check the "
-                "network, that FCI is enabled in Desk and the brakes are open "
-                "(docs/hardware.md, Franka)",
+                f"could not connect to the Franka at {self.address!r}: "
+                f"{str(exc).rstrip('.')}. Check the network, that FCI is enabled in Desk and "
+                "the brakes are open (docs/hardware.md, Franka)",
                 value=self.address,
             ) from exc
         self._fresh.reset()
