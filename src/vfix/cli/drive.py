@@ -62,6 +62,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--force", action="store_true", help="replace a previous run in --out")
     p.add_argument("--seed", type=int, default=None, help="random seed (default: the file's)")
     p.add_argument(
+        "--arm",
+        default=None,
+        metavar="NAME",
+        help="the model's built-in arm instead of the file's (vfix6, vfix7: Franka-class)",
+    )
+    p.add_argument(
         "--period",
         type=float,
         default=None,
@@ -150,6 +156,7 @@ def drive(
     fifo: int | None = None,
     max_missed: int | None = None,
     workspace: Any = None,
+    arm: str | None = None,
     warm_up: bool = True,
     printer: Any = print,
 ) -> tuple[Any, Path]:
@@ -193,10 +200,10 @@ def drive(
         sc = copy.copy(sc)
         sc.data = copy.deepcopy(sc.data)
         sc.data.setdefault("plant", {})["dt"] = float(dt)
-    built = sc.build(seed=seed)
+    built = sc.build(seed=seed, robot=arm)
     run_time = float(built.duration if duration is None else duration)
     if warm_up:
-        _warm_up(sc, seed, run_time, printer)
+        _warm_up(sc, seed, arm, run_time, printer)
     if kind == "sim":
         from vfix.drivers.sim import SimRobot
 
@@ -255,14 +262,14 @@ def drive(
     return result, target.final
 
 
-def _warm_up(sc: Any, seed: int | None, run_time: float, printer: Any) -> None:
+def _warm_up(sc: Any, seed: int | None, arm: str | None, run_time: float, printer: Any) -> None:
     """Simulate the scenario once, unpaced, on a copy of it: every code path the run will take
     (a law that engages at first contact, an operator's later phase) loads its compiled
     machine code now (20–70 ms each on first use), not inside a real-time period."""
     import logging
 
     printer(f"vfix drive: warm-up, simulating {sc.name} once unpaced ({run_time:g} s)")
-    rehearsal = sc.build(seed=seed)
+    rehearsal = sc.build(seed=seed, robot=arm)
     rehearsal.duration = run_time
     logging.disable(logging.WARNING)
     try:
@@ -348,6 +355,7 @@ def run(args: argparse.Namespace) -> int:
                 fifo=args.fifo,
                 max_missed=args.max_missed,
                 workspace=args.workspace,
+                arm=args.arm,
                 warm_up=not args.no_warm_up,
             )
     except VfixError as exc:
