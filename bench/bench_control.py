@@ -25,6 +25,13 @@ interleaved: ``R`` rounds, each timing every row for N/R samples. Medians and p9
 samples; ``best`` is the lowest per-round median (the figure of a quiet machine). The reference
 rows at the top are the public ``Robot.compute`` / ``compute_kinematics`` and the raw Pinocchio
 calls they stand on ("floor"), measured in the same rounds.
+
+7 joints (issue 13): the four manifold laws' ``step`` on the built-in 7-joint arm ``vfix7``,
+mounted where the paper scenarios mount it for ``--robot vfix7`` (so the same paraboloid and
+circle, the same σ_r), next to the Pinocchio floor of the same arm, in the same rounds
+(``--no-arm7`` leaves them out). The last table gives every law's step / floor ratio (the
+dynamic laws over the full-pass floor, the kinematic ones over the kinematics floor) for 6 and
+for 7 joints.
 """
 
 from __future__ import annotations
@@ -94,10 +101,74 @@ class Row:
         return float(min(np.median(s) for s in self.samples))
 
 
+def _unique_floors(arm7: list) -> list:
+    out: list = []
+    for _n, _s, floor in arm7:
+        if all(floor is not f for f in out):
+            out.append(floor)
+    return out
+
+
+def _arm7_rows(surface: Paraboloid, circle: Circle, w: np.ndarray, total: int) -> list:
+    """(law name, step row, floor row) of the four manifold laws on the mounted vfix7."""
+    from vfix.scenarios.robots import mounted_description
+
+    path = mounted_description("vfix7", [1.274, -0.424, 0.5], [0.0, 0.0, 3 * math.pi / 4])
+    arm = Robot.builtin(name="vfix7")  # frames and ready posture of the unmounted arm
+    robot = Robot.from_urdf(
+        path, tcp_frame=arm.tcp_frame, sensor_frame=arm.sensor_frame, q_home=arm.q_home
+    )
+    q_s = robot.inverse_kinematics(surface.point_at(np.array([0.02, -0.01])), SIG, q0=arm.q_home)
+    q_p = robot.inverse_kinematics(circle.point_at(0.4), SIG, q0=arm.q_home)
+    wiggle = 0.002 * np.array([1.0, -0.7, 0.5, 0.3, -0.4, 0.6, -0.5])
+
+    def trajectory(q0: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        out = []
+        for i in range(WARMUP + total + 1):
+            s = 2 * math.pi * 0.5 * i * DT
+            out.append((q0 + wiggle * math.sin(s), wiggle * math.pi * math.cos(s)))
+        return out
+
+    traj_s, traj_p = trajectory(q_s), trajectory(q_p)
+    model, data = robot.model, robot.model.createData()
+    fid = model.getFrameId(robot.tcp_frame)
+
+    def floor_full(i: int, st: list = traj_p) -> None:
+        q, dq = st[i]
+        pin.computeAllTerms(model, data, q, dq)
+        pin.updateFramePlacement(model, data, fid)
+        pin.getFrameJacobian(model, data, fid, LWA)
+        pin.getFrameClassicalAcceleration(model, data, fid, LWA)
+
+    def floor_kin(i: int, st: list = traj_p) -> None:
+        pin.computeJointJacobians(model, data, st[i][0])
+        pin.updateFramePlacement(model, data, fid)
+        pin.getFrameJacobian(model, data, fid, LWA)
+
+    full = Row("Pinocchio floor, full pass (7 joints)", floor_full)
+    kin = Row("Pinocchio floor, kinematics (7 joints)", floor_kin)
+    makers = [
+        ("dynamic SFC (soft/soft)", DynamicSFC, surface, traj_s, full),
+        ("kinematic SFC (hard/hard)", KinematicSFC, surface, traj_s, kin),
+        ("dynamic PFC (soft/soft)", DynamicPFC, circle, traj_p, full),
+        ("kinematic PFC (hard/hard)", KinematicPFC, circle, traj_p, kin),
+    ]
+    rows = []
+    for name, cls, manifold, traj, floor in makers:
+        ctl = cls(robot, manifold)
+        ctl.reset(*traj[0], 0.0)
+        step = Row(
+            f"{name}, 7 joints", lambda i, c=ctl, st=traj: c.step(st[i][0], st[i][1], w, i * DT)
+        )
+        rows.append((name, step, floor))
+    return rows
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=6000, help="samples per row")
     parser.add_argument("--rounds", type=int, default=12, help="interleaved rounds")
+    parser.add_argument("--no-arm7", action="store_true", help="leave out the 7-joint rows")
     args = parser.parse_args()
     rounds = max(1, args.rounds)
     per = max(1, args.samples // rounds)
@@ -203,8 +274,10 @@ def main() -> None:
             )  # fmt: skip
         laws.append((step, rob, crow))
 
+    arm7 = [] if args.no_arm7 else _arm7_rows(surface, circle, w, total)
     rows = refs + [r for trio in laws for r in trio if r is not None]
     rows += [r for five in io_rows for r in five[1:]]
+    rows += [r for _n, step7, floor7 in arm7 for r in (step7,)] + _unique_floors(arm7)
     for r in rows:  # warm-up: numba dispatch, caches
         _time_block(r.fn, 0, WARMUP)
     for k in range(rounds):
@@ -242,6 +315,27 @@ def main() -> None:
     for name, *cols in io_rows:
         cells = " ".join(f"{c.median():6.1f}/{c.p99():6.1f}" for c in cols)
         print(f"{name:30s} {cells}")
+    if arm7:
+        floors6 = {"full": refs[0], "kin": refs[1]}
+        steps6 = {step.name: step for step, _r, _c in laws}
+        print()
+        print(
+            "law step / Pinocchio floor of the same arm (median µs; 6 joints vfix6, 7 joints vfix7)"
+        )
+        hdr = (
+            f"{'law':28s} {'step6':>7s} {'floor6':>7s} {'ratio6':>7s} "
+            f"{'step7':>7s} {'floor7':>7s} {'ratio7':>7s}"
+        )
+        print(hdr)
+        print("-" * len(hdr))
+        for name, step7, floor7 in arm7:
+            s6 = steps6[name]
+            f6 = floors6["full" if name.startswith("dynamic") else "kin"]
+            print(
+                f"{name:28s} {s6.median():7.1f} {f6.median():7.1f} "
+                f"{s6.median() / f6.median():7.2f} {step7.median():7.1f} "
+                f"{floor7.median():7.1f} {step7.median() / floor7.median():7.2f}"
+            )
 
 
 if __name__ == "__main__":

@@ -245,6 +245,15 @@ def check_loop_poles(controller: Any, dt: float, *, file: str, key: str, servo_w
             )
 
 
+def _base(robot: Any) -> np.ndarray:
+    """World position [m] of the robot's base: its ``base_link`` frame if it has one (a built-in
+    arm mounted by ``[robot] base_position``), else the world origin."""
+    try:
+        return np.asarray(robot.fk(robot.q_home, frame="base_link")[0], dtype=np.float64)
+    except (VfixError, AttributeError, TypeError, ValueError):
+        return np.zeros(3)
+
+
 def _reach(robot: Any) -> float:
     """Largest distance [m] of the TCP from the base over 400 random joint configurations."""
     cached = getattr(robot, "_vfix_reach", None)
@@ -253,9 +262,9 @@ def _reach(robot: Any) -> float:
     rng = np.random.default_rng(0)
     lo = np.where(np.isfinite(robot.q_min), robot.q_min, -np.pi)
     hi = np.where(np.isfinite(robot.q_max), robot.q_max, np.pi)
-    base = np.asarray(robot.fk(np.zeros(6), frame=None)[0]) * 0.0
+    base = _base(robot)
     reach = 0.0
-    for q in rng.uniform(lo, hi, size=(400, 6)):
+    for q in rng.uniform(lo, hi, size=(400, robot.nq)):
         reach = max(reach, float(np.linalg.norm(np.asarray(robot.fk(q)[0]) - base)))
     with contextlib.suppress(AttributeError):
         robot._vfix_reach = reach
@@ -307,8 +316,9 @@ def check_guidance_geometry(built: Any, file: str) -> None:
     points = [np.asarray(proj.point, dtype=np.float64)]
     samples = _curve_samples(manifold) if int(manifold.k) == 1 else np.zeros((0, 4, 3))
     points.extend(samples[:, 0, :])
+    base = _base(robot)
     for p in points:
-        r = float(np.linalg.norm(p))
+        r = float(np.linalg.norm(p - base))
         if not r <= reach:
             raise ScenarioError(
                 f"the manifold passes through {np.round(p, 3).tolist()} m, {r:.3f} m from the "
