@@ -192,8 +192,8 @@ class Robot:
 
     Build it with :meth:`builtin`, :meth:`from_urdf` or :meth:`from_mjcf`; the constructor takes a
     ready ``pinocchio.Model`` (it is copied, never modified). n = 6 is the paper's arm (square
-    J_g); n > 6 is a redundant arm, which this class models fully (J_g (6, n), D (n, n)) but
-    whose control laws need a null-space behaviour that is not in this release.
+    J_g); n > 6 is a redundant arm, which this class models fully (J_g (6, n), D (n, n)); the
+    controllers give its null space a posture behaviour (docs/redundancy.md).
 
     Args:
         model: Pinocchio model with n >= 6 joints of one coordinate each (revolute or
