@@ -356,22 +356,6 @@ def _cholesky(A: np.ndarray, L: np.ndarray, rel_tol: float) -> bool:
     return True
 
 
-@njit(cache=True, inline="always")
-def _cholesky_solve(L: np.ndarray, b: np.ndarray, x: np.ndarray) -> None:
-    """x = (L Lᵀ)⁻¹ b (``x`` may be ``b``)."""
-    m = L.shape[0]
-    for i in range(m):
-        s = b[i]
-        for k in range(i):
-            s -= L[i, k] * x[k]
-        x[i] = s / L[i, i]
-    for i in range(m - 1, -1, -1):
-        s = x[i]
-        for k in range(i + 1, m):
-            s -= L[k, i] * x[k]
-        x[i] = s / L[i, i]
-
-
 @njit(cache=True)
 def nb_resolve(
     J_hat: np.ndarray, W: np.ndarray, a: np.ndarray, x0: np.ndarray, x_out: np.ndarray
@@ -397,41 +381,69 @@ def nb_resolve(
     """
     n = W.shape[0]
     m = J_hat.shape[0]
-    L = np.zeros((n, n))
+    # one scratch allocation (the factors read only what they wrote)
+    buf = np.empty(n * n + n * m + n + m * m + m * m + 2 * m)
+    L = buf[: n * n].reshape((n, n))
+    o = n * n
+    Z = buf[o : o + n * m].reshape((n, m))
+    o += n * m
+    u = buf[o : o + n]
+    o += n
+    M = buf[o : o + m * m].reshape((m, m))
+    o += m * m
+    Lm = buf[o : o + m * m].reshape((m, m))
+    o += m * m
+    res = buf[o : o + m]
+    inv_m = buf[o + m : o + 2 * m]
     if not _cholesky(W, L, 1e-15):
         return False
-    # Y = W⁻¹ Ĵᵀ (n, m), column by column
-    Y = np.empty((n, m))
-    col = np.empty(n)
+    # W = L Lᵀ: Z = L⁻¹ Ĵᵀ (n, m) by forward substitution (all m columns at once), so that
+    # Ĵ W⁻¹ Ĵᵀ = Zᵀ Z and W⁻¹ Ĵᵀ λ = L⁻ᵀ (Z λ): one back substitution for the result
+    for i in range(n):
+        inv = 1.0 / L[i, i]
+        u[i] = inv  # 1/L_ii, reused by the back substitution
+        for c in range(m):
+            t = J_hat[c, i]
+            for k in range(i):
+                t -= L[i, k] * Z[k, c]
+            Z[i, c] = t * inv
+    # M = Zᵀ Z (m, m), symmetric; r = a − Ĵ x0
     for r in range(m):
+        t = a[r]
         for i in range(n):
-            col[i] = J_hat[r, i]
-        _cholesky_solve(L, col, col)
-        for i in range(n):
-            Y[i, r] = col[i]
-    # M = Ĵ W⁻¹ Ĵᵀ (m, m), symmetric; r = a − Ĵ x0
-    M = np.empty((m, m))
-    res = np.empty(m)
-    for r in range(m):
-        s = a[r]
-        for i in range(n):
-            s -= J_hat[r, i] * x0[i]
-        res[r] = s
+            t -= J_hat[r, i] * x0[i]
+        res[r] = t
         for c in range(r + 1):
             t = 0.0
             for i in range(n):
-                t += J_hat[r, i] * Y[i, c]
+                t += Z[i, r] * Z[i, c]
             M[r, c] = t
             M[c, r] = t
-    Lm = np.zeros((m, m))
     if not _cholesky(M, Lm, 1e-14):
         return False
-    _cholesky_solve(Lm, res, res)
+    # λ = M⁻¹ r (in place in res)
+    for i in range(m):
+        inv_m[i] = 1.0 / Lm[i, i]
+    for i in range(m):
+        t = res[i]
+        for k in range(i):
+            t -= Lm[i, k] * res[k]
+        res[i] = t * inv_m[i]
+    for i in range(m - 1, -1, -1):
+        t = res[i]
+        for k in range(i + 1, m):
+            t -= Lm[k, i] * res[k]
+        res[i] = t * inv_m[i]
+    # x = x0 + L⁻ᵀ (Z λ)
+    for i in range(n - 1, -1, -1):
+        t = 0.0
+        for c in range(m):
+            t += Z[i, c] * res[c]
+        for k in range(i + 1, n):
+            t -= L[k, i] * x_out[k]
+        x_out[i] = t * u[i]
     for i in range(n):
-        s = x0[i]
-        for r in range(m):
-            s += Y[i, r] * res[r]
-        x_out[i] = s
+        x_out[i] += x0[i]
     return True
 
 
