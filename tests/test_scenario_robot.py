@@ -121,3 +121,23 @@ def test_vfix_run_robot_refuses_an_unknown_name_before_simulating(tmp_path, caps
     err = capsys.readouterr().err
     assert "unknown robot 'ur5'" in err and "vfix6, vfix7" in err
     assert not (tmp_path / "o").exists()
+
+
+def test_a_redundant_arms_start_is_solved_from_its_rest_posture():
+    rest = np.array([0.6, -0.3, -0.5, -2.0, 0.4, 1.9, 0.7])
+    arm = Robot.builtin(name="vfix7")
+    p, euler = arm.fk(rest)[0], arm.output(rest)[3:]
+    seven, start = _robot(
+        name="vfix7",
+        rest_posture=rest.tolist(),
+        start_position=p.tolist(),
+        start_orientation=euler.tolist(),
+    )
+    q0 = start_configuration(seven, start, Table({}, "x.toml"))
+    assert np.allclose(q0, rest, atol=1e-8)  # the posture the null space will hold
+    # without a rest posture: the solution from the ready posture, another point of the
+    # self-motion of the same TCP pose
+    _, plain = _robot(name="vfix7", start_position=p.tolist(), start_orientation=euler.tolist())
+    q_ready = start_configuration(seven, plain, Table({}, "x.toml"))
+    assert np.allclose(seven.fk(q_ready)[0], p, atol=1e-9)
+    assert np.linalg.norm(q_ready - rest) > 1e-3

@@ -204,7 +204,7 @@ def start_configuration(
     ``file_robot``: the file's own ``[robot]`` table when the run is on another arm
     (``--robot``, :func:`vfix.scenarios.robots.select_robot`); a ``q0`` of that arm's length
     is then turned into its TCP pose, solved on ``robot``. A redundant arm's start is the IK
-    solution nearest its ready posture ``q_home`` (seeded with it, then the default search).
+    solution from its ``rest_posture`` (else ``q_home``), then the default search.
     """
     q0 = start["q0"]
     position, orientation = start["position"], start["orientation"]
@@ -225,7 +225,7 @@ def start_configuration(
         raise top.error("robot.start_orientation", "is required with start_position")
     name = Path(str(robot.description_path)).stem
     try:
-        return _solve_start(robot, position, orientation)
+        return _solve_start(robot, position, orientation, start.get("rest_posture"))
     except IKError as exc:
         raise ScenarioError(
             f"start pose p = {np.round(position, 4).tolist()} m, euler_zyx = "
@@ -254,14 +254,14 @@ def _file_robot_pose(file_robot: dict[str, Any], q0: np.ndarray, file: str) -> t
     return own.fk(q0)[0], own.output(q0)[3:]
 
 
-def _solve_start(robot: Any, position: Any, orientation: Any) -> np.ndarray:
-    """IK of the start pose; a redundant arm first from its ready posture (the solution the
-    null space keeps), then the default search (nearest to q_home)."""
+def _solve_start(robot: Any, position: Any, orientation: Any, rest: Any = None) -> np.ndarray:
+    """IK of the start pose; a redundant arm first from its rest posture (``[robot]
+    rest_posture``, else its ready posture ``q_home``: the solution the null space keeps), then
+    the default search (nearest to q_home)."""
     if robot.nq > 6:
+        seed = robot.q_home if rest is None or len(rest) != robot.nq else rest
         try:
-            return np.asarray(
-                robot.inverse_kinematics(position, orientation, q0=robot.q_home), float
-            )
+            return np.asarray(robot.inverse_kinematics(position, orientation, q0=seed), float)
         except IKError:
             pass
     return np.asarray(robot.inverse_kinematics(position, orientation), float)
