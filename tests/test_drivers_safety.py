@@ -83,6 +83,17 @@ def test_velocity_commands_are_clipped_and_their_acceleration_limited():
     assert layer.clipped["velocity"] == 10 and layer.clipped["acceleration"] == 4
 
 
+def test_the_limited_command_leaves_the_controllers_buffer_untouched():
+    lim = JointLimits(q_min=[-3] * 2, q_max=[3] * 2, dq_max=[2.0, 1.0])
+    layer = SafetyLayer(SafetyLimits(dq_ratio=0.5), lim, CommandKind.VELOCITY, 0.01)
+    layer.reset(RobotReading.zeros(2))
+    cmd = np.array([5.0, -5.0])  # the controller's telemetry buffer
+    out = layer.limit(cmd)
+    np.testing.assert_allclose(out, [1.0, -0.5])
+    np.testing.assert_array_equal(cmd, [5.0, -5.0])  # what the controller computed, logged
+    assert not np.shares_memory(out, cmd)
+
+
 def test_torque_commands_are_clipped_and_their_rate_limited():
     lim = JointLimits(q_min=[-3], q_max=[3], dq_max=1.0, tau_max=[40.0], dtau_max=[1000.0])
     layer = SafetyLayer(SafetyLimits(), lim, CommandKind.TORQUE, 0.001)

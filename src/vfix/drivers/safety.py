@@ -290,6 +290,7 @@ class SafetyLayer:
         self._a_on = bool(np.isfinite(self._a_step).any())
         self._r_on = bool(np.isfinite(self._r_step).any())
         self._prev = np.zeros(jl.n)
+        self._out = np.zeros(jl.n)  # the limited command: the controller's own buffer stays
         self._have_prev = False
         self._lo_box = self._hi_box = None
         if limits.workspace is not None:
@@ -347,9 +348,11 @@ class SafetyLayer:
         return None
 
     def limit(self, cmd: np.ndarray) -> np.ndarray:
-        """Limit this period's command (a copy is limited if ``cmd`` is read-only)."""
-        if not cmd.flags.writeable:
-            cmd = cmd.copy()
+        """This period's command, limited, in the layer's own buffer (n,): ``cmd`` itself (the
+        controller's telemetry and state) is never written."""
+        out = self._out
+        out[:] = cmd
+        cmd = out
         prev = self._prev
         if self.kind is CommandKind.VELOCITY:
             cap, step, k1, k2 = self._v_cap, self._a_step, "velocity", "acceleration"
