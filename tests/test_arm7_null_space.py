@@ -63,21 +63,6 @@ def _on_circle(circle, p_tcp):
     return np.asarray(xi), s - s[0]
 
 
-def _laws_take_seven_joints(robot) -> bool:
-    """null-core's manifold laws on n > 6 joints (issue 13 item 1) are on this branch."""
-    from vfix.errors import ConfigurationError
-
-    try:
-        GuidanceFixture(_circle(*_home(robot)), level="hard", law="dynamic").controller(
-            robot, supervisor=False
-        )
-    except ConfigurationError as exc:
-        if "6-joint" in str(exc):
-            return False
-        raise
-    return True
-
-
 def _home(robot):
     q_home = np.asarray(robot.q_home)
     return robot.fk(q_home)[0], robot.output(q_home)[3:]
@@ -85,10 +70,7 @@ def _home(robot):
 
 @pytest.fixture(scope="module")
 def seven():
-    robot = Robot.builtin(name="vfix7")
-    if not _laws_take_seven_joints(robot):
-        pytest.skip("the manifold laws refuse 7 joints on this branch (issue 13 item 1)")
-    return robot
+    return Robot.builtin(name="vfix7")
 
 
 @pytest.fixture(scope="module")

@@ -185,7 +185,9 @@ def test_standin_values_are_numpy_like_the_real_state():
 
 @pytest.fixture(scope="module")
 def runner():
-    return pytest.importorskip("vfix.drivers.runner", reason="the real-time runner not landed")
+    import vfix.drivers.runner
+
+    return vfix.drivers.runner
 
 
 class Hold:
@@ -321,7 +323,9 @@ def test_standin_franka_reflex_safe_stop_and_torques_sent(robots, runner):
 
 @pytest.fixture(scope="module")
 def safety():
-    return pytest.importorskip("vfix.drivers.safety", reason="the safety layer not landed")
+    import vfix.drivers.safety
+
+    return vfix.drivers.safety
 
 
 def _startup(safety, iface, q_start, robot):
