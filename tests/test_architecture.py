@@ -19,9 +19,9 @@ ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "src" / "vfix"
 DOC = ROOT / "docs" / "architecture.md"
 
-BASE = ("errors", "_validate", "_lazy", "_progress", "_jit")
+BASE = ("errors", "_validate", "_lazy", "_progress", "_jit", "_cache")
 """Top-level modules every package may import (errors, validation, lazy exports, the terminal
-progress bars, the compile notice); they import nothing of vfix but each other."""
+progress bars, the compile notice, the stale-cache guard); they import nothing of vfix but each other."""
 
 KNOWN_PRIVATE_IMPORTS = {
     # the control core's coordinates and controller read the geometry kernels' IO blocks

@@ -4,7 +4,10 @@ Implements Bischof, Glück, Böck, Kugi, "A Path/Surface Following Control Appro
 Virtual Fixtures". Subpackages: geometry, robot, control, fixtures, sim, scenarios, report, cli.
 """
 
+from vfix._cache import invalidate_stale_caches
 from vfix._lazy import lazy_exports
+
+invalidate_stale_caches()  # before any kernel loads its cache: numba does not track callees
 
 __version__ = "0.1.0"
 
