@@ -134,11 +134,22 @@ def nb_analytic_terms_ydot(
     return True
 
 
+#: ``how`` of :func:`nb_row`: the row's own reference (hard: x^p = x^d, soft: the impedance).
+ROW_OWN = 0
+#: ``how`` of :func:`nb_row`: a soft row whose ẍ^p is given (end stops, released rows).
+ROW_GIVEN = 1
+#: ``how`` of :func:`nb_row`: a hard row offset from its external reference (pull-in).
+ROW_OFFSET = 2
+
+
 @njit(cache=True)
-def nb_impedance_accel(i: int, tau: float, wrap: bool, P: np.ndarray, S: np.ndarray) -> float:
-    """ẍ^p of a soft row from the impedance (23)/(42): ẍ^d + (τ − d ė^pd − k e^pd)/m."""
+def nb_impedance_accel(i: int, tau: float, P: np.ndarray, S: np.ndarray) -> float:
+    """ẍ^p of a soft row from the impedance (23)/(42): ẍ^d + (τ − d ė^pd − k e^pd)/m.
+
+    Rows 3..5 are the ZYX-angle rows of (19)/(31): their error e^pd is wrapped to (−π, π].
+    """
     epd = S.x_p[i] - S.x_d[i]
-    if wrap:
+    if i >= 3:
         epd = nb_wrap(epd)
     return S.a_d[i] + (tau - P.d[i] * (S.v_p[i] - S.v_d[i]) - P.k[i] * epd) / P.m[i]
 
@@ -150,31 +161,38 @@ def nb_row(
     ydi: float,
     tau: float,
     dynamic: bool,
-    wrap: bool,
     P: np.ndarray,
     S: np.ndarray,
     dt: float,
     v: np.ndarray,
     tel: np.ndarray,
-    how: int = 0,
-    a_in: float = 0.0,
-    x_off: float = 0.0,
-    v_off: float = 0.0,
+    how: int,
+    a_in: float,
+    x_off: float,
+    v_off: float,
 ) -> None:
     """One row of the reference + position law: impedance (23)/(42), then (19)/(41) or (31)/(45).
 
-    ``how`` 0: the row's own reference (hard: x^p = x^d, soft: the impedance); 1: a soft row
-    whose ẍ^p = ``a_in`` is given (end stops, released rows); 2: a hard row offset from its
-    external reference by (``x_off``, ``v_off``, ``a_in``) (rate-limited pull-in).
+    ``how`` :data:`ROW_OWN` (0): the row's own reference (hard: x^p = x^d, soft: the
+    impedance; ``a_in``, ``x_off``, ``v_off`` unused); :data:`ROW_GIVEN` (1): a soft row whose
+    ẍ^p = ``a_in`` is given (end stops, released rows); :data:`ROW_OFFSET` (2): a hard row
+    offset from its external reference by (``x_off``, ``v_off``, ``a_in``) (rate-limited
+    pull-in). Rows 3..5 are the ZYX-angle rows of (19)/(31): their errors are wrapped to
+    (−π, π] (rows 0..2, the translational/manifold rows, are not).
+
+    Every argument is passed at every call (no defaults) and ``how`` as ``np.int64``: numba
+    compiles a separate specialization for an omitted argument or a literal int/bool, and this
+    kernel must compile once per run.
     """
-    if how == 1:
+    wrap = i >= 3
+    if how == ROW_GIVEN:
         hard = False
-    elif how == 2:
+    elif how == ROW_OFFSET:
         hard = True
     else:
         hard = P.hard[i] > 0.5
     if hard:
-        if how == 2:
+        if how == ROW_OFFSET:
             S.x_p[i] = S.x_d[i] + x_off
             S.v_p[i] = S.v_d[i] + v_off
             a_p = S.a_d[i] + a_in
@@ -182,10 +200,10 @@ def nb_row(
             S.x_p[i] = S.x_d[i]
             S.v_p[i] = S.v_d[i]
             a_p = S.a_d[i]
-    elif how == 1:
+    elif how == ROW_GIVEN:
         a_p = a_in
     else:
-        a_p = nb_impedance_accel(i, tau, wrap, P, S)
+        a_p = nb_impedance_accel(i, tau, P, S)
     e = yi - S.x_p[i]
     if wrap:
         e = nb_wrap(e)
@@ -260,7 +278,7 @@ def nb_ends_rows(
     dm = end.dmap
     at = np.zeros(2)
     for i in range(k):
-        at[i] = nb_impedance_accel(i, tau_t[i], False, P, S)
+        at[i] = nb_impedance_accel(i, tau_t[i], P, S)
     released = end.state == 2.0
     active = False
     if mode == END_STOP or mode == END_SPRING:
@@ -340,12 +358,16 @@ def nb_ends_rows(
                     end.pull_on = 1.0
     end.state = 2.0 if released else (1.0 if active else 0.0)
     end.released = 1.0 if released else 0.0
+    own = np.int64(ROW_OWN)
+    given = np.int64(ROW_GIVEN)
     for i in range(k):
-        nb_row(i, eta[i], ydh[i], tau_t[i], dynamic, False, P, S, dt, v, tel, 1, at[i])
+        nb_row(i, eta[i], ydh[i], tau_t[i], dynamic, P, S, dt, v, tel, given, at[i], 0.0, 0.0)
     if released:
         for i in range(k, 3):
             a_free = (tau_t[i] - P.d[0] * S.v_p[i]) / P.m[0]
-            nb_row(i, xi[i - k], ydh[i], tau_t[i], dynamic, False, P, S, dt, v, tel, 1, a_free)
+            nb_row(
+                i, xi[i - k], ydh[i], tau_t[i], dynamic, P, S, dt, v, tel, given, a_free, 0.0, 0.0
+            )
         return
     if end.pull_on != 0.0:
         # rate-limited pull-in of the hard rows: ȯ -> sat(−λ_p o), |ö| <= a_p
@@ -375,11 +397,13 @@ def nb_ends_rows(
             od = end.offd[i]
             if P.hard[i] > 0.5:
                 nb_row(
-                    i, xi[i - k], ydh[i], tau_t[i], dynamic, False, P, S, dt, v, tel, 2,
-                    step[i] / dt, o, od,
+                    i, xi[i - k], ydh[i], tau_t[i], dynamic, P, S, dt, v, tel,
+                    np.int64(ROW_OFFSET), step[i] / dt, o, od,
                 )  # fmt: skip
             else:
-                nb_row(i, xi[i - k], ydh[i], tau_t[i], dynamic, False, P, S, dt, v, tel)
+                nb_row(
+                    i, xi[i - k], ydh[i], tau_t[i], dynamic, P, S, dt, v, tel, own, 0.0, 0.0, 0.0
+                )
             end.off[i] = o + dt * od
             end.offd[i] = od + step[i]
             if abs(end.off[i]) > 1e-9 or abs(end.offd[i]) > 1e-7:
@@ -391,7 +415,7 @@ def nb_ends_rows(
                 end.offd[i] = 0.0
         return
     for i in range(k, 3):
-        nb_row(i, xi[i - k], ydh[i], tau_t[i], dynamic, False, P, S, dt, v, tel)
+        nb_row(i, xi[i - k], ydh[i], tau_t[i], dynamic, P, S, dt, v, tel, own, 0.0, 0.0, 0.0)
 
 
 @njit(cache=True)
@@ -541,6 +565,7 @@ def nb_law_step(law: Any, robot: Any, coords: CoordinateTerms, ori: Any, wrench:
     if not ok:
         return STATUS_E_SINGULAR
     v = np.zeros(6)
+    own = np.int64(ROW_OWN)
     if end.mode != 0.0 or end.pull_on != 0.0:
         nb_ends_rows(k, eta, xi, ydh, tau_t, dynamic, P, S, dt, v, tel, end)
         for i in range(3):
@@ -549,7 +574,7 @@ def nb_law_step(law: Any, robot: Any, coords: CoordinateTerms, ori: Any, wrench:
         # per row: the impedance (23)/(42), then (19)/(41) or (31)/(45) into v[i]
         for i in range(3):
             yi = eta[i] if i < k else xi[i - k]
-            nb_row(i, yi, ydh[i], tau_t[i], dynamic, False, P, S, dt, v, tel)
+            nb_row(i, yi, ydh[i], tau_t[i], dynamic, P, S, dt, v, tel, own, 0.0, 0.0, 0.0)
             tel.force[i] = tau_t[i]
     # σ_r rates: σ̇_r = S_r η̇ (measured η̇ in the dynamic law, commanded v_η in the kinematic
     # law), σ̈_r = S_r v_η + c_r (dynamic law only).
@@ -581,7 +606,10 @@ def nb_law_step(law: Any, robot: Any, coords: CoordinateTerms, ori: Any, wrench:
             S.a_d[3 + i] = sddot[i]
             tel.phi_ed[i] = nb_wrap(euler_e[i] - sig[i])
             tel.phi_ep[i] = 0.0
-            nb_row(3 + i, euler_e[i], ydh[3 + i], tau_r[i], dynamic, True, P, S, dt, v, tel)
+            nb_row(
+                3 + i, euler_e[i], ydh[3 + i], tau_r[i], dynamic, P, S, dt, v, tel,
+                own, 0.0, 0.0, 0.0,
+            )  # fmt: skip
             tel.force[3 + i] = tau_r[i]
     else:
         R_d = t_rot(sig)
