@@ -21,7 +21,8 @@ DOC = ROOT / "docs" / "architecture.md"
 
 BASE = ("errors", "_validate", "_lazy", "_progress", "_jit", "_cache")
 """Top-level modules every package may import (errors, validation, lazy exports, the terminal
-progress bars, the compile notice, the stale-cache guard); they import nothing of vfix but each other."""
+progress bars, the compile notice, the stale-cache guard); they import nothing of vfix but each
+other."""
 
 KNOWN_PRIVATE_IMPORTS = {
     # the control core's coordinates and controller read the geometry kernels' IO blocks
