@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from vfix.errors import ConfigurationError, VfixError
+from vfix.report.metrics import json_ready
 
 __all__ = ["add_parser", "drive", "parse_robot", "run"]
 
@@ -308,24 +309,9 @@ def _write(built: Any, result: Any, target: Any) -> None:
     )
     write_metrics_json(stage / "metrics.json", metrics)
     (stage / "realtime.json").write_text(
-        json.dumps(_plain(rt), indent=2, sort_keys=True, allow_nan=False) + "\n"
+        json.dumps(json_ready(rt), indent=2, sort_keys=True, allow_nan=False) + "\n"
     )
     target.commit()
-
-
-def _plain(obj: Any) -> Any:
-    """JSON-ready: numpy to Python, NaN/inf to None."""
-    if isinstance(obj, dict):
-        return {str(k): _plain(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_plain(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _plain(obj.tolist())
-    if isinstance(obj, np.generic):
-        return _plain(obj.item())
-    if isinstance(obj, float) and not np.isfinite(obj):
-        return None
-    return obj
 
 
 def _fmt_us(d: dict[str, Any] | None) -> str:

@@ -31,6 +31,7 @@ from vfix.geometry.manifold import manifold_dimension
 
 __all__ = [
     "compute_metrics",
+    "json_ready",
     "peak_values",
     "penetration",
     "tangential_tracking_error",
@@ -271,16 +272,17 @@ def compute_metrics(
     return out
 
 
-def _plain(obj: Any) -> Any:
-    """Plain-Python (JSON) version of numpy values; non-finite floats become None, paths str."""
+def json_ready(obj: Any) -> Any:
+    """Plain-Python (JSON) version of numpy values (dicts, lists, arrays, numpy scalars, nested);
+    non-finite floats become None (strict JSON), paths str."""
     if isinstance(obj, dict):
-        return {str(k): _plain(v) for k, v in obj.items()}
+        return {str(k): json_ready(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
-        return [_plain(v) for v in obj]
+        return [json_ready(v) for v in obj]
     if isinstance(obj, np.ndarray):
-        return _plain(obj.tolist())
+        return json_ready(obj.tolist())
     if isinstance(obj, np.generic):
-        return _plain(obj.item())
+        return json_ready(obj.item())
     if isinstance(obj, float) and not math.isfinite(obj):
         return None  # strict JSON has no NaN/inf
     if isinstance(obj, Path):
@@ -292,5 +294,5 @@ def write_metrics_json(path: str | Path, metrics: dict[str, Any]) -> Path:
     """Write ``metrics`` as indented, key-sorted JSON (NaN/inf become null). Returns the path."""
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    p.write_text(json.dumps(_plain(metrics), indent=2, sort_keys=True) + "\n")
+    p.write_text(json.dumps(json_ready(metrics), indent=2, sort_keys=True) + "\n")
     return p

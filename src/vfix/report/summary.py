@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from vfix.report import metrics as _metrics
-from vfix.report.metrics import _plain
+from vfix.report.metrics import json_ready
 from vfix.report.outputs import write_outputs
 from vfix.report.series import (
     ManifoldSeries,
@@ -82,18 +82,18 @@ def plant_effects(built: Any) -> dict[str, Any]:
             "servo_bandwidth_hz", "servo_feedforward", "payload_mass",
         ):  # fmt: skip
             if hasattr(cfg, key):
-                out[key] = _plain(getattr(cfg, key))
+                out[key] = json_ready(getattr(cfg, key))
     for key in ("viscous", "coulomb"):
         value = getattr(plant, key, None)
         if value is not None:
-            out[key] = _plain(np.asarray(value, dtype=np.float64))
+            out[key] = json_ready(np.asarray(value, dtype=np.float64))
     sensor = getattr(plant, "sensor", None)
     if sensor is not None:
         out["sensor"] = {
-            "noise_std_force": _plain(getattr(sensor, "noise_std_force", None)),
-            "noise_std_torque": _plain(getattr(sensor, "noise_std_torque", None)),
-            "bias": _plain(getattr(sensor, "bias", None)),
-            "cutoff_hz": _plain(getattr(sensor, "cutoff_hz", None)),
+            "noise_std_force": json_ready(getattr(sensor, "noise_std_force", None)),
+            "noise_std_torque": json_ready(getattr(sensor, "noise_std_torque", None)),
+            "bias": json_ready(getattr(sensor, "bias", None)),
+            "cutoff_hz": json_ready(getattr(sensor, "cutoff_hz", None)),
         }
     return out
 
@@ -173,7 +173,7 @@ def summarize(built: Any, log: Any) -> dict[str, Any]:
         logger.warning("unknown experiment %r: only generic metrics", experiment)
     out["headline"] = headline
     out["targets"] = targets
-    return _plain(out)
+    return json_ready(out)
 
 
 def _guidance_generic(out: dict[str, Any], built: Any, log: Any, s: ManifoldSeries) -> None:
