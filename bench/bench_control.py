@@ -109,6 +109,38 @@ def _unique_floors(arm7: list) -> list:
     return out
 
 
+def _trajectory(q0: np.ndarray, wiggle: np.ndarray, total: int) -> list:
+    """(q, q̇) per sample [rad, rad/s]: a 0.5 Hz joint wiggle about ``q0`` for the warm-up and
+    ``total`` timed samples (one more for the last sample's successor)."""
+    out = []
+    for i in range(WARMUP + total + 1):
+        s = 2 * math.pi * 0.5 * i * DT
+        out.append((q0 + wiggle * math.sin(s), wiggle * math.pi * math.cos(s)))
+    return out
+
+
+def _floor_passes(robot: Robot, traj: list) -> tuple:
+    """The Pinocchio floor of a law step on ``robot``: (full pass for the dynamic laws —
+    computeAllTerms, TCP placement, J, classical acceleration; kinematic pass — J only), each
+    ``f(i)`` on sample i of ``traj``."""
+    model, data = robot.model, robot.model.createData()
+    fid = model.getFrameId(robot.tcp_frame)
+
+    def floor_full(i: int) -> None:
+        q, dq = traj[i]
+        pin.computeAllTerms(model, data, q, dq)
+        pin.updateFramePlacement(model, data, fid)
+        pin.getFrameJacobian(model, data, fid, LWA)
+        pin.getFrameClassicalAcceleration(model, data, fid, LWA)
+
+    def floor_kin(i: int) -> None:
+        pin.computeJointJacobians(model, data, traj[i][0])
+        pin.updateFramePlacement(model, data, fid)
+        pin.getFrameJacobian(model, data, fid, LWA)
+
+    return floor_full, floor_kin
+
+
 def _arm7_rows(surface: Paraboloid, circle: Circle, w: np.ndarray, total: int) -> list:
     """(law name, step row, floor row) of the four manifold laws on the mounted vfix7."""
     from vfix.scenarios.robots import mounted_description
@@ -122,29 +154,8 @@ def _arm7_rows(surface: Paraboloid, circle: Circle, w: np.ndarray, total: int) -
     q_p = robot.inverse_kinematics(circle.point_at(0.4), SIG, q0=arm.q_home)
     wiggle = 0.002 * np.array([1.0, -0.7, 0.5, 0.3, -0.4, 0.6, -0.5])
 
-    def trajectory(q0: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
-        out = []
-        for i in range(WARMUP + total + 1):
-            s = 2 * math.pi * 0.5 * i * DT
-            out.append((q0 + wiggle * math.sin(s), wiggle * math.pi * math.cos(s)))
-        return out
-
-    traj_s, traj_p = trajectory(q_s), trajectory(q_p)
-    model, data = robot.model, robot.model.createData()
-    fid = model.getFrameId(robot.tcp_frame)
-
-    def floor_full(i: int, st: list = traj_p) -> None:
-        q, dq = st[i]
-        pin.computeAllTerms(model, data, q, dq)
-        pin.updateFramePlacement(model, data, fid)
-        pin.getFrameJacobian(model, data, fid, LWA)
-        pin.getFrameClassicalAcceleration(model, data, fid, LWA)
-
-    def floor_kin(i: int, st: list = traj_p) -> None:
-        pin.computeJointJacobians(model, data, st[i][0])
-        pin.updateFramePlacement(model, data, fid)
-        pin.getFrameJacobian(model, data, fid, LWA)
-
+    traj_s, traj_p = _trajectory(q_s, wiggle, total), _trajectory(q_p, wiggle, total)
+    floor_full, floor_kin = _floor_passes(robot, traj_p)
     full = Row("Pinocchio floor, full pass (7 joints)", floor_full)
     kin = Row("Pinocchio floor, kinematics (7 joints)", floor_kin)
     makers = [
@@ -182,30 +193,10 @@ def main() -> None:
     w = np.array([3.0, -2.0, 5.0, 0.1, -0.2, 0.05])
     wiggle = 0.002 * np.array([1.0, -0.7, 0.5, 0.3, -0.4, 0.6])
 
-    def trajectory(q0: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
-        out = []
-        for i in range(WARMUP + total + 1):
-            s = 2 * math.pi * 0.5 * i * DT
-            out.append((q0 + wiggle * math.sin(s), wiggle * math.pi * math.cos(s)))
-        return out
-
-    traj_s, traj_p = trajectory(q_s), trajectory(q_p)
+    traj_s, traj_p = _trajectory(q_s, wiggle, total), _trajectory(q_p, wiggle, total)
 
     # ---- reference rows: public Robot calls and the raw Pinocchio floor
-    model, data = robot.model, robot.model.createData()
-    fid = model.getFrameId(robot.tcp_frame)
-
-    def floor_full(i: int, st: list = traj_p) -> None:
-        q, dq = st[i]
-        pin.computeAllTerms(model, data, q, dq)
-        pin.updateFramePlacement(model, data, fid)
-        pin.getFrameJacobian(model, data, fid, LWA)
-        pin.getFrameClassicalAcceleration(model, data, fid, LWA)
-
-    def floor_kin(i: int, st: list = traj_p) -> None:
-        pin.computeJointJacobians(model, data, st[i][0])
-        pin.updateFramePlacement(model, data, fid)
-        pin.getFrameJacobian(model, data, fid, LWA)
+    floor_full, floor_kin = _floor_passes(robot, traj_p)
 
     w_sensor = robot.wrench_world_tcp_to_sensor(traj_p[0][0], w)
     refs = [
