@@ -701,6 +701,7 @@ class ManifoldController(ControllerBase):
             "s_prev",
         ):
             fc[name][...] = 0.0  # the observer's state (the rest are parameters)
+        self._wsr["law"]["tau_adm"] = 0.0  # the null-space admittance's state (n > 6)
         if self.null_space is not None:
             self._fill_null_space(q)
         self._primed = (t, q.copy(), dq.copy())

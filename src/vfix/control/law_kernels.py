@@ -34,6 +34,7 @@ from numba import njit
 
 from vfix.control.redundancy import (
     TASK_DOF,
+    nb_null_admittance,
     nb_posture_torque,
     nb_posture_velocity,
     nb_resolve,
@@ -691,6 +692,7 @@ def nb_law_step(law: Any, robot: Any, coords: CoordinateTerms, ori: Any, wrench:
             law.ns,
             robot.q[:],
             robot.dq[:],
+            law.tau_adm[:],
         )
     return nb_feedback_velocity(coords.J_hat, v, tel.cmd, law.ns, robot.q[:])
 
@@ -717,6 +719,7 @@ def nb_feedback_torque(
     ns: Any,
     q: np.ndarray,
     dq: np.ndarray,
+    tau_adm: np.ndarray,
 ) -> int:
     """Dynamic feedback transformation (17)/(39): τ_d = n − J_gᵀ f_op + D Ĵ⁻¹ (v − J̇̂ q̇).
 
@@ -727,8 +730,10 @@ def nb_feedback_torque(
     For n > 6 joints Ĵ⁻¹ is the dynamically consistent resolution
     (:func:`vfix.control.redundancy.nb_resolve` with W = D): q̈ = D⁻¹τ0 + D⁻¹Ĵᵀ Λ (v − J̇̂ q̇
     − Ĵ D⁻¹ τ0), so D q̈ = Ĵᵀ Λ (v − J̇̂ q̇) + N̄ᵀ τ0 with the posture torque τ0 of the
-    null-space record ``ns`` at q, q̇ (n,) (:func:`~vfix.control.redundancy.nb_posture_torque`);
-    Ĵ q̈ = v − J̇̂ q̇ exactly, as for n = 6.
+    null-space record ``ns`` at q, q̇ (n,) (:func:`~vfix.control.redundancy.nb_posture_torque`)
+    plus the null-space admittance's τ_adm (n,) [N m] = K_n (q_r − q_rest), the posture
+    reference's displacement (:func:`~vfix.control.redundancy.nb_null_admittance`, driven by
+    :func:`nb_torque_stage`; n = 6 does not read it); Ĵ q̈ = v − J̇̂ q̇ exactly, as for n = 6.
     """
     for i in range(v.shape[0]):
         v[i] -= jdhq[i]
@@ -740,6 +745,9 @@ def nb_feedback_torque(
     else:
         tau0 = np.empty(n)
         nb_posture_torque(ns, q, dq, tau0)
+        for i in range(n):
+            tau0[i] += tau_adm[i]
+            ns.x0[i] = tau0[i]
         x0 = np.empty(n)
         Dp = D.reshape((n, n))  # a plain array: nb_solve and nb_resolve compile once
         if not (nb_solve(Dp, tau0, x0) and nb_resolve(J_hat, Dp, v, x0, x)):
@@ -801,16 +809,23 @@ def nb_torque_stage(
     With τ_f(q̇) the model's friction inside n (``nle``), n_rb = n − τ_f(q̇) and the command
     of :func:`nb_law_step` τ = n − J_gᵀ f + D x, the new command is
     ``τ_d = τ − τ_f(q̇) + τ_ff + b̂ + ĉ ⊙ s`` (docs/equations.md, "Friction"): τ_ff the
-    feedforward (``fc.mode``: the model's friction at q̇_r = Ĵ⁻¹ ŷ̇^p (n > 6: the B_n-weighted
-    least-norm solution, the null space's reference velocity being zero), at q̇, or none),
-    s = tanh(q̇_r / v_ff) and (b̂, ĉ) the disturbance estimate. Over the period [t_{k−1}, t_k]
-    the plant obeys ∫ D q̈ = ∫ (τ_d + J_gᵀ f − n_rb − τ_f,plant); with D̄ = (D_{k−1} + D_k)/2 the
-    momentum balance gives the unexplained torque
+    feedforward (``fc.mode``: the model's friction at q̇_r = Ĵ⁻¹ ŷ̇^p (n > 6: the solution of
+    Ĵ q̇_r = ŷ̇^p nearest to q̇ in the metric B_n, i.e. the measured self-motion velocity in the
+    null space), at q̇, or none), s = tanh(q̇_r / v_ff) and (b̂, ĉ) the disturbance estimate.
+    Over the period [t_{k−1}, t_k] the plant obeys ∫ D q̈ = ∫ (τ_d + J_gᵀ f − n_rb − τ_f,plant);
+    with D̄ = (D_{k−1} + D_k)/2 the momentum balance gives the unexplained torque
     ``d_k = u_{k−1} − (n_rb,k−1 + n_rb,k)/2 − D̄ (q̇_k − q̇_{k−1})/dt``,
     u = sat(τ_d) + J_gᵀ f − τ_ff (the measured operator torque is part of the model), and with
     r = d_k − b̂ − ĉ ⊙ s_{k−1}: ``b̂ += α r``, ``ĉ += α_c s_{k−1} r`` (α = 1 − exp(−K_O dt),
     α_c = 1 − exp(−K_C dt)), |b̂_i| <= limit_i, −τ_c,i <= ĉ_i <= limit_i. Writes the new
     command, the state and ``fc.ff`` (τ_ff + ĉ ⊙ s), ``fc.dhat`` (b̂), ``fc.qdr``.
+
+    For n > 6 with the observer on, the external torque it estimates,
+    τ̂_ext = τ̂_f(q̇) − (τ_ff + b̂ + ĉ ⊙ s), drives the null-space admittance
+    (:func:`vfix.control.redundancy.nb_null_admittance`, the state ``law.tau_adm`` the next
+    sample's posture torque adds): the compensation still rejects friction and model errors in
+    every joint direction, and the posture reference yields to a push on the arm's
+    self-motion (docs/redundancy.md, "Disturbances").
     """
     tel = law.tel
     dt = law.dt
@@ -843,8 +858,8 @@ def nb_torque_stage(
         qr = np.empty(n)
         if n == TASK_DOF:
             solved = nb_solve(J_hat, yr, qr)
-        else:  # the B_n-weighted least-norm q̇_r (no null-space reference velocity)
-            solved = nb_resolve(J_hat, law.ns.w_vel.reshape((n, n)), yr, np.zeros(n), qr)
+        else:  # B_n-weighted, nearest to q̇: the measured self-motion velocity in the null space
+            solved = nb_resolve(J_hat, law.ns.w_vel.reshape((n, n)), yr, dq, qr)
         if solved:
             inv_ff = fc.inv_vs_ff
             for i in range(n):
@@ -891,4 +906,14 @@ def nb_torque_stage(
         tm = fc.tau_max[i]
         fc.u_prev[i] = min(max(tau, -tm), tm) + jtw - ff_model
         fc.ff[i] = ff  # telemetry: the whole feedforward (model + adapted level)
+    if n > TASK_DOF and alpha > 0.0:
+        # the external torque the observer estimates, τ_ext ≈ τ̂_f(q̇) − (τ_ff + b̂ + ĉ ⊙ s),
+        # and the part of the plant's friction the model cannot tell (where a joint may stick)
+        ext = np.empty(n)
+        width = np.empty(n)
+        for i in range(n):
+            ext[i] = nle[i] - nrb[i] - fc.ff[i] - fc.dhat[i]
+            stick = 1.0 - abs(math.tanh(dq[i] * inv_vs)) if inv_vs > 0.0 else 1.0
+            width[i] = fc.coul[i] * stick
+        nb_null_admittance(law.ns, J_hat, ext, width, dt, law.tau_adm[:])
     return nb_command_status(tel.cmd)

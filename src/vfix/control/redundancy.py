@@ -468,3 +468,54 @@ def robot_null_space_record(
         q_reset,
         out,
     )
+
+
+@njit(cache=True)
+def nb_null_admittance(
+    ns: Any,
+    J_hat: np.ndarray,
+    tau_ext: np.ndarray,
+    width: np.ndarray,
+    dt: float,
+    tau_adm: np.ndarray,
+) -> None:
+    """Null-space admittance of the torque laws: the posture reference yields to the external
+    joint torque the disturbance observer estimates (docs/redundancy.md, "Disturbances").
+
+    The torque laws' observer compensates every unexplained joint torque, a push on the elbow
+    included; so that the posture still yields, its reference q_r moves by the virtual dynamics
+    B_n q̇_r + K_n (q_r − q_rest) = ê and the posture torque pulls towards q_r: τ_adm =
+    K_n (q_r − q_rest) (n,) [N m] is added to τ0 (:func:`nb_posture_torque`). Per joint the
+    exact discretization over ``dt`` [s]: τ_adm ← τ_adm + β ⊙ (ê − τ_adm),
+    β_i = 1 − exp(−dt K_n,i / B_n,i).
+
+    ê is the null-space part of ``tau_ext`` (n,) [N m] (the estimated external torque: the
+    observer's disturbance estimate beyond the model's friction at q̇) that friction cannot
+    explain: with y = (I − Ĵ⁺ Ĵ) τ_ext (its component in the self-motion directions, z zᵀ τ_ext
+    for one null direction z) and ``width`` (n,) [N m] the bound on how far the plant's joint
+    friction may differ from the model's (its Coulomb level where a joint may stick),
+    h = Σ_i |y_i| w_i / ‖y‖ is the largest component along y that such friction produces, and
+    ê = y (1 − h / ‖y‖)₊: stiction never moves the posture reference, so the posture returns
+    to q_rest once the push is gone. ``ns`` the null-space record (K_n ``k``, B_n ``b``).
+    ``tau_adm`` is the state, updated in place (zero on a joint with K_n,i = 0: without a
+    posture spring there is no reference to move); a singular Ĵ leaves it unchanged.
+    """
+    n = tau_ext.shape[0]
+    y = np.empty(n)
+    if not nb_resolve(J_hat, np.eye(n), np.zeros(TASK_DOF), tau_ext, y):
+        return
+    y2 = 0.0
+    h = 0.0
+    for i in range(n):
+        y2 += y[i] * y[i]
+        h += abs(y[i]) * width[i]
+    norm = math.sqrt(y2)
+    scale = 0.0
+    if norm > 0.0:
+        h /= norm
+        if norm > h:
+            scale = 1.0 - h / norm
+    for i in range(n):
+        k = ns.k[i]
+        if k > 0.0:
+            tau_adm[i] += (1.0 - math.exp(-dt * k / ns.b[i])) * (scale * y[i] - tau_adm[i])

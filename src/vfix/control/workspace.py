@@ -155,6 +155,9 @@ def law_dtype(n: int) -> np.dtype:
             ("dynamic", _F8),  # 1.0: dynamic law, τ_d of (17)/(39); 0.0: kinematic, q̇_ref (29)/(43)
             ("analytic", _F8),  # 1.0: Euler rows of (19)/(31) with J_a (50); 0.0: (26)/(32)
             ("ns", null_space_dtype(n)),  # null-space behaviour, n > 6 (vfix.control.redundancy)
+            # n > 6 torque laws: K_n (q_r − q_rest) [N m], the null-space admittance's posture
+            # reference (vfix.control.redundancy.nb_null_admittance; state, zero at reset)
+            ("tau_adm", _F8, (n,)),
         ]
     )
 
