@@ -11,6 +11,13 @@ kernels, once, ~N s``), then at most one progress line every ``interval`` second
 compiled so far, seconds spent, the function being compiled), and on :meth:`CompileNotice.close`
 one summary line. When everything comes from the cache it writes nothing.
 
+Every compilation is also kept as a :class:`CompileRecord` (function, signature, seconds with
+and without the callees it compiled, nesting depth): :attr:`CompileNotice.records`. With
+``VFIX_COMPILE_LOG=<file>`` in the environment, :func:`compile_notice` writes them to that file
+as JSON lines when its block exits (also with ``--quiet``, which only silences the messages):
+the profile of a first run (which entries a run compiles, which callee under which entry, where
+the seconds go); ``tests/test_first_run.py`` asserts on it.
+
 Example::
 
     with compile_notice():
@@ -21,13 +28,14 @@ from __future__ import annotations
 
 import contextlib
 import inspect
+import json
 import os
 import sys
 import threading
 import time
 import warnings
 from collections.abc import Iterator
-from typing import Any, TextIO
+from typing import Any, NamedTuple, TextIO
 
 import numba
 from numba.core import event as _event
@@ -36,8 +44,10 @@ from vfix.errors import ConfigurationError
 
 __all__ = [
     "CHECK_ENV",
+    "COMPILE_LOG_ENV",
     "FIRST_RUN_ESTIMATE_S",
     "CompileNotice",
+    "CompileRecord",
     "CompiledEntry",
     "EntryFallbackWarning",
     "compile_notice",
@@ -50,6 +60,33 @@ __all__ = [
 #: dynamic law), 105-120 s for paper-ex4 (admittance, forbidden region, kinematic laws on
 #: surfaces and intersection curves). A loaded machine takes longer.
 FIRST_RUN_ESTIMATE_S = 90.0
+
+
+COMPILE_LOG_ENV = "VFIX_COMPILE_LOG"
+"""Environment variable: a file that :func:`compile_notice` writes every
+:class:`CompileRecord` of its block to, one JSON object per line (appended)."""
+
+
+class CompileRecord(NamedTuple):
+    """One numba compilation (one function for one signature; a cache miss).
+
+    Attributes:
+        name: ``module.qualname`` of the compiled Python function.
+        signature: the argument types, as numba prints them.
+        seconds: wall time of the compilation [s], callees compiled meanwhile included.
+        own_seconds: ``seconds`` minus the callees' compilations [s] (typing, lowering and
+            LLVM of this function with its callees' code linked in).
+        depth: 0 for a compilation started from Python (an entry), else the number of
+            enclosing compilations (a callee compiled while typing its caller).
+        entry: ``name`` of the outermost compilation this one happened in (itself at depth 0).
+    """
+
+    name: str
+    signature: str
+    seconds: float
+    own_seconds: float
+    depth: int
+    entry: str
 
 
 def _name(event: Any) -> str:
@@ -78,6 +115,9 @@ class CompileNotice(_event.Listener):
         count: functions (one per signature) compiled so far, nested ones included.
         seconds: wall time spent in outermost compilations so far [s].
         names: ``module.qualname`` of every compiled function, in order of completion.
+        records: a :class:`CompileRecord` per compiled function, in order of completion.
+        silent: True to keep the records and write no line (``--quiet`` with
+            ``VFIX_COMPILE_LOG``).
     """
 
     def __init__(
@@ -94,6 +134,9 @@ class CompileNotice(_event.Listener):
         self.count = 0
         self.seconds = 0.0
         self.names: list[str] = []
+        self.records: list[CompileRecord] = []
+        self.silent = False
+        self._open: list[list[Any]] = []  # [name, signature, start, callee seconds] per level
         self._depth = 0
         self._t_outer = 0.0
         self._last_line = -1e9
@@ -105,6 +148,8 @@ class CompileNotice(_event.Listener):
         return self._stream if self._stream is not None else sys.stderr
 
     def _write(self, text: str) -> None:
+        if self.silent:
+            return
         s = self.stream
         tty = bool(getattr(s, "isatty", lambda: False)())
         # on a terminal, start on a clean line (a progress bar may be drawn with "\r")
@@ -123,6 +168,8 @@ class CompileNotice(_event.Listener):
                         f"compiling control kernels, once, ~{self.estimate_s:.0f} s "
                         "(later runs load them from the numba cache)"
                     )
+            data = event.data or {}
+            self._open.append([_name(event), str(data.get("args", "")), now, 0.0])
             self._depth += 1
 
     def on_end(self, event: Any) -> None:
@@ -131,6 +178,15 @@ class CompileNotice(_event.Listener):
             self._depth = max(self._depth - 1, 0)
             self.count += 1
             self.names.append(_name(event))
+            if self._open:
+                name, sig, t0, callees = self._open.pop()
+                dt = now - t0
+                if self._open:
+                    self._open[-1][3] += dt
+                entry = self._open[0][0] if self._open else name
+                self.records.append(
+                    CompileRecord(name, sig, dt, dt - callees, len(self._open), entry)
+                )
             if self._depth == 0:
                 self.seconds += now - self._t_outer
                 if now - self._last_line >= self.interval:
@@ -139,6 +195,16 @@ class CompileNotice(_event.Listener):
                     self._write(
                         f"  ... {_count(self.count)} compiled, {self.seconds:.0f} s (last: {short})"
                     )
+
+    def write_log(self, path: str | os.PathLike[str]) -> None:
+        """Append :attr:`records` to ``path``, one JSON object per line (the field names of
+        :class:`CompileRecord`). Nothing is written when nothing was compiled."""
+        with self._lock:
+            if not self.records:
+                return
+            with open(path, "a", encoding="utf-8") as f:
+                for rec in self.records:
+                    f.write(json.dumps(rec._asdict()) + "\n")
 
     def close(self) -> None:
         """Write the summary line (only if anything was compiled)."""
@@ -158,19 +224,28 @@ def compile_notice(
 ) -> Iterator[CompileNotice | None]:
     """Within the block, report numba compilations with a :class:`CompileNotice`.
 
-    Yields the listener (None when ``enabled`` is false: then nothing is installed). The
-    summary line is written when the block exits, also on an exception.
+    Yields the listener (None when ``enabled`` is false and ``VFIX_COMPILE_LOG`` is not set:
+    then nothing is installed; with it set, a silent listener that only keeps the records). The
+    summary line is written when the block exits, also on an exception, and the records are
+    appended to the ``VFIX_COMPILE_LOG`` file if that is set.
     """
-    if not enabled:
+    log = os.environ.get(COMPILE_LOG_ENV, "")
+    if not enabled and not log:
         yield None
         return
     notice = CompileNotice(stream=stream, interval=interval, estimate_s=estimate_s)
+    notice.silent = not enabled
     _event.register("numba:compile", notice)
     try:
         yield notice
     finally:
         _event.unregister("numba:compile", notice)
         notice.close()
+        if log:
+            try:
+                notice.write_log(log)
+            except OSError as exc:
+                warnings.warn(f"{COMPILE_LOG_ENV}={log!r}: {exc}", RuntimeWarning, stacklevel=3)
 
 
 def python_function(kernel: Any) -> Any:
