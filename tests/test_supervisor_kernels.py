@@ -144,6 +144,9 @@ def test_sigma_min_is_the_smallest_singular_value(n: int) -> None:
     assert math.isnan(sk.k_singular(st, J))
 
 
+_NO_D = np.zeros((0, 0))  # k_residual's D (used for n > 6 only)
+
+
 def test_model_residual_bit_trips_exactly_above_its_thresholds() -> None:
     st = sk.new_state(6)
     res = st[0]["res"]
@@ -154,22 +157,22 @@ def test_model_residual_bit_trips_exactly_above_its_thresholds() -> None:
     J = np.eye(6)  # w_r = r' exactly
     dq = np.zeros(6)
     r = np.array([6.0, 8.0, 0.0, 0.0, 0.0, 0.0])  # ‖f_r‖ = 10 N: at the threshold
-    assert sk.k_residual(st, r, J, dq) == 0
+    assert sk.k_residual(st, r, J, dq, _NO_D) == 0
     assert st[0]["residual_force"] == 10.0
     r[1] = np.nextafter(8.0, 9.0)
-    assert sk.k_residual(st, r, J, dq) == FAULT_BITS["model_residual"]
+    assert sk.k_residual(st, r, J, dq, _NO_D) == FAULT_BITS["model_residual"]
     r = np.array([0.0, 0.0, 0.0, 0.0, np.nextafter(2.0, 3.0), 0.0])  # ‖m_r‖ just above 2 N m
-    assert sk.k_residual(st, r, J, dq) == FAULT_BITS["model_residual"]
+    assert sk.k_residual(st, r, J, dq, _NO_D) == FAULT_BITS["model_residual"]
     # the friction dead band: a residual below the joints' Coulomb level at rest is trusted 0
     res = st[0]["res"]
     res["coulomb"] = 5.0
     res["u"] = 0.0
     res["band"] = 0.0
     r = np.full(6, 4.9)
-    assert sk.k_residual(st, r, J, dq) == 0
+    assert sk.k_residual(st, r, J, dq, _NO_D) == 0
     assert st[0]["residual_force"] == 0.0
     # a singular J_g: no verdict (the singularity check speaks)
-    assert sk.k_residual(st, np.full(6, 100.0), np.zeros((6, 6)), dq) == 0
+    assert sk.k_residual(st, np.full(6, 100.0), np.zeros((6, 6)), dq, _NO_D) == 0
 
 
 class _Hold:
@@ -390,3 +393,34 @@ def test_model_residual_on_a_7_joint_arm_detects_an_unexplained_tcp_force() -> N
     assert out.shape == (n,) and np.all(np.isfinite(out))
     assert 0.03 <= sup.events[0]["time"] <= 0.1
     assert sup.telemetry()["residual_force"] > 10.0
+
+
+def test_the_residual_of_a_redundant_arm_is_its_task_space_part() -> None:
+    """n = 7: w_r = Λ J_g D⁻¹ r' (the dynamically consistent map): a joint torque J_gᵀ f of a
+    TCP wrench f maps back to f, a torque in the dynamically consistent null space maps to 0
+    (no verdict however large it is)."""
+    rng = np.random.default_rng(7)
+    J = rng.normal(size=(6, 7))
+    A = rng.normal(size=(7, 7))
+    D = A @ A.T + 7.0 * np.eye(7)  # symmetric positive definite
+    st = sk.new_state(7)
+    res = st[0]["res"]
+    res["force_max"] = 10.0
+    res["moment_max"] = 2.0
+    res["gain"] = 20.0
+    res["obs_dt"] = 0.01
+    dq = np.zeros(7)
+    f = np.array([3.0, -4.0, 12.0, 0.5, -1.0, 2.5])  # ‖f‖ 13 N, ‖m‖ 2.8 N m
+    assert sk.k_residual(st, J.T @ f, J, dq, D) == FAULT_BITS["model_residual"]
+    assert st[0]["residual_force"] == pytest.approx(13.0, rel=1e-9)
+    assert st[0]["residual_moment"] == pytest.approx(np.linalg.norm(f[3:]), rel=1e-9)
+    # a null-space torque (I − J_gᵀ J̄ᵀ) τ, J̄ = D⁻¹ J_gᵀ Λ: 0 at the TCP, no verdict
+    Dinv = np.linalg.inv(D)
+    Jbar = Dinv @ J.T @ np.linalg.inv(J @ Dinv @ J.T)
+    tau = (np.eye(7) - J.T @ Jbar.T) @ rng.normal(scale=50.0, size=7)
+    assert np.linalg.norm(tau) > 20.0
+    assert sk.k_residual(st, tau, J, dq, D) == 0
+    assert st[0]["residual_force"] == pytest.approx(0.0, abs=1e-9)
+    assert st[0]["residual_moment"] == pytest.approx(0.0, abs=1e-9)
+    # the least-squares map (J_g J_gᵀ)⁻¹ J_g would have attributed it to the TCP
+    assert np.linalg.norm(np.linalg.solve(J @ J.T, J @ tau)[:3]) > 1.0
