@@ -11,22 +11,26 @@ reset, joint-limit spring), projected dynamically consistently (docs/redundancy.
   plane, i.e. along the elbow's swivel) for 1 s with 0.1 s ramps
   (:class:`vfix.sim.operators.link_push.LinkPush`). The force is upstream of the F/T sensor, so
   the fixture does not see it. Measured: the TCP's distance from the circle and its displacement
-  along it (plant TCP, projected here) stay ≤ 0.05 mm; the elbow yields (its displacement is
-  many times that of the TCP); after the release it returns, up to what the joints' Coulomb
-  friction holds against the posture spring. The push runs on the bare law: under the default
-  :class:`~vfix.fixtures.supervisor.SafetySupervisor` the model-residual check latches on it
-  (measured 5.4 N, 2.01 N m at the TCP against 2 N m, t = 0.84 s) and the brake fallback takes
-  over. Measured (bare law): TCP 0.0003 mm from the circle, 0.041 mm along it; the elbow yields
-  only 0.09 mm, against ≈ 19 mm that the posture spring K_n alone would allow — the dynamic
-  laws' disturbance estimate (``nb_torque_stage``'s b̂) cancels the push in every joint
-  direction, the null space's included, so that property is an expected failure here.
+  along it (plant TCP, projected here) stay ≤ 0.05 mm; the elbow yields at least half of what
+  the posture spring K_n alone allows (≈ 19.2 mm) and returns after the release to within a
+  tenth of its yield. The push runs on the bare law (the law is what is measured here; the
+  default :class:`~vfix.fixtures.supervisor.SafetySupervisor` does not latch on it,
+  ``tests/test_supervisor_arm7.py``). The dynamic laws' disturbance observer compensates the
+  push like any unexplained torque, and the null-space admittance (docs/redundancy.md,
+  "Disturbances") moves the posture reference by the part of that estimate in the self-motion
+  directions that friction cannot explain. Measured (bare law): TCP 0.014 mm from the circle,
+  0.012 mm along it; the elbow yields 12.8 mm (of 19.2) and returns to 0.23 mm. Before the
+  admittance the observer cancelled the push in every direction (elbow 0.09 mm; TCP 0.0003 /
+  0.041 mm); compensating only its task part yielded 12.6 mm but returned only to 5.1 mm (the
+  joints' Coulomb friction holds the elbow) with the TCP 0.087 mm along the circle.
 * **Joint limits.** A hand (spring-damper on a moving target) takes the TCP along a 0.7 m line
   across the workspace and back; every joint stays outside the joint-limit spring's band
   (``DEFAULT_LIMIT_MARGIN``, 0.17 rad) of its limits (measured: 0.93 rad, joint 4).
 * **Payload mismatch.** The plant carries 10 % more payload than the controller's model
   (2.2 kg against 2.0 kg, the way ``tests/test_model_mismatch.py`` stages it), 30 s on the
   fixture without an operator (supervised): the elbow settles (bounded, no trend over the last
-  20 s; measured 0.003 mm at most, slope ≤ 4e-6 mm/s).
+  20 s; measured 0.0033 mm at most, slope ≤ 4.3e-6 mm/s, with the null-space admittance on:
+  a payload's static torque is a TCP wrench, with no null-space part).
 """
 
 from __future__ import annotations
@@ -75,8 +79,7 @@ def seven():
 
 @pytest.fixture(scope="module")
 def elbow_push_run(seven):
-    """4 s on the hard dynamic fixture (the bare law: the supervisor's model-residual check
-    latches on a push it cannot explain, see the report in the module docstring), 20 N on the
+    """4 s on the hard dynamic fixture (the bare law, see the module docstring), 20 N on the
     elbow link from 0.5 s to 1.5 s."""
     robot = seven
     p_home, sigma = _home(robot)
@@ -131,12 +134,6 @@ def _link_jacobian(robot, q):
     return J[:3] - pin.skew(lever) @ J[3:]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured: the elbow yields 0.09 mm under the 20 N push (design: ~19 mm); the "
-    "dynamic laws' disturbance estimate b̂ (nb_torque_stage) cancels the push's joint torque "
-    "in every direction, the null space's included (report of arm7-run to null-core)",
-)
 def test_the_posture_yields_to_the_elbow_push_and_returns_after_it(elbow_push_run):
     robot, _circle, q0, log = elbow_push_run
     e = _elbow(robot, log.q)

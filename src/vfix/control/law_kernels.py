@@ -859,7 +859,10 @@ def nb_torque_stage(
         if n == TASK_DOF:
             solved = nb_solve(J_hat, yr, qr)
         else:  # B_n-weighted, nearest to q̇: the measured self-motion velocity in the null space
-            solved = nb_resolve(J_hat, law.ns.w_vel.reshape((n, n)), yr, dq, qr)
+            x0 = np.empty(n)  # a plain array whatever dq is: nb_resolve compiles once
+            for i in range(n):
+                x0[i] = dq[i]
+            solved = nb_resolve(J_hat, law.ns.w_vel.reshape((n, n)), yr, x0, qr)
         if solved:
             inv_ff = fc.inv_vs_ff
             for i in range(n):
