@@ -1,7 +1,9 @@
 """Numba kernels of the built-in curves (private).
 
 Every built-in curve (Line, Circle, Helix, CubicSplineCurve) is described to these kernels by
-the same bundle of arrays, so one compiled specialization serves all of them. They are compiled
+the same bundle of arrays, so one compiled specialization serves all of them: one
+:class:`CurveArrays` (the packed entry points take it as the two arrays of :func:`pack` and
+read it with :func:`unpack`). They are compiled
 with ``error_model="numpy"``: a division by zero gives inf/NaN, which the status codes report,
 instead of raising ZeroDivisionError inside the control loop (issue 11).
 
@@ -24,6 +26,7 @@ from __future__ import annotations
 import enum
 import functools
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -777,121 +780,178 @@ def path_coordinates_into(d, F, y, ydot, jdq, J, E, yhd, jdh, Jh, xi):
 
 
 # ----------------------------------------------------------------------------- packed entry points
-# Python -> numba dispatch costs ~0.1 µs per argument and ~0.7 µs per returned array, so the
-# curve data travel as two arrays (meta, data) and outputs are filled in place.
+# Python -> numba dispatch costs ~0.1 µs per argument and ~0.7 µs per returned array, and a
+# structured array costs more to type than a plain one, so a curve travels as two plain arrays
+# (meta, data) and outputs are filled in place:
 #
-# meta (int64): [kind, closed, n_par, n_knots, m_coef, n_fgrid, m_fcoef, n_cum, n_samp]
-# data (float64): [lo, hi, total, maxstep, par, knots, coef (4,m,3), fgrid, fcoef (6,m,3), cum,
-#                  samp_t, samp_p (n_samp, 3)]
+# * meta (int64): the 8-byte words of one CURVE_META record (the kernels read it by field name
+#   through ``meta.view(CURVE_META)[0]``);
+# * data (float64): the arrays par, knots, coef, fgrid, fcoef, cum, samp_t, samp_p one after the
+#   other, each flattened (C order), their sizes in the CURVE_META record.
+#
+# ``unpack(meta, data)`` returns them as one CurveArrays (views into data, no copies).
+_I8 = np.int64
+
+CURVE_META = np.dtype(
+    [
+        ("kind", _I8),  # KIND_LINE, KIND_CIRCLE, KIND_HELIX or KIND_SPLINE
+        ("closed", _I8),  # 1: a closed curve (θ wraps in [lo, hi)), 0: open
+        ("lo", np.float64),  # θ_min, the start of the domain
+        ("hi", np.float64),  # θ_max, its end (lo + period on closed curves)
+        ("total", np.float64),  # length L of the curve over [lo, hi] [m]
+        ("maxstep", np.float64),  # the longest Newton step of the projection [θ]
+        ("n_par", _I8),  # len(par)
+        ("n_knots", _I8),  # len(knots) = m + 1
+        ("m_coef", _I8),  # m: coef is (4, m, 3)
+        ("n_fgrid", _I8),  # len(fgrid) = N + 1
+        ("m_fcoef", _I8),  # N: fcoef is (6, N, 3)
+        ("n_cum", _I8),  # len(cum)
+        ("n_samp", _I8),  # M: samp_t is (M,), samp_p (M, 3)
+    ]
+)
+"""The scalars of a packed curve and the sizes of its arrays in ``data`` (see :func:`pack`)."""
+
+
+class CurveArrays(NamedTuple):
+    """One built-in curve as the kernels see it (:func:`unpack`; views into the packed data).
+
+    The module docstring describes the arrays; ``lo``, ``hi``, ``total`` and ``maxstep`` are
+    those of :data:`CURVE_META`.
+    """
+
+    kind: int
+    closed: bool
+    lo: float
+    hi: float
+    total: float
+    maxstep: float
+    par: np.ndarray
+    knots: np.ndarray
+    coef: np.ndarray
+    fgrid: np.ndarray
+    fcoef: np.ndarray
+    cum: np.ndarray
+    samp_t: np.ndarray
+    samp_p: np.ndarray
 
 
 def pack(kind, closed, lo, hi, total, maxstep, par, knots, coef, fgrid, fcoef, cum, samp_t, samp_p):
-    """(meta, data) arrays for the packed kernels (plain Python, called at construction)."""
-    meta = np.array(
-        [
-            kind,
-            1 if closed else 0,
-            par.size,
-            knots.size,
-            coef.shape[1],
-            fgrid.size,
-            fcoef.shape[1],
-            cum.size,
-            samp_t.size,
-        ],
-        dtype=np.int64,
-    )
-    parts = [np.array([lo, hi, total, maxstep], dtype=np.float64)]
-    for arr in (par, knots, coef, fgrid, fcoef, cum, samp_t, samp_p):
-        parts.append(np.ascontiguousarray(arr, dtype=np.float64).ravel())
+    """(meta, data) arrays for the packed kernels (plain Python, called at construction).
+
+    ``meta`` (int64): the words of one :data:`CURVE_META` record; ``data`` (float64): the arrays
+    in the order of :class:`CurveArrays`, flattened.
+    """
+    head = np.zeros(1, dtype=CURVE_META)[0]
+    head["kind"] = kind
+    head["closed"] = 1 if closed else 0
+    head["lo"] = lo
+    head["hi"] = hi
+    head["total"] = total
+    head["maxstep"] = maxstep
+    head["n_par"] = par.size
+    head["n_knots"] = knots.size
+    head["m_coef"] = coef.shape[1]
+    head["n_fgrid"] = fgrid.size
+    head["m_fcoef"] = fcoef.shape[1]
+    head["n_cum"] = cum.size
+    head["n_samp"] = samp_t.size
+    meta = np.ascontiguousarray(np.array([head]).view(np.int64))
+    parts = [
+        np.ascontiguousarray(arr, dtype=np.float64).ravel()
+        for arr in (par, knots, coef, fgrid, fcoef, cum, samp_t, samp_p)
+    ]
     return meta, np.ascontiguousarray(np.concatenate(parts))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def unpack(meta, data):
-    kind = meta[0]
-    closed = meta[1] != 0
-    lo = data[0]
-    hi = data[1]
-    total = data[2]
-    maxstep = data[3]
-    o = 4
-    par = data[o : o + meta[2]]
-    o += meta[2]
-    knots = data[o : o + meta[3]]
-    o += meta[3]
-    coef = data[o : o + 12 * meta[4]].reshape((4, meta[4], 3))
-    o += 12 * meta[4]
-    fgrid = data[o : o + meta[5]]
-    o += meta[5]
-    fcoef = data[o : o + 18 * meta[6]].reshape((6, meta[6], 3))
-    o += 18 * meta[6]
-    cum = data[o : o + meta[7]]
-    o += meta[7]
-    samp_t = data[o : o + meta[8]]
-    o += meta[8]
-    samp_p = data[o : o + 3 * meta[8]].reshape((meta[8], 3))
-    return kind, closed, lo, hi, total, maxstep, par, knots, coef, fgrid, fcoef, cum, samp_t, samp_p
+    """The :class:`CurveArrays` of the packed ``(meta, data)`` of :func:`pack`."""
+    head = meta.view(CURVE_META)[0]
+    m = head["m_coef"]
+    mf = head["m_fcoef"]
+    ns = head["n_samp"]
+    par_end = head["n_par"]
+    knots_end = par_end + head["n_knots"]
+    coef_end = knots_end + 12 * m
+    fgrid_end = coef_end + head["n_fgrid"]
+    fcoef_end = fgrid_end + 18 * mf
+    cum_end = fcoef_end + head["n_cum"]
+    samp_t_end = cum_end + ns
+    return CurveArrays(
+        head["kind"],
+        head["closed"] != 0,
+        head["lo"],
+        head["hi"],
+        head["total"],
+        head["maxstep"],
+        data[:par_end],
+        data[par_end:knots_end],
+        data[knots_end:coef_end].reshape((4, m, 3)),
+        data[coef_end:fgrid_end],
+        data[fgrid_end:fcoef_end].reshape((6, mf, 3)),
+        data[fcoef_end:cum_end],
+        data[cum_end:samp_t_end],
+        data[samp_t_end : samp_t_end + 3 * ns].reshape((ns, 3)),
+    )
 
 
 @njit(cache=True, error_model="numpy")
 def k_derivs(meta, data, theta):
-    kind, closed, lo, hi, _t, _m, par, knots, coef, _fg, _fc, _c, _st, _sp = unpack(meta, data)
-    return derivs(kind, par, knots, coef, closed, lo, hi, theta)
+    c = unpack(meta, data)
+    return derivs(c.kind, c.par, c.knots, c.coef, c.closed, c.lo, c.hi, theta)
 
 
 @njit(cache=True, error_model="numpy")
 def k_derivs_grid(meta, data, thetas):
-    kind, closed, lo, hi, _t, _m, par, knots, coef, _fg, _fc, _c, _st, _sp = unpack(meta, data)
-    return derivs_grid(kind, par, knots, coef, closed, lo, hi, thetas)
+    c = unpack(meta, data)
+    return derivs_grid(c.kind, c.par, c.knots, c.coef, c.closed, c.lo, c.hi, thetas)
 
 
 @njit(cache=True, error_model="numpy")
 def k_cumulative(meta, data, grid):
-    kind, closed, lo, hi, _t, _m, par, knots, coef, _fg, _fc, _c, _st, _sp = unpack(meta, data)
-    return cumulative_arc_length(kind, par, knots, coef, closed, lo, hi, grid)
+    c = unpack(meta, data)
+    return cumulative_arc_length(c.kind, c.par, c.knots, c.coef, c.closed, c.lo, c.hi, grid)
 
 
 @njit(cache=True, error_model="numpy")
 def k_jet(meta, data, theta):
-    kind, closed, lo, hi, _t, _m, par, knots, coef, fgrid, fcoef, _c, _st, _sp = unpack(meta, data)
-    return jet(kind, par, knots, coef, fgrid, fcoef, closed, lo, hi, theta)
+    c = unpack(meta, data)
+    return jet(c.kind, c.par, c.knots, c.coef, c.fgrid, c.fcoef, c.closed, c.lo, c.hi, theta)
 
 
 @njit(cache=True, error_model="numpy")
 def k_arc(meta, data, theta):
-    kind, closed, lo, hi, total, _m, par, knots, coef, fgrid, _fc, cum, _st, _sp = unpack(
-        meta, data
+    c = unpack(meta, data)
+    return arc_length(
+        c.kind, c.par, c.knots, c.coef, c.fgrid, c.cum, c.closed, c.lo, c.hi, c.total, theta
     )
-    return arc_length(kind, par, knots, coef, fgrid, cum, closed, lo, hi, total, theta)
 
 
 @njit(cache=True, error_model="numpy")
 def k_closest(meta, data, y, theta0, warm, point, frame, xi):
     """Closest point into point (3,), frame (3,3), xi (2,); returns (θ*, status, dist, h, ‖σ'‖²)."""
-    kind, closed, lo, hi, _t, maxstep, par, knots, coef, fgrid, fcoef, _c, st, sp = unpack(
-        meta, data
-    )
+    c = unpack(meta, data)
     theta, status, d = project(
-        kind, par, knots, coef, st, sp, closed, lo, hi, maxstep, y, theta0, warm
-    )
+        c.kind, c.par, c.knots, c.coef, c.samp_t, c.samp_p, c.closed, c.lo, c.hi, c.maxstep, y,
+        theta0, warm,
+    )  # fmt: skip
     F = np.empty((3, 3, 3))
-    frame_into(kind, par, fgrid, fcoef, closed, lo, hi, theta, d, F)
+    frame_into(c.kind, c.par, c.fgrid, c.fcoef, c.closed, c.lo, c.hi, theta, d, F)
     rr = 0.0
     x1 = 0.0
     x3 = 0.0
     h = 0.0
     sp2 = 0.0
-    for c in range(3):
-        r = y[c] - d[0, c]
+    for i in range(3):
+        r = y[i] - d[0, i]
         rr += r * r
-        x1 += F[0, c, 1] * r
-        x3 += F[0, c, 2] * r
-        h += d[1, c] * d[1, c] - d[2, c] * r
-        sp2 += d[1, c] * d[1, c]
-        point[c] = d[0, c]
+        x1 += F[0, i, 1] * r
+        x3 += F[0, i, 2] * r
+        h += d[1, i] * d[1, i] - d[2, i] * r
+        sp2 += d[1, i] * d[1, i]
+        point[i] = d[0, i]
         for j in range(3):
-            frame[c, j] = F[0, c, j]
+            frame[i, j] = F[0, i, j]
     xi[0] = x1
     xi[1] = x3
     return theta, status, math.sqrt(rr), h, sp2
@@ -1081,9 +1141,7 @@ def path_step(meta, data, st, y, ydot, jdq, J, out):
     code = input_code(ydot, jdq, J)
     if code != ERR_NONE:
         return code
-    kind, closed, lo, hi, total, maxstep, par, knots, coef, fgrid, fcoef, cum, sa, sb = unpack(
-        meta, data
-    )
+    c = unpack(meta, data)
     if st.has_theta != 0.0:
         warm = True
         ref = st.theta
@@ -1095,15 +1153,18 @@ def path_step(meta, data, st, y, ydot, jdq, J, out):
         theta0 = st.seed if warm else 0.0
         ref = theta0
     theta, status, d = project(
-        kind, par, knots, coef, sa, sb, closed, lo, hi, maxstep, y, theta0, warm
-    )
+        c.kind, c.par, c.knots, c.coef, c.samp_t, c.samp_p, c.closed, c.lo, c.hi, c.maxstep, y,
+        theta0, warm,
+    )  # fmt: skip
     F = np.empty((3, 3, 3))
-    frame_into(kind, par, fgrid, fcoef, closed, lo, hi, theta, d, F)
-    if closed and warm:
-        p = hi - lo
+    frame_into(c.kind, c.par, c.fgrid, c.fcoef, c.closed, c.lo, c.hi, theta, d, F)
+    if c.closed and warm:
+        p = c.hi - c.lo
         theta += math.floor((ref - theta) / p + 0.5) * p
-    arc = arc_length(kind, par, knots, coef, fgrid, cum, closed, lo, hi, total, theta)
-    return _path_sample(st, closed, total, theta, status, arc, d, F, y, ydot, jdq, J, out)
+    arc = arc_length(
+        c.kind, c.par, c.knots, c.coef, c.fgrid, c.cum, c.closed, c.lo, c.hi, c.total, theta
+    )
+    return _path_sample(st, c.closed, c.total, theta, status, arc, d, F, y, ydot, jdq, J, out)
 
 
 @njit(cache=True, error_model="numpy")

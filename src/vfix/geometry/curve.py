@@ -592,7 +592,9 @@ class KernelCurve(Curve):
     """Base of the built-in curves: every query runs in :mod:`vfix.geometry._curve_kernels`.
 
     Subclasses call :meth:`_init_kernel` at the end of their constructor. The curve data are
-    packed into two arrays (``_meta``, ``_data``) so that a query costs one cheap dispatch.
+    packed into two plain arrays (``_meta``, ``_data``, see ``_curve_kernels.pack``: the words of
+    one ``CURVE_META`` record and the concatenated curve arrays) so that a query costs one cheap
+    dispatch; the kernels read them as one named ``CurveArrays``.
     """
 
     _kind: int

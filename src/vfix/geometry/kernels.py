@@ -11,8 +11,9 @@ Curves (a :class:`~vfix.geometry.curve.KernelCurve`; ``args = curve_arrays(curve
 
 * :func:`curve_arrays` ``(curve) -> (meta, data) | None``: the curve's packed arrays, None for
   a curve without compiled kernels;
-* ``curve_unpack(meta, data) -> (kind, closed, lo, hi, total, maxstep, par, knots, coef,
-  fgrid, fcoef, cum, samp_t, samp_p)``: views into the packed arrays;
+* ``curve_unpack(meta, data) -> CurveArrays``: the named tuple (``kind``, ``closed``, ``lo``,
+  ``hi``, ``total``, ``maxstep``, ``par``, ``knots``, ``coef``, ``fgrid``, ``fcoef``, ``cum``,
+  ``samp_t``, ``samp_p``) of views into the packed arrays, read by name (``c.coef``);
 * ``curve_derivs_into(kind, par, knots, coef, closed, lo, hi, θ, d)``: σ, σ', σ'', σ''' at θ
   into d (4, 3) [m, m/rad, ...];
 * ``curve_project(kind, par, knots, coef, samp_t, samp_p, closed, lo, hi, maxstep, y (3,), θ0,
@@ -54,6 +55,7 @@ __all__ = [
     "SURFACE_PINNED",
     "SURFACE_RES_SIZE",
     "SURFACE_WK_SIZE",
+    "CurveArrays",
     "curve_arrays",
     "curve_derivs_into",
     "curve_frame_into",
@@ -68,6 +70,7 @@ CURVE_OK = _ck.STATUS_OK
 CURVE_NONFINITE = _ck.STATUS_NONFINITE
 """Curve projection status: the query point is not finite (nothing else is meaningful)."""
 
+CurveArrays = _ck.CurveArrays
 curve_unpack = _ck.unpack
 curve_derivs_into = _ck.derivs_into
 curve_project = _ck.project

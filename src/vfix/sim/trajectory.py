@@ -628,10 +628,8 @@ def compiled_manifold_target(manifold: Any, param: WaypointTrajectory) -> Compil
     if curve is not None:
         # the curve's arrays unpacked once here (views into its packed data; unpacking inside
         # the kernel would cost a few reshapes per call)
-        kind, closed, lo, hi, _t, _m, par, knots, coef, *_ = python_function(gk.curve_unpack)(
-            *curve
-        )
-        args = (par, knots, coef, tw, int(kind), bool(closed), float(lo), float(hi))
+        c = python_function(gk.curve_unpack)(*curve)
+        args = (c.par, c.knots, c.coef, tw, int(c.kind), bool(c.closed), float(c.lo), float(c.hi))
         return CompiledTarget(TARGET_CURVE, args)
     surface = gk.surface_arrays(manifold)
     if surface is not None:

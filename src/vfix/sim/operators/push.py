@@ -117,17 +117,15 @@ def _push_curve(meta, data, st, p, out, scale):
     call), frame (e_∥, e_⊥, e_⋔) there, out[:3] += scale · F c; ``st`` the push record
     (:func:`push_dtype`, shape (1,)). Returns the status."""
     s = st[0]
-    kind, closed, lo, hi, _t, maxstep, par, knots, coef, fgrid, fcoef, _c, samp_t, samp_p = (
-        gk.curve_unpack(meta, data)
-    )
+    c = gk.curve_unpack(meta, data)
     theta, status, d = gk.curve_project(
-        kind, par, knots, coef, samp_t, samp_p, closed, lo, hi, maxstep, _writable(p), s.theta[0],
-        s.warm != 0,
+        c.kind, c.par, c.knots, c.coef, c.samp_t, c.samp_p, c.closed, c.lo, c.hi, c.maxstep,
+        _writable(p), s.theta[0], s.warm != 0,
     )  # fmt: skip
     if status == gk.CURVE_NONFINITE:
         return status
     F = np.empty((3, 3, 3))
-    gk.curve_frame_into(kind, par, fgrid, fcoef, closed, lo, hi, theta, d, F)
+    gk.curve_frame_into(c.kind, c.par, c.fgrid, c.fcoef, c.closed, c.lo, c.hi, theta, d, F)
     s.theta[0] = theta
     s.warm = 1
     _push_frame(
