@@ -107,9 +107,8 @@ class SurfaceCoordinates:
         self._warm = False
         self._entries: dict[int, Any] = {}  # n -> kern.k_surface_step's entry (_update_into)
         self._kernel = surface._kind >= 0
-        box = surface._box
-        c1, c2 = surface.closed
-        self._hdr = np.array([*box, 1.0 if c1 else 0.0, 1.0 if c2 else 0.0])
+        # the kernels' SURFACE_HEADER record of the surface (domain box, closed flags)
+        self._hdr = kern.surface_header(surface._box, surface.closed)
 
     # -- state
     def reset(self, theta0: Any = None, eta0: Any = None) -> None:

@@ -26,8 +26,11 @@ ZeroDivisionError inside the control loop (issue 11):
   into a :func:`surface_sample_dtype` record, with the state in a :data:`SURFACE_STATE`
   record (both read and written by field name).
 
-All surface data are packed into one float64 vector ``prm``; its first ``HDR`` entries are the
-domain ``[lo1, hi1, lo2, hi2]`` and the closed flags ``[c1, c2]`` (1.0 = closed).
+All surface data are packed into one float64 vector ``prm`` (one argument, cheap to pass): the
+words of a :data:`SURFACE_HEADER` record (the domain box and the closed flags), then those of
+the kind's parameter record (:data:`PLANE_PARAMS` … :data:`BSPLINE_PARAMS`), then the kind's
+arrays, if any (revolution, polynomial graph, B-spline). :func:`pack_params` writes them by
+field name; the kernels read them back by field name (:func:`header`, ``_plane(prm)``, …).
 """
 
 from __future__ import annotations
@@ -48,8 +51,80 @@ BSPLINE = 4
 REVOLUTION = 5
 POLY_GRAPH = 6
 
-HDR = 6
-"""Length of the common header of ``prm``: lo1, hi1, lo2, hi2, closed1, closed2."""
+_F8 = np.float64
+_V3 = (_F8, (3,))
+
+SURFACE_HEADER = np.dtype(
+    [
+        ("lo1", _F8),  # the domain box [lo1, hi1] × [lo2, hi2] (±inf: unbounded)
+        ("hi1", _F8),
+        ("lo2", _F8),
+        ("hi2", _F8),
+        ("closed1", _F8),  # 1.0: θ1 is periodic (wraps in [lo1, hi1)), 0.0: not
+        ("closed2", _F8),  # 1.0: θ2 is periodic, 0.0: not
+    ]
+)
+"""The first words of every ``prm``: the domain and the closed flags (:func:`header`)."""
+
+HDR = SURFACE_HEADER.itemsize // 8
+"""Number of float64 words of :data:`SURFACE_HEADER` (where the kind's parameters start)."""
+
+PLANE_PARAMS = np.dtype([("origin", *_V3), ("u", *_V3), ("v", *_V3), ("normal", *_V3)])
+"""Plane σ = origin + θ1 u + θ2 v; (u, v, normal) orthonormal, right-handed."""
+SPHERE_PARAMS = np.dtype(
+    [("center", *_V3), ("radius", _F8), ("u", *_V3), ("v", *_V3), ("pole_axis", *_V3)]
+)
+"""Sphere of ``radius`` [m]: θ1 the longitude from u towards v, θ2 the latitude towards the pole."""
+CYLINDER_PARAMS = np.dtype(
+    [("point", *_V3), ("radius", _F8), ("u", *_V3), ("v", *_V3), ("axis", *_V3)]
+)
+"""Cylinder about the line ``point`` + t·axis: θ1 the arc length around, θ2 the height."""
+PARABOLOID_PARAMS = np.dtype([("apex", *_V3), ("a", _F8), ("u", *_V3), ("v", *_V3), ("axis", *_V3)])
+"""Paraboloid σ = apex + θ1 u + θ2 v + a (θ1² + θ2²) axis (a [1/m])."""
+REVOLUTION_PARAMS = np.dtype(
+    [("axis_point", *_V3), ("u", *_V3), ("v", *_V3), ("axis", *_V3), ("n_breaks", _F8)]
+)
+"""Surface of revolution about ``axis`` (θ1 the angle, θ2 the height); followed in ``prm`` by
+the profile r(z), a cubic spline: its breaks (n_breaks,) and coefficients (4, n_breaks − 1)
+(scipy ``CubicSpline.c``, highest power first)."""
+POLY_GRAPH_PARAMS = np.dtype([("origin", *_V3), ("nx", _F8), ("ny", _F8)])
+"""Polynomial graph σ = origin + [θ1, θ2, Σ_ij c_ij θ1^i θ2^j]; followed in ``prm`` by c
+(nx, ny), row-major."""
+BSPLINE_PARAMS = np.dtype([("nu", _F8), ("nv", _F8)])
+"""Bicubic B-spline with nu × nv control points; followed in ``prm`` by the clamped knot vectors
+(nu + 4,), (nv + 4,) and the control points (nu, nv, 3)."""
+
+
+def pack_params(dtype: np.dtype, **fields) -> np.ndarray:
+    """The float64 words of one ``dtype`` record (a header or a kind's parameters) with
+    ``fields`` set by name (plain Python, called at construction)."""
+    rec = np.zeros(1, dtype=dtype)
+    for name, value in fields.items():
+        rec[name] = value
+    return rec.view(np.float64).copy()
+
+
+def surface_header(box: tuple[float, float, float, float], closed: tuple[bool, bool]) -> np.ndarray:
+    """The words (6,) of the :data:`SURFACE_HEADER` record of the domain box
+    ``(lo1, hi1, lo2, hi2)`` and the closed flags (plain Python)."""
+    lo1, hi1, lo2, hi2 = box
+    return pack_params(
+        SURFACE_HEADER, lo1=lo1, hi1=hi1, lo2=lo2, hi2=hi2,
+        closed1=1.0 if closed[0] else 0.0, closed2=1.0 if closed[1] else 0.0,
+    )  # fmt: skip
+
+
+def _words(dtype: np.dtype) -> int:
+    return dtype.itemsize // 8
+
+
+_PLANE_END = HDR + _words(PLANE_PARAMS)
+_SPHERE_END = HDR + _words(SPHERE_PARAMS)
+_CYLINDER_END = HDR + _words(CYLINDER_PARAMS)
+_PARABOLOID_END = HDR + _words(PARABOLOID_PARAMS)
+_REVOLUTION_END = HDR + _words(REVOLUTION_PARAMS)
+_POLY_GRAPH_END = HDR + _words(POLY_GRAPH_PARAMS)
+_BSPLINE_END = HDR + _words(BSPLINE_PARAMS)
 
 
 class SurfaceStatus(enum.IntEnum):
@@ -83,7 +158,6 @@ MAX_ITER = 100
 WK_SIZE = 160
 
 # the SFC coordinates of one sample and the state between samples, as named records
-_F8 = np.float64
 
 SURFACE_STATE = np.dtype(
     [
@@ -124,6 +198,65 @@ def surface_sample_dtype(n: int) -> np.dtype:
     )
 
 
+# ----------------------------------------------------------------------------- prm records
+@njit(cache=True, error_model="numpy", inline="always")
+def header(prm):
+    """The :data:`SURFACE_HEADER` record of ``prm`` (a view)."""
+    return prm[:HDR].view(SURFACE_HEADER)[0]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _plane(prm):
+    return prm[HDR:_PLANE_END].view(PLANE_PARAMS)[0]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _sphere(prm):
+    return prm[HDR:_SPHERE_END].view(SPHERE_PARAMS)[0]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _cylinder(prm):
+    return prm[HDR:_CYLINDER_END].view(CYLINDER_PARAMS)[0]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _paraboloid(prm):
+    return prm[HDR:_PARABOLOID_END].view(PARABOLOID_PARAMS)[0]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _revolution(prm):
+    """The :data:`REVOLUTION_PARAMS` record, the profile's breaks (m,) and coefficients
+    (4, m − 1)."""
+    rp = prm[HDR:_REVOLUTION_END].view(REVOLUTION_PARAMS)[0]
+    m = int(rp.n_breaks)
+    breaks = prm[_REVOLUTION_END : _REVOLUTION_END + m]
+    coef = prm[_REVOLUTION_END + m : _REVOLUTION_END + m + 4 * (m - 1)].reshape((4, m - 1))
+    return rp, breaks, coef
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _poly_graph(prm):
+    """The :data:`POLY_GRAPH_PARAMS` record and the coefficients c (nx, ny)."""
+    gp = prm[HDR:_POLY_GRAPH_END].view(POLY_GRAPH_PARAMS)[0]
+    nx = int(gp.nx)
+    ny = int(gp.ny)
+    return gp, prm[_POLY_GRAPH_END : _POLY_GRAPH_END + nx * ny].reshape((nx, ny))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _bspline(prm):
+    """nu, nv, the knot vectors (nu + 4,), (nv + 4,) and the control points (nu, nv, 3)."""
+    bp = prm[HDR:_BSPLINE_END].view(BSPLINE_PARAMS)[0]
+    nu = int(bp.nu)
+    nv = int(bp.nv)
+    uo = _BSPLINE_END
+    vo = uo + nu + 4
+    po = vo + nv + 4
+    return nu, nv, prm[uo:vo], prm[vo:po], prm[po : po + 3 * nu * nv].reshape((nu, nv, 3))
+
+
 # ----------------------------------------------------------------------------- helpers
 # Note: integer and boolean *literals* passed to another jitted function make numba compile a
 # separate specialization (Literal[int](2), ...) of the whole callee tree. Internal calls
@@ -145,9 +278,10 @@ def _sym(jet, order):
 # ----------------------------------------------------------------------------- surfaces
 @njit(cache=True, error_model="numpy")
 def _eval_plane(prm, t1, t2, order, jet):
-    o = prm[HDR : HDR + 3]
-    u = prm[HDR + 3 : HDR + 6]
-    v = prm[HDR + 6 : HDR + 9]
+    pl = _plane(prm)
+    o = pl.origin
+    u = pl.u
+    v = pl.v
     for q in range(3):
         jet[0, q] = o[q] + t1 * u[q] + t2 * v[q]
     if order >= 1:
@@ -163,11 +297,12 @@ def _eval_plane(prm, t1, t2, order, jet):
 @njit(cache=True, error_model="numpy")
 def _eval_sphere(prm, t1, t2, order, jet):
     # θ1 = longitude φ, θ2 = latitude λ; A = cφ u + sφ v, B = -sφ u + cφ v, e = cλ A + sλ w
-    c = prm[HDR : HDR + 3]
-    R = prm[HDR + 3]
-    u = prm[HDR + 4 : HDR + 7]
-    v = prm[HDR + 7 : HDR + 10]
-    w = prm[HDR + 10 : HDR + 13]
+    sph = _sphere(prm)
+    c = sph.center
+    R = sph.radius
+    u = sph.u
+    v = sph.v
+    w = sph.pole_axis
     cp, sp = math.cos(t1), math.sin(t1)
     cl, sl = math.cos(t2), math.sin(t2)
     for q in range(3):
@@ -192,11 +327,12 @@ def _eval_sphere(prm, t1, t2, order, jet):
 @njit(cache=True, error_model="numpy")
 def _eval_cylinder(prm, t1, t2, order, jet):
     # θ1 = arc length around (φ = θ1/R), θ2 = height along w
-    p0 = prm[HDR : HDR + 3]
-    R = prm[HDR + 3]
-    u = prm[HDR + 4 : HDR + 7]
-    v = prm[HDR + 7 : HDR + 10]
-    w = prm[HDR + 10 : HDR + 13]
+    cyl = _cylinder(prm)
+    p0 = cyl.point
+    R = cyl.radius
+    u = cyl.u
+    v = cyl.v
+    w = cyl.axis
     phi = t1 / R
     cp, sp = math.cos(phi), math.sin(phi)
     for q in range(3):
@@ -221,11 +357,12 @@ def _eval_cylinder(prm, t1, t2, order, jet):
 @njit(cache=True, error_model="numpy")
 def _eval_paraboloid(prm, t1, t2, order, jet):
     # σ = apex + θ1 u + θ2 v + a (θ1² + θ2²) w
-    ap = prm[HDR : HDR + 3]
-    a = prm[HDR + 3]
-    u = prm[HDR + 4 : HDR + 7]
-    v = prm[HDR + 7 : HDR + 10]
-    w = prm[HDR + 10 : HDR + 13]
+    par = _paraboloid(prm)
+    ap = par.apex
+    a = par.a
+    u = par.u
+    v = par.v
+    w = par.axis
     h = a * (t1 * t1 + t2 * t2)
     for q in range(3):
         jet[0, q] = ap[q] + t1 * u[q] + t2 * v[q] + h * w[q]
@@ -244,32 +381,30 @@ def _eval_paraboloid(prm, t1, t2, order, jet):
 @njit(cache=True, error_model="numpy")
 def _eval_revolution(prm, t1, t2, order, jet):
     # θ1 = angle φ about w, θ2 = z along w; profile r(z) = cubic spline (x breaks, c coeffs)
-    c0 = prm[HDR : HDR + 3]
-    u = prm[HDR + 3 : HDR + 6]
-    v = prm[HDR + 6 : HDR + 9]
-    w = prm[HDR + 9 : HDR + 12]
-    m = int(prm[HDR + 12])
-    xo = HDR + 13
-    co = xo + m
-    nseg = m - 1
+    rv, x, k = _revolution(prm)
+    c0 = rv.axis_point
+    u = rv.u
+    v = rv.v
+    w = rv.axis
+    nseg = x.shape[0] - 1
     # interval search (binary), extrapolating with the end pieces
     lo = 0
     hi = nseg - 1
-    if t2 >= prm[xo + hi]:
+    if t2 >= x[hi]:
         i = hi
     else:
         while lo < hi:
             mid = (lo + hi + 1) // 2
-            if prm[xo + mid] <= t2:
+            if x[mid] <= t2:
                 lo = mid
             else:
                 hi = mid - 1
         i = lo
-    dz = t2 - prm[xo + i]
-    k0 = prm[co + i]
-    k1 = prm[co + nseg + i]
-    k2 = prm[co + 2 * nseg + i]
-    k3 = prm[co + 3 * nseg + i]
+    dz = t2 - x[i]
+    k0 = k[0, i]
+    k1 = k[1, i]
+    k2 = k[2, i]
+    k3 = k[3, i]
     r = ((k0 * dz + k1) * dz + k2) * dz + k3
     r1 = (3.0 * k0 * dz + 2.0 * k1) * dz + k2
     r2 = 6.0 * k0 * dz + 2.0 * k1
@@ -297,10 +432,10 @@ def _eval_revolution(prm, t1, t2, order, jet):
 @njit(cache=True, error_model="numpy")
 def _eval_poly_graph(prm, t1, t2, order, jet, wk):
     # σ = o + [θ1, θ2, f(θ1, θ2)], f = Σ_ij c_ij θ1^i θ2^j; c (nx, ny) row-major after the header
-    o = prm[HDR : HDR + 3]
-    nx = int(prm[HDR + 3])
-    ny = int(prm[HDR + 4])
-    co = HDR + 5
+    gp, coef = _poly_graph(prm)
+    o = gp.origin
+    nx = coef.shape[0]
+    ny = coef.shape[1]
     px = wk[0:nx]
     py = wk[64 : 64 + ny]
     acc = 1.0
@@ -327,7 +462,7 @@ def _eval_poly_graph(prm, t1, t2, order, jet, wk):
                     fb = 1.0
                     for m in range(b):
                         fb *= j - m
-                    s += prm[co + i * ny + j] * xi * fb * py[j - b]
+                    s += coef[i, j] * xi * fb * py[j - b]
             if a + b == 0:
                 jet[0, 2] = o[2] + s
             elif a + b == 1:
@@ -355,12 +490,12 @@ def _bspline_span(n, t):
 
 
 @njit(cache=True, error_model="numpy")
-def _ders_basis(span, t, U, uo, order, wk, do):
+def _ders_basis(span, t, U, order, wk, do):
     """Basis functions N_{span-3..span,3}(t) and their derivatives up to ``order``.
 
     Piegl & Tiller, The NURBS Book, algorithm A2.3 (degree p = 3), on flat scratch storage:
-    the k-th derivative of N_{span-3+j} goes to ``wk[do + 4 k + j]``; ``U`` is read from
-    ``U[uo:]``; wk[64:96] is used as scratch (ndu (4, 4), left, right, a (2, 4)).
+    the k-th derivative of N_{span-3+j} goes to ``wk[do + 4 k + j]``; ``U`` the knot vector;
+    wk[64:96] is used as scratch (ndu (4, 4), left, right, a (2, 4)).
     """
     p = 3
     nd = 64  # ndu[j, r] at nd + 4 j + r
@@ -369,8 +504,8 @@ def _ders_basis(span, t, U, uo, order, wk, do):
     aa = 88  # a[s, j] at aa + 4 s + j
     wk[nd] = 1.0
     for j in range(1, p + 1):
-        wk[lf + j] = t - U[uo + span + 1 - j]
-        wk[rt + j] = U[uo + span + j] - t
+        wk[lf + j] = t - U[span + 1 - j]
+        wk[rt + j] = U[span + j] - t
         saved = 0.0
         for r in range(j):
             wk[nd + 4 * j + r] = wk[rt + r + 1] + wk[lf + j - r]
@@ -412,30 +547,27 @@ def _ders_basis(span, t, U, uo, order, wk, do):
 
 @njit(cache=True, error_model="numpy")
 def _eval_bspline(prm, t1, t2, order, jet, wk):
-    nu = int(prm[HDR])
-    nv = int(prm[HDR + 1])
-    uo = HDR + 2
-    vo = uo + nu + 4
-    po = vo + nv + 4
+    nu, nv, knots_u, knots_v, P = _bspline(prm)
     su = _bspline_span(nu, t1)
     sv = _bspline_span(nv, t2)
     du = np.int64(0)  # du[a, i] at wk[du + 4 a + i] (int64, not a literal: one signature)
     dv = np.int64(16)
-    _ders_basis(su, t1, prm, uo, order, wk, du)
-    _ders_basis(sv, t2, prm, vo, order, wk, dv)
+    _ders_basis(su, t1, knots_u, order, wk, du)
+    _ders_basis(sv, t2, knots_v, order, wk, dv)
     # Q[b, i, :] = Σ_j dv[b, j] P[su-3+i, sv-3+j] at wk[96 + 12 b + 3 i + q] (48 floats)
     qo = 96
     for b in range(order + 1):
         for i in range(4):
-            base = po + ((su - 3 + i) * nv + (sv - 3)) * 3
+            pi = su - 3 + i
             x = 0.0
             y = 0.0
             z = 0.0
             for j in range(4):
                 c = wk[dv + 4 * b + j]
-                x += c * prm[base + 3 * j]
-                y += c * prm[base + 3 * j + 1]
-                z += c * prm[base + 3 * j + 2]
+                pj = sv - 3 + j
+                x += c * P[pi, pj, 0]
+                y += c * P[pi, pj, 1]
+                z += c * P[pi, pj, 2]
             o = qo + 12 * b + 3 * i
             wk[o] = x
             wk[o + 1] = y
@@ -604,10 +736,11 @@ def eval2_kind(ctx, t1, t2, jet):
 @njit(cache=True, error_model="numpy")
 def newton(prm, kind, y0, y1, y2, t1, t2, lo1, hi1, lo2, hi2, max_iter, jet, wk):
     """Safeguarded Newton for (4) on the box [lo1, hi1] × [lo2, hi2] of a compiled kind
-    (closed flags in prm): :func:`newton_with` and :func:`eval2_kind`."""
+    (closed flags in the header of prm): :func:`newton_with` and :func:`eval2_kind`."""
+    hd = header(prm)
     return newton_with(
         eval2_kind, (prm, kind, wk), y0, y1, y2, t1, t2, lo1, hi1, lo2, hi2,
-        prm[4] > 0.5, prm[5] > 0.5, max_iter, jet,
+        hd.closed1 > 0.5, hd.closed2 > 0.5, max_iter, jet,
     )  # fmt: skip
 
 
@@ -759,11 +892,12 @@ def fill_result(prm, y0, y1, y2, t1, t2, code, jet, res):
     res[14] = H22
     status = code
     if status == OK:
-        c1 = prm[4] > 0.5
-        c2 = prm[5] > 0.5
-        if (not c1) and (t1 <= prm[0] or t1 >= prm[1]):
+        hd = header(prm)
+        c1 = hd.closed1 > 0.5
+        c2 = hd.closed2 > 0.5
+        if (not c1) and (t1 <= hd.lo1 or t1 >= hd.hi1):
             status = PINNED
-        elif (not c2) and (t2 <= prm[2] or t2 >= prm[3]):
+        elif (not c2) and (t2 <= hd.lo2 or t2 >= hd.hi2):
             status = PINNED
         elif not (cn > 0.0 and H11 > EPS_PD * G11 and detH > EPS_PD * detG):
             status = INFEASIBLE
@@ -774,33 +908,40 @@ def fill_result(prm, y0, y1, y2, t1, t2, code, jet, res):
 @njit(cache=True, error_model="numpy")
 def _closed_form(prm, kind, y0, y1, y2, th1, th2):
     """Closed-form closest point of plane, sphere, cylinder. Returns (t1, t2, clamped)."""
+    hd = header(prm)
     if kind == PLANE:
-        d0 = y0 - prm[HDR]
-        d1 = y1 - prm[HDR + 1]
-        d2 = y2 - prm[HDR + 2]
-        a = d0 * prm[HDR + 3] + d1 * prm[HDR + 4] + d2 * prm[HDR + 5]
-        b = d0 * prm[HDR + 6] + d1 * prm[HDR + 7] + d2 * prm[HDR + 8]
-        ca = _clip(a, prm[0], prm[1])
-        cb = _clip(b, prm[2], prm[3])
+        pl = _plane(prm)
+        d0 = y0 - pl.origin[0]
+        d1 = y1 - pl.origin[1]
+        d2 = y2 - pl.origin[2]
+        a = d0 * pl.u[0] + d1 * pl.u[1] + d2 * pl.u[2]
+        b = d0 * pl.v[0] + d1 * pl.v[1] + d2 * pl.v[2]
+        ca = _clip(a, hd.lo1, hd.hi1)
+        cb = _clip(b, hd.lo2, hd.hi2)
         return ca, cb, (ca != a) or (cb != b)
-    d0 = y0 - prm[HDR]
-    d1 = y1 - prm[HDR + 1]
-    d2 = y2 - prm[HDR + 2]
-    R = prm[HDR + 3]
-    X = d0 * prm[HDR + 4] + d1 * prm[HDR + 5] + d2 * prm[HDR + 6]
-    Y = d0 * prm[HDR + 7] + d1 * prm[HDR + 8] + d2 * prm[HDR + 9]
-    Z = d0 * prm[HDR + 10] + d1 * prm[HDR + 11] + d2 * prm[HDR + 12]
+    if kind == SPHERE:
+        sph = _sphere(prm)
+        c, R, u, v, w = sph.center, sph.radius, sph.u, sph.v, sph.pole_axis
+    else:
+        cyl = _cylinder(prm)
+        c, R, u, v, w = cyl.point, cyl.radius, cyl.u, cyl.v, cyl.axis
+    d0 = y0 - c[0]
+    d1 = y1 - c[1]
+    d2 = y2 - c[2]
+    X = d0 * u[0] + d1 * u[1] + d2 * u[2]
+    Y = d0 * v[0] + d1 * v[1] + d2 * v[2]
+    Z = d0 * w[0] + d1 * w[1] + d2 * w[2]
     rho = math.hypot(X, Y)
     if kind == SPHERE:
         if rho == 0.0 and Z == 0.0:
-            return _wrap(th1, prm[0], prm[1]), th2, False
+            return _wrap(th1, hd.lo1, hd.hi1), th2, False
         phi = math.atan2(Y, X) if rho > 0.0 else th1
         lam = math.atan2(Z, rho)
-        return _wrap(phi, prm[0], prm[1]), lam, False
+        return _wrap(phi, hd.lo1, hd.hi1), lam, False
     # cylinder
     phi = math.atan2(Y, X) * R if rho > 0.0 else th1
-    h = _clip(Z, prm[2], prm[3])
-    return _wrap(phi, prm[0], prm[1]), h, h != Z
+    h = _clip(Z, hd.lo2, hd.hi2)
+    return _wrap(phi, hd.lo1, hd.hi1), h, h != Z
 
 
 @njit(cache=True, error_model="numpy")
@@ -826,10 +967,10 @@ def project(prm, kind, y, th0, bounds, max_iter, res, jet, wk):
         st = fill_result(prm, y0, y1, y2, t1, t2, np.int64(0), jet, res)  # code OK = 0
         if kind == SPHERE and res[5] == 0.0 and res[6] == 0.0 and res[7] == 0.0:
             # pole: σ_φ = 0, but the outward normal (σ − c)/R and ξ1 are still defined
-            R = prm[HDR + 3]
+            sph = _sphere(prm)
             d = 0.0
             for q in range(3):
-                res[5 + q] = (jet[0, q] - prm[HDR + q]) / R
+                res[5 + q] = (jet[0, q] - sph.center[q]) / sph.radius
                 d += res[5 + q] * (y[q] - jet[0, q])
             res[8] = d
         return st
@@ -1044,10 +1185,11 @@ def coords_core(jet, y, ydot, J, Jdq, st, out):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def edge_margins_into(hdr, theta, jet, y, out):
+def edge_margins_into(prm, theta, jet, y, out):
     """Distances of the TCP to the edges of a bounded domain, in the tangential coordinates.
 
-    ``hdr`` = [lo1, hi1, lo2, hi2, closed1, closed2] (the ``prm`` header), ``theta`` (2,) θ*,
+    ``prm`` the packed surface (its :data:`SURFACE_HEADER`: the domain and the closed
+    flags), ``theta`` (2,) θ*,
     ``jet`` the jet at θ* (rows σ, σ_θ1, σ_θ2), ``y`` (3,) the TCP. With t1 = σ_θ1/‖σ_θ1‖,
     t2 = e_⊥ × t1 and Υ = [t1 t2]ᵀ Σ = [[U11, U12], [0, U22]] (the matrix of (7)), the point
     is continued beyond an edge along the tangent plane: θ_v = θ* + Υ⁻¹ [t1 t2]ᵀ r (r = y − σ;
@@ -1086,15 +1228,17 @@ def edge_margins_into(hdr, theta, jet, y, out):
     d1 = (rt1 - U12 * d2) / l1
     tv = (theta[0] + d1, theta[1] + d2)
     scale = (l1, U22)
+    hd = header(prm)
     margin = out.margin
     for j in range(2):
-        lo = hdr[2 * j]
-        hi = hdr[2 * j + 1]
-        if hdr[4 + j] > 0.5 or not math.isfinite(lo):
+        lo = hd.lo1 if j == 0 else hd.lo2
+        hi = hd.hi1 if j == 0 else hd.hi2
+        closed = (hd.closed1 if j == 0 else hd.closed2) > 0.5
+        if closed or not math.isfinite(lo):
             margin[j] = math.inf
         else:
             margin[j] = (tv[j] - lo) * scale[j]
-        if hdr[4 + j] > 0.5 or not math.isfinite(hi):
+        if closed or not math.isfinite(hi):
             margin[2 + j] = math.inf
         else:
             margin[2 + j] = (hi - tv[j]) * scale[j]
@@ -1131,7 +1275,8 @@ def surface_step(prm, kind, st, p, ydot, Jdq, J, out):
             if not math.isfinite(J[q, c]):
                 out.status = NONFINITE
                 return NONFINITE
-    code = project(prm, kind, p, st.theta[:], prm[0:4], np.int64(MAX_ITER), res, jet, wk)
+    box = prm[0:4]  # the header's domain box lo1, hi1, lo2, hi2 (SURFACE_HEADER)
+    code = project(prm, kind, p, st.theta[:], box, np.int64(MAX_ITER), res, jet, wk)
     if code == NOT_CONVERGED or code == NONFINITE:
         out.status = code
         return code
@@ -1221,6 +1366,7 @@ def patch_search(prm, kind, y, samp_th, samp_pts, axes, lo, hi, boxes, max_iter,
     y0 = y[0]
     y1 = y[1]
     y2 = y[2]
+    hd = header(prm)
     npatch = samp_th.shape[0]
     lb = np.empty(npatch)
     dmin = math.inf
@@ -1241,7 +1387,7 @@ def patch_search(prm, kind, y, samp_th, samp_pts, axes, lo, hi, boxes, max_iter,
     b1 = samp_th[sp_, sk, 0]
     b2 = samp_th[sp_, sk, 1]
     bd = math.inf
-    t1, t2, code = newton(prm, kind, y0, y1, y2, b1, b2, prm[0], prm[1], prm[2], prm[3],
+    t1, t2, code = newton(prm, kind, y0, y1, y2, b1, b2, hd.lo1, hd.hi1, hd.lo2, hd.hi2,
                           max_iter, jet, wk)  # fmt: skip
     if code == OK:
         b1 = t1
@@ -1265,7 +1411,7 @@ def patch_search(prm, kind, y, samp_th, samp_pts, axes, lo, hi, boxes, max_iter,
     if bd == math.inf:
         res[15] = NOT_CONVERGED
         return NOT_CONVERGED
-    t1, t2, code = newton(prm, kind, y0, y1, y2, b1, b2, prm[0], prm[1], prm[2], prm[3],
+    t1, t2, code = newton(prm, kind, y0, y1, y2, b1, b2, hd.lo1, hd.hi1, hd.lo2, hd.hi2,
                           max_iter, jet, wk)  # fmt: skip
     if code != OK or _dist_jet(y0, y1, y2, jet) > bd + 1e-12:
         t1 = b1

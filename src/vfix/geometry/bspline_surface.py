@@ -91,8 +91,9 @@ class BSplineSurface(Surface):
         self.control_points.setflags(write=False)
         self.knots_u = clamped_uniform_knots(nu)
         self.knots_v = clamped_uniform_knots(nv)
+        head = kern.pack_params(kern.BSPLINE_PARAMS, nu=nu, nv=nv)
         self._set_kernel(
-            kern.BSPLINE, np.concatenate([[nu, nv], self.knots_u, self.knots_v, P.ravel()])
+            kern.BSPLINE, np.concatenate([head, self.knots_u, self.knots_v, P.ravel()])
         )
         self._patch_data: tuple[np.ndarray, ...] | None = None
         self.check_regular(self._patch_samples(5)[0].reshape(-1, 2))

@@ -57,7 +57,10 @@ class Cylinder(Surface):
         super().__init__([[-math.pi * R, math.pi * R], h_dom], (True, False), orientation)
         self.point, self.radius, self.height = p0, R, None if height is None else h_dom[1]
         self.u, self.v, self.axis = u, v, w
-        self._set_kernel(kern.CYLINDER, np.concatenate([p0, [R], u, v, w]))
+        self._set_kernel(
+            kern.CYLINDER,
+            kern.pack_params(kern.CYLINDER_PARAMS, point=p0, radius=R, u=u, v=v, axis=w),
+        )
 
     def _global_search(self, y: np.ndarray):  # closed form
         return self._local(y, np.zeros(2))[1]

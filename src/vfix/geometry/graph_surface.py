@@ -124,7 +124,10 @@ class GraphSurface(Surface):
         self._o = tuple(float(v) for v in self.origin)
         self._unbounded = not np.any(np.isfinite(self.domain))
         self.coefficients = c
-        self._set_kernel(kern.POLY_GRAPH, np.concatenate([self.origin, c.shape, c.ravel()]))
+        head = kern.pack_params(
+            kern.POLY_GRAPH_PARAMS, origin=self.origin, nx=c.shape[0], ny=c.shape[1]
+        )
+        self._set_kernel(kern.POLY_GRAPH, np.concatenate([head, c.ravel()]))
         return self
 
     @classmethod

@@ -25,7 +25,9 @@ Curves (a :class:`~vfix.geometry.curve.KernelCurve`; ``args = curve_arrays(curve
 Surfaces (a :class:`~vfix.geometry.surface.Surface` with compiled kernels;
 ``args = surface_arrays(surface)``):
 
-* :func:`surface_arrays` ``(surface) -> (prm, kind, bounds (4,)) | None``;
+* :func:`surface_arrays` ``(surface) -> (prm, kind, bounds (4,)) | None``: ``prm`` the words of
+  the surface's ``SURFACE_HEADER`` record (domain, closed flags) and of its kind's parameter
+  record (``PLANE_PARAMS`` …, read by name in the kernels), then the kind's arrays;
 * ``surface_eval_jet(prm, kind, θ1, θ2, order, jet (15, 3), wk (SURFACE_WK_SIZE,))``: σ and its
   θ-derivatives up to ``order`` into ``jet`` (rows σ, σ_θ1, σ_θ2, then the higher orders);
 * ``surface_project(prm, kind, y (3,), θ0 (2,), bounds (4,), max_iter, res

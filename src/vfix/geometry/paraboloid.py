@@ -79,7 +79,10 @@ class Paraboloid(Surface):
         self.apex, self.a, self.axis = ap, aa, w
         self.u, self.v = u, v
         self.normal_side = normal
-        self._set_kernel(kern.PARABOLOID, np.concatenate([ap, [aa], u, v, w]))
+        self._set_kernel(
+            kern.PARABOLOID,
+            kern.pack_params(kern.PARABOLOID_PARAMS, apex=ap, a=aa, u=u, v=v, axis=w),
+        )
 
     @classmethod
     def paper(cls) -> Paraboloid:

@@ -49,7 +49,9 @@ class Plane(Surface):
         super().__init__(as_domain(dom, "bounds"), (False, False), orientation)
         self.origin = o
         self.u, self.v, self.normal = u, v, w
-        self._set_kernel(kern.PLANE, np.concatenate([o, u, v, w]))
+        self._set_kernel(
+            kern.PLANE, kern.pack_params(kern.PLANE_PARAMS, origin=o, u=u, v=v, normal=w)
+        )
 
     def _global_search(self, y: np.ndarray):  # closed form
         return self._local(y, np.zeros(2))[1]

@@ -102,7 +102,10 @@ class RevolutionSurface(Surface):
         if self._spline is not None:
             x = np.asarray(self._spline.x, dtype=np.float64)
             co = np.asarray(self._spline.c, dtype=np.float64)  # (4, m-1), highest power first
-            self._set_kernel(kern.REVOLUTION, np.concatenate([c, u, v, w, [x.size], x, co.ravel()]))
+            head = kern.pack_params(
+                kern.REVOLUTION_PARAMS, axis_point=c, u=u, v=v, axis=w, n_breaks=x.size
+            )
+            self._set_kernel(kern.REVOLUTION, np.concatenate([head, x, co.ravel()]))
         self._check_profile()
 
     @staticmethod

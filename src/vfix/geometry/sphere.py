@@ -56,7 +56,10 @@ class Sphere(Surface):
         )
         self.center, self.radius = c, R
         self.u, self.v, self.pole_axis = u, v, w
-        self._set_kernel(kern.SPHERE, np.concatenate([c, [R], u, v, w]))
+        self._set_kernel(
+            kern.SPHERE,
+            kern.pack_params(kern.SPHERE_PARAMS, center=c, radius=R, u=u, v=v, pole_axis=w),
+        )
 
     def _global_search(self, y: np.ndarray):  # closed form
         return self._local(y, np.zeros(2))[1]

@@ -349,14 +349,15 @@ class Surface:
         d.setflags(write=False)
         self.domain = d
         self._box = (float(d[0, 0]), float(d[0, 1]), float(d[1, 0]), float(d[1, 1]))
-        # the kernels' header: domain box and closed flags (fill_result reads it)
-        self._hdr = np.array([*self._box, float(self.closed[0]), float(self.closed[1])])
+        # the kernels' header record (kern.SURFACE_HEADER): domain box and closed flags
+        self._hdr = kern.surface_header(self._box, self.closed)
         self.orientation = as_orientation(orientation)
         self._tree: Any = None
         self._grid_theta: np.ndarray | None = None
 
     # -- kernel plumbing (kernel-backed subclasses call this from __init__)
     def _set_kernel(self, kind: int, data: np.ndarray) -> None:
+        # prm = the words of the kern.SURFACE_HEADER record, then the kind's (kern.pack_params)
         # (kept writable: a read-only array is a different numba type and would compile the
         # kernels a second time)
         prm = np.ascontiguousarray(
@@ -364,7 +365,7 @@ class Surface:
         )
         self._kind = int(kind)
         self._prm = prm
-        self._bounds = prm[0:4].copy()
+        self._bounds = np.array(self._box, dtype=np.float64)
         self._jet = np.empty((15, 3))
         self._wk = np.empty(kern.WK_SIZE)
 
