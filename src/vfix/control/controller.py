@@ -43,7 +43,8 @@ kernels in :mod:`vfix.control.sample_kernels`, the workspace record types in
 
 Hot path. With a :class:`vfix.robot.Robot`, the built-in ``PathCoordinates``/
 ``SurfaceCoordinates`` on compiled manifolds and a constant σ_r, one sample after the first is
-one numba call (``nb_sample_*``): the robot kernel (kinematic laws: the robot's compiled forward
+one numba call (``sample_kernels.nb_sample`` on the robot's and the coordinates' named inputs):
+the robot kernel (kinematic laws: the robot's compiled forward
 kinematics, no Pinocchio call; dynamic laws: after one ``computeAllTerms``), J_a for the
 analytic-Jacobian laws, the wrench (``step_sensor``: converted from sensor axes with the TCP
 rotation and the constant sensor pose on the TCP's link), the coordinates' kernel and the law,

@@ -3,7 +3,8 @@
 :class:`FastPath` is the split hot path (``Robot._pass_into`` into the workspace's robot block,
 the coordinates' ``_update_into`` into the workspace's ``coords`` record, then the law kernel
 on the workspace), :class:`FusedPath` the
-one-kernel sample (``nb_sample_*`` of :mod:`vfix.control.sample_kernels`). Both are built by
+one-kernel sample (:func:`~vfix.control.sample_kernels.nb_sample` with the robot's and the
+coordinates' inputs bound by name). Both are built by
 :class:`~vfix.control.controller.ManifoldController` (``build_fast_path`` at construction,
 ``build_fused_path`` at ``reset``) from its robot, coordinates and workspace.
 """
@@ -20,10 +21,13 @@ from vfix._jit import compiled_entry
 from vfix.control.law_kernels import CoordinateTerms
 from vfix.control.manifold_state import ManifoldState
 from vfix.control.sample_kernels import (
-    nb_sample_path_dyn,
-    nb_sample_path_kin,
-    nb_sample_surface_dyn,
-    nb_sample_surface_kin,
+    CoordinateInputs,
+    DynamicInputs,
+    KinematicInputs,
+    PathInputs,
+    RobotInputs,
+    SurfaceInputs,
+    nb_sample,
 )
 from vfix.geometry import _curve_kernels as ck
 from vfix.geometry import _surface_kernels as skern
@@ -64,10 +68,14 @@ class FastPath(NamedTuple):
 
 
 class FusedPath(NamedTuple):
-    """The one-kernel sample (:meth:`ManifoldController._fused_path`)."""
+    """The one-kernel sample (:meth:`ManifoldController._fused_path`): ``sample`` is
+    ``nb_sample(robot_inputs, coordinate_inputs, workspace, q, q̇, w, sensor)`` with its first
+    three arguments bound."""
 
     robot: Any
     coordinates: Any
+    robot_inputs: RobotInputs  # KinematicInputs or DynamicInputs of the robot
+    coordinate_inputs: CoordinateInputs  # PathInputs or SurfaceInputs of the coordinates
     sample: Callable[..., int]  # sample(q, q̇, w, sensor) -> LawStatus + SampleFlag (compiled entry)
     sample_any: Callable[..., int]  # the same through the dispatcher (any array layout)
     pin_pass: Callable[..., Any]  # computeAllTerms (dynamic laws)
@@ -141,7 +149,8 @@ def build_fast_path(ctl: Any) -> FastPath | None:
 
 
 def build_fused_path(ctl: Any) -> FusedPath | None:
-    """The one-kernel sample (``nb_sample_*``), or None where the split path must run.
+    """The one-kernel sample (:func:`~vfix.control.sample_kernels.nb_sample`), or None where
+    the split path must run.
 
     Needs :meth:`_fast_path`, a constant σ_r (no Python between the coordinates and the
     law), for the kinematic laws the robot's compiled forward kinematics, and compiled
@@ -167,36 +176,43 @@ def build_fused_path(ctl: Any) -> FusedPath | None:
     if kit is None:  # joints the compiled forward kinematics does not cover
         return None
     pin_pass, m, d, views = kit
-    cbuf = None
+    robot_in: RobotInputs
+    if ctl.dynamic:  # the state after computeAllTerms (views of Pinocchio's data)
+        Ri, ti, Jw, Mt, nle, v6, a6, model = views
+        robot_in = DynamicInputs(Ri=Ri, ti=ti, Jw=Jw, Mt=Mt, nle=nle, v6=v6, a6=a6, model=model)
+    else:  # the compiled forward kinematics
+        (model,) = views
+        robot_in = KinematicInputs(model=model)
+    coords_in: CoordinateInputs
+    path_out = None
     if type(coords) is pcm.PathCoordinates:
         if not coords._fused or coords.strict:
             return None
         c = coords.curve
-        kernel = nb_sample_path_dyn if ctl.dynamic else nb_sample_path_kin
-        cargs: tuple[Any, ...] = (c._meta, c._data, coords._st)
-        cbuf = fast.arrays.out
+        coords_in = PathInputs(meta=c._meta, data=c._data, state=coords._st)
+        path_out = fast.arrays.out
     else:  # SurfaceCoordinates (checked by _fast_path)
         if not coords._kernel:
             return None
         srf = coords.surface
-        kernel = nb_sample_surface_dyn if ctl.dynamic else nb_sample_surface_kin
-        cargs = (srf._prm, int(srf._kind), coords._st)
-    # the kernel with its arrays bound by name: the robot's kit, the coordinates' arrays and
-    # the workspace; what is left are the sample's inputs (q, q̇, the wrench, sensor axes or not)
-    bound = (*views, *cargs, ctl._wsr)
+        coords_in = SurfaceInputs(prm=srf._prm, kind=int(srf._kind), state=coords._st)
+    # what is left unbound are the sample's inputs (q, q̇, the wrench, sensor axes or not)
+    ws = ctl._wsr
     vec = np.zeros(ctl.nq)
-    entry = compiled_entry(kernel, (*bound, vec, vec, np.zeros(6), False))
+    entry = compiled_entry(nb_sample, (robot_in, coords_in, ws, vec, vec, np.zeros(6), False))
     return FusedPath(
         robot=robot,
         coordinates=coords,
-        sample=functools.partial(entry, *bound),
-        sample_any=functools.partial(kernel, *bound),
+        robot_inputs=robot_in,
+        coordinate_inputs=coords_in,
+        sample=functools.partial(entry, robot_in, coords_in, ws),
+        sample_any=functools.partial(nb_sample, robot_in, coords_in, ws),
         pin_pass=pin_pass,
         model=m,
         data=d,
         full_pass=ctl.dynamic,
         ms_feasible=fast.ms_feasible,
         ms_infeasible=fast.ms_infeasible,
-        path_out=cbuf,
+        path_out=path_out,
         robot_state=fast.robot_state,
     )

@@ -1,12 +1,17 @@
 """Whole-sample kernels of the manifold laws on the controller's workspace.
 
-One sample of a law on the hot path is one call of an ``nb_sample_*`` kernel, which runs in
-order: the robot stage (kinematic laws: the robot's compiled forward kinematics; dynamic laws:
-after one ``computeAllTerms``) into the workspace's robot block, J_a for the analytic-Jacobian
-laws (50), the wrench (optionally converted from sensor axes), the coordinates' kernel into the
-coordinates record ``w.coords`` (``path_sample_dtype`` / ``surface_sample_dtype`` of the
-geometry kernels, written and read by field name) and the law stage :func:`nb_law_sample`:
-the law's inputs by name
+One sample of a law on the hot path is one call of :func:`nb_sample`, written once for the
+kinematic and dynamic laws on paths and surfaces. Its inputs bound at reset are two named
+records of arrays whose types choose the stages at compile time (numba compiles one
+specialisation per pair, four in all): the robot's (:class:`KinematicInputs`: the robot's
+compiled forward kinematics; :class:`DynamicInputs`: views of Pinocchio's data after one
+``computeAllTerms``) and the coordinates' (:class:`PathInputs`: the curve's arrays and the path
+coordinates' state; :class:`SurfaceInputs`: the surface's). It runs in order: the robot stage
+(:func:`robot_stage`) into the workspace's robot block, J_a for the analytic-Jacobian laws
+(50), the wrench (optionally converted from sensor axes), the coordinates stage
+(:func:`coordinates_stage`: the coordinates' kernel into the coordinates record ``w.coords``,
+``path_sample_dtype`` / ``surface_sample_dtype`` of the geometry kernels, written and read by
+field name) and the law stage :func:`nb_law_sample`: the law's inputs by name
 (:func:`nb_coordinate_terms`), the law :func:`vfix.control.law_kernels.nb_law_step` and, for the
 dynamic laws, the friction stage :func:`vfix.control.law_kernels.nb_torque_stage`. All of it
 on the one workspace record of :mod:`vfix.control.workspace` (``ws``, shape (1,)).
@@ -17,10 +22,12 @@ path of :class:`~vfix.control.controller.ManifoldController`. The kernels return
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Callable
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
+from numba.extending import overload
 
 from vfix.control.law_kernels import (
     CoordinateTerms,
@@ -143,103 +150,162 @@ def _coordinate_inputs(w: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
     return p, rb.y_dot[:], rb.Jdot_qdot[:], rb.J[:]
 
 
-@njit(cache=True)
-def _path_stage(meta, data, st, w):  # type: ignore[no-untyped-def]
-    """The path coordinates (37)–(38) into ``w.coords`` (``st``: the (1,) PATH_STATE):
-    0, F_INFEASIBLE or F_COORDS."""
+# The inputs of one sample that are bound once per reset (build_fused_path binds them by name
+# into FusedPath.sample), one NamedTuple of arrays per robot stage and per coordinates stage.
+# The type of each chooses its stage at compile time (robot_stage / coordinates_stage below),
+# so nb_sample is written once and compiled once per pair of types. Module-level classes: numba
+# caches the compiled kernel with their qualified names.
+
+
+class KinematicInputs(NamedTuple):
+    """The robot stage of a kinematic law: the robot's compiled forward kinematics
+    (:func:`~vfix.robot.kinematics_kernels.chain_kinematics_into`, no Pinocchio call)."""
+
+    model: np.ndarray  # (1,) the robot's model record (robot.records.robot_model_dtype)
+
+
+class DynamicInputs(NamedTuple):
+    """The robot stage of a dynamic law after ``computeAllTerms``
+    (:func:`~vfix.robot.kinematics_kernels.state_into`): persistent views of the robot's
+    Pinocchio ``Data`` (valid for the robot's lifetime) and its model record."""
+
+    Ri: np.ndarray  # (3, 3) rotation of the TCP's parent joint (data.oMi[j].rotation)
+    ti: np.ndarray  # (3,) its position [m] (data.oMi[j].translation)
+    Jw: np.ndarray  # (6, n) joint Jacobians, world axes (data.J)
+    Mt: np.ndarray  # (n, n) Mᵀ: the joint-space inertia matrix [kg m²] transposed
+    nle: np.ndarray  # (n,) nonlinear effects C q̇ + g [N m]
+    v6: np.ndarray  # (6,) the joint's spatial velocity (data.v[j], joint frame)
+    a6: np.ndarray  # (6,) its spatial acceleration at q̈ = 0 (data.a[j], joint frame)
+    model: np.ndarray  # (1,) the robot's model record (robot.records.robot_model_dtype)
+
+
+class PathInputs(NamedTuple):
+    """The coordinates stage of a path: the path coordinates (37)–(38) of a compiled curve
+    (:func:`vfix.geometry._curve_kernels.path_step`)."""
+
+    meta: np.ndarray  # the curve's packed metadata (_curve_kernels.pack)
+    data: np.ndarray  # the curve's packed data
+    state: np.ndarray  # (1,) the coordinates' PATH_STATE record (updated in place)
+
+
+class SurfaceInputs(NamedTuple):
+    """The coordinates stage of a surface: the surface coordinates (7)–(13) of a compiled
+    surface (:func:`vfix.geometry._surface_kernels.surface_step`)."""
+
+    prm: np.ndarray  # the surface's packed parameters
+    kind: int  # the surface's kind (_surface_kernels)
+    state: np.ndarray  # (1,) the coordinates' SURFACE_STATE record (updated in place)
+
+
+RobotInputs = KinematicInputs | DynamicInputs
+CoordinateInputs = PathInputs | SurfaceInputs
+
+
+def _kinematic_stage(robot_in, q, dq, out):  # type: ignore[no-untyped-def]
+    """p, R, euler_zyx, J_g, J_g q̇ into the robot record ``out`` from the compiled forward
+    kinematics. True if q or q̇ is not finite."""
+    return chain_kinematics_into(robot_in.model, q, dq, out)
+
+
+def _dynamic_stage(robot_in, q, dq, out):  # type: ignore[no-untyped-def]
+    """Every field of the robot record ``out`` (J_g, J̇q̇, D and n of (14), …) from the state
+    after ``computeAllTerms``. True if q or q̇ is not finite."""
+    r = robot_in
+    return state_into(r.Ri, r.ti, r.Jw, r.Mt, r.nle, r.v6, r.a6, q, dq, r.model, out)
+
+
+def _path_stage(coords_in, w):  # type: ignore[no-untyped-def]
+    """The path coordinates (37)–(38) into ``w.coords``: 0, F_INFEASIBLE or F_COORDS."""
     p, ydot, jdq, J = _coordinate_inputs(w)
-    err = ck.path_step(meta, data, st[0], p, ydot, jdq, J, w.coords)
+    c = coords_in
+    err = ck.path_step(c.meta, c.data, c.state[0], p, ydot, jdq, J, w.coords)
     if err == ck.ERR_NONE:
         return 0
     return F_INFEASIBLE if err == ck.ERR_INFEASIBLE else F_COORDS
 
 
-@njit(cache=True)
-def _surface_stage(prm, kind, st, w):  # type: ignore[no-untyped-def]
-    """The surface coordinates (7)–(13) into ``w.coords`` (``st``: the (1,) SURFACE_STATE):
-    0, F_INFEASIBLE or F_COORDS."""
+def _surface_stage(coords_in, w):  # type: ignore[no-untyped-def]
+    """The surface coordinates (7)–(13) into ``w.coords``: 0, F_INFEASIBLE or F_COORDS."""
     p, ydot, jdq, J = _coordinate_inputs(w)
-    code = skern.surface_step(prm, kind, st[0], p, ydot, jdq, J, w.coords)
+    c = coords_in
+    code = skern.surface_step(c.prm, c.kind, c.state[0], p, ydot, jdq, J, w.coords)
     if code == skern.NOT_CONVERGED or code == skern.NONFINITE:
         return F_COORDS
     return 0 if code == skern.OK else F_INFEASIBLE
 
 
-# One whole sample in one call, four variants (kinematic/dynamic × path/surface) so that each
-# takes only the arrays it reads, first the ones bound once per reset (build_fused_path binds
-# them by name into FusedPath.sample): the robot's compiled forward kinematics (``model``, the
-# robot's model record of Robot._hot_kit) or the state after computeAllTerms (``Ri`` …
-# ``a6``, views of Pinocchio's data, and ``model``), the coordinates' arrays (path: the
-# curve's ``meta``, ``data`` and the coordinates' state ``st``; surface: ``prm``, ``kind`` and
-# the coordinates' state ``st``) and the workspace ``ws``; then the sample's inputs q, q̇, the
-# wrench and whether it is in sensor axes.
+# The stage of each input type, one table for the compiled and the pure-Python dispatch (the
+# stages' parameters are not annotated: numba requires the overload's and the implementation's
+# signatures to be equal, annotations included).
+_ROBOT_STAGES: dict[type, Callable[..., bool]] = {
+    KinematicInputs: _kinematic_stage,
+    DynamicInputs: _dynamic_stage,
+}
+_COORDINATE_STAGES: dict[type, Callable[..., int]] = {
+    PathInputs: _path_stage,
+    SurfaceInputs: _surface_stage,
+}
+
+
+def robot_stage(robot_in: RobotInputs, q: np.ndarray, dq: np.ndarray, out: Any) -> bool:
+    """The robot stage of one sample into the robot record ``out``, chosen by the type of
+    ``robot_in`` (:class:`KinematicInputs` or :class:`DynamicInputs`; in compiled code at
+    compile time). Returns True if q or q̇ is not finite."""
+    return _ROBOT_STAGES[type(robot_in)](robot_in, q, dq, out)
+
+
+def coordinates_stage(coords_in: CoordinateInputs, w: Any) -> int:
+    """The coordinates stage of one sample into ``w.coords``, chosen by the type of
+    ``coords_in`` (:class:`PathInputs` or :class:`SurfaceInputs`; in compiled code at compile
+    time). Returns 0, F_INFEASIBLE or F_COORDS (the coordinates' kernel failed)."""
+    return _COORDINATE_STAGES[type(coords_in)](coords_in, w)
+
+
+def _stage_of(table: dict[type, Callable[..., Any]], inputs: Any) -> Callable[..., Any] | None:
+    """The stage for the numba type ``inputs`` (a named tuple of one of ``table``'s classes)."""
+    return table.get(getattr(inputs, "instance_class", None))
+
+
+@overload(robot_stage)
+def _robot_stage_typed(robot_in, q, dq, out):  # type: ignore[no-untyped-def]
+    return _stage_of(_ROBOT_STAGES, robot_in)
+
+
+@overload(coordinates_stage)
+def _coordinates_stage_typed(coords_in, w):  # type: ignore[no-untyped-def]
+    return _stage_of(_COORDINATE_STAGES, coords_in)
 
 
 @njit(cache=True)
-def nb_sample_path_kin(model, meta, data, st, ws, q, dq, w_in, sensor):  # type: ignore[no-untyped-def]
-    """Kinematic law on a path (compiled forward kinematics). Returns LawStatus + SampleFlag."""
-    w = ws[0]
-    if chain_kinematics_into(model, q, dq, w.robot):
-        return F_BAD_INPUT
-    code = _analytic_stage(dq, w)
-    if code != 0:
-        return code
-    nb_wrench_on(w_in, sensor, w)
-    flag = _path_stage(meta, data, st, w)
-    if flag == F_COORDS:
-        return flag
-    return nb_law_sample(w, dq) + flag
-
-
-@njit(cache=True)
-def nb_sample_path_dyn(  # type: ignore[no-untyped-def]
-    Ri, ti, Jw, Mt, nle, v6, a6, model, meta, data, st, ws, q, dq, w_in, sensor
+def nb_sample(  # type: ignore[no-untyped-def]
+    robot_in: RobotInputs,
+    coords_in: CoordinateInputs,
+    ws: np.ndarray,
+    q: np.ndarray,
+    dq: np.ndarray,
+    w_in: np.ndarray,
+    sensor: bool,
 ):
-    """Dynamic law on a path, after ``computeAllTerms``. Returns LawStatus + SampleFlag."""
+    """One whole sample of a manifold law on the workspace ``ws`` (its (1,) array).
+
+    In order: the robot stage (:func:`robot_stage` of ``robot_in``) into the robot record, J_a
+    of an analytic-Jacobian law (50), the wrench ``w_in`` (6,) [N; N m] (``sensor``: in sensor
+    axes, converted with the TCP rotation), the coordinates stage (:func:`coordinates_stage`
+    of ``coords_in``) into the coordinates record and the law stage :func:`nb_law_sample`
+    ((17)/(39) or (29)/(43)). q, dq: (n,) [rad, rad/s]. Compiled once per pair of input types
+    (kinematic/dynamic × path/surface).
+
+    Returns the LawStatus plus SampleFlag bits (F_BAD_INPUT, F_ANALYTIC, F_COORDS: stopped
+    there, the law did not run; F_INFEASIBLE: outside the feasible neighbourhood).
+    """
     w = ws[0]
-    if state_into(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, model, w.robot):
+    if robot_stage(robot_in, q, dq, w.robot):
         return F_BAD_INPUT
     code = _analytic_stage(dq, w)
     if code != 0:
         return code
     nb_wrench_on(w_in, sensor, w)
-    flag = _path_stage(meta, data, st, w)
-    if flag == F_COORDS:
-        return flag
-    return nb_law_sample(w, dq) + flag
-
-
-@njit(cache=True)
-def nb_sample_surface_kin(  # type: ignore[no-untyped-def]
-    model, prm, kind, st, ws, q, dq, w_in, sensor
-):
-    """Kinematic law on a surface (compiled forward kinematics). Returns LawStatus + SampleFlag."""
-    w = ws[0]
-    if chain_kinematics_into(model, q, dq, w.robot):
-        return F_BAD_INPUT
-    code = _analytic_stage(dq, w)
-    if code != 0:
-        return code
-    nb_wrench_on(w_in, sensor, w)
-    flag = _surface_stage(prm, kind, st, w)
-    if flag == F_COORDS:
-        return flag
-    return nb_law_sample(w, dq) + flag
-
-
-@njit(cache=True)
-def nb_sample_surface_dyn(  # type: ignore[no-untyped-def]
-    Ri, ti, Jw, Mt, nle, v6, a6, model, prm, kind, st, ws, q, dq, w_in, sensor
-):
-    """Dynamic law on a surface, after ``computeAllTerms``. Returns LawStatus + SampleFlag."""
-    w = ws[0]
-    if state_into(Ri, ti, Jw, Mt, nle, v6, a6, q, dq, model, w.robot):
-        return F_BAD_INPUT
-    code = _analytic_stage(dq, w)
-    if code != 0:
-        return code
-    nb_wrench_on(w_in, sensor, w)
-    flag = _surface_stage(prm, kind, st, w)
+    flag = coordinates_stage(coords_in, w)
     if flag == F_COORDS:
         return flag
     return nb_law_sample(w, dq) + flag

@@ -246,7 +246,7 @@ class LawStatus(enum.IntEnum):
 
 
 class SampleFlag(enum.IntFlag):
-    """Flags a whole-sample kernel (``nb_sample_*``) adds to the :class:`LawStatus`.
+    """Flags a whole-sample kernel (``sample_kernels.nb_sample``) adds to the :class:`LawStatus`.
 
     ``INFEASIBLE`` marks a sample whose coordinates are outside the feasible neighbourhood
     (the law ran); the others stop the sample before the law (Python then raises or recovers).
