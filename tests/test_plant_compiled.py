@@ -9,6 +9,7 @@ substep count).
 
 from __future__ import annotations
 
+import ctypes
 import math
 
 import numpy as np
@@ -76,7 +77,14 @@ def test_the_compiled_period_is_available_here() -> None:
     # the pip wheels ship libmujoco next to the bindings; without it the fast path is untested
     assert _mjc.available()
     table = _mjc.function_table()
-    assert table is not None and table.shape == (_mjc.FN_SIZE,) and np.all(table != 0)
+    assert table is not None and table.shape == (1,) and table.dtype == _mjc.mj_functions_dtype
+    # one field per C function, named as it, each the address of that exported symbol
+    lib = _mjc._library()
+    assert lib is not None
+    for name in _mjc.mj_functions_dtype.names:
+        address = ctypes.cast(getattr(lib, name), ctypes.c_void_p).value
+        assert int(table[0][name]) == address != 0, name
+    assert len(set(table[0].tolist())) == len(_mjc.mj_functions_dtype.names)
 
 
 @pytest.mark.parametrize("name", list(CASES))

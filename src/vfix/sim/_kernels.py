@@ -1,20 +1,20 @@
-"""numba kernels of the simulated plant's substep loop (tiny arrays: no numpy overhead)."""
+"""numba kernels of the simulated plant's substep loop (tiny arrays: no numpy overhead) and the
+runner's per-sample log record (:func:`log_row_dtype`, written by :func:`record_row`)."""
 
 from __future__ import annotations
 
+import functools
 import math
-from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from vfix._jit import python_function
+from vfix.errors import ConfigurationError
 
 __all__ = [
-    "RowLayout",
     "check_state",
+    "log_row_dtype",
     "record_row",
-    "row_layout",
     "servo_substep",
     "servo_torque",
     "torque_apply",
@@ -130,40 +130,43 @@ def check_state(
 
 
 WRENCH = 6  # a task-space wrench [f; m]
-TRUTH = 18  # TCP truth: p (3), R row-major (9), v (3), ω (3)
+_F8 = np.float64
 
 
-class RowLayout(NamedTuple):
-    """Columns of the runner's per-sample row for an arm of n joints (:func:`row_layout`)."""
+@functools.cache
+def log_row_dtype(nj: int) -> np.dtype:
+    """The runner's per-sample record for an arm of ``nj`` joints (:func:`record_row` writes it).
 
-    t: int
-    q: int
-    dq: int
-    truth: int
-    wrench_true: int
-    wrench_meas: int
-    wrench_sensor: int
-    command: int
-    size: int
+    Fields (float64, world axes), named as the :class:`vfix.sim.log.SimLog` arrays the
+    runner makes of them (``log.q`` is the ``q`` field of all samples): ``t`` [s]; ``q`` (nj,)
+    [rad]; ``dq`` (nj,) [rad/s]; the plant's true TCP ``p_tcp`` (3,) [m], ``R_tcp`` (3, 3),
+    ``v_tcp`` (3,) [m/s], ``omega_tcp`` (3,) [rad/s]; the operator wrench
+    ``wrench_true`` (6,), the controller's measured wrench ``wrench_meas`` (6,) (world axes,
+    about the TCP) and the raw sensor reading ``wrench_sensor`` (6,) [N, N m]; the command
+    ``command`` (nj,) (τ_d [N m] or q̇_ref [rad/s]).
 
-
-@njit(cache=True, inline="always")
-def _row_offsets(nj):  # pragma: no cover - compiled
-    """(q, dq, truth, wrench_true, wrench_meas, wrench_sensor, command, size) columns."""
-    q = 1
-    dq = q + nj
-    truth = dq + nj
-    wt = truth + TRUTH
-    wm = wt + WRENCH
-    ws = wm + WRENCH
-    cmd = ws + WRENCH
-    return q, dq, truth, wt, wm, ws, cmd, cmd + nj
-
-
-def row_layout(nj: int) -> RowLayout:
-    """The runner's row layout for nj joints: t, q (n), q̇ (n), TCP truth (18), operator wrench
-    (6), measured wrench (6), sensor reading (6), command (n)."""
-    return RowLayout(0, *python_function(_row_offsets)(int(nj)))
+    Raises:
+        ConfigurationError: ``nj`` < 1.
+    """
+    n = int(nj)
+    if n < 1:
+        raise ConfigurationError(f"nj must be at least 1, got {nj!r}", name="nj", value=nj)
+    vec, v3, w6 = (n,), (3,), (WRENCH,)
+    return np.dtype(
+        [
+            ("t", _F8),
+            ("q", _F8, vec),
+            ("dq", _F8, vec),
+            ("p_tcp", _F8, v3),
+            ("R_tcp", _F8, (3, 3)),
+            ("v_tcp", _F8, v3),
+            ("omega_tcp", _F8, v3),
+            ("wrench_true", _F8, w6),
+            ("wrench_meas", _F8, w6),
+            ("wrench_sensor", _F8, w6),
+            ("command", _F8, vec),
+        ]
+    )
 
 
 @njit(cache=True)
@@ -173,31 +176,39 @@ def record_row(
     t: float,
     q: np.ndarray,
     dq: np.ndarray,
-    truth: np.ndarray,
+    p: np.ndarray,
+    R: np.ndarray,
+    v: np.ndarray,
+    omega: np.ndarray,
     w_true: np.ndarray,
     w_meas: np.ndarray,
     w_sensor: np.ndarray,
     cmd: np.ndarray,
 ) -> bool:  # pragma: no cover - compiled
-    """Write sample k into row k of the runner's (N, size) log; False if cmd is non-finite.
+    """Write sample ``k`` into record ``log[k]`` (``log``: (N,) of :func:`log_row_dtype` of
+    n = q.shape[0]), field by field; False if ``cmd`` is non-finite.
 
-    Row layout (:func:`row_layout` of n = q.shape[0]): t, q (n), q̇ (n), TCP truth (18: p, R
-    row-major, v, ω), operator wrench (6), measured wrench (6), sensor reading (6), command (n).
+    ``t`` [s], ``q``/``dq``/``cmd`` (n,), the true TCP ``p`` (3,), ``R`` (3, 3), ``v`` (3,),
+    ``omega`` (3,), and the wrenches ``w_true`` (operator), ``w_meas`` (the controller's),
+    ``w_sensor`` (the reading), (6,) each.
     """
     nj = q.shape[0]
-    c_q, c_dq, c_truth, c_wt, c_wm, c_ws, c_cmd, _ = _row_offsets(nj)
-    row = log[k]
-    row[0] = t
+    r = log[k]
+    r.t = t
     for i in range(nj):
-        row[c_q + i] = q[i]
-        row[c_dq + i] = dq[i]
-        row[c_cmd + i] = cmd[i]
+        r.q[i] = q[i]
+        r.dq[i] = dq[i]
+        r.command[i] = cmd[i]
+    for j in range(3):
+        r.p_tcp[j] = p[j]
+        r.v_tcp[j] = v[j]
+        r.omega_tcp[j] = omega[j]
+        for c in range(3):
+            r.R_tcp[j, c] = R[j, c]
     for i in range(WRENCH):
-        row[c_wt + i] = w_true[i]
-        row[c_wm + i] = w_meas[i]
-        row[c_ws + i] = w_sensor[i]
-    for i in range(TRUTH):
-        row[c_truth + i] = truth[i]
+        r.wrench_true[i] = w_true[i]
+        r.wrench_meas[i] = w_meas[i]
+        r.wrench_sensor[i] = w_sensor[i]
     ok = True
     for i in range(nj):
         if not math.isfinite(cmd[i]):

@@ -41,22 +41,28 @@ from vfix.sim._kernels import (
     torque_apply,
 )
 
-__all__ = ["FN_SIZE", "PYTHON_CALLS", "TRUTH_SIZE", "WRENCH", "available", "function_table",
-           "new_workspace", "period", "period_py", "plant_workspace_dtype", "records", "truth",
-           "truth_py",
-           "truth_view"]  # fmt: skip
+__all__ = ["PYTHON_CALLS", "TRUTH_SIZE", "WRENCH", "available", "function_table",
+           "mj_functions_dtype", "new_workspace", "period", "period_py", "plant_workspace_dtype",
+           "records", "truth", "truth_py", "truth_view"]  # fmt: skip
 
 _log = logging.getLogger(__name__)
-
-# slots of the function-address table passed to the kernel
-FN_STEP1, FN_STEP2, FN_APPLYFT, FN_OBJVEL = 0, 1, 2, 3
-FN_SIZE = 4
-_NAMES = ("mj_step1", "mj_step2", "mj_applyFT", "mj_objectVelocity")
 
 WRENCH = 6  # [f; m] or [ω; v]: a task-space 6-vector whatever the arm's n
 TRUTH_FIELDS = ("p", "R", "v", "omega")  # the TCP truth, contiguous in the workspace (18 floats)
 TRUTH_SIZE = 18
 _F8, _I8 = np.float64, np.int64
+
+mj_functions_dtype = np.dtype(
+    [
+        ("mj_step1", _I8),  # void mj_step1(const mjModel*, mjData*)
+        ("mj_step2", _I8),  # void mj_step2(const mjModel*, mjData*)
+        ("mj_applyFT", _I8),  # void mj_applyFT(m, d, force[3], torque[3], point[3], body, qfrc)
+        ("mj_objectVelocity", _I8),  # void mj_objectVelocity(m, d, objtype, objid, res[6], local)
+    ]
+)
+"""The record of the C function addresses the compiled period calls (:func:`function_table`):
+one int64 field per ``libmujoco`` function, named as the function (the kernel reads
+``fn[0].mj_step1``)."""
 
 
 @functools.cache
@@ -122,7 +128,7 @@ def truth_view(ws: np.ndarray) -> np.ndarray:
     return np.ndarray((TRUTH_SIZE,), np.float64, buffer=ws, offset=start)
 
 
-_table: np.ndarray | None = None
+_table: np.ndarray | None = None  # (1,) of mj_functions_dtype
 _tried = False
 
 
@@ -139,7 +145,9 @@ def _library() -> ctypes.CDLL | None:
 
 
 def function_table() -> np.ndarray | None:
-    """Addresses (FN_SIZE,) int64 of the C functions the kernel calls, or None if unavailable."""
+    """The addresses of the C functions the kernel calls, as one record (shape (1,) of
+    :data:`mj_functions_dtype`, a plain ndarray: the kernels' argument), or None if
+    unavailable (no libmujoco next to the bindings, or a symbol missing)."""
     global _table, _tried
     if _tried:
         return _table
@@ -149,11 +157,17 @@ def function_table() -> np.ndarray | None:
         _log.info("libmujoco not found next to the bindings: plant periods run through Python")
         return None
     try:
-        addr = [ctypes.cast(getattr(lib, name), ctypes.c_void_p).value for name in _NAMES]
+        addr = {
+            name: ctypes.cast(getattr(lib, name), ctypes.c_void_p).value
+            for name in mj_functions_dtype.names
+        }
     except AttributeError as exc:  # pragma: no cover - a MuJoCo without these symbols
         _log.info("libmujoco lacks %s: plant periods run through Python", exc)
         return None
-    _table = np.array(addr, dtype=np.int64)
+    table = np.zeros(1, dtype=mj_functions_dtype)
+    for name, value in addr.items():
+        table[0][name] = value
+    _table = table
     return _table
 
 
@@ -227,27 +241,28 @@ def _call_objvel(typingctx, fn, m, d, objtype, objid, res, local):  # type: igno
 
 # ---------------------------------------------------------------- MuJoCo calls
 # The period is written once (:func:`period_with`) over four MuJoCo operations. Compiled: the C
-# functions through the addresses in ``fn`` (ctx = (fn, model address, data address)); Python
+# functions through the addresses in the record ``fn`` (:data:`mj_functions_dtype`; ctx = (fn,
+# model address, data address)); Python
 # (no libmujoco found, or ``MujocoPlant.compiled = False``): the bindings (ctx = (model, data)).
 @njit(cache=True)
 def _c_step1(ctx):  # pragma: no cover - compiled
-    _call_md(ctx[0][FN_STEP1], ctx[1], ctx[2])
+    _call_md(ctx[0][0].mj_step1, ctx[1], ctx[2])
 
 
 @njit(cache=True)
 def _c_step2(ctx):  # pragma: no cover - compiled
-    _call_md(ctx[0][FN_STEP2], ctx[1], ctx[2])
+    _call_md(ctx[0][0].mj_step2, ctx[1], ctx[2])
 
 
 @njit(cache=True)
 def _c_apply_ft(ctx, force, torque, point, body, qfrc):  # pragma: no cover - compiled
-    _call_applyft(ctx[0][FN_APPLYFT], ctx[1], ctx[2], force.ctypes.data, torque.ctypes.data,
+    _call_applyft(ctx[0][0].mj_applyFT, ctx[1], ctx[2], force.ctypes.data, torque.ctypes.data,
                   point.ctypes.data, body, qfrc.ctypes.data)  # fmt: skip
 
 
 @njit(cache=True)
 def _c_object_velocity(ctx, objtype, objid, res):  # pragma: no cover - compiled
-    _call_objvel(ctx[0][FN_OBJVEL], ctx[1], ctx[2], objtype, objid, res.ctypes.data, 0)
+    _call_objvel(ctx[0][0].mj_objectVelocity, ctx[1], ctx[2], objtype, objid, res.ctypes.data, 0)
 
 
 def _py_step1(ctx: tuple) -> None:
@@ -379,8 +394,8 @@ def period(
     sensor_pos: np.ndarray,
     sensor_mat: np.ndarray,
 ) -> float:  # pragma: no cover - compiled
-    """:func:`period_with` through MuJoCo's C functions (``fn``: their addresses, ``ma``/``da``:
-    the mjModel/mjData addresses)."""
+    """:func:`period_with` through MuJoCo's C functions (``fn``: their addresses,
+    :func:`function_table`; ``ma``/``da``: the mjModel/mjData addresses)."""
     return period_with(
         _c_step1, _c_step2, _c_apply_ft, _c_object_velocity, truth_with, (fn, ma, da), h,
         cmd, w, ws,

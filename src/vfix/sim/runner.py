@@ -152,13 +152,13 @@ def run(
             value=mode,
         )
     nj = int(plant.nq)  # the arm's joint count: q, dq, command and tau columns
-    layout = _kernels.row_layout(nj)
+    row = _kernels.log_row_dtype(nj)  # the per-sample record, written by _kernels.record_row
     try:
-        rows = np.zeros((n, layout.size))
+        rows = np.zeros(n, dtype=row)
         L_tau = np.zeros((n, nj))
         L_mode = np.zeros(n, dtype=np.int64)
     except MemoryError as exc:
-        gib = n * (layout.size + nj + 1) * 8 / 2**30
+        gib = n * (row.itemsize + (nj + 1) * 8) / 2**30
         raise ConfigurationError(
             f"a log of {n} samples (duration {dur:g} s at dt {dt:g} s) needs {gib:.1f} GiB, "
             "more than is available: shorten the duration or raise dt",
@@ -219,7 +219,7 @@ def run(
                 fill_truth()
             w_op = zero6 if op_wrench is None else op_wrench(t, p, R, v, om)
             if not record(
-                rows, k, t, meas.q, meas.dq, truth, w_op, w_ctrl, meas.wrench_sensor, cmd
+                rows, k, t, meas.q, meas.dq, p, R, v, om, w_op, w_ctrl, meas.wrench_sensor, cmd
             ):
                 raise SimulationError(
                     f"controller returned a non-finite command at t={t:.6f} s: {cmd.tolist()}"
@@ -358,29 +358,11 @@ def _make_log(
         "velocity_limit_violations": int(getattr(plant, "velocity_limit_violations", 0)),
         "max_velocity_ratio": float(getattr(plant, "max_velocity_ratio", 0.0)),
     }
+    # the record's fields are named as the log's arrays (_kernels.log_row_dtype)
     r = rows[:n]
-
-    def cols(offset: int, shape: tuple[int, ...]) -> np.ndarray:
-        size = math.prod(shape)
-        return np.ascontiguousarray(r[:, offset : offset + size]).reshape(n, *shape)
-
-    nj = tau.shape[1]
-    L = _kernels.row_layout(nj)
-    core = {
-        "t": r[:, L.t].copy(),
-        "q": cols(L.q, (nj,)),
-        "dq": cols(L.dq, (nj,)),
-        "p_tcp": cols(L.truth, (3,)),
-        "R_tcp": cols(L.truth + 3, (3, 3)),
-        "v_tcp": cols(L.truth + 12, (3,)),
-        "omega_tcp": cols(L.truth + 15, (3,)),
-        "wrench_true": cols(L.wrench_true, (6,)),
-        "wrench_meas": cols(L.wrench_meas, (6,)),
-        "wrench_sensor": cols(L.wrench_sensor, (6,)),
-        "command": cols(L.command, (nj,)),
-        "tau": tau[:n].copy(),
-        "mode": mode[:n].copy(),
-    }
+    core = {name: r[name].copy() for name in rows.dtype.names}
+    core["tau"] = tau[:n].copy()
+    core["mode"] = mode[:n].copy()
     telemetry = {k: v[:n] for k, v in tm.arrays.items()}
     if tel is not None:
         _into, tel_rows, spec = tel
