@@ -53,3 +53,40 @@ def test_a_missing_cache_directory_gets_its_stamp_so_the_first_compile_is_kept(t
     assert (fresh / STAMP_NAME).read_text().strip() == source_fingerprint(pkg)
     (fresh / "m.g-1.py311.nbi").write_bytes(b"0")  # the first compile after that
     assert invalidate_stale_caches(pkg) == 0
+
+
+def _in_tree_caches(monkeypatch):
+    """numba's in-tree cache (``__pycache__`` beside the sources), whatever the environment."""
+    from numba.core import config
+
+    monkeypatch.setattr(config, "CACHE_DIR", "")
+
+
+def test_the_measured_compile_seconds_survive_a_dropped_cache(tmp_path, monkeypatch):
+    from vfix import _cache
+
+    _in_tree_caches(monkeypatch)
+    pkg, _ = _tree(tmp_path)
+    assert _cache.compile_seconds("run paper-ex4", pkg) is None  # nothing measured yet
+    _cache.record_compile_seconds("run paper-ex4", 117.26, pkg)
+    _cache.record_compile_seconds("run table1", 71.0, pkg)
+    assert _cache.compile_seconds("run paper-ex4", pkg) == 117.3
+    assert _cache.compile_seconds("run table1", pkg) == 71.0
+    assert (pkg / "__pycache__" / _cache.SECONDS_NAME).exists()
+    (pkg / "__init__.py").write_text("z = 3\n")  # a source change drops the compiled files
+    invalidate_stale_caches(pkg)
+    assert _cache.compile_seconds("run paper-ex4", pkg) == 117.3  # the figure is kept
+
+
+def test_a_cache_without_compiled_law_kernels_is_cold(tmp_path, monkeypatch):
+    from vfix import _cache
+
+    _in_tree_caches(monkeypatch)
+    pkg, _ = _tree(tmp_path)
+    assert _cache.cache_is_cold(pkg)  # no control/ cache at all
+    cache = pkg / "control" / "__pycache__"
+    cache.mkdir(parents=True)
+    (cache / "law_kernels.nb_law_step-1.py311.nbc").write_bytes(b"0")  # data without index
+    assert _cache.cache_is_cold(pkg)
+    (cache / "law_kernels.nb_law_step-1.py311.nbi").write_bytes(b"0")
+    assert not _cache.cache_is_cold(pkg)

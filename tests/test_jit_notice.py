@@ -151,3 +151,43 @@ def test_warmup_of_an_unknown_scenario_is_refused(tmp_path, monkeypatch, capsys)
     monkeypatch.chdir(tmp_path)
     assert main(["warmup", "no-such-scenario"]) == 2
     assert "no-such-scenario" in capsys.readouterr().err
+
+
+def test_the_notice_announces_the_seconds_measured_for_the_command(monkeypatch):
+    """A cold first run records its compile seconds under its command; the next first run of
+    that command (after a source change dropped the cache) announces them as its "~N s"."""
+    from vfix import _cache
+
+    recorded: dict[str, float] = {}
+    monkeypatch.setattr(_cache, "cache_is_cold", lambda root=None: True)
+    monkeypatch.setattr(_cache, "compile_seconds", lambda key, root=None: recorded.get(key))
+    monkeypatch.setattr(
+        _cache, "record_compile_seconds", lambda key, s, root=None: recorded.__setitem__(key, s)
+    )
+    buf = io.StringIO()
+    with compile_notice(stream=buf, key="run probe") as notice:
+        _fresh_kernel()(1.0)
+    assert "~90 s" in buf.getvalue()  # nothing measured yet: the default
+    assert notice is not None and recorded == {"run probe": notice.seconds}
+    recorded["run probe"] = 42.4
+    buf = io.StringIO()
+    with compile_notice(stream=buf, key="run probe"):
+        _fresh_kernel()(1.0)
+    assert "compiling control kernels, once, ~42 s" in buf.getvalue()
+
+
+def test_an_interrupted_first_run_records_no_seconds(monkeypatch):
+    from vfix import _cache
+
+    recorded: dict[str, float] = {}
+    monkeypatch.setattr(_cache, "cache_is_cold", lambda root=None: True)
+    monkeypatch.setattr(
+        _cache, "record_compile_seconds", lambda key, s, root=None: recorded.__setitem__(key, s)
+    )
+    try:
+        with compile_notice(stream=io.StringIO(), key="run probe"):
+            _fresh_kernel()(1.0)
+            raise KeyboardInterrupt
+    except KeyboardInterrupt:
+        pass
+    assert recorded == {}

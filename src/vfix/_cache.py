@@ -10,18 +10,37 @@ and, in each cache directory numba uses for vfix (``__pycache__`` beside the sou
 ``*.nbc``) when the fingerprint stored there (``vfix-sources.stamp``) differs. The next run
 compiles afresh (``vfix: compiling control kernels, once, ~N s``). Unwritable or missing
 directories are left alone.
+
+The same directory (the one numba writes the package's own caches to) keeps
+``vfix-compile-seconds.json``: the compile seconds of the last first run of each command on
+this machine (:func:`record_compile_seconds`, :func:`compile_seconds`), the "~N s" of the
+notice the next time the kernels are compiled afresh (after a source change).
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 from pathlib import Path
 
-__all__ = ["STAMP_NAME", "invalidate_stale_caches", "source_fingerprint"]
+__all__ = [
+    "SECONDS_NAME",
+    "STAMP_NAME",
+    "cache_is_cold",
+    "compile_seconds",
+    "invalidate_stale_caches",
+    "record_compile_seconds",
+    "source_fingerprint",
+]
 
 STAMP_NAME = "vfix-sources.stamp"
 """The file, in each cache directory, that holds the fingerprint its compiled files belong to."""
+
+SECONDS_NAME = "vfix-compile-seconds.json"
+"""The file (``{command: seconds}``) of the compile times measured by first runs."""
+
+_ROOT = Path(__file__).resolve().parent
 
 
 def source_fingerprint(root: Path) -> str:
@@ -98,3 +117,63 @@ def invalidate_stale_caches(root: Path | None = None) -> int:
             except OSError:
                 continue
     return deleted
+
+
+def _active_cache_dir(source_dir: str) -> str:
+    """The directory numba writes the caches of ``source_dir``'s modules to first:
+    ``$NUMBA_CACHE_DIR``'s subpath when that is set, else ``__pycache__`` beside the sources."""
+    dirs = _cache_dirs(source_dir)
+    try:
+        from numba.core import config
+    except ImportError:  # pragma: no cover - numba is a dependency
+        return dirs[0][0]
+    return dirs[1][0] if config.CACHE_DIR and len(dirs) > 1 else dirs[0][0]
+
+
+def cache_is_cold(root: Path | None = None) -> bool:
+    """True if the law kernels' cache directory (``control`` of the package at ``root``,
+    default vfix) holds no compiled function: a fresh install, a new ``NUMBA_CACHE_DIR`` or a
+    cache that :func:`invalidate_stale_caches` dropped. Unreadable counts as cold."""
+    root = _ROOT if root is None else Path(root)
+    try:
+        names = os.listdir(_active_cache_dir(str(root / "control")))
+    except OSError:
+        return True
+    return not any(n.endswith(".nbi") for n in names)
+
+
+def _seconds_file(root: Path | None) -> str:
+    return os.path.join(_active_cache_dir(str(_ROOT if root is None else Path(root))), SECONDS_NAME)
+
+
+def compile_seconds(key: str, root: Path | None = None) -> float | None:
+    """The compile seconds last recorded for ``key`` (a command such as ``"run paper-ex4"``)
+    on this machine, or None (nothing recorded, or unreadable)."""
+    try:
+        with open(_seconds_file(root), encoding="utf-8") as f:
+            value = json.load(f).get(key)
+    except (OSError, ValueError, AttributeError):
+        return None
+    return float(value) if isinstance(value, (int, float)) and value > 0 else None
+
+
+def record_compile_seconds(key: str, seconds: float, root: Path | None = None) -> None:
+    """Record ``seconds`` [s] as the compile time of ``key``'s first run (atomic; never raises
+    for file-system reasons)."""
+    path = _seconds_file(root)
+    try:
+        with open(path, encoding="utf-8") as f:
+            table = json.load(f)
+        if not isinstance(table, dict):
+            table = {}
+    except (OSError, ValueError):
+        table = {}
+    table[key] = round(float(seconds), 1)
+    try:
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        tmp = f"{path}.{os.getpid()}"
+        with open(tmp, "w", encoding="utf-8") as f:
+            json.dump(table, f, indent=0, sort_keys=True)
+        os.replace(tmp, path)
+    except OSError:
+        pass

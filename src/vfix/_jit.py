@@ -55,10 +55,11 @@ __all__ = [
 ]
 
 #: Typical compile time [s] of the kernels one scenario needs on a fresh install (the notice's
-#: "~N s"): numba compiles single-threaded; measured in CPU seconds of the first run, 60-70 s for
-#: one law family (table1-static-hard-surface-dynamic: robot, plant, surface coordinates and the
-#: dynamic law), 105-120 s for paper-ex4 (admittance, forbidden region, kinematic laws on
-#: surfaces and intersection curves). A loaded machine takes longer.
+#: "~N s" until this machine has measured the command, see :func:`compile_notice`): numba
+#: compiles single-threaded; measured on a quiet 2-core machine (CPU seconds of the first run
+#: minus the warm run), ~72 s for table1-static-hard-surface-dynamic (robot, plant, surface
+#: coordinates and the dynamic law), ~120 s for paper-ex4 (admittance, forbidden region,
+#: kinematic laws on surfaces and intersection curves). A loaded machine takes longer.
 FIRST_RUN_ESTIMATE_S = 90.0
 
 
@@ -221,6 +222,7 @@ def compile_notice(
     interval: float = 5.0,
     estimate_s: float | None = None,
     enabled: bool = True,
+    key: str | None = None,
 ) -> Iterator[CompileNotice | None]:
     """Within the block, report numba compilations with a :class:`CompileNotice`.
 
@@ -228,16 +230,33 @@ def compile_notice(
     then nothing is installed; with it set, a silent listener that only keeps the records). The
     summary line is written when the block exits, also on an exception, and the records are
     appended to the ``VFIX_COMPILE_LOG`` file if that is set.
+
+    ``key`` names the command (e.g. ``"run paper-ex4"``): when the block started on a cold
+    cache (:func:`vfix._cache.cache_is_cold`) and exits normally, its compile seconds are
+    recorded for ``key`` in the cache directory, and a later block with the same key and no
+    ``estimate_s`` announces that measured figure as its "~N s" (else
+    :data:`FIRST_RUN_ESTIMATE_S`).
     """
     log = os.environ.get(COMPILE_LOG_ENV, "")
     if not enabled and not log:
         yield None
         return
+    cold = False
+    if key:
+        from vfix import _cache
+
+        cold = _cache.cache_is_cold()
+        if estimate_s is None:
+            estimate_s = _cache.compile_seconds(key)
     notice = CompileNotice(stream=stream, interval=interval, estimate_s=estimate_s)
     notice.silent = not enabled
     _event.register("numba:compile", notice)
     try:
         yield notice
+        if cold and notice.count:
+            from vfix import _cache
+
+            _cache.record_compile_seconds(key, notice.seconds)
     finally:
         _event.unregister("numba:compile", notice)
         notice.close()

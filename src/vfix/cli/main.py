@@ -357,11 +357,18 @@ def main(argv: list[str] | None = None) -> int:
 
     quiet = bool(getattr(args, "quiet", False))
     try:
-        with compile_notice(enabled=not quiet):
+        with compile_notice(enabled=not quiet, key=_compile_key(args)):
             return _dispatch(args)
     except VfixError as exc:
         print(f"vfix: error: {_short(exc)}", file=sys.stderr)
         return 2
+
+
+def _compile_key(args: argparse.Namespace) -> str:
+    """The command a first run's compile seconds are recorded for (``"run paper-ex4"``,
+    ``"run paper-ex4 vfix7"``, ``"warmup"``): the notice's "~N s" next time."""
+    parts = (args.command, getattr(args, "scenario", None), getattr(args, "robot", None))
+    return " ".join(str(p) for p in parts if p)
 
 
 def _dispatch(args: argparse.Namespace) -> int:
