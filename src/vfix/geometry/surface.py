@@ -36,8 +36,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from vfix._jit import python_function
 from vfix.errors import ConfigurationError, InvalidGeometry, ProjectionError
+from vfix.geometry import _py_surface
 from vfix.geometry import _surface_kernels as kern
 from vfix.geometry.orientation import ConstantOrientation, Orientation
 
@@ -266,17 +266,6 @@ def as_radius(value: Any, name: str = "radius") -> float:
 EvalFn = Callable[[float, float], tuple[float, ...]]
 """Order-2 evaluator (t1, t2) -> 18 floats: σ, σ_1, σ_2, σ_11, σ_12, σ_22 (3 each)."""
 
-_newton_py = python_function(kern.newton_with)
-"""The compiled Newton of (4), :func:`vfix.geometry._surface_kernels.newton_with`, run as
-Python: the one algorithm for a surface whose evaluation is a Python callable (its helpers stay
-compiled: each iteration costs their dispatch, a few µs, plus the user's evaluations)."""
-
-
-def _eval2_into(srf: Surface, t1: float, t2: float, jet: np.ndarray) -> None:
-    """The evaluator :func:`_newton_py` calls: ``srf._eval2`` into rows 0–6 of ``jet``."""
-    e = srf._eval2(t1, t2)
-    jet.reshape(45)[0:21] = e[0:15] + e[12:18]  # rows σ, σ_1, σ_2, σ_11, σ_12, σ_21, σ_22
-
 
 def projection_from_res(res: np.ndarray) -> SurfaceProjection:
     """:class:`SurfaceProjection` (views) from a kernel result vector (RES_SIZE,)."""
@@ -303,12 +292,14 @@ class Surface:
     implements :meth:`derivatives`; projection, the KD-tree global search (on a grid over the
     domain, which must then be finite) and :meth:`check_regular` come for free. The built-in
     surfaces are backed by numba kernels (``_kind >= 0``). A surface given by Python callables
-    cannot be compiled: it runs the same Newton
-    (:func:`~vfix.geometry._surface_kernels.newton_with`) as Python, with its order-2
-    evaluation from :meth:`derivatives` (or ``_eval2``, 18 floats, if the subclass gives one).
-    Cost: ~5–10× a compiled kind per warm projection (e.g. 22 µs for
+    runs the same compiled Newton (:func:`~vfix.geometry._surface_kernels.newton_with`) with an
+    evaluator that calls back into Python for its order-2 evaluation (:meth:`derivatives`, or
+    ``_eval2``, 18 floats, if the subclass gives one; :mod:`vfix.geometry._py_surface`).
+    Cost: ~2× a compiled kind per warm projection (e.g. ~9 µs for
     :class:`~vfix.geometry.GraphSurface` callables vs 4 µs for its ``polynomial`` form on the
-    bench machine), mostly the dispatch of the compiled helpers and the user's evaluations.
+    bench machine): ~0.5 µs per callback (about 3 per warm projection) plus the user's
+    evaluations; the first projection in a process loads (after a source change: compiles)
+    that kernel.
     Optional speed-ups: ``points`` (vectorized σ), ``_eval2``, ``_global_search``.
 
     Args:
@@ -546,7 +537,9 @@ class Surface:
         )
 
     def _eval2(self, t1: float, t2: float) -> tuple[float, ...]:
-        """Order-2 evaluation for :func:`_newton_py` (generic: from :meth:`derivatives`)."""
+        """Order-2 evaluation (18 floats, see :data:`EvalFn`) that the compiled projection of
+        a surface without a kernel calls back (:mod:`vfix.geometry._py_surface`; generic: from
+        :meth:`derivatives`)."""
         j = self.derivatives(np.array((t1, t2)))
         return (*j.p.tolist(), *j.d1.ravel().tolist(), *j.d2[0, 0].tolist(),
                 *j.d2[0, 1].tolist(), *j.d2[1, 1].tolist())  # fmt: skip
@@ -554,24 +547,17 @@ class Surface:
     def _local_py(
         self, y: np.ndarray, th: np.ndarray, box: tuple[float, float, float, float]
     ) -> tuple[int, SurfaceProjection | None]:
-        """:meth:`_local` for a surface without a kernel: the compiled Newton run as Python."""
+        """:meth:`_local` for a surface without a kernel: the compiled Newton with the
+        evaluation called back in Python (:func:`vfix.geometry._py_surface.project`)."""
         y0, y1, y2 = float(y[0]), float(y[1]), float(y[2])
         if not (math.isfinite(y0) and math.isfinite(y1) and math.isfinite(y2)):
             return kern.NONFINITE, None
         t1, t2 = float(th[0]), float(th[1])
         if not (math.isfinite(t1) and math.isfinite(t2)):
             return kern.NONFINITE, None
-        jet = np.empty((15, 3))
-        lo1, hi1, lo2, hi2 = box
-        c1, c2 = self.closed
-        t1, t2, code = _newton_py(
-            _eval2_into, self, y0, y1, y2, t1, t2, lo1, hi1, lo2, hi2, c1, c2, MAX_ITER, jet
-        )
-        if code == kern.NONFINITE:
-            return code, None
         res = np.empty(kern.RES_SIZE)
-        st = int(kern.fill_result(self._hdr, y0, y1, y2, t1, t2, code, jet, res))
-        if not math.isfinite(res[8]):
+        st = _py_surface.project(self, y0, y1, y2, t1, t2, box, MAX_ITER, np.empty((15, 3)), res)
+        if st == kern.NONFINITE or not math.isfinite(res[8]):
             return kern.NONFINITE, None
         return st, projection_from_res(res)
 
