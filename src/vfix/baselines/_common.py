@@ -163,7 +163,7 @@ class ManifoldTracker:
         if self.k == 1:
             F = proj.frame
             normals = np.array((F[:, 1], F[:, 2]))
-            xi = np.array((float(proj.xi[0]), float(proj.xi[1])))
+            xi = np.array(proj.xi[:2], dtype=np.float64)
         else:
             normals = np.asarray(proj.normal, dtype=np.float64).reshape(1, 3)
             xi = np.array((float(proj.distance),))

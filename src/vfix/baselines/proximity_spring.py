@@ -25,6 +25,7 @@ on the measured position, so the fixture force lags the servo; the orientation i
 from __future__ import annotations
 
 import logging
+import math
 from typing import Any, ClassVar
 
 import numpy as np
@@ -174,7 +175,8 @@ class ProximitySpringFixture(ControllerBase):
             return f
         prox = self._tracker.update(p)
         N = prox.normals
-        self._distance = float(np.linalg.norm(prox.r))
+        r = prox.r
+        self._distance = math.sqrt(float(r.dot(r)))  # ‖r‖ (np.linalg.norm's formula)
         self._engaged = 1
         return -k * prox.r - c * (N.T @ (N @ v))
 
@@ -198,7 +200,9 @@ class ProximitySpringFixture(ControllerBase):
         w[:3] = wrench[:3] + self._force
         w[3:] = wrench[3:]
         self._held.hold(rs)
-        return self.admittance.step(q, dq, w, t)
+        # q, q̇ and t passed this step's contract check, w is float64 (6,): the admittance's
+        # own step without repeating the check
+        return self.admittance.step_unchecked(q, dq, w, t)
 
     def telemetry(self) -> dict[str, Any]:
         """The admittance's telemetry (``force`` is f_op + f_vf) plus ``fixture_force`` (3,)

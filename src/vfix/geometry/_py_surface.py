@@ -12,8 +12,8 @@ the result run compiled.
 
 Cost of a warm projection: one call of :func:`project_python` (~1–2 µs of argument typing)
 plus, per evaluation of the surface (about 3 per warm projection at 1 kHz), one callback
-(~0.5 µs) and the user's functions (``GraphSurface.paper_paraboloid()``: ~9 µs per warm
-``closest_point`` in all, 4 µs for its compiled ``polynomial`` form, on the bench machine).
+(~0.5 µs) and the user's functions (``GraphSurface.paper_paraboloid()``: ~12 µs per warm
+``closest_point`` in all, ~4 µs for its compiled ``polynomial`` form, on the bench machine).
 The first projection of the process loads (or, after a source change, compiles) this kernel.
 
 An exception raised by the user's functions propagates unchanged out of the projection.

@@ -295,8 +295,8 @@ class Surface:
     runs the same compiled Newton (:func:`~vfix.geometry._surface_kernels.newton_with`) with an
     evaluator that calls back into Python for its order-2 evaluation (:meth:`derivatives`, or
     ``_eval2``, 18 floats, if the subclass gives one; :mod:`vfix.geometry._py_surface`).
-    Cost: ~2× a compiled kind per warm projection (e.g. ~9 µs for
-    :class:`~vfix.geometry.GraphSurface` callables vs 4 µs for its ``polynomial`` form on the
+    Cost: ~3× a compiled kind per warm projection (e.g. ~12 µs for
+    :class:`~vfix.geometry.GraphSurface` callables vs ~4 µs for its ``polynomial`` form on the
     bench machine): ~0.5 µs per callback (about 3 per warm projection) plus the user's
     evaluations; the first projection in a process loads (after a source change: compiles)
     that kernel.
