@@ -58,8 +58,9 @@ def test_a_curves_unpacked_arrays_name_its_scalars_and_view_its_data(name):
     assert sum(a.size for a in arrays) == data.size
     assert c.coef.shape == (4, head["m_coef"], 3) and c.fcoef.shape == (6, head["m_fcoef"], 3)
     assert c.samp_p.shape == (head["n_samp"], 3)
-    # the sampled points of the global search are points of the curve
-    for t, p in zip(c.samp_t, c.samp_p, strict=True):
+    # the sampled points of the global search (splines; the closed forms have a dummy) are
+    # points of the curve
+    for t, p in zip(c.samp_t if c.samp_t.size > 1 else (), c.samp_p, strict=False):
         assert np.allclose(curve.derivatives(t)[0], p, atol=1e-12)
 
 
