@@ -493,27 +493,42 @@ class AdmittanceController(ControllerBase):
         """Signals of the last sample (copies): ``mode`` (0), ``p``, ``p_ref``, ``p_dot_ref``,
         ``p_ddot_ref``, ``p_desired`` (3,) [m...], ``force`` (3,) [N], ``mu`` (3,) [N m],
         ``phi_ed``/``phi_pd``/``phi_pd_dot``/``phi_ep`` (3,) [rad], ``v`` (6,), ``command`` (n,),
-        ``feasible`` (always True)."""
+        ``feasible`` (always True); for n > 6, as the manifold laws, the null space's
+        ``posture_error`` (1,) ‖q_r − q‖ [rad] and ``null_task`` (n,) the posture velocity q̇0
+        before projection [rad/s] (docs/redundancy.md)."""
         rs = self._rs
         return dict(
-            self._telemetry_items(self._tel_flat.copy(), None if rs is None else np.array(rs.p))
+            self._telemetry_items(
+                self._tel_flat.copy(), None if rs is None else np.array(rs.p), True
+            )
         )
 
-    def _telemetry_items(self, tel: np.ndarray, p: Any) -> list[tuple[str, Any]]:
-        """(key, value) pairs of :meth:`telemetry`; ``tel`` the flat telemetry record."""
+    def _telemetry_items(self, tel: np.ndarray, p: Any, copy: bool) -> list[tuple[str, Any]]:
+        """(key, value) pairs of :meth:`telemetry`; ``tel`` the flat telemetry record;
+        ``copy``: copy the null-space record's arrays (else views of the workspace, for the
+        index table)."""
         items: list[tuple[str, Any]] = [("mode", 0), ("p", p)]
         items += [(key, tel[at]) for key, at in self._tel_keys]
         items.append(("feasible", True))
+        if self.null_space is not None:
+            ns = self._wsr["law"]["ns"]  # (1,) view of the null-space record
+            e, x0 = ns["e_norm"], ns["x0"][0]  # (1,), (n,) views
+            items += [
+                ("posture_error", e.copy() if copy else e),
+                ("null_task", x0.copy() if copy else x0),
+            ]
         return items
 
     def telemetry_dtype(self) -> np.dtype:
         """The fields of one telemetry row in order: ``mode`` int64, ``p`` (3,) [m], the fields
-        of :func:`admittance_telemetry_keys`, ``feasible`` bool (the keys and shapes of
-        :meth:`telemetry`)."""
+        of :func:`admittance_telemetry_keys`, ``feasible`` bool, for n > 6 ``posture_error``
+        (1,) and ``null_task`` (n,) (the keys and shapes of :meth:`telemetry`)."""
         keys = admittance_telemetry_keys(self.nq)
         fields: list[tuple[Any, ...]] = [("mode", np.int64), ("p", np.float64, (3,))]
         fields += [(name, np.float64, keys.fields[name][0].shape) for name in keys.names]
         fields.append(("feasible", np.bool_))
+        if self.null_space is not None:
+            fields += [("posture_error", np.float64, (1,)), ("null_task", np.float64, (self.nq,))]
         return np.dtype(fields)
 
     def telemetry_spec(self) -> tuple[tuple[str, tuple[int, ...], str], ...]:
@@ -532,7 +547,7 @@ class AdmittanceController(ControllerBase):
                 )
             spec = self._tel_spec = telemetry_spec_of_dtype(self.telemetry_dtype())
             if self._hot is not None:
-                items = self._telemetry_items(self._tel_flat, self._ws_rs.p)
+                items = self._telemetry_items(self._tel_flat, self._ws_rs.p, False)
                 dtype = self._wsr.dtype
                 self._tel_index = workspace_index_table(
                     self._ws, items, spec, field_offset(dtype, "zero"), field_offset(dtype, "one")

@@ -298,8 +298,11 @@ class SetpointController(ControllerBase):
     def telemetry(self) -> dict[str, Any]:
         """Signals of the last sample (copies): ``mode`` (0), ``p`` (3,) [m], ``p_ref`` (3,)
         the set point used [m], ``p_dot_ref`` (3,) [m/s], ``error`` (3,) p − p_v [m],
-        ``phi_ep`` (3,) [rad], ``phi_pd`` (3,) [rad], ``command`` (n,) [rad/s]."""
-        return {
+        ``phi_ep`` (3,) [rad], ``phi_pd`` (3,) [rad], ``command`` (n,) [rad/s]; for n > 6, as
+        the manifold laws, the null space's ``posture_error`` (1,) ‖q_r − q‖ [rad] and
+        ``null_task`` (n,) the posture velocity q̇0 before projection [rad/s]
+        (docs/redundancy.md)."""
+        out = {
             "mode": 0,
             "p": np.array(self._p, dtype=float),
             "p_ref": np.array(self._p_used, dtype=float),
@@ -309,3 +312,8 @@ class SetpointController(ControllerBase):
             "phi_pd": np.array(self._phi_pd, dtype=float),
             "command": self._out[: self.nq].copy(),
         }
+        if self.null_space is not None:
+            ns = self._ns[0]
+            out["posture_error"] = np.array([ns["e_norm"]], dtype=float)
+            out["null_task"] = np.array(ns["x0"], dtype=float)
+        return out
