@@ -24,14 +24,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
             "of ROBOT at every sample within the time budget and print the margins per "
             "manifold: smallest σ_min(J), joint-limit margin and reach margin. A progress line "
             "goes to stderr. Exit status 0 if every sample was reached, 1 if some were "
-            "unreachable or not tried (budget spent). docs/robot.md, 'Reachability'."
+            "unreachable or not tried (budget spent). A built-in --robot is mounted as "
+            "`vfix run --robot` mounts it (the scenario's [for_robot.NAME] tables: "
+            "base_position, base_rpy). docs/robot.md, 'Reachability'."
         ),
     )
     p.add_argument("scenario", help="built-in scenario name or path to a .toml file")
     p.add_argument(
         "--robot",
         default=None,
-        help="a built-in arm (vfix6, vfix7) or a URDF/MJCF file (default: the scenario's robot)",
+        help="a built-in arm (vfix6, vfix7; with the scenario's [for_robot.NAME] mount, as "
+        "vfix run --robot) or a URDF/MJCF file (default: the scenario's robot)",
     )
     p.add_argument("--tcp-frame", default="tcp", help="TCP frame of a --robot file (default tcp)")
     p.add_argument(
@@ -57,7 +60,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def load_robot(spec: str, tcp_frame: str = "tcp") -> Any:
-    """A :class:`vfix.robot.Robot` from a built-in arm name or a URDF (``.urdf``) / MJCF file."""
+    """A :class:`vfix.robot.Robot` from a built-in arm name (unmounted: ``vfix reach`` mounts a
+    built-in arm through the scenario, :func:`vfix.scenarios.reach.robot_document`) or a URDF
+    (``.urdf``) / MJCF file."""
     from vfix.errors import ConfigurationError
     from vfix.robot import Robot
     from vfix.robot.builtin import BUILTIN_ARMS, builtin_arm
@@ -87,11 +92,21 @@ def _finite(x: float) -> float | None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``vfix reach``; returns the exit code."""
-    from vfix.scenarios.reach import reach_scenario
+    from vfix.robot.builtin import BUILTIN_ARMS
+    from vfix.scenarios.reach import reach_scenario, robot_document
     from vfix.scenarios.scenario import load_scenario
 
     sc = load_scenario(args.scenario)
-    robot = None if args.robot is None else load_robot(args.robot, args.tcp_frame)
+    mount: dict[str, Any] = {}
+    if args.robot is None or args.robot in BUILTIN_ARMS:
+        # the robot `vfix run [--robot NAME]` builds: the scenario's mount for that arm
+        robot, name = None, args.robot
+        table = robot_document(sc, name).get("robot", {})
+        for key in ("base_position", "base_rpy"):
+            if isinstance(table, dict) and table.get(key) is not None:
+                mount[key] = [float(v) for v in table[key]]
+    else:
+        robot, name = load_robot(args.robot, args.tcp_frame), None
     report = reach_scenario(
         sc,
         robot,
@@ -100,9 +115,11 @@ def run(args: argparse.Namespace) -> int:
         density=args.density,
         extent=args.extent,
         progress=not args.quiet,
+        robot_name=name,
     )
     who = args.robot or "the scenario's robot"
-    print(f"vfix reach {sc.name} ({who})")
+    where = "".join(f", {key} = {value}" for key, value in mount.items())
+    print(f"vfix reach {sc.name} ({who}{where})")
     print(report.table())
     if args.json is not None:
         rows = [
@@ -112,6 +129,8 @@ def run(args: argparse.Namespace) -> int:
         doc = {
             "scenario": sc.name,
             "robot": who,
+            "base_position": mount.get("base_position"),
+            "base_rpy": mount.get("base_rpy"),
             "elapsed_s": report.elapsed,
             "budget_s": _finite(report.budget),
             "complete": report.complete,

@@ -8,7 +8,9 @@ per ``[[manifold]]``, samples along the curve (evenly in θ over its domain) or 
 orientation reference σ_r(θ) (where the manifold has none: the start orientation, else the
 paper's σ_r). A parameter direction without bounds (a plane, a paraboloid) is sampled over
 θ*_c ± ``extent``, θ*_c the closest point of the start position. :func:`reach_scenario` runs
-:func:`vfix.robot.reachability.reach_samples` on them (``vfix reach``).
+:func:`vfix.robot.reachability.reach_samples` on them (``vfix reach``), on the robot that
+``vfix run`` builds for the scenario (``robot_name``: another built-in arm, with the file's
+``[for_robot.NAME]`` tables, its mount included) unless it is given one.
 """
 
 from __future__ import annotations
@@ -24,7 +26,13 @@ from vfix.robot.reachability import PAPER_TOOL_EULER_ZYX, ReachReport, SampleGro
 from vfix.scenarios.reader import Table
 from vfix.scenarios.scenario import Scenario, load_scenario
 
-__all__ = ["reach_scenario", "scenario_sample_groups", "start_pose"]
+__all__ = [
+    "reach_scenario",
+    "robot_document",
+    "scenario_robot",
+    "scenario_sample_groups",
+    "start_pose",
+]
 
 CURVE_SAMPLES = 72
 """Samples along a curve per unit of ``density``."""
@@ -36,13 +44,16 @@ def _as_scenario(scenario: str | Path | Scenario) -> Scenario:
     return scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
 
 
-def start_pose(sc: Scenario, robot: Any = None) -> tuple[np.ndarray | None, np.ndarray | None]:
+def start_pose(
+    sc: Scenario, robot: Any = None, data: dict[str, Any] | None = None
+) -> tuple[np.ndarray | None, np.ndarray | None]:
     """The scenario's start TCP pose: position (3,) [m] and ZYX orientation (3,) [rad].
 
     From ``start_position`` / ``start_orientation`` of ``[robot]``, or the forward kinematics of
-    ``q0`` on ``robot`` (None where the file does not say and no robot is given).
+    ``q0`` on ``robot`` (None where the file does not say and no robot is given). ``data``: the
+    document to read instead of the file's (the one :func:`robot_document` selected).
     """
-    t = sc.data.get("robot", {})
+    t = (sc.data if data is None else data).get("robot", {})
     if not isinstance(t, dict):
         return None, None
     pos = t.get("start_position")
@@ -98,12 +109,44 @@ def _manifold_samples(
     return P, E
 
 
+def robot_document(sc: Scenario, robot_name: str | None = None) -> dict[str, Any]:
+    """The scenario's document as ``vfix run`` builds it on the built-in arm ``robot_name``
+    (None: the file's own arm): :func:`vfix.scenarios.robots.select_robot`, i.e. ``[robot]``
+    for that arm with the file's ``[for_robot.NAME]`` tables merged over it (the mount
+    ``base_position`` / ``base_rpy``, a start of its own).
+
+    Raises:
+        ScenarioError: unknown robot name or a bad ``[for_robot]`` table.
+    """
+    from vfix.scenarios.robots import select_robot
+
+    return select_robot(sc.data, robot_name, str(sc.file))
+
+
+def scenario_robot(sc: Scenario, data: dict[str, Any]) -> Any:
+    """The robot model of the document ``data`` (:func:`robot_document`): its ``[robot]``
+    table through :func:`vfix.scenarios.factories.build_robot`, the builder of ``vfix run``
+    (a mounted built-in arm included).
+
+    Raises:
+        ScenarioError: no ``[robot]`` table, or one the builder refuses.
+    """
+    from vfix.scenarios.factories import build_robot
+
+    robot_table = data.get("robot")
+    if not isinstance(robot_table, dict):
+        raise ScenarioError("[robot] table is required", file=str(sc.file), key="robot")
+    robot, _ = build_robot(Table(robot_table, str(sc.file), "robot"), sc.file)
+    return robot
+
+
 def scenario_sample_groups(
     scenario: str | Path | Scenario,
     robot: Any = None,
     *,
     density: int = 1,
     extent: float = 0.15,
+    data: dict[str, Any] | None = None,
 ) -> list[SampleGroup]:
     """TCP samples of a scenario: ``start`` and one group per ``[[manifold]]``.
 
@@ -113,6 +156,7 @@ def scenario_sample_groups(
         density: integer >= 1 multiplying the samples (72 per curve, 13 × 13 per surface).
         extent: half-width of the window in θ for unbounded parameter directions [θ units, m for
             planes and paraboloids].
+        data: the document to sample (:func:`robot_document`; None: the file's).
 
     Returns:
         The groups, in file order.
@@ -132,8 +176,8 @@ def scenario_sample_groups(
     from vfix.scenarios.factories import build_manifold
 
     sc = _as_scenario(scenario)
-    top = Table(sc.data, str(sc.file))
-    p0, e0 = start_pose(sc, robot)
+    top = Table(sc.data if data is None else data, str(sc.file))
+    p0, e0 = start_pose(sc, robot, data)
     fallback = np.asarray(e0 if e0 is not None else PAPER_TOOL_EULER_ZYX, dtype=np.float64)
     groups: list[SampleGroup] = []
     if p0 is not None:
@@ -158,13 +202,17 @@ def reach_scenario(
     density: int = 1,
     extent: float = 0.15,
     progress: bool | TextIO = True,
+    robot_name: str | None = None,
     **kwargs: Any,
 ) -> ReachReport:
     """Reachability of a scenario's manifolds for ``robot`` (default: the scenario's own).
 
     Args:
         scenario: built-in name, file path or a loaded :class:`Scenario`.
-        robot: a :class:`vfix.robot.Robot`; None: the one of the file's ``[robot]`` table.
+        robot: a :class:`vfix.robot.Robot` (used as it is: no mount); None: the robot
+            ``vfix run`` builds, on the built-in arm ``robot_name`` (None: the file's own),
+            with the file's ``[for_robot.NAME]`` tables (its mount ``base_position`` /
+            ``base_rpy``) applied (:func:`robot_document`, :func:`scenario_robot`).
         budget: overall time budget [s]; sample_budget: per sample [s]
             (:func:`vfix.robot.reachability.reach_samples`).
         density, extent: sampling (:func:`scenario_sample_groups`).
@@ -173,16 +221,24 @@ def reach_scenario(
 
     Returns:
         :class:`vfix.robot.reachability.ReachReport`, its margin table per group.
+
+    Raises:
+        ConfigurationError: both ``robot`` and ``robot_name`` given.
+        ScenarioError: unknown ``robot_name``, or a ``[robot]`` table the builder refuses.
     """
     sc = _as_scenario(scenario)
+    data = None
     if robot is None:
-        from vfix.scenarios.factories import build_robot
-
-        robot_table = sc.data.get("robot")
-        if not isinstance(robot_table, dict):
-            raise ScenarioError("[robot] table is required", file=str(sc.file), key="robot")
-        robot, _ = build_robot(Table(robot_table, str(sc.file), "robot"), sc.file)
-    groups = scenario_sample_groups(sc, robot, density=density, extent=extent)
+        data = robot_document(sc, robot_name)
+        robot = scenario_robot(sc, data)
+    elif robot_name is not None:
+        raise ConfigurationError(
+            f"give robot (a Robot) or robot_name (a built-in arm), not both; got robot_name "
+            f"{robot_name!r}",
+            name="robot_name",
+            value=robot_name,
+        )
+    groups = scenario_sample_groups(sc, robot, density=density, extent=extent, data=data)
     return reach_samples(
         robot,
         groups,
