@@ -111,7 +111,8 @@ def summarize(built: Any, log: Any) -> dict[str, Any]:
     Returns:
         A flat dict of generic metrics (see :func:`vfix.report.metrics.compute_metrics`, plus
         ``rms_operator_force`` [N], ``xi_tracking_error_max/rms`` [m] (plant ξ − ξ^p),
-        ``orientation_error_max`` [rad], ``modes``), ``plant`` (:func:`plant_effects`),
+        ``orientation_error_max`` [rad], ``modes``, with a ``link_push`` operator
+        ``link_push_force_max`` {link: peak ‖F‖ [N]}), ``plant`` (:func:`plant_effects`),
         ``headline`` (experiment metrics) and ``targets`` ({metric: :func:`target_entry`}).
     """
     sc = built.scenario
@@ -151,6 +152,16 @@ def summarize(built: Any, log: Any) -> dict[str, Any]:
     f = np.asarray(log.wrench_true, dtype=np.float64)[:, :3]
     fn = _norm_rows(f)
     out["rms_operator_force"] = float(np.sqrt(np.mean(fn * fn))) if fn.size else math.nan
+    # link pushes (scenario operator link_push, upstream of the F/T sensor): peak force per link
+    from vfix.sim.operators.link_push import LOG_KEY
+
+    pushed = {
+        key[len(LOG_KEY) :]: float(_norm_rows(np.asarray(w, dtype=np.float64)[:, :3]).max())
+        for key, w in log.telemetry.items()
+        if key.startswith(LOG_KEY) and len(w)
+    }
+    if pushed:
+        out["link_push_force_max"] = pushed
     out["modes"] = mode_statistics(log)
     out["plant"] = plant_effects(built)
     headline: dict[str, Any] = {}

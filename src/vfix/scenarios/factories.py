@@ -62,7 +62,7 @@ GEOMETRY_TYPES = (
     "revolution", "bspline", "paper_paraboloid", "piecewise_cubic", "fit",
 )  # fmt: skip
 TRAJECTORY_TYPES = ("waypoints", "circle", "constant", "manifold_waypoints")
-OPERATOR_TYPES = ("hand", "push", "constant")
+OPERATOR_TYPES = ("hand", "push", "constant", "link_push")
 
 
 def build_manifold(t: Table) -> Any:
@@ -451,16 +451,59 @@ def _trajectory(t: Table, manifolds: list[Any]) -> Any:
     return construct(cls, t)
 
 
+def _link_push(t: Table, plant: Any, pushed: set[str]) -> Any:
+    """``type = "link_push"``: :class:`vfix.sim.operators.link_push.LinkPush` on the plant's
+    body ``link`` (a URDF link name, e.g. ``"link4"``, vfix7's elbow): ``force`` (3,) [N] and
+    ``torque`` (3,) [N m] (default none), world axes, at the link's centre of mass, over
+    ``start`` [s] + ``duration`` [s] with cosine ramps ``ramp`` [s] (default 0.1 s)."""
+    from vfix.sim.operators.link_push import LinkPush
+
+    link = t.str("link")
+    if link in pushed:
+        raise t.error(
+            "link",
+            f"{link!r} is pushed by another link_push operator already: give one per link (sum "
+            "the forces)",
+            link,
+        )
+    kwargs = {
+        "force": t.vector("force", 3),
+        "torque": t.vector("torque", 3, None),
+        "start": t.float("start"),
+        "duration": t.float("duration", min=0.0, strict_min=True),
+        "ramp": t.float("ramp", 0.1, min=0.0),
+    }
+    t.finish()
+    try:
+        op = LinkPush(plant, link, **kwargs)
+    except ConfigurationError as exc:
+        key = "link" if exc.name == "body" else exc.name
+        raise t.error(key, str(exc), exc.value) from exc
+    pushed.add(link)
+    return op
+
+
 def build_operators(
-    tables: list[Table], manifolds: list[Any], region: Any, seed: int, dt: float
+    tables: list[Table],
+    manifolds: list[Any],
+    region: Any,
+    seed: int,
+    dt: float,
+    plant: Any = None,
 ) -> Any:
-    """The operator (sum of ``[[operator]]`` entries), or None when there is none."""
+    """The operator (sum of ``[[operator]]`` entries), or None when there is none. ``plant``:
+    the MuJoCo plant a ``link_push`` operator pushes (required for one)."""
     from vfix import sim
 
     ops = []
+    pushed: set[str] = set()
     for i, t in enumerate(tables):
         kind = t.str("type", choices=OPERATOR_TYPES)
-        if kind == "hand":
+        if kind == "link_push":
+            if plant is None:
+                raise t.error("type", "link_push needs the plant (build_operators(plant=...))")
+            ops.append(_link_push(t, plant, pushed))
+        elif kind == "hand":
             target = t.raw("target")
             if isinstance(target, dict):
                 target = _trajectory(Table(target, t.file, t.key("target")), manifolds)

@@ -132,11 +132,13 @@ class BuiltScenario:
             progress: optional ``callable(fraction)`` with the simulated fraction in [0, 1].
 
         Returns:
-            The :class:`vfix.sim.SimLog` of the run.
+            The :class:`vfix.sim.SimLog` of the run (with a ``link_push`` operator: its applied
+            wrench ``link_wrench_<body>``, :func:`vfix.sim.operators.link_push.log_link_pushes`).
         """
         from vfix.sim import run
+        from vfix.sim.operators.link_push import log_link_pushes
 
-        return run(
+        log = run(
             self.plant,
             self.loop_controller,
             self.operator,
@@ -144,6 +146,8 @@ class BuiltScenario:
             robot=self.robot,
             progress=progress,
         )
+        log_link_pushes(self.operator, log)  # a link push's applied wrench (link_wrench_<body>)
+        return log
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
@@ -294,7 +298,9 @@ def _build_objects(
         )
     q0 = fx.start_configuration(robot, start, top, file_robot)
     plant = fx.build_plant(plant_table, robot, controller.command_mode, seed)
-    operator = fx.build_operators(top.tables("operator"), manifolds, region, seed, plant.config.dt)
+    operator = fx.build_operators(
+        top.tables("operator"), manifolds, region, seed, plant.config.dt, plant=plant
+    )
     supervisor = fx.build_supervisor(
         top.table("supervisor", None) if "supervisor" in top else None,
         str(sc.file),

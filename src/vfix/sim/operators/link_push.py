@@ -16,7 +16,9 @@ As an :class:`~vfix.sim.operators.base.Operator` it adds nothing to the tool wre
 (``add_wrench`` leaves ``acc`` unchanged): it writes the body's ``xfrc_applied`` row at each
 control sample, which the plant then holds over the period, and clears it at :meth:`reset` and
 outside the window. It is therefore bound to one plant (``plant``). The last applied world
-force and torque are :attr:`applied` (6,) [N, N m], the window's peak :attr:`peak_force`.
+force and torque are :attr:`applied` (6,) [N, N m], the window's peak :attr:`peak_force`;
+:meth:`applied_series` gives the wrench applied at each sample time of a run (the run log's
+``link_wrench_<body>`` under ``vfix run``, scenario operator ``type = "link_push"``).
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from vfix.errors import ConfigurationError
 from vfix.sim.operators.base import Operator, Vec
 from vfix.sim.operators.push import smooth_window
 
-__all__ = ["LinkPush", "body_names"]
+__all__ = ["LinkPush", "body_names", "link_pushes", "log_link_pushes"]
 
 
 def body_names(model: mujoco.MjModel) -> list[str]:
@@ -112,6 +114,8 @@ class LinkPush(Operator):
         self.applied = np.zeros(6)
         self._row = data.xfrc_applied[self.body_id]
         self._data = data
+        self._times: list[float] = []  # sample times inside the window since the reset [s]
+        self._wrenches: list[np.ndarray] = []  # the wrench applied at each of them (6,)
 
     def window(self, t: float) -> float:
         """w(t) in [0, 1] (:func:`vfix.sim.operators.push.smooth_window`)."""
@@ -123,9 +127,25 @@ class LinkPush(Operator):
         return np.concatenate([w * self.force, w * self.torque])
 
     def reset(self) -> None:
-        """Clear the body's applied wrench."""
+        """Clear the body's applied wrench and the record of :meth:`applied_series`."""
         self._row[:] = 0.0
         self.applied[:] = 0.0
+        self._times.clear()
+        self._wrenches.clear()
+
+    def applied_series(self, t: Any) -> np.ndarray:
+        """The wrench [F; M] (N, 6) [N, N m] (world axes, M about the body's centre of mass, the
+        lever of ``point`` included) this push applied at each sample time ``t`` (N,) [s] of the
+        run since the last :meth:`reset` (zero rows where it applied none: outside the window,
+        or a time it was not called at)."""
+        times = np.asarray(t, dtype=np.float64).reshape(-1)
+        out = np.zeros((times.shape[0], 6))
+        index = {tk: j for j, tk in enumerate(self._times)}
+        for k, tk in enumerate(times.tolist()):
+            j = index.get(tk)
+            if j is not None:
+                out[k] = self._wrenches[j]
+        return out
 
     def add_wrench(self, t: float, p: Vec, R: Vec, v: Vec, omega: Vec, acc: Vec) -> None:
         """Write the body's wrench at time t into the plant (``acc``, the tool wrench, is left
@@ -147,9 +167,46 @@ class LinkPush(Operator):
         self._row[3:] = m
         self.applied[:3] = f
         self.applied[3:] = m
+        self._times.append(t)
+        self._wrenches.append(self.applied.copy())
 
     def __repr__(self) -> str:
         return (
             f"LinkPush(body={self.body!r}, force={self.force.tolist()}, start={self.start:g}, "
             f"duration={self.duration:g}, ramp={self.ramp:g})"
         )
+
+
+LOG_KEY = "link_wrench_"
+"""Prefix of the run log's key of a link push: ``link_wrench_<body>`` (N, 6) [N, N m]."""
+
+
+def link_pushes(operator: Any) -> list[LinkPush]:
+    """The :class:`LinkPush` operators in ``operator`` (itself, or the members of a
+    :class:`~vfix.sim.operators.base.CompositeOperator`), in order."""
+    members = getattr(operator, "operators", [operator])
+    return [op for op in members if isinstance(op, LinkPush)]
+
+
+def log_link_pushes(operator: Any, log: Any) -> None:
+    """Add each link push's applied wrench to a run's :class:`~vfix.sim.log.SimLog`: the array
+    ``link_wrench_<body>`` (N, 6) [F N; M N m] (world axes, M about the body's centre of mass;
+    zero outside the window) in ``log.telemetry`` (saved as ``tm_link_wrench_<body>``), and
+    ``log.meta["link_pushes"]``: per push its body, force, torque and window."""
+    pushes = link_pushes(operator)
+    if not pushes:
+        return
+    for op in pushes:
+        log.telemetry[LOG_KEY + op.body] = op.applied_series(log.t)
+    log.meta["link_pushes"] = [
+        {
+            "body": op.body,
+            "force": op.force.tolist(),
+            "torque": op.torque.tolist(),
+            "start": op.start,
+            "duration": op.duration,
+            "ramp": op.ramp,
+            "key": LOG_KEY + op.body,
+        }
+        for op in pushes
+    ]
