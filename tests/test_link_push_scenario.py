@@ -25,7 +25,7 @@ FORCE = np.array([0.0, 20.0, 0.0])
 @pytest.fixture(scope="module")
 def pushed_run():
     built = load_scenario(EXAMPLE).build()
-    built.duration = 1.2  # the ramp up and the plateau of the 0.5–1.5 s window
+    built.duration = 1.6  # the 0.5–1.5 s window and the release after it
     return built, built.simulate()
 
 
@@ -45,8 +45,8 @@ def test_the_run_log_carries_the_applied_link_wrench(pushed_run) -> None:
     window = np.array([smooth_window(t, 0.5, 1.0, 0.1) for t in log.t])
     np.testing.assert_allclose(w[:, :3], window[:, None] * FORCE, atol=1e-12)
     assert not w[:, 3:].any()
-    assert np.abs(w[log.t < 0.5]).max() == 0.0
-    plateau = (log.t > 0.65) & (log.t < 1.2)
+    assert np.abs(w[(log.t < 0.5) | (log.t >= 1.5)]).max() == 0.0
+    plateau = (log.t > 0.65) & (log.t < 1.35)
     np.testing.assert_array_equal(
         w[plateau], np.tile([0.0, 20.0, 0.0, 0, 0, 0], (plateau.sum(), 1))
     )

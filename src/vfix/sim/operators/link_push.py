@@ -152,8 +152,9 @@ class LinkPush(Operator):
         unchanged: this push does not act on the tool)."""
         w = self.window(t)
         if w == 0.0:
-            if self.applied.any():
-                self.reset()
+            if self.applied.any():  # the window ended: clear the body's row (keep the record)
+                self._row[:] = 0.0
+                self.applied[:] = 0.0
             return
         f = w * self.force
         m = w * self.torque
