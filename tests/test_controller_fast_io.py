@@ -26,6 +26,7 @@ from vfix.control import (
     SinusoidalDeviation,
 )
 from vfix.control import controller as ctlmod
+from vfix.control import sample_kernels as sk
 from vfix.errors import ConfigurationError
 from vfix.fixtures.forbidden_region import ForbiddenRegionController
 from vfix.fixtures.region import ForbiddenRegion
@@ -414,6 +415,38 @@ def test_fused_sample_equals_the_split_sample_bit_for_bit(robot, name) -> None:
         np.testing.assert_array_equal(split.step(q, dq, _push(k * DT), k * DT), cmds[k])
         assert split._hot_fused is None
     np.testing.assert_array_equal(split.state.buffer, fused.state.buffer)
+
+
+@pytest.mark.parametrize(
+    ("name", "robot_inputs", "coordinate_inputs"),
+    [
+        ("kinematic PFC, circle, radial deviation (Example 3)", sk.KinematicInputs, sk.PathInputs),
+        ("dynamic PFC soft/soft", sk.DynamicInputs, sk.PathInputs),
+        ("kinematic SFC", sk.KinematicInputs, sk.SurfaceInputs),
+        ("dynamic SFC soft/soft", sk.DynamicInputs, sk.SurfaceInputs),
+    ],
+)
+def test_fused_sample_is_the_one_kernel_on_the_named_inputs_of_its_law(
+    robot, name, robot_inputs, coordinate_inputs
+) -> None:
+    """Every law's fused sample is nb_sample with the robot's and the coordinates' own arrays
+    bound as the named inputs of its kind (the law: kinematic or dynamic robot stage; the
+    manifold: path or surface coordinates), and two controllers of one kind share one compiled
+    specialisation."""
+    a, b = CONTROLLERS[name](robot), CONTROLLERS[name](robot)
+    for c in (a, b):
+        _closed_loop(robot, c, 3, lambda k: None)
+        assert c._hot_fused is not None  # the fused kernel ran
+    fa, fb = a._fused, b._fused
+    rin, cin = fa.robot_inputs, fa.coordinate_inputs
+    assert type(rin) is robot_inputs and type(cin) is coordinate_inputs
+    entry = fa.sample.func
+    assert entry.kernel is sk.nb_sample and fa.sample_any.func is sk.nb_sample
+    bound = fa.sample.args
+    assert bound[0] is rin and bound[1] is cin and bound[2] is a._wsr
+    assert rin.model is robot._hot_kit(a.dynamic)[3][-1]  # the robot's own model record
+    assert cin.state is a.coordinates._st  # the coordinates' own state record
+    assert fb.sample.func.signature == entry.signature
 
 
 def test_fused_sample_recovers_a_failed_coordinates_stage_in_python(robot) -> None:
