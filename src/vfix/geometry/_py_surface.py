@@ -28,7 +28,7 @@ import numpy as np
 from numba import njit, objmode
 
 from vfix._jit import compiled_entry
-from vfix.geometry._surface_kernels import NONFINITE, fill_result, newton_with
+from vfix.geometry._surface_kernels import NONFINITE, fill_result, header, newton_with
 
 __all__ = ["eval2_python", "project", "project_python"]
 
@@ -65,14 +65,16 @@ def project_python(hdr, y0, y1, y2, t1, t2, lo1, hi1, lo2, hi2, max_iter, jet, r
     """Warm projection (4) of y = (y0, y1, y2) [m] from θ = (t1, t2) on the box
     [lo1, hi1] × [lo2, hi2] of the active Python surface.
 
-    ``hdr`` (6,): the surface's domain box and closed flags (``Surface._hdr``); ``jet``
+    ``hdr`` (6,): the words of the surface's :data:`~vfix.geometry._surface_kernels.SURFACE_HEADER`
+    record (domain box and closed flags, ``Surface._hdr``); ``jet``
     (15, 3) scratch; ``res`` (RES_SIZE,) receives θ*, σ(θ*), e_⊥, ξ1, β1, β2, H and the status
     (:func:`fill_result`). Returns the status, or ``NONFINITE`` (``res`` not written) if σ is
     not finite at the start.
     """
+    hd = header(hdr)
     t1, t2, code = newton_with(
         eval2_python, hdr, y0, y1, y2, t1, t2, lo1, hi1, lo2, hi2,
-        hdr[4] > 0.5, hdr[5] > 0.5, max_iter, jet,
+        hd.closed1 > 0.5, hd.closed2 > 0.5, max_iter, jet,
     )  # fmt: skip
     if code == NONFINITE:
         return code

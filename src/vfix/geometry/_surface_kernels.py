@@ -750,8 +750,8 @@ def newton_with(ev, ctx, y0, y1, y2, t1, t2, lo1, hi1, lo2, hi2, c1, c2, max_ite
 
     The one implementation, for every surface: ``ev(ctx, t1, t2, jet)`` writes the order-2
     jet (rows 0–6 of the packed (15, 3) layout) at (t1, t2); compiled kinds pass
-    :func:`eval2_kind`, a surface given by Python callables runs this function's ``py_func``
-    with a Python evaluator (:meth:`vfix.geometry.surface.Surface._local`). ``c1``, ``c2``:
+    :func:`eval2_kind`, a surface given by Python callables the evaluator that calls it back
+    (:func:`vfix.geometry._py_surface.eval2_python`). ``c1``, ``c2``:
     closed (wrap-around) directions. Leaves the order-2 jet of the returned θ in ``jet``.
     Returns (t1, t2, code) with code ``OK`` (converged), ``NOT_CONVERGED`` or ``NONFINITE``
     (σ is not finite at the start).
