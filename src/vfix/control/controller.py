@@ -615,6 +615,15 @@ class ManifoldController(ControllerBase):
         """:func:`vfix.control.hot_path.build_fused_path` of this controller."""
         return build_fused_path(self)
 
+    def compile_ahead(self, q0: Any = None, part: int = 0, parts: int = 1) -> None:
+        """Compile the whole-sample kernel of this controller's records now (it is built at
+        :meth:`reset`), without resetting anything (``q0`` is not needed: the kernel depends
+        on the records' types only; one law is one part: ``part`` > 0 compiles nothing). A
+        first run's compile-ahead process (:mod:`vfix.scenarios.compile_ahead`) compiles it
+        while the reset's cold projection is compiled elsewhere."""
+        if part == 0:
+            self._fused_path()
+
     # ------------------------------------------------------------------ reset / handover
     def reset(
         self,

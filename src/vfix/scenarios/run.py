@@ -136,7 +136,29 @@ def _run_staged(
     progress: bool,
     robot: str | None = None,
 ) -> dict:
+    from vfix.scenarios.compile_ahead import CompileAhead
+
+    # a cold cache: children compile the law's kernels while this process builds the run
+    ahead = CompileAhead.start(sc, seed, robot)
+    try:
+        return _run_built(sc, target, seed, duration, figures, progress, robot, ahead)
+    finally:
+        if ahead is not None:
+            ahead.cancel()  # no-op once waited for
+
+
+def _run_built(
+    sc: Any,
+    target: OutputDir,
+    seed: int | None,
+    duration: float | None,
+    figures: bool,
+    progress: bool,
+    robot: str | None,
+    ahead: Any,
+) -> dict:
     from vfix._progress import ProgressBar
+    from vfix.scenarios import compile_ahead
     from vfix.scenarios.fit import fit_cache
     from vfix.scenarios.plausibility import check_resources
 
@@ -151,6 +173,10 @@ def _run_staged(
             file=None,
             key="--duration",
         )
+    if ahead is not None:  # the loop's other kernels meanwhile, then the law's from the cache
+        ahead.start_rest()
+        compile_ahead.dry_run(sc, seed, robot)
+        ahead.wait(quiet=not progress)
     bar = ProgressBar(built.duration, label=sc.name) if progress else None
     wall = time.perf_counter()
     try:

@@ -14,7 +14,7 @@ import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -245,9 +245,35 @@ def _build(sc: Scenario, seed_override: int | None, robot: str | None = None) ->
         ) from exc
 
 
-def _build_objects(
-    sc: Scenario, seed_override: int | None, robot_name: str | None = None
-) -> BuiltScenario:
+class _Law(NamedTuple):
+    """What :func:`_build_law` builds: the scenario's robot and controller at its start
+    configuration, and the tables the rest of the build reads."""
+
+    top: Table
+    duration: float
+    seed: int
+    analysis: dict
+    robot: Any
+    plant_table: Table
+    manifolds: list
+    fixture: Any
+    region: Any
+    controller: Any
+    q0: np.ndarray
+
+
+def build_controller(
+    sc: Scenario, seed: int | None = None, robot: str | None = None
+) -> tuple[Any, Any, np.ndarray]:
+    """The scenario's robot, its controller (unsupervised) and the start configuration q0 (n,)
+    [rad], built as :meth:`Scenario.build` builds them, without plant, operator, supervisor and
+    plausibility check: what compiling the control kernels ahead needs
+    (:mod:`vfix.scenarios.compile_ahead`)."""
+    law = _build_law(sc, seed, robot)
+    return law.robot, law.controller, law.q0
+
+
+def _build_law(sc: Scenario, seed_override: int | None, robot_name: str | None = None) -> _Law:
     from vfix.scenarios import factories as fx
     from vfix.scenarios.robots import select_robot
 
@@ -297,6 +323,44 @@ def _build_objects(
             region_table, manifold_tables, manifolds, robot, plant_table
         )
     q0 = fx.start_configuration(robot, start, top, file_robot)
+    return _Law(
+        top,
+        duration,
+        seed,
+        analysis,
+        robot,
+        plant_table,
+        manifolds,
+        fixture,
+        region,
+        controller,
+        q0,
+    )
+
+
+def build_dry(
+    sc: Scenario, stand_in: Any, seed: int | None = None, robot: str | None = None
+) -> BuiltScenario:
+    """The scenario as :meth:`Scenario.build` builds it, but with its law replaced by
+    ``stand_in(law)`` (also inside the supervisor) and without the plausibility check: a
+    first run's dry loop that compiles the plant's, supervisor's and runner's kernels
+    (:mod:`vfix.scenarios.compile_ahead`)."""
+    return _build_objects(sc, seed, robot, stand_in=stand_in)
+
+
+def _build_objects(
+    sc: Scenario,
+    seed_override: int | None,
+    robot_name: str | None = None,
+    *,
+    stand_in: Any = None,
+) -> BuiltScenario:
+    from vfix.scenarios import factories as fx
+
+    law = _build_law(sc, seed_override, robot_name)
+    top, robot, region, manifolds = law.top, law.robot, law.region, law.manifolds
+    controller = law.controller if stand_in is None else stand_in(law.controller)
+    seed, plant_table, q0 = law.seed, law.plant_table, law.q0
     plant = fx.build_plant(plant_table, robot, controller.command_mode, seed)
     operator = fx.build_operators(
         top.tables("operator"), manifolds, region, seed, plant.config.dt, plant=plant
@@ -316,16 +380,17 @@ def _build_objects(
         plant=plant,
         controller=controller,
         operator=operator,
-        duration=duration,
+        duration=law.duration,
         seed=seed,
         q0=q0,
         manifolds=manifolds,
         region=region,
-        fixture=fixture,
-        analysis=dict(analysis),
+        fixture=law.fixture,
+        analysis=dict(law.analysis),
         supervisor=supervisor,
     )
-    from vfix.scenarios.plausibility import check_scenario
+    if stand_in is None:
+        from vfix.scenarios.plausibility import check_scenario
 
-    check_scenario(built)
+        check_scenario(built)
     return built
