@@ -616,12 +616,20 @@ class ManifoldController(ControllerBase):
         return build_fused_path(self)
 
     def compile_ahead(self, q0: Any = None, part: int = 0, parts: int = 1) -> None:
-        """Compile the whole-sample kernel of this controller's records now (it is built at
-        :meth:`reset`), without resetting anything (``q0`` is not needed: the kernel depends
-        on the records' types only; one law is one part: ``part`` > 0 compiles nothing). A
-        first run's compile-ahead process (:mod:`vfix.scenarios.compile_ahead`) compiles it
-        while the reset's cold projection is compiled elsewhere."""
+        """Compile the kernels of this controller's records now, without running or resetting
+        anything (``q0`` is not needed: they depend on the records' types only; one law is
+        one part: ``part`` > 0 compiles nothing): the law stage
+        (:func:`~vfix.control.sample_kernels.nb_law_ws`), then the whole-sample kernel (built
+        at :meth:`reset`, :func:`~vfix.control.hot_path.build_fused_path`). A first run's
+        compile-ahead process (:mod:`vfix.scenarios.compile_ahead`) calls it while the run's
+        own process compiles the coordinates' projection."""
         if part == 0:
+            from numba import typeof
+
+            # the law stage first (nb_sample calls it last): it needs none of the coordinates'
+            # kernels, which the run compiles meanwhile (its plausibility check's projections)
+            vec = np.zeros(self.nq)
+            nb_law_ws.compile((typeof(self._wsr), typeof(self._wbuf), typeof(False), typeof(vec)))
             self._fused_path()
 
     # ------------------------------------------------------------------ reset / handover
