@@ -7,6 +7,11 @@ signatures (a second signature is a second full compile, e.g. a record field pas
 NestedArray, a literal int, a read-only twin), the entries compiled from Python are only the
 ones the run calls, and the second run compiles nothing (every compiled function is cached,
 nothing is compiled per process). No timing is asserted: the seconds vary with the machine.
+
+The cold run compiles the law in a compile-ahead child (vfix.scenarios.compile_ahead, whose
+records carry ``"process": "compile-ahead 0"``) and the loop's other kernels in a dry loop;
+one more cold run with ``VFIX_COMPILE_JOBS=1`` (all in one process) must write the same
+log, and the child's entries must be compiled in the child only.
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ import json
 import os
 import subprocess
 import sys
-from collections import defaultdict
+from collections import Counter, defaultdict
 from pathlib import Path
 
 import pytest
@@ -49,18 +54,30 @@ def _records(path: Path) -> list[dict]:
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
 
 
-@pytest.fixture(scope="module")
-def first_and_second_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[list, list]:
-    tmp = tmp_path_factory.mktemp("first_run")
+def _env(cache: Path) -> dict[str, str]:
     env = dict(os.environ)
-    env["NUMBA_CACHE_DIR"] = str(tmp / "numba-cache")
+    env["NUMBA_CACHE_DIR"] = str(cache)
     env["PYTHONPATH"] = str(SRC) + os.pathsep + env.get("PYTHONPATH", "")
     env.pop("NUMBA_DISABLE_JIT", None)
+    env.pop("VFIX_COMPILE_JOBS", None)
+    return env
+
+
+@pytest.fixture(scope="module")
+def first_run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The cold run (with its compile-ahead child) and the warm second run."""
+    tmp = tmp_path_factory.mktemp("first_run")
+    env = _env(tmp / "numba-cache")
     env["VFIX_COMPILE_LOG"] = str(tmp / "first.jsonl")
     _run(tmp / "out1", env)
     env["VFIX_COMPILE_LOG"] = str(tmp / "second.jsonl")
     _run(tmp / "out2", env)
-    return _records(tmp / "first.jsonl"), _records(tmp / "second.jsonl")
+    return tmp
+
+
+@pytest.fixture(scope="module")
+def first_and_second_run(first_run_dir: Path) -> tuple[list, list]:
+    return _records(first_run_dir / "first.jsonl"), _records(first_run_dir / "second.jsonl")
 
 
 def test_the_first_run_compiles_each_vfix_kernel_for_one_signature(first_and_second_run):
@@ -97,3 +114,54 @@ def test_records_nest_under_their_entry(first_and_second_run):
 def test_the_second_run_compiles_nothing(first_and_second_run):
     _, second = first_and_second_run
     assert second == [], sorted({rec["name"] for rec in second})
+
+
+@pytest.fixture(scope="module")
+def serial_run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A cold run compiled in one process (``VFIX_COMPILE_JOBS=1``): no child, no dry loop."""
+    tmp = tmp_path_factory.mktemp("serial_first_run")
+    env = _env(tmp / "numba-cache")
+    env["VFIX_COMPILE_JOBS"] = "1"
+    env["VFIX_COMPILE_LOG"] = str(tmp / "serial.jsonl")
+    _run(tmp / "out", env)
+    return tmp
+
+
+def test_the_compile_ahead_run_logs_what_a_serial_run_logs(first_run_dir, serial_run_dir):
+    import numpy as np
+
+    with (
+        np.load(first_run_dir / "out1" / "log.npz") as a,
+        np.load(serial_run_dir / "out" / "log.npz") as b,
+    ):
+        assert sorted(a.files) == sorted(b.files)
+        for key in a.files:
+            if key == "meta_json":  # holds the run's wall time
+                continue
+            assert a[key].dtype == b[key].dtype and a[key].shape == b[key].shape, key
+            assert np.array_equal(a[key], b[key], equal_nan=a[key].dtype.kind in "fc"), key
+    serial = _records(serial_run_dir / "serial.jsonl")
+    assert serial and not any("process" in rec for rec in serial)
+
+
+def test_the_child_compiles_the_law_and_nothing_compiles_it_again(first_and_second_run):
+    first, _ = first_and_second_run
+    child = [rec for rec in first if rec.get("process") == "compile-ahead 0"]
+    run = [rec for rec in first if "process" not in rec]
+    entries = {rec["name"] for rec in child if rec["depth"] == 0}
+    assert {
+        "vfix.control.sample_kernels.nb_law_ws",
+        "vfix.control.sample_kernels.nb_sample",
+    } <= entries, sorted(entries)
+    # the law's kernels (the child's entries and what it compiled under them) load from the
+    # cache in the run: none of them is compiled there again
+    law = {
+        (rec["name"], rec["signature"]) for rec in child if rec["name"].startswith("vfix.control.")
+    }
+    again = sorted(
+        name for name, sig in law if (name, sig) in {(r["name"], r["signature"]) for r in run}
+    )
+    assert not again, again
+    # and the run compiles each of its own entries once
+    counts = Counter(rec["name"] for rec in run if rec["depth"] == 0)
+    assert not [name for name, n in counts.items() if n > 1], counts

@@ -52,6 +52,7 @@ __all__ = [
     "EntryFallbackWarning",
     "compile_notice",
     "compiled_entry",
+    "note_wait",
 ]
 
 #: Typical compile time [s] of the kernels one scenario needs on a fresh install (the notice's
@@ -197,15 +198,23 @@ class CompileNotice(_event.Listener):
                         f"  ... {_count(self.count)} compiled, {self.seconds:.0f} s (last: {short})"
                     )
 
-    def write_log(self, path: str | os.PathLike[str]) -> None:
+    def add_wait(self, seconds: float) -> None:
+        """Count ``seconds`` [s] spent waiting for kernels another process compiles (a first
+        run's compile-ahead children) as compile time: :attr:`seconds`, the summary line and
+        the recorded "~N s" include it."""
+        with self._lock:
+            self.seconds += max(float(seconds), 0.0)
+
+    def write_log(self, path: str | os.PathLike[str], fields: dict[str, Any] | None = None) -> None:
         """Append :attr:`records` to ``path``, one JSON object per line (the field names of
-        :class:`CompileRecord`). Nothing is written when nothing was compiled."""
+        :class:`CompileRecord`, plus ``fields`` in every line, e.g. the compile-ahead child's
+        ``{"process": "compile-ahead 0"}``). Nothing is written when nothing was compiled."""
         with self._lock:
             if not self.records:
                 return
             with open(path, "a", encoding="utf-8") as f:
                 for rec in self.records:
-                    f.write(json.dumps(rec._asdict()) + "\n")
+                    f.write(json.dumps({**rec._asdict(), **(fields or {})}) + "\n")
 
     def close(self) -> None:
         """Write the summary line (only if anything was compiled)."""
@@ -216,6 +225,16 @@ class CompileNotice(_event.Listener):
                 )
 
 
+_ACTIVE: list[CompileNotice] = []  # the notices of the compile_notice blocks now open
+
+
+def note_wait(seconds: float) -> None:
+    """Tell every open :func:`compile_notice` that the process waited ``seconds`` [s] for
+    kernels compiled in another process (:meth:`CompileNotice.add_wait`)."""
+    for notice in list(_ACTIVE):
+        notice.add_wait(seconds)
+
+
 @contextlib.contextmanager
 def compile_notice(
     stream: TextIO | None = None,
@@ -223,6 +242,7 @@ def compile_notice(
     estimate_s: float | None = None,
     enabled: bool = True,
     key: str | None = None,
+    log_fields: dict[str, Any] | None = None,
 ) -> Iterator[CompileNotice | None]:
     """Within the block, report numba compilations with a :class:`CompileNotice`.
 
@@ -235,7 +255,7 @@ def compile_notice(
     cache (:func:`vfix._cache.cache_is_cold`) and exits normally, its compile seconds are
     recorded for ``key`` in the cache directory, and a later block with the same key and no
     ``estimate_s`` announces that measured figure as its "~N s" (else
-    :data:`FIRST_RUN_ESTIMATE_S`).
+    :data:`FIRST_RUN_ESTIMATE_S`). ``log_fields`` are added to every line of the log.
     """
     log = os.environ.get(COMPILE_LOG_ENV, "")
     if not enabled and not log:
@@ -251,6 +271,7 @@ def compile_notice(
     notice = CompileNotice(stream=stream, interval=interval, estimate_s=estimate_s)
     notice.silent = not enabled
     _event.register("numba:compile", notice)
+    _ACTIVE.append(notice)
     try:
         yield notice
         if cold and notice.count:
@@ -259,10 +280,11 @@ def compile_notice(
             _cache.record_compile_seconds(key, notice.seconds)
     finally:
         _event.unregister("numba:compile", notice)
+        _ACTIVE.remove(notice)
         notice.close()
         if log:
             try:
-                notice.write_log(log)
+                notice.write_log(log, log_fields)
             except OSError as exc:
                 warnings.warn(f"{COMPILE_LOG_ENV}={log!r}: {exc}", RuntimeWarning, stacklevel=3)
 

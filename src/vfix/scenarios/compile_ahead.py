@@ -169,6 +169,7 @@ class CompileAhead:
             )
             sys.stderr.flush()
         deadline = self.started + WAIT_S
+        t0 = time.perf_counter()
         ok = True
         try:
             for p in self.processes:
@@ -183,6 +184,9 @@ class CompileAhead:
         except BaseException:  # Ctrl-C while waiting: do not leave the children behind
             self.cancel()
             raise
+        from vfix._jit import note_wait
+
+        note_wait(time.perf_counter() - t0)  # compile time, for the notice's "~N s"
         return ok
 
     def cancel(self) -> None:
@@ -216,7 +220,8 @@ def _child(argv: list[str] | None = None) -> None:
     from vfix.scenarios.scenario import build_controller, load_scenario
 
     file, seed, robot, part, parts = argv
-    with compile_notice(enabled=False):  # the records, for VFIX_COMPILE_LOG
+    # the records, for VFIX_COMPILE_LOG, marked as this child's
+    with compile_notice(enabled=False, log_fields={"process": f"compile-ahead {part}"}):
         sc = load_scenario(file)
         _robot, controller, q0 = build_controller(sc, int(seed) if seed else None, robot or None)
         compile_controller(controller, q0, int(part), int(parts))
@@ -229,6 +234,22 @@ class _Idle(ControllerBase):
         self.robot = law.robot
         self.command_mode = law.command_mode
         self._zero = np.zeros(int(law.robot.nq))
+        # the runner logs last_wrench: a read-only view for the laws that return one (the
+        # log kernel is compiled per array type, so the dry loop passes the law's)
+        w = getattr(law, "last_wrench", None)
+        self._read_only = isinstance(w, np.ndarray) and not w.flags.writeable
+
+    @property
+    def last_wrench(self) -> np.ndarray:
+        w = self._wrench_used
+        if self._read_only and w.flags.writeable:
+            w = w.view()
+            w.flags.writeable = False
+        return w
+
+    @last_wrench.setter
+    def last_wrench(self, value: np.ndarray) -> None:
+        self._wrench_used = value
 
     def reset(self, q: np.ndarray, dq: np.ndarray, t: float = 0.0) -> None:
         pass
