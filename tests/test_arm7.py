@@ -333,10 +333,18 @@ def test_reachability_of_the_seven_axis_arm(robot7):
     assert 0.9 < report.reach_radius < report.reach_bound < 1.2
 
 
-def test_vfix_reach_says_the_paper_scene_is_beyond_the_seven_axis_arm(capsys):
+def test_vfix_reach_says_the_paper_scene_is_beyond_the_unmounted_seven_axis_arm(tmp_path, capsys):
     from vfix.cli.main import main
+    from vfix.scenarios.scenario import load_scenario
 
-    # the paper's circle is ~1.1 m from the Panda's shoulder: out of its reach, no IK needed
-    assert main(["reach", "paper-ex1", "--robot", "vfix7", "--quiet"]) == 1
+    # paper-ex1 without its [for_robot.vfix7.robot] mount (``vfix reach --robot vfix7`` applies
+    # it, tests/test_reach_robot.py): the paper's circle is ~1.1 m from the Panda's shoulder at
+    # the world origin, out of its reach, no IK needed
+    text = load_scenario("paper-ex1").file.read_text()
+    head, sep, _mount = text.partition("[for_robot.vfix7.robot]")
+    assert sep, "paper-ex1 no longer mounts vfix7: update this test"
+    unmounted = tmp_path / "paper-ex1-unmounted.toml"
+    unmounted.write_text(head)
+    assert main(["reach", str(unmounted), "--robot", "vfix7", "--quiet"]) == 1
     out = capsys.readouterr()
     assert "manifold 1 (circle)" in out.out and "73 sample(s) unreachable" in out.err
