@@ -18,6 +18,8 @@ from vfix.control.redundancy import (
     nb_posture_torque,
     nb_posture_velocity,
     nb_resolve,
+    nb_resolve_metric,
+    nb_resolve_velocity,
     null_space_dtype,
     null_space_record,
 )
@@ -113,6 +115,7 @@ def test_posture_torque_is_minus_energy_gradient_plus_damping() -> None:
         damping=3.0,
         limit_margin=0.3,
         limit_stiffness=40.0,
+        velocity_limit=1e3,  # the unlimited q̇0 (the limit has its own test)
     )
     rec = _record(ns, np.zeros(N))[0]
     qr, k = rec["q_rest"], rec["k"]
@@ -171,12 +174,80 @@ def test_rest_posture_defaults_to_the_reset_configuration() -> None:
         ({"limit_stiffness": [1.0, 2.0]}, "limit_stiffness"),
         ({"rest_posture": [[0.0]]}, "rest_posture"),
         ({"rest_posture": "elbow up"}, "rest_posture"),
+        ({"velocity_limit": 0.0}, "velocity_limit"),
+        ({"velocity_limit": -1.0}, "velocity_limit"),
+        ({"velocity_limit": float("inf")}, "velocity_limit"),
+        ({"velocity_limit": [1.0, float("nan")]}, "velocity_limit"),
     ],
 )
 def test_bad_parameters_are_refused_by_name(kwargs: dict, name: str) -> None:
     with pytest.raises(ConfigurationError, match=name) as info:
         NullSpace(**kwargs)
     assert info.value.name == name
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_resolve_metric_is_resolve_with_g_and_returns_w_x(seed: int) -> None:
+    """nb_resolve_metric(g = W x0) is nb_resolve(x0) and writes W x; a diagonal W read as
+    diagonal gives the same result as read in full."""
+    J, D, a, x0 = _random_problem(seed)
+    x, wx = np.empty(N), np.empty(N)
+    assert nb_resolve_metric(J, D, False, a, D @ x0, x, wx)
+    np.testing.assert_allclose(x, _resolve(J, D, a, x0), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(wx, D @ x, rtol=1e-12, atol=1e-12)
+    W = np.diag(np.random.default_rng(seed).uniform(0.5, 20.0, N))
+    xd, xf = np.empty(N), np.empty(N)
+    assert nb_resolve_metric(J, W, True, a, W @ x0, xd, wx)
+    assert nb_resolve_metric(J, W, False, a, W @ x0, xf, wx)
+    np.testing.assert_allclose(xd, xf, rtol=1e-13, atol=1e-13)
+
+
+def test_resolve_when_the_first_six_columns_are_singular() -> None:
+    """Ĵ of full row rank whose first six columns are singular (a 7-joint arm's joints 1-6 at
+    a singularity that joint 7 removes): the pivoting of Ĵᵀ picks the regular columns."""
+    J, D, a, x0 = _random_problem(4)
+    J[:, 3] = J[:, 0]  # columns 0..5 of rank 5, all seven of rank 6
+    x = _resolve(J, D, a, x0)
+    np.testing.assert_allclose(J @ x, a, atol=1e-10)
+    Di = np.linalg.inv(D)
+    ref = x0 + Di @ J.T @ np.linalg.solve(J @ Di @ J.T, a - J @ x0)
+    np.testing.assert_allclose(x, ref, rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("limit", [0.4, [0.2, 0.5, 1.0, 0.3, 2.0, 0.25, 0.6]])
+def test_posture_velocity_is_limited_keeping_its_direction(limit: float | list) -> None:
+    """|q̇0_i| <= velocity_limit_i for a far-off rest posture and the joint-limit spring, q̇0 a
+    positive multiple of the unlimited one (the descent direction kept), the unlimited value
+    bit for bit inside the limit; the resolved velocity keeps its task part (Ĵ q̇ = v)."""
+    rng = np.random.default_rng(11)
+    lim = np.broadcast_to(np.asarray(limit, dtype=float), (N,))
+    kw = {"stiffness": 15.0, "damping": 6.0, "limit_margin": 0.3, "limit_stiffness": 50.0}
+    q_rest = rng.uniform(-1.5, 1.5, N)
+    far = _record(NullSpace(rest_posture=q_rest, velocity_limit=limit, **kw), np.zeros(N))[0]
+    free = _record(NullSpace(rest_posture=q_rest, velocity_limit=1e6, **kw), np.zeros(N))[0]
+    J = rng.normal(size=(6, N))
+    v = rng.normal(size=6)
+    limited = 0
+    for q in [rng.uniform(-1.9, 1.9, N) for _ in range(20)] + [np.full(N, 1.95)]:
+        dq0, ref = np.empty(N), np.empty(N)
+        nb_posture_velocity(far, q, dq0)
+        nb_posture_velocity(free, q, ref)
+        assert np.all(np.abs(dq0) <= lim * (1.0 + 1e-15))
+        np.testing.assert_array_equal(far["x0"], dq0)  # telemetry: the limited q̇0
+        if np.all(np.abs(ref) <= lim):
+            np.testing.assert_array_equal(dq0, ref)
+        else:
+            limited += 1
+            s = (dq0 @ ref) / (ref @ ref)
+            assert 0.0 < s < 1.0
+            np.testing.assert_allclose(dq0, s * ref, rtol=1e-14, atol=1e-15)
+            assert np.max(np.abs(dq0) / lim) == pytest.approx(1.0, rel=1e-14)
+        x = _resolve(J, far["w_vel"], v, dq0)
+        np.testing.assert_allclose(J @ x, v, rtol=1e-12, atol=1e-12)
+        xk = np.zeros(N)  # the velocity laws' entry: W = diag(B_n) read as diagonal
+        assert nb_resolve_velocity(far, J, v, dq0, xk)
+        np.testing.assert_allclose(xk, x, rtol=1e-12, atol=1e-12)
+    assert limited > 0  # the far-off rest posture did saturate
 
 
 def test_record_checks_against_the_robot() -> None:

@@ -36,7 +36,8 @@ from vfix.control.redundancy import (
     TASK_DOF,
     nb_posture_torque,
     nb_posture_velocity,
-    nb_resolve,
+    nb_resolve_metric,
+    nb_resolve_velocity,
 )
 from vfix.control.workspace import (
     END_RELEASE,
@@ -725,7 +726,8 @@ def nb_feedback_torque(
     STATUS_NONFINITE_COMMAND if τ_d is not finite, else STATUS_OK.
 
     For n > 6 joints Ĵ⁻¹ is the dynamically consistent resolution
-    (:func:`vfix.control.redundancy.nb_resolve` with W = D): q̈ = D⁻¹τ0 + D⁻¹Ĵᵀ Λ (v − J̇̂ q̇
+    (:func:`vfix.control.redundancy.nb_resolve_metric` with W = D, g = τ0, which also returns
+    D q̈ for the command): q̈ = D⁻¹τ0 + D⁻¹Ĵᵀ Λ (v − J̇̂ q̇
     − Ĵ D⁻¹ τ0), so D q̈ = Ĵᵀ Λ (v − J̇̂ q̇) + N̄ᵀ τ0 with the posture torque τ0 of the
     null-space record ``ns`` at q, q̇ (n,) (:func:`~vfix.control.redundancy.nb_posture_torque`);
     Ĵ q̈ = v − J̇̂ q̇ exactly, as for n = 6.
@@ -737,20 +739,25 @@ def nb_feedback_torque(
     if n == TASK_DOF:
         if not nb_solve(J_hat, v, x):
             return STATUS_JHAT_SINGULAR
-    else:
-        tau0 = np.empty(n)
-        nb_posture_torque(ns, q, dq, tau0)
-        x0 = np.empty(n)
-        Dp = D.reshape((n, n))  # a plain array: nb_solve and nb_resolve compile once
-        if not (nb_solve(Dp, tau0, x0) and nb_resolve(J_hat, Dp, v, x0, x)):
-            return STATUS_JHAT_SINGULAR
+        for i in range(n):
+            s = nle[i]
+            for j in range(6):
+                s -= J_g[j, i] * wrench[j]
+            for j in range(n):
+                s += D[i, j] * x[j]
+            cmd[i] = s
+        return nb_command_status(cmd)
+    # n > 6: q̈ and D q̈ from one resolution with g = W x0 = τ0 (no solve for D⁻¹ τ0)
+    tau0 = np.empty(n)
+    nb_posture_torque(ns, q, dq, tau0)
+    Dx = np.empty(n)
+    if not nb_resolve_metric(J_hat, D.reshape((n, n)), False, v, tau0, x, Dx):
+        return STATUS_JHAT_SINGULAR
     for i in range(n):
         s = nle[i]
         for j in range(6):
             s -= J_g[j, i] * wrench[j]
-        for j in range(n):
-            s += D[i, j] * x[j]
-        cmd[i] = s
+        cmd[i] = s + Dx[i]
     return nb_command_status(cmd)
 
 
@@ -764,11 +771,11 @@ def nb_feedback_velocity(
     Returns STATUS_JHAT_SINGULAR if Ĵ is singular, STATUS_NONFINITE_COMMAND if q̇_ref is not
     finite, else STATUS_OK.
 
-    For n > 6 joints the projected secondary task (:func:`vfix.control.redundancy.nb_resolve`
-    with W = B_n, = I for a scalar damping): q̇_ref = Ĵ⁺ v + (I − Ĵ⁺Ĵ) q̇0 with the posture
-    velocity q̇0 of the null-space
-    record ``ns`` at q (n,) (:func:`~vfix.control.redundancy.nb_posture_velocity`); Ĵ q̇_ref
-    = v exactly, as for n = 6.
+    For n > 6 joints the projected secondary task
+    (:func:`vfix.control.redundancy.nb_resolve_velocity`, W = B_n, = I for a scalar damping):
+    q̇_ref = Ĵ⁺ v + (I − Ĵ⁺Ĵ) q̇0 with the posture velocity q̇0 of the null-space record ``ns``
+    at q (n,) (:func:`~vfix.control.redundancy.nb_posture_velocity`); Ĵ q̇_ref = v exactly,
+    as for n = 6.
     """
     n = J_hat.shape[1]
     if n == TASK_DOF:
@@ -777,7 +784,7 @@ def nb_feedback_velocity(
         return nb_command_status(cmd)
     dq0 = np.empty(n)
     nb_posture_velocity(ns, q, dq0)
-    if not nb_resolve(J_hat, ns.w_vel.reshape((n, n)), v, dq0, cmd[:]):
+    if not nb_resolve_velocity(ns, J_hat, v, dq0, cmd[:]):
         return STATUS_JHAT_SINGULAR
     return nb_command_status(cmd)
 
@@ -843,8 +850,8 @@ def nb_torque_stage(
         qr = np.empty(n)
         if n == TASK_DOF:
             solved = nb_solve(J_hat, yr, qr)
-        else:  # the B_n-weighted least-norm q̇_r (no null-space reference velocity)
-            solved = nb_resolve(J_hat, law.ns.w_vel.reshape((n, n)), yr, np.zeros(n), qr)
+        else:  # the B_n-weighted least-norm q̇_r (no null-space reference velocity: g = 0)
+            solved = nb_resolve_velocity(law.ns, J_hat, yr, np.zeros(n), qr)
         if solved:
             inv_ff = fc.inv_vs_ff
             for i in range(n):

@@ -8,7 +8,11 @@ solutions, and this module picks one, with one algorithm (:func:`nb_resolve`)::
     x = x0 + W⁻¹ Ĵᵀ (Ĵ W⁻¹ Ĵᵀ)⁻¹ (a − Ĵ x0)
 
 which is the solution of Ĵ x = a closest to the secondary-task value x0 in the metric W
-(min ½ (x − x0)ᵀ W (x − x0) s.t. Ĵ x = a).
+(min ½ (x − x0)ᵀ W (x − x0) s.t. Ĵ x = a). It is computed by the null-space method
+(:func:`nb_resolve_metric`): an LU factorization with partial pivoting of Ĵᵀ gives a solution
+x_s of Ĵ x = a and a basis Z (n, n − 6) of Ĵ's null space, then x = x_s + Z t with
+(Zᵀ W Z) t = Zᵀ (W x0 − W x_s): for n = 7 one extra column over the square solve of n = 6 and
+a scalar t, no factorization of W (so W = D needs no solve for x0 = D⁻¹ τ0: W x0 = τ0).
 
 * Torque laws (17)/(39): x = q̈, a = v − J̇̂ q̇, W = D(q), x0 = D⁻¹ τ0. Then
   D q̈ = Ĵᵀ Λ a + N̄ᵀ τ0 with Λ = (Ĵ D⁻¹ Ĵᵀ)⁻¹ and the dynamically consistent null-space
@@ -20,8 +24,9 @@ which is the solution of Ĵ x = a closest to the secondary-task value x0 in the 
 
 τ0 is a joint-space posture impedance K (q_r − q) − B q̇ plus a joint-limit spring
 (:func:`nb_posture_torque`); q̇0 = B⁻¹ (K (q_r − q) + limit term) is the massless limit of the
-same spring-damper (:func:`nb_posture_velocity`), so one :class:`NullSpace` parametrizes both
-law kinds in physical units. docs/redundancy.md gives the stability argument and tuning.
+same spring-damper (:func:`nb_posture_velocity`, scaled down as a whole where a joint's entry
+would exceed ``NullSpace.velocity_limit``), so one :class:`NullSpace` parametrizes both law
+kinds in physical units. docs/redundancy.md gives the stability argument and tuning.
 
 The parameters live in one compiled record per law (:func:`null_space_dtype`, filled by
 :func:`null_space_record`); for n = 6 the laws do not read it (their square path is unchanged).
@@ -45,6 +50,8 @@ __all__ = [
     "nb_posture_torque",
     "nb_posture_velocity",
     "nb_resolve",
+    "nb_resolve_metric",
+    "nb_resolve_velocity",
     "null_space_dtype",
     "null_space_record",
 ]
@@ -61,6 +68,11 @@ DEFAULT_STIFFNESS = 15.0  # K_n [N m/rad]
 DEFAULT_DAMPING = 6.0  # B_n [N m s/rad]
 DEFAULT_LIMIT_MARGIN = 0.17  # [rad] ≈ 10°
 DEFAULT_LIMIT_STIFFNESS = 50.0  # [N m/rad]: 8.5 N m at the limit with the default margin
+# The velocity laws' q̇0 limit: the default posture error of 0.3 rad commands K_n/B_n · 0.3 =
+# 0.75 rad/s and the joint-limit spring at the limit k_lim · margin / B_n ≈ 1.4 rad/s; 1 rad/s
+# (≈ 40 % of a Franka-class arm's joint speed limits, 2.2-2.6 rad/s) caps a far-off rest
+# posture (1 rad away: 2.5 rad/s) without slowing the default behaviour near the rest posture.
+DEFAULT_VELOCITY_LIMIT = 1.0  # [rad/s] per joint
 
 
 def _gain(value: Any, name: str, positive: bool) -> float | np.ndarray:
@@ -114,6 +126,11 @@ class NullSpace:
             (0: no joint-limit avoidance).
         limit_stiffness: [N m/rad] >= 0, its stiffness: τ_lim,i = k_lim (q_lo,i + m − q_i) below
             q_lo,i + m, −k_lim (q_i − q_hi,i + m) above q_hi,i − m, else 0.
+        velocity_limit: [rad/s], scalar or (n,), finite and > 0: the velocity laws' posture
+            velocity q̇0 is scaled down as a whole (its direction kept) so that
+            |q̇0,i| <= velocity_limit_i, so a far-off rest posture or the joint-limit spring
+            cannot command a fast self-motion (the torque laws' τ0 is not limited: its
+            self-motion is damped by B_n).
     """
 
     rest_posture: np.ndarray | None = None
@@ -121,6 +138,7 @@ class NullSpace:
     damping: float | np.ndarray = DEFAULT_DAMPING
     limit_margin: float = DEFAULT_LIMIT_MARGIN
     limit_stiffness: float = DEFAULT_LIMIT_STIFFNESS
+    velocity_limit: float | np.ndarray = DEFAULT_VELOCITY_LIMIT
 
     def __post_init__(self) -> None:
         if self.rest_posture is not None:
@@ -145,6 +163,9 @@ class NullSpace:
             object.__setattr__(self, "rest_posture", q)
         object.__setattr__(self, "stiffness", _gain(self.stiffness, "stiffness", False))
         object.__setattr__(self, "damping", _gain(self.damping, "damping", True))
+        object.__setattr__(
+            self, "velocity_limit", _gain(self.velocity_limit, "velocity_limit", True)
+        )
         for name in ("limit_margin", "limit_stiffness"):
             value = getattr(self, name)
             g = _gain(value, name, False)
@@ -165,6 +186,7 @@ def null_space_dtype(n: int) -> np.dtype:
     * ``w_vel`` (n, n): diag(B_n), W of the velocity laws (the identity times B_n for a scalar
       damping, the weight that keeps the projected posture gradient a descent direction for
       per-joint dampings, docs/redundancy.md);
+    * ``dq0_max`` (n,) [rad/s]: the limit of the velocity laws' q̇0 (``velocity_limit``);
     * ``active``: 1.0 for n > 6 (the laws resolve the redundancy), 0.0 for n = 6;
     * telemetry of the last sample: ``x0`` (n,) the secondary task before projection (τ0 [N m]
       or q̇0 [rad/s]), ``e_norm`` ‖q_r − q‖ [rad].
@@ -180,6 +202,7 @@ def null_space_dtype(n: int) -> np.dtype:
             ("q_lo", _F8, vec),
             ("q_hi", _F8, vec),
             ("w_vel", _F8, (n, n)),
+            ("dq0_max", _F8, vec),
             ("active", _F8),
             ("x0", _F8, vec),
             ("e_norm", _F8),
@@ -269,6 +292,7 @@ def null_space_record(
     rec["q_lo"] = lo
     rec["q_hi"] = hi
     rec["w_vel"] = np.diag(rec["b"][0])
+    rec["dq0_max"] = _per_joint(null_space.velocity_limit, "velocity_limit", n)
     rec["active"] = 1.0 if n > TASK_DOF else 0.0
     rec["x0"] = 0.0
     rec["e_norm"] = 0.0
@@ -312,19 +336,30 @@ def nb_posture_torque(ns: Any, q: np.ndarray, dq: np.ndarray, tau0: np.ndarray) 
 
 @njit(cache=True)
 def nb_posture_velocity(ns: Any, q: np.ndarray, dq0: np.ndarray) -> None:
-    """Posture velocity of the velocity laws: q̇0 = B_n⁻¹ (K_n (q_r − q) + τ_lim) (n,) [rad/s].
+    """Posture velocity of the velocity laws: q̇0 = s B_n⁻¹ (K_n (q_r − q) + τ_lim) (n,) [rad/s].
 
     The massless limit of :func:`nb_posture_torque`'s spring-damper (B_n q̇ = K_n e_q + τ_lim):
-    each joint's posture error decays at the rate K_n,i / B_n,i in the null space. Writes
-    ``dq0`` (n,) and the telemetry ``ns.x0``, ``ns.e_norm``.
+    each joint's posture error decays at the rate K_n,i / B_n,i in the null space. The scale
+    s = min(1, min_i q̇_max,i / |q̇0,i|) (``ns.dq0_max``, :attr:`NullSpace.velocity_limit`)
+    keeps |q̇0,i| <= q̇_max,i; scaling the whole vector keeps its direction, the negative
+    B_n-gradient of the posture energy, so the stability argument of docs/redundancy.md
+    holds unchanged (s = 1 inside the limit: the same values as without it). Writes ``dq0``
+    (n,) and the telemetry ``ns.x0`` (the limited q̇0), ``ns.e_norm``.
     """
     e2 = 0.0
+    scale = 1.0
     for i in range(q.shape[0]):
         v = _spring(ns, q, i) / ns.b[i]
         dq0[i] = v
-        ns.x0[i] = v
+        lim = ns.dq0_max[i]
+        if abs(v) * scale > lim:
+            scale = lim / abs(v)
         d = ns.q_rest[i] - q[i]
         e2 += d * d
+    for i in range(q.shape[0]):
+        if scale < 1.0:
+            dq0[i] *= scale
+        ns.x0[i] = dq0[i]
     ns.e_norm = math.sqrt(e2)
 
 
@@ -357,6 +392,173 @@ def _cholesky(A: np.ndarray, L: np.ndarray, rel_tol: float) -> bool:
 
 
 @njit(cache=True)
+def nb_resolve_metric(
+    J_hat: np.ndarray,
+    W: np.ndarray,
+    diagonal: bool,
+    a: np.ndarray,
+    g: np.ndarray,
+    x_out: np.ndarray,
+    wx_out: np.ndarray,
+) -> bool:
+    """The redundancy resolution with the secondary task given as g = W x0: x = argmin
+    ½ xᵀ W x − gᵀ x s.t. Ĵ x = a, i.e. x = x0 + W⁻¹ Ĵᵀ (Ĵ W⁻¹ Ĵᵀ)⁻¹ (a − Ĵ x0) (module
+    docstring), and W x.
+
+    The null-space method: Ĵᵀ = Pᵀ L U by Gaussian elimination with partial (row) pivoting
+    (L (n, m) unit lower triangular, U (m, m) upper, P the row permutation), so that with
+    y = P x the task reads Uᵀ (L₁ᵀ y₁ + L₂ᵀ y₂) = a (L₁ the first m rows of L). Its solution
+    with y₂ = 0 is x_s, the columns y₂ = e_f, y₁ = −L₁⁻ᵀ L₂ᵀ e_f span the null space (Z (n, k),
+    k = n − m, entries of L bounded by 1), and x = x_s + Z t with (Zᵀ W Z) t = Zᵀ (g − W x_s)
+    (Cholesky, k × k). With W = D, g = τ0 this is the dynamically consistent resolution of
+    the torque laws (17)/(39) without a solve for D⁻¹ τ0, and W x = D q̈ their command term.
+
+    Args:
+        J_hat: Ĵ (m, n), m <= n (the laws: m = 6).
+        W: (n, n) symmetric, positive definite on Ĵ's null space.
+        diagonal: W is diagonal (the velocity laws' B_n): only its diagonal is read.
+        a: (m,) the task values.
+        g: (n,) W x0, the secondary task in the metric's units (τ0 [N m] for W = D).
+        x_out: (n,) receives x.
+        wx_out: (n,) receives W x.
+
+    Returns:
+        False (outputs unspecified) if Ĵ is rank deficient (a pivot of the elimination of Ĵᵀ
+        not above 1e-13 of Ĵ's largest |entry|, the criterion of the square solve
+        :func:`vfix.geometry.primitives.nb_solve` of n = 6), or Zᵀ W Z is not positive
+        definite (a Cholesky pivot not above 1e-15 of its largest diagonal entry), or an
+        entry is not finite; else True.
+    """
+    m = TASK_DOF  # a compile-time constant: the loops over the task rows unroll
+    n = J_hat.shape[1]
+    k = n - m
+    if J_hat.shape[0] != m or k < 0:
+        return False
+    c1 = k + 1  # columns of the solution block: x_s and the k null-space vectors
+    # One scratch allocation S (n, ·), its blocks of columns (read by index: views of a
+    # buffer cost as much as allocations here): T = P Ĵᵀ (n, m) factored in place; Y (n, k + 1)
+    # the solution block in permuted rows, X = Pᵀ Y, WX = W X; w (m) = U⁻ᵀ a; H = Zᵀ W Z
+    # (k, k) and its Cholesky factor; t (k); the row permutation P (as floats).
+    oY = m
+    oX = oY + c1
+    oWX = oX + c1
+    ow = oWX + c1
+    oH = ow + 1
+    oL = oH + k
+    ot = oL + k
+    op = ot + 1
+    S = np.empty((n, op + 1))
+    scale = 0.0
+    for j in range(n):
+        S[j, op] = j
+        for i in range(m):
+            v = J_hat[i, j]
+            S[j, i] = v
+            scale = max(scale, abs(v))
+    if not (scale > 0.0 and math.isfinite(scale)):
+        return False
+    tol = 1e-13 * scale
+    # P Ĵᵀ = L U: U in T's upper triangle (rows < m), the multipliers of L below the diagonal
+    for c in range(m):
+        piv = c
+        best = abs(S[c, c])
+        for r in range(c + 1, n):
+            v = abs(S[r, c])
+            if v > best:
+                best = v
+                piv = r
+        if not best > tol:
+            return False
+        if piv != c:
+            for j in range(m):
+                v = S[c, j]
+                S[c, j] = S[piv, j]
+                S[piv, j] = v
+            v = S[c, op]
+            S[c, op] = S[piv, op]
+            S[piv, op] = v
+        inv = 1.0 / S[c, c]
+        for r in range(c + 1, n):
+            f = S[r, c] * inv
+            S[r, c] = f
+            if f != 0.0:
+                for j in range(c + 1, m):
+                    S[r, j] -= f * S[c, j]
+    # Uᵀ w = a (forward substitution), then L₁ᵀ y₁ = w − L₂ᵀ y₂ for y₂ = 0 (column 0, x_s)
+    # and y₂ = e_f (column 1 + f, the null-space vectors; Uᵀ L₁ᵀ y₁ = −Uᵀ L₂ᵀ e_f)
+    for i in range(m):
+        v = a[i]
+        for j in range(i):
+            v -= S[j, i] * S[j, ow]
+        S[i, ow] = v / S[i, i]
+    for r in range(m, n):
+        for col in range(c1):
+            S[r, oY + col] = 1.0 if col == r - m + 1 else 0.0
+    for i in range(m - 1, -1, -1):
+        S[i, oY] = S[i, ow]
+        for col in range(1, c1):
+            S[i, oY + col] = -S[m + col - 1, i]
+        for j in range(i + 1, m):
+            f = S[j, i]
+            for col in range(c1):
+                S[i, oY + col] -= f * S[j, oY + col]
+    for r in range(n):
+        pr = int(S[r, op])
+        for col in range(c1):
+            S[pr, oX + col] = S[r, oY + col]
+    if diagonal:
+        for i in range(n):
+            d = W[i, i]
+            for col in range(c1):
+                S[i, oWX + col] = d * S[i, oX + col]
+    else:
+        for i in range(n):
+            for col in range(c1):
+                S[i, oWX + col] = 0.0
+            for j in range(n):
+                f = W[i, j]
+                for col in range(c1):
+                    S[i, oWX + col] += f * S[j, oX + col]
+    if k > 0:
+        # (Zᵀ W Z) t = Zᵀ (g − W x_s); H in S[:k, oH:oH + k], its factor in S[:k, oL:oL + k]
+        for p in range(k):
+            v = 0.0
+            for i in range(n):
+                v += S[i, oX + 1 + p] * (g[i] - S[i, oWX])
+            S[p, ot] = v
+            for q in range(p + 1):
+                v = 0.0
+                for i in range(n):
+                    v += S[i, oX + 1 + p] * S[i, oWX + 1 + q]
+                S[p, oH + q] = v
+                S[q, oH + p] = v
+        if not _cholesky(S[:k, oH : oH + k], S[:k, oL : oL + k], 1e-15):
+            return False
+        for i in range(k):
+            v = S[i, ot]
+            for j in range(i):
+                v -= S[i, oL + j] * S[j, ot]
+            S[i, ot] = v / S[i, oL + i]
+        for i in range(k - 1, -1, -1):
+            v = S[i, ot]
+            for j in range(i + 1, k):
+                v -= S[j, oL + i] * S[j, ot]
+            S[i, ot] = v / S[i, oL + i]
+    for i in range(n):
+        v = S[i, oX]
+        u = S[i, oWX]
+        for p in range(k):
+            tp = S[p, ot]
+            v += S[i, oX + 1 + p] * tp
+            u += S[i, oWX + 1 + p] * tp
+        if not (math.isfinite(v) and math.isfinite(u)):
+            return False
+        x_out[i] = v
+        wx_out[i] = u
+    return True
+
+
+@njit(cache=True)
 def nb_resolve(
     J_hat: np.ndarray, W: np.ndarray, a: np.ndarray, x0: np.ndarray, x_out: np.ndarray
 ) -> bool:
@@ -365,86 +567,44 @@ def nb_resolve(
     The solution of Ĵ x = a nearest to x0 in the metric W; with W = D and x0 = D⁻¹ τ0 the
     dynamically consistent resolution of the torque laws (17)/(39), with W = I and x0 = q̇0 the
     projected secondary task of the velocity laws (29)/(43) with W = B_n (module docstring).
+    :func:`nb_resolve_metric` with g = W x0 (W read in full).
 
     Args:
         J_hat: Ĵ (6, n), full row rank.
-        W: (n, n) symmetric positive definite.
+        W: (n, n) symmetric positive definite (on Ĵ's null space suffices).
         a: (6,) the task values.
         x0: (n,) the secondary task.
-        x_out: (n,) receives x (may not be ``x0``).
+        x_out: (n,) receives x (may be ``x0``).
 
     Returns:
-        False (``x_out`` unspecified) if W is not positive definite or Ĵ W⁻¹ Ĵᵀ is singular
-        (Ĵ loses rank: a Cholesky pivot of it below 1e-14 of its largest diagonal entry, i.e.
-        σ_min/σ_max of Ĵ W^-1/2 below about 1e-7, where rounding in Ĵ W⁻¹ Ĵᵀ is of the order
-        of its smallest eigenvalue); else True.
+        False (``x_out`` unspecified) if Ĵ loses rank or W is not positive definite on its
+        null space (:func:`nb_resolve_metric`); else True.
     """
     n = W.shape[0]
-    m = J_hat.shape[0]
-    # one scratch allocation (the factors read only what they wrote)
-    buf = np.empty(n * n + n * m + n + m * m + m * m + 2 * m)
-    L = buf[: n * n].reshape((n, n))
-    o = n * n
-    Z = buf[o : o + n * m].reshape((n, m))
-    o += n * m
-    u = buf[o : o + n]
-    o += n
-    M = buf[o : o + m * m].reshape((m, m))
-    o += m * m
-    Lm = buf[o : o + m * m].reshape((m, m))
-    o += m * m
-    res = buf[o : o + m]
-    inv_m = buf[o + m : o + 2 * m]
-    if not _cholesky(W, L, 1e-15):
-        return False
-    # W = L Lᵀ: Z = L⁻¹ Ĵᵀ (n, m) by forward substitution (all m columns at once), so that
-    # Ĵ W⁻¹ Ĵᵀ = Zᵀ Z and W⁻¹ Ĵᵀ λ = L⁻ᵀ (Z λ): one back substitution for the result
+    g = np.empty(n)
     for i in range(n):
-        inv = 1.0 / L[i, i]
-        u[i] = inv  # 1/L_ii, reused by the back substitution
-        for c in range(m):
-            t = J_hat[c, i]
-            for k in range(i):
-                t -= L[i, k] * Z[k, c]
-            Z[i, c] = t * inv
-    # M = Zᵀ Z (m, m), symmetric; r = a − Ĵ x0
-    for r in range(m):
-        t = a[r]
-        for i in range(n):
-            t -= J_hat[r, i] * x0[i]
-        res[r] = t
-        for c in range(r + 1):
-            t = 0.0
-            for i in range(n):
-                t += Z[i, r] * Z[i, c]
-            M[r, c] = t
-            M[c, r] = t
-    if not _cholesky(M, Lm, 1e-14):
-        return False
-    # λ = M⁻¹ r (in place in res)
-    for i in range(m):
-        inv_m[i] = 1.0 / Lm[i, i]
-    for i in range(m):
-        t = res[i]
-        for k in range(i):
-            t -= Lm[i, k] * res[k]
-        res[i] = t * inv_m[i]
-    for i in range(m - 1, -1, -1):
-        t = res[i]
-        for k in range(i + 1, m):
-            t -= Lm[k, i] * res[k]
-        res[i] = t * inv_m[i]
-    # x = x0 + L⁻ᵀ (Z λ)
-    for i in range(n - 1, -1, -1):
-        t = 0.0
-        for c in range(m):
-            t += Z[i, c] * res[c]
-        for k in range(i + 1, n):
-            t -= L[k, i] * x_out[k]
-        x_out[i] = t * u[i]
+        s = 0.0
+        for j in range(n):
+            s += W[i, j] * x0[j]
+        g[i] = s
+    return nb_resolve_metric(J_hat, W, False, a, g, x_out, np.empty(n))
+
+
+@njit(cache=True)
+def nb_resolve_velocity(
+    ns: Any, J_hat: np.ndarray, a: np.ndarray, dq0: np.ndarray, out: np.ndarray
+) -> bool:
+    """The velocity laws' resolution (29)/(43) for n > 6: q̇ = argmin ½ (q̇ − q̇0)ᵀ B_n
+    (q̇ − q̇0) s.t. Ĵ q̇ = a, by :func:`nb_resolve_metric` with W = ``ns.w_vel`` = diag(B_n)
+    (read as diagonal) and g = B_n q̇0. ``ns`` the null-space record, Ĵ (6, n), ``a`` (6,)
+    [m/s, rad/s], ``dq0`` (n,) [rad/s] (zeros: the B_n-weighted least-norm solution);
+    writes ``out`` (n,) [rad/s]. False where :func:`nb_resolve_metric` is."""
+    n = dq0.shape[0]
+    g = np.empty(n)
+    b = ns.b
     for i in range(n):
-        x_out[i] += x0[i]
-    return True
+        g[i] = b[i] * dq0[i]
+    return nb_resolve_metric(J_hat, ns.w_vel.reshape((n, n)), True, a, g, out, np.empty(n))
 
 
 def robot_null_space_record(
