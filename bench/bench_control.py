@@ -31,7 +31,7 @@ mounted where the paper scenarios mount it for ``--robot vfix7`` (so the same pa
 circle, the same σ_r), next to the Pinocchio floor of the same arm, in the same rounds
 (``--no-arm7`` leaves them out). The last table gives every law's step / floor ratio (the
 dynamic laws over the full-pass floor, the kinematic ones over the kinematics floor) for 6 and
-for 7 joints.
+for 7 joints, and their quotient ``7/6`` (issue 13's target: 1).
 """
 
 from __future__ import annotations
@@ -315,17 +315,18 @@ def main() -> None:
         )
         hdr = (
             f"{'law':28s} {'step6':>7s} {'floor6':>7s} {'ratio6':>7s} "
-            f"{'step7':>7s} {'floor7':>7s} {'ratio7':>7s}"
+            f"{'step7':>7s} {'floor7':>7s} {'ratio7':>7s} {'7/6':>6s}"
         )
         print(hdr)
         print("-" * len(hdr))
         for name, step7, floor7 in arm7:
             s6 = steps6[name]
             f6 = floors6["full" if name.startswith("dynamic") else "kin"]
+            r6 = s6.median() / f6.median()
+            r7 = step7.median() / floor7.median()
             print(
-                f"{name:28s} {s6.median():7.1f} {f6.median():7.1f} "
-                f"{s6.median() / f6.median():7.2f} {step7.median():7.1f} "
-                f"{floor7.median():7.1f} {step7.median() / floor7.median():7.2f}"
+                f"{name:28s} {s6.median():7.1f} {f6.median():7.1f} {r6:7.2f} "
+                f"{step7.median():7.1f} {floor7.median():7.1f} {r7:7.2f} {r7 / r6:6.2f}"
             )
 
 
