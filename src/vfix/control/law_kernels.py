@@ -37,7 +37,8 @@ from vfix.control.redundancy import (
     nb_null_admittance,
     nb_posture_torque,
     nb_posture_velocity,
-    nb_resolve,
+    nb_resolve_metric,
+    nb_resolve_velocity,
 )
 from vfix.control.workspace import (
     END_RELEASE,
@@ -728,7 +729,8 @@ def nb_feedback_torque(
     STATUS_NONFINITE_COMMAND if τ_d is not finite, else STATUS_OK.
 
     For n > 6 joints Ĵ⁻¹ is the dynamically consistent resolution
-    (:func:`vfix.control.redundancy.nb_resolve` with W = D): q̈ = D⁻¹τ0 + D⁻¹Ĵᵀ Λ (v − J̇̂ q̇
+    (:func:`vfix.control.redundancy.nb_resolve_metric` with W = D, g = τ0, which also returns
+    D q̈ for the command): q̈ = D⁻¹τ0 + D⁻¹Ĵᵀ Λ (v − J̇̂ q̇
     − Ĵ D⁻¹ τ0), so D q̈ = Ĵᵀ Λ (v − J̇̂ q̇) + N̄ᵀ τ0 with the posture torque τ0 of the
     null-space record ``ns`` at q, q̇ (n,) (:func:`~vfix.control.redundancy.nb_posture_torque`)
     plus the null-space admittance's τ_adm (n,) [N m] = K_n (q_r − q_rest), the posture
@@ -742,23 +744,28 @@ def nb_feedback_torque(
     if n == TASK_DOF:
         if not nb_solve(J_hat, v, x):
             return STATUS_JHAT_SINGULAR
-    else:
-        tau0 = np.empty(n)
-        nb_posture_torque(ns, q, dq, tau0)
         for i in range(n):
-            tau0[i] += tau_adm[i]
-            ns.x0[i] = tau0[i]
-        x0 = np.empty(n)
-        Dp = D.reshape((n, n))  # a plain array: nb_solve and nb_resolve compile once
-        if not (nb_solve(Dp, tau0, x0) and nb_resolve(J_hat, Dp, v, x0, x)):
-            return STATUS_JHAT_SINGULAR
+            s = nle[i]
+            for j in range(6):
+                s -= J_g[j, i] * wrench[j]
+            for j in range(n):
+                s += D[i, j] * x[j]
+            cmd[i] = s
+        return nb_command_status(cmd)
+    # n > 6: q̈ and D q̈ from one resolution with g = W x0 = τ0 (no solve for D⁻¹ τ0)
+    tau0 = np.empty(n)
+    nb_posture_torque(ns, q, dq, tau0)
+    for i in range(n):
+        tau0[i] += tau_adm[i]
+        ns.x0[i] = tau0[i]
+    Dx = np.empty(n)
+    if not nb_resolve_metric(J_hat, D.reshape((n, n)), False, v, tau0, x, Dx):
+        return STATUS_JHAT_SINGULAR
     for i in range(n):
         s = nle[i]
         for j in range(6):
             s -= J_g[j, i] * wrench[j]
-        for j in range(n):
-            s += D[i, j] * x[j]
-        cmd[i] = s
+        cmd[i] = s + Dx[i]
     return nb_command_status(cmd)
 
 
@@ -772,11 +779,11 @@ def nb_feedback_velocity(
     Returns STATUS_JHAT_SINGULAR if Ĵ is singular, STATUS_NONFINITE_COMMAND if q̇_ref is not
     finite, else STATUS_OK.
 
-    For n > 6 joints the projected secondary task (:func:`vfix.control.redundancy.nb_resolve`
-    with W = B_n, = I for a scalar damping): q̇_ref = Ĵ⁺ v + (I − Ĵ⁺Ĵ) q̇0 with the posture
-    velocity q̇0 of the null-space
-    record ``ns`` at q (n,) (:func:`~vfix.control.redundancy.nb_posture_velocity`); Ĵ q̇_ref
-    = v exactly, as for n = 6.
+    For n > 6 joints the projected secondary task
+    (:func:`vfix.control.redundancy.nb_resolve_velocity`, W = B_n, = I for a scalar damping):
+    q̇_ref = Ĵ⁺ v + (I − Ĵ⁺Ĵ) q̇0 with the posture velocity q̇0 of the null-space record ``ns``
+    at q (n,) (:func:`~vfix.control.redundancy.nb_posture_velocity`); Ĵ q̇_ref = v exactly,
+    as for n = 6.
     """
     n = J_hat.shape[1]
     if n == TASK_DOF:
@@ -785,7 +792,7 @@ def nb_feedback_velocity(
         return nb_command_status(cmd)
     dq0 = np.empty(n)
     nb_posture_velocity(ns, q, dq0)
-    if not nb_resolve(J_hat, ns.w_vel.reshape((n, n)), v, dq0, cmd[:]):
+    if not nb_resolve_velocity(ns, J_hat, v, dq0, cmd[:]):
         return STATUS_JHAT_SINGULAR
     return nb_command_status(cmd)
 
@@ -859,10 +866,10 @@ def nb_torque_stage(
         if n == TASK_DOF:
             solved = nb_solve(J_hat, yr, qr)
         else:  # B_n-weighted, nearest to q̇: the measured self-motion velocity in the null space
-            x0 = np.empty(n)  # a plain array whatever dq is: nb_resolve compiles once
+            x0 = np.empty(n)  # a plain array whatever dq is: one compiled resolution
             for i in range(n):
                 x0[i] = dq[i]
-            solved = nb_resolve(J_hat, law.ns.w_vel.reshape((n, n)), yr, x0, qr)
+            solved = nb_resolve_velocity(law.ns, J_hat, yr, x0, qr)
         if solved:
             inv_ff = fc.inv_vs_ff
             for i in range(n):
