@@ -152,14 +152,13 @@ def summarize(built: Any, log: Any) -> dict[str, Any]:
     f = np.asarray(log.wrench_true, dtype=np.float64)[:, :3]
     fn = _norm_rows(f)
     out["rms_operator_force"] = float(np.sqrt(np.mean(fn * fn))) if fn.size else math.nan
-    # link pushes (scenario operator link_push, upstream of the F/T sensor): peak force per link
-    from vfix.sim.operators.link_push import LOG_KEY
-
-    pushed = {
-        key[len(LOG_KEY) :]: float(_norm_rows(np.asarray(w, dtype=np.float64)[:, :3]).max())
-        for key, w in log.telemetry.items()
-        if key.startswith(LOG_KEY) and len(w)
-    }
+    # link pushes (scenario operator link_push, upstream of the F/T sensor): peak force per link,
+    # from the log's own description of them (meta "link_pushes": body and telemetry key)
+    pushed = {}
+    for push in log.meta.get("link_pushes", []):
+        w = np.asarray(log.telemetry.get(push["key"], ()), dtype=np.float64)
+        if len(w):
+            pushed[push["body"]] = float(_norm_rows(w[:, :3]).max())
     if pushed:
         out["link_push_force_max"] = pushed
     out["modes"] = mode_statistics(log)
