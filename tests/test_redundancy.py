@@ -188,18 +188,18 @@ def test_bad_parameters_are_refused_by_name(kwargs: dict, name: str) -> None:
 
 @pytest.mark.parametrize("seed", range(5))
 def test_resolve_metric_is_resolve_with_g_and_returns_w_x(seed: int) -> None:
-    """nb_resolve_metric(g = W x0) is nb_resolve(x0) and writes W x; a diagonal W read as
-    diagonal gives the same result as read in full."""
+    """nb_resolve_metric(g = W x0) is nb_resolve(x0) and writes W x, for a full W (D) and a
+    diagonal one (the velocity laws' B_n)."""
     J, D, a, x0 = _random_problem(seed)
     x, wx = np.empty(N), np.empty(N)
-    assert nb_resolve_metric(J, D, False, a, D @ x0, x, wx)
+    assert nb_resolve_metric(J, D, a, D @ x0, x, wx)
     np.testing.assert_allclose(x, _resolve(J, D, a, x0), rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(wx, D @ x, rtol=1e-12, atol=1e-12)
     W = np.diag(np.random.default_rng(seed).uniform(0.5, 20.0, N))
-    xd, xf = np.empty(N), np.empty(N)
-    assert nb_resolve_metric(J, W, True, a, W @ x0, xd, wx)
-    assert nb_resolve_metric(J, W, False, a, W @ x0, xf, wx)
-    np.testing.assert_allclose(xd, xf, rtol=1e-13, atol=1e-13)
+    xd = np.empty(N)
+    assert nb_resolve_metric(J, W, a, W @ x0, xd, wx)
+    np.testing.assert_allclose(xd, _resolve(J, W, a, x0), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(wx, W @ xd, rtol=1e-12, atol=1e-12)
 
 
 def test_resolve_when_the_first_six_columns_are_singular() -> None:
@@ -244,7 +244,7 @@ def test_posture_velocity_is_limited_keeping_its_direction(limit: float | list) 
             assert np.max(np.abs(dq0) / lim) == pytest.approx(1.0, rel=1e-14)
         x = _resolve(J, far["w_vel"], v, dq0)
         np.testing.assert_allclose(J @ x, v, rtol=1e-12, atol=1e-12)
-        xk = np.zeros(N)  # the velocity laws' entry: W = diag(B_n) read as diagonal
+        xk = np.zeros(N)  # the velocity laws' entry: W = diag(B_n)
         assert nb_resolve_velocity(far, J, v, dq0, xk)
         np.testing.assert_allclose(xk, x, rtol=1e-12, atol=1e-12)
     assert limited > 0  # the far-off rest posture did saturate

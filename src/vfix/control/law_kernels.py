@@ -759,7 +759,7 @@ def nb_feedback_torque(
         tau0[i] += tau_adm[i]
         ns.x0[i] = tau0[i]
     Dx = np.empty(n)
-    if not nb_resolve_metric(J_hat, D.reshape((n, n)), False, v, tau0, x, Dx):
+    if not nb_resolve_metric(J_hat, D.reshape((n, n)), v, tau0, x, Dx):
         return STATUS_JHAT_SINGULAR
     for i in range(n):
         s = nle[i]

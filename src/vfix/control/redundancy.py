@@ -395,7 +395,6 @@ def _cholesky(A: np.ndarray, L: np.ndarray, rel_tol: float) -> bool:
 def nb_resolve_metric(
     J_hat: np.ndarray,
     W: np.ndarray,
-    diagonal: bool,
     a: np.ndarray,
     g: np.ndarray,
     x_out: np.ndarray,
@@ -416,7 +415,6 @@ def nb_resolve_metric(
     Args:
         J_hat: Ĵ (m, n), m <= n (the laws: m = 6).
         W: (n, n) symmetric, positive definite on Ĵ's null space.
-        diagonal: W is diagonal (the velocity laws' B_n): only its diagonal is read.
         a: (m,) the task values.
         g: (n,) W x0, the secondary task in the metric's units (τ0 [N m] for W = D).
         x_out: (n,) receives x.
@@ -506,19 +504,15 @@ def nb_resolve_metric(
         pr = int(S[r, op])
         for col in range(c1):
             S[pr, oX + col] = S[r, oY + col]
-    if diagonal:
-        for i in range(n):
-            d = W[i, i]
+    # W [x_s Z] in full also for a diagonal W (the velocity laws' B_n: its zeros add nothing);
+    # a flag for the diagonal case would compile this kernel twice, once per literal value
+    for i in range(n):
+        for col in range(c1):
+            S[i, oWX + col] = 0.0
+        for j in range(n):
+            f = W[i, j]
             for col in range(c1):
-                S[i, oWX + col] = d * S[i, oX + col]
-    else:
-        for i in range(n):
-            for col in range(c1):
-                S[i, oWX + col] = 0.0
-            for j in range(n):
-                f = W[i, j]
-                for col in range(c1):
-                    S[i, oWX + col] += f * S[j, oX + col]
+                S[i, oWX + col] += f * S[j, oX + col]
     if k > 0:
         # (Zᵀ W Z) t = Zᵀ (g − W x_s); H in S[:k, oH:oH + k], its factor in S[:k, oL:oL + k]
         for p in range(k):
@@ -587,7 +581,7 @@ def nb_resolve(
         for j in range(n):
             s += W[i, j] * x0[j]
         g[i] = s
-    return nb_resolve_metric(J_hat, W, False, a, g, x_out, np.empty(n))
+    return nb_resolve_metric(J_hat, W, a, g, x_out, np.empty(n))
 
 
 @njit(cache=True)
@@ -596,7 +590,7 @@ def nb_resolve_velocity(
 ) -> bool:
     """The velocity laws' resolution (29)/(43) for n > 6: q̇ = argmin ½ (q̇ − q̇0)ᵀ B_n
     (q̇ − q̇0) s.t. Ĵ q̇ = a, by :func:`nb_resolve_metric` with W = ``ns.w_vel`` = diag(B_n)
-    (read as diagonal) and g = B_n q̇0. ``ns`` the null-space record, Ĵ (6, n), ``a`` (6,)
+    and g = B_n q̇0. ``ns`` the null-space record, Ĵ (6, n), ``a`` (6,)
     [m/s, rad/s], ``dq0`` (n,) [rad/s] (zeros: the B_n-weighted least-norm solution);
     writes ``out`` (n,) [rad/s]. False where :func:`nb_resolve_metric` is."""
     n = dq0.shape[0]
@@ -604,7 +598,7 @@ def nb_resolve_velocity(
     b = ns.b
     for i in range(n):
         g[i] = b[i] * dq0[i]
-    return nb_resolve_metric(J_hat, ns.w_vel.reshape((n, n)), True, a, g, out, np.empty(n))
+    return nb_resolve_metric(J_hat, ns.w_vel.reshape((n, n)), a, g, out, np.empty(n))
 
 
 def robot_null_space_record(
