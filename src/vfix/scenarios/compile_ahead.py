@@ -1,7 +1,7 @@
 """Compile a first run's kernels in parallel: child processes for the law, a dry loop here.
 
 numba compiles single-threaded, and a fresh install's first ``vfix run`` spends most of its
-time compiling (docs/install.md, "The first run"). On a cold cache
+time compiling (README, "The first run after installing"). On a cold cache
 (:func:`vfix._cache.cache_is_cold`) :func:`vfix.scenarios.run.run_scenario` therefore splits
 the compilation over processes:
 
