@@ -31,7 +31,10 @@ mounted where the paper scenarios mount it for ``--robot vfix7`` (so the same pa
 circle, the same σ_r), next to the Pinocchio floor of the same arm, in the same rounds
 (``--no-arm7`` leaves them out). The last table gives every law's step / floor ratio (the
 dynamic laws over the full-pass floor, the kinematic ones over the kinematics floor) for 6 and
-for 7 joints, and their quotient ``7/6`` (issue 13's target: 1).
+for 7 joints, and their quotient ``7/6`` (issue 13's target: 1). Two more rows split the
+dynamic law's cost by its friction stage (:data:`FRICTION_VARIANTS`): on 7 joints the default
+stage adds two null-space resolutions per sample (q̇_r, and the observer's self-motion
+admittance) that a 6-joint arm, which has no null space, does not make.
 """
 
 from __future__ import annotations
@@ -49,6 +52,7 @@ from vfix.control import (
     AdmittanceController,
     DynamicPFC,
     DynamicSFC,
+    FrictionCompensation,
     KinematicPFC,
     KinematicSFC,
 )
@@ -141,6 +145,16 @@ def _floor_passes(robot: Robot, traj: list) -> tuple:
     return floor_full, floor_kin
 
 
+#: The dynamic law's friction stage in three settings (docs/equations.md, "Friction"), for the
+#: rows that split its cost: the default (feedforward at the reference q̇_r, the observer on),
+#: without the observer (no adapted level; on 7 joints no self-motion admittance), and the
+#: printed law (model friction at the measured q̇ inside n: no q̇_r, no observer).
+FRICTION_VARIANTS = (
+    ("dynamic SFC, no observer", FrictionCompensation(observer_gain=0.0, coulomb_gain=0.0)),
+    ("dynamic SFC, printed friction", FrictionCompensation.paper()),
+)
+
+
 def _arm7_rows(surface: Paraboloid, circle: Circle, w: np.ndarray, total: int) -> list:
     """(law name, step row, floor row) of the four manifold laws on the mounted vfix7."""
     from vfix.scenarios.robots import mounted_description
@@ -164,9 +178,12 @@ def _arm7_rows(surface: Paraboloid, circle: Circle, w: np.ndarray, total: int) -
         ("dynamic PFC (soft/soft)", DynamicPFC, circle, traj_p, full),
         ("kinematic PFC (hard/hard)", KinematicPFC, circle, traj_p, kin),
     ]
+    makers += [(name, DynamicSFC, surface, traj_s, full) for name, _fc in FRICTION_VARIANTS]
+    friction = dict(FRICTION_VARIANTS)
     rows = []
     for name, cls, manifold, traj, floor in makers:
-        ctl = cls(robot, manifold)
+        options = {"friction_compensation": friction[name]} if name in friction else {}
+        ctl = cls(robot, manifold, **options)
         ctl.reset(*traj[0], 0.0)
         step = Row(
             f"{name}, 7 joints", lambda i, c=ctl, st=traj: c.step(st[i][0], st[i][1], w, i * DT)
@@ -222,6 +239,10 @@ def main() -> None:
             traj_p,
         ),
         ("admittance", lambda: AdmittanceController(robot), traj_p),
+    ]
+    makers += [
+        (name, lambda fc=fc: DynamicSFC(robot, surface, friction_compensation=fc), traj_s)
+        for name, fc in FRICTION_VARIANTS
     ]
     laws: list[tuple[Row, Row, Row | None]] = []
     io_rows: list[tuple[str, Row, Row, Row, Row]] = []
