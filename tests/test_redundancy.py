@@ -18,8 +18,11 @@ from vfix.control.redundancy import (
     nb_posture_torque,
     nb_posture_velocity,
     nb_resolve,
+    nb_resolve_factored,
     nb_resolve_metric,
     nb_resolve_velocity,
+    nb_task_factor,
+    nb_task_factor_of,
     null_space_dtype,
     null_space_record,
 )
@@ -200,6 +203,43 @@ def test_resolve_metric_is_resolve_with_g_and_returns_w_x(seed: int) -> None:
     assert nb_resolve_metric(J, W, a, W @ x0, xd, wx)
     np.testing.assert_allclose(xd, _resolve(J, W, a, x0), rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(wx, W @ xd, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("n", [7, 9])
+def test_task_factor_spans_the_null_space_and_is_kept_per_jacobian(n: int) -> None:
+    """nb_task_factor: P Ĵᵀ = L U (checked by multiplying out) and Z (n, n − 6) of full column
+    rank with Ĵ Z = 0; nb_task_factor_of factors a Ĵ once into the record and refactors for any
+    other Ĵ (one changed entry): the resolutions on the record's factorization equal
+    nb_resolve_metric's for both Ĵ."""
+    rng = np.random.default_rng(n)
+    J = rng.normal(size=(6, n))
+    lu, perm, z = np.empty((n, 6)), np.empty(n), np.empty((n, n - 6))
+    assert nb_task_factor(J, lu, perm, z)
+    L = np.tril(lu, -1) + np.eye(n, 6)
+    U = np.triu(lu[:6])
+    np.testing.assert_allclose(L @ U, J.T[perm.astype(int)], atol=1e-12)
+    np.testing.assert_allclose(J @ z, 0.0, atol=1e-12)
+    assert np.linalg.matrix_rank(z) == n - 6
+    rec = null_space_record(NullSpace(), n, np.full(n, -3.0), np.full(n, 3.0), np.zeros(n))[0]
+    assert rec["task_ok"] == 0.0
+    A = rng.normal(size=(n, n))
+    W = A @ A.T + 0.3 * np.eye(n)
+    a, g = rng.normal(size=6), rng.normal(size=n)
+    for J_k in (J, J + np.eye(6, n, 2) * 1e-3):
+        assert nb_task_factor_of(rec, J_k)
+        assert rec["task_ok"] == 1.0 and np.array_equal(rec["task_J"], J_k)
+        lu_k = rec["task_lu"].copy()
+        assert nb_task_factor_of(rec, J_k)  # kept: the same factorization
+        assert np.array_equal(rec["task_lu"], lu_k)
+        x, wx, x_ref, wx_ref = (np.empty(n) for _ in range(4))
+        assert nb_resolve_factored(rec["task_lu"], rec["task_perm"], rec["task_z"], W, a, g, x, wx)
+        assert nb_resolve_metric(J_k, W, a, g, x_ref, wx_ref)
+        assert np.array_equal(x, x_ref) and np.array_equal(wx, wx_ref)
+        np.testing.assert_allclose(J_k @ x, a, atol=1e-10)
+    J_bad = J.copy()
+    J_bad[5] = J_bad[4]  # rank 5: refused, and the record no longer claims a factorization
+    assert not nb_task_factor_of(rec, J_bad)
+    assert rec["task_ok"] == 0.0
 
 
 def test_resolve_when_the_first_six_columns_are_singular() -> None:

@@ -37,8 +37,9 @@ from vfix.control.redundancy import (
     nb_null_admittance,
     nb_posture_torque,
     nb_posture_velocity,
-    nb_resolve_metric,
+    nb_resolve_factored,
     nb_resolve_velocity,
+    nb_task_factor_of,
 )
 from vfix.control.workspace import (
     END_RELEASE,
@@ -730,7 +731,8 @@ def nb_feedback_torque(
 
     For n > 6 joints Ĵ⁻¹ is the dynamically consistent resolution
     (:func:`vfix.control.redundancy.nb_resolve_metric` with W = D, g = τ0, which also returns
-    D q̈ for the command): q̈ = D⁻¹τ0 + D⁻¹Ĵᵀ Λ (v − J̇̂ q̇
+    D q̈ for the command; on the sample's one factorization of Ĵ,
+    :func:`~vfix.control.redundancy.nb_task_factor_of`): q̈ = D⁻¹τ0 + D⁻¹Ĵᵀ Λ (v − J̇̂ q̇
     − Ĵ D⁻¹ τ0), so D q̈ = Ĵᵀ Λ (v − J̇̂ q̇) + N̄ᵀ τ0 with the posture torque τ0 of the
     null-space record ``ns`` at q, q̇ (n,) (:func:`~vfix.control.redundancy.nb_posture_torque`)
     plus the null-space admittance's τ_adm (n,) [N m] = K_n (q_r − q_rest), the posture
@@ -759,7 +761,10 @@ def nb_feedback_torque(
         tau0[i] += tau_adm[i]
         ns.x0[i] = tau0[i]
     Dx = np.empty(n)
-    if not nb_resolve_metric(J_hat, D.reshape((n, n)), v, tau0, x, Dx):
+    if not nb_task_factor_of(ns, J_hat):  # Ĵ factored once for the sample's resolutions
+        return STATUS_JHAT_SINGULAR
+    lu, perm, z = ns.task_lu[:], ns.task_perm[:], ns.task_z[:]
+    if not nb_resolve_factored(lu, perm, z, D.reshape((n, n)), v, tau0, x, Dx):
         return STATUS_JHAT_SINGULAR
     for i in range(n):
         s = nle[i]

@@ -13,6 +13,10 @@ which is the solution of Ĵ x = a closest to the secondary-task value x0 in the 
 x_s of Ĵ x = a and a basis Z (n, n − 6) of Ĵ's null space, then x = x_s + Z t with
 (Zᵀ W Z) t = Zᵀ (W x0 − W x_s): for n = 7 one extra column over the square solve of n = 6 and
 a scalar t, no factorization of W (so W = D needs no solve for x0 = D⁻¹ τ0: W x0 = τ0).
+The factorization of Ĵ (:func:`nb_task_factor`) is made once per sample in the law's
+null-space record (:func:`nb_task_factor_of`) and shared by the sample's resolutions
+(:func:`nb_resolve_factored`): the command's, the friction stage's q̇_r, the self-motion
+admittance's.
 
 * Torque laws (17)/(39): x = q̈, a = v − J̇̂ q̇, W = D(q), x0 = D⁻¹ τ0. Then
   D q̈ = Ĵᵀ Λ a + N̄ᵀ τ0 with Λ = (Ĵ D⁻¹ Ĵᵀ)⁻¹ and the dynamically consistent null-space
@@ -50,8 +54,11 @@ __all__ = [
     "nb_posture_torque",
     "nb_posture_velocity",
     "nb_resolve",
+    "nb_resolve_factored",
     "nb_resolve_metric",
     "nb_resolve_velocity",
+    "nb_task_factor",
+    "nb_task_factor_of",
     "null_space_dtype",
     "null_space_record",
 ]
@@ -189,7 +196,11 @@ def null_space_dtype(n: int) -> np.dtype:
     * ``dq0_max`` (n,) [rad/s]: the limit of the velocity laws' q̇0 (``velocity_limit``);
     * ``active``: 1.0 for n > 6 (the laws resolve the redundancy), 0.0 for n = 6;
     * telemetry of the last sample: ``x0`` (n,) the secondary task before projection (τ0 [N m]
-      or q̇0 [rad/s]), ``e_norm`` ‖q_r − q‖ [rad].
+      or q̇0 [rad/s]), ``e_norm`` ‖q_r − q‖ [rad];
+    * the factorization of the last Ĵ the laws resolved with (:func:`nb_task_factor_of`: one
+      per sample for all the sample's resolutions): ``task_J`` (6, n) that Ĵ, ``task_lu``
+      (n, 6) and ``task_perm`` (n,) its :func:`nb_task_factor`, ``task_z`` (n, max(n − 6, 1))
+      the null-space basis, ``task_ok`` 1.0 if they belong to ``task_J``.
     """
     vec = (n,)
     return np.dtype(
@@ -206,6 +217,11 @@ def null_space_dtype(n: int) -> np.dtype:
             ("active", _F8),
             ("x0", _F8, vec),
             ("e_norm", _F8),
+            ("task_J", _F8, (TASK_DOF, n)),
+            ("task_lu", _F8, (n, TASK_DOF)),
+            ("task_perm", _F8, vec),
+            ("task_z", _F8, (n, max(n - TASK_DOF, 1))),
+            ("task_ok", _F8),
         ]
     )
 
@@ -296,6 +312,7 @@ def null_space_record(
     rec["active"] = 1.0 if n > TASK_DOF else 0.0
     rec["x0"] = 0.0
     rec["e_norm"] = 0.0
+    rec["task_ok"] = 0.0  # no factorization yet
     return rec
 
 
@@ -392,76 +409,46 @@ def _cholesky(A: np.ndarray, L: np.ndarray, rel_tol: float) -> bool:
 
 
 @njit(cache=True)
-def nb_resolve_metric(
-    J_hat: np.ndarray,
-    W: np.ndarray,
-    a: np.ndarray,
-    g: np.ndarray,
-    x_out: np.ndarray,
-    wx_out: np.ndarray,
-) -> bool:
-    """The redundancy resolution with the secondary task given as g = W x0: x = argmin
-    ½ xᵀ W x − gᵀ x s.t. Ĵ x = a, i.e. x = x0 + W⁻¹ Ĵᵀ (Ĵ W⁻¹ Ĵᵀ)⁻¹ (a − Ĵ x0) (module
-    docstring), and W x.
+def nb_task_factor(J_hat: np.ndarray, lu: np.ndarray, perm: np.ndarray, z: np.ndarray) -> bool:
+    """The part of the null-space method (:func:`nb_resolve_metric`) that depends on Ĵ only.
 
-    The null-space method: Ĵᵀ = Pᵀ L U by Gaussian elimination with partial (row) pivoting
-    (L (n, m) unit lower triangular, U (m, m) upper, P the row permutation), so that with
-    y = P x the task reads Uᵀ (L₁ᵀ y₁ + L₂ᵀ y₂) = a (L₁ the first m rows of L). Its solution
-    with y₂ = 0 is x_s, the columns y₂ = e_f, y₁ = −L₁⁻ᵀ L₂ᵀ e_f span the null space (Z (n, k),
-    k = n − m, entries of L bounded by 1), and x = x_s + Z t with (Zᵀ W Z) t = Zᵀ (g − W x_s)
-    (Cholesky, k × k). With W = D, g = τ0 this is the dynamically consistent resolution of
-    the torque laws (17)/(39) without a solve for D⁻¹ τ0, and W x = D q̈ their command term.
+    Ĵᵀ = Pᵀ L U by Gaussian elimination with partial (row) pivoting (L (n, m) unit lower
+    triangular, U (m, m) upper, P the row permutation), and the basis Z (n, k), k = n − m, of
+    Ĵ's null space whose columns in permuted rows are y₂ = e_f, y₁ = −L₁⁻ᵀ L₂ᵀ e_f (L₁ the
+    first m rows of L; entries of L bounded by 1).
 
     Args:
-        J_hat: Ĵ (m, n), m <= n (the laws: m = 6).
-        W: (n, n) symmetric, positive definite on Ĵ's null space.
-        a: (m,) the task values.
-        g: (n,) W x0, the secondary task in the metric's units (τ0 [N m] for W = D).
-        x_out: (n,) receives x.
-        wx_out: (n,) receives W x.
+        J_hat: Ĵ (m, n), m = 6 <= n.
+        lu: (n, m) receives P Ĵᵀ factored: U in its upper triangle (rows < m), the
+            multipliers of L below the diagonal.
+        perm: (n,) receives P as row indices (floats): row r of ``lu`` is row perm[r] of Ĵᵀ.
+        z: (n, >= k) receives Z in its first k columns (original row order).
 
     Returns:
-        False (outputs unspecified) if Ĵ is rank deficient (a pivot of the elimination of Ĵᵀ
-        not above 1e-13 of Ĵ's largest |entry|, the criterion of the square solve
-        :func:`vfix.geometry.primitives.nb_solve` of n = 6), or Zᵀ W Z is not positive
-        definite (a Cholesky pivot not above 1e-15 of its largest diagonal entry), or an
-        entry is not finite; else True.
+        False (outputs unspecified) if Ĵ is rank deficient: a pivot not above 1e-13 of Ĵ's
+        largest |entry| (the criterion of the square solve
+        :func:`vfix.geometry.primitives.nb_solve` of n = 6), or an entry is not finite.
     """
     m = TASK_DOF  # a compile-time constant: the loops over the task rows unroll
     n = J_hat.shape[1]
     k = n - m
     if J_hat.shape[0] != m or k < 0:
         return False
-    c1 = k + 1  # columns of the solution block: x_s and the k null-space vectors
-    # One scratch allocation S (n, ·), its blocks of columns (read by index: views of a
-    # buffer cost as much as allocations here): T = P Ĵᵀ (n, m) factored in place; Y (n, k + 1)
-    # the solution block in permuted rows, X = Pᵀ Y, WX = W X; w (m) = U⁻ᵀ a; H = Zᵀ W Z
-    # (k, k) and its Cholesky factor; t (k); the row permutation P (as floats).
-    oY = m
-    oX = oY + c1
-    oWX = oX + c1
-    ow = oWX + c1
-    oH = ow + 1
-    oL = oH + k
-    ot = oL + k
-    op = ot + 1
-    S = np.empty((n, op + 1))
     scale = 0.0
     for j in range(n):
-        S[j, op] = j
+        perm[j] = j
         for i in range(m):
             v = J_hat[i, j]
-            S[j, i] = v
+            lu[j, i] = v
             scale = max(scale, abs(v))
     if not (scale > 0.0 and math.isfinite(scale)):
         return False
     tol = 1e-13 * scale
-    # P Ĵᵀ = L U: U in T's upper triangle (rows < m), the multipliers of L below the diagonal
     for c in range(m):
         piv = c
-        best = abs(S[c, c])
+        best = abs(lu[c, c])
         for r in range(c + 1, n):
-            v = abs(S[r, c])
+            v = abs(lu[r, c])
             if v > best:
                 best = v
                 piv = r
@@ -469,41 +456,120 @@ def nb_resolve_metric(
             return False
         if piv != c:
             for j in range(m):
-                v = S[c, j]
-                S[c, j] = S[piv, j]
-                S[piv, j] = v
-            v = S[c, op]
-            S[c, op] = S[piv, op]
-            S[piv, op] = v
-        inv = 1.0 / S[c, c]
+                v = lu[c, j]
+                lu[c, j] = lu[piv, j]
+                lu[piv, j] = v
+            v = perm[c]
+            perm[c] = perm[piv]
+            perm[piv] = v
+        inv = 1.0 / lu[c, c]
         for r in range(c + 1, n):
-            f = S[r, c] * inv
-            S[r, c] = f
+            f = lu[r, c] * inv
+            lu[r, c] = f
             if f != 0.0:
                 for j in range(c + 1, m):
-                    S[r, j] -= f * S[c, j]
-    # Uᵀ w = a (forward substitution), then L₁ᵀ y₁ = w − L₂ᵀ y₂ for y₂ = 0 (column 0, x_s)
-    # and y₂ = e_f (column 1 + f, the null-space vectors; Uᵀ L₁ᵀ y₁ = −Uᵀ L₂ᵀ e_f)
+                    lu[r, j] -= f * lu[c, j]
+    # column f of Z in permuted rows y: y₂ = e_f, then L₁ᵀ y₁ = −L₂ᵀ e_f (back substitution);
+    # scattered to the original rows by P
+    y = np.empty(n)
+    for f in range(k):
+        for r in range(m, n):
+            y[r] = 1.0 if r - m == f else 0.0
+        for i in range(m - 1, -1, -1):
+            v = -lu[m + f, i]
+            for j in range(i + 1, m):
+                v -= lu[j, i] * y[j]
+            y[i] = v
+        for r in range(n):
+            z[int(perm[r]), f] = y[r]
+    return True
+
+
+@njit(cache=True)
+def nb_task_factor_of(ns: Any, J_hat: np.ndarray) -> bool:
+    """:func:`nb_task_factor` of Ĵ (6, n) in the null-space record ``ns`` (its ``task_*``
+    fields, :func:`null_space_dtype`), computed only if ``ns`` does not hold Ĵ's already: the
+    resolutions of one sample (the command's, the friction stage's q̇_r and the self-motion
+    admittance's) share one factorization. The record remembers the Ĵ it factored, entry by
+    entry, so a factorization is never used for another Ĵ. False if Ĵ is rank deficient."""
+    n = J_hat.shape[1]
+    TJ = ns.task_J
+    same = ns.task_ok == 1.0
+    if same:
+        for i in range(TASK_DOF):
+            for j in range(n):
+                if TJ[i, j] != J_hat[i, j]:
+                    same = False
+    if same:
+        return True
+    ns.task_ok = 0.0
+    if not nb_task_factor(J_hat, ns.task_lu[:], ns.task_perm[:], ns.task_z[:]):
+        return False
+    for i in range(TASK_DOF):
+        for j in range(n):
+            TJ[i, j] = J_hat[i, j]
+    ns.task_ok = 1.0
+    return True
+
+
+@njit(cache=True)
+def nb_resolve_factored(
+    lu: np.ndarray,
+    perm: np.ndarray,
+    z: np.ndarray,
+    W: np.ndarray,
+    a: np.ndarray,
+    g: np.ndarray,
+    x_out: np.ndarray,
+    wx_out: np.ndarray,
+) -> bool:
+    """:func:`nb_resolve_metric` on Ĵ's factorization (``lu``, ``perm``, ``z`` of
+    :func:`nb_task_factor`): the solution x_s of Ĵ x = a with y₂ = 0, i.e. Uᵀ w = a and
+    L₁ᵀ y₁ = w, then x = x_s + Z t with (Zᵀ W Z) t = Zᵀ (g − W x_s) (Cholesky, k × k).
+
+    Args:
+        lu, perm, z: the factorization of Ĵ (6, n).
+        W: (n, n) symmetric, positive definite on Ĵ's null space.
+        a: (6,) the task values.
+        g: (n,) W x0.
+        x_out: (n,) receives x; wx_out: (n,) receives W x.
+
+    Returns:
+        False (outputs unspecified) if Zᵀ W Z is not positive definite (a Cholesky pivot not
+        above 1e-15 of its largest diagonal entry) or an entry is not finite; else True.
+    """
+    m = TASK_DOF
+    n = lu.shape[0]
+    k = n - m
+    c1 = k + 1  # columns of the solution block: x_s and the k null-space vectors
+    # One scratch allocation S (n, ·), its blocks of columns (read by index: views of a
+    # buffer cost as much as allocations here): X = [x_s Z] (n, k + 1), WX = W X, y (n) x_s in
+    # permuted rows; H = Zᵀ W Z (k, k) and its Cholesky factor; t (k)
+    oX = 0
+    oWX = oX + c1
+    oy = oWX + c1
+    oH = oy + 1
+    oL = oH + k
+    ot = oL + k
+    S = np.empty((n, ot + 1))
+    # Uᵀ w = a (forward substitution, w in y₁'s rows), then L₁ᵀ y₁ = w (y₂ = 0)
     for i in range(m):
         v = a[i]
         for j in range(i):
-            v -= S[j, i] * S[j, ow]
-        S[i, ow] = v / S[i, i]
+            v -= lu[j, i] * S[j, oy]
+        S[i, oy] = v / lu[i, i]
     for r in range(m, n):
-        for col in range(c1):
-            S[r, oY + col] = 1.0 if col == r - m + 1 else 0.0
+        S[r, oy] = 0.0
     for i in range(m - 1, -1, -1):
-        S[i, oY] = S[i, ow]
-        for col in range(1, c1):
-            S[i, oY + col] = -S[m + col - 1, i]
+        v = S[i, oy]
         for j in range(i + 1, m):
-            f = S[j, i]
-            for col in range(c1):
-                S[i, oY + col] -= f * S[j, oY + col]
+            v -= lu[j, i] * S[j, oy]
+        S[i, oy] = v
     for r in range(n):
-        pr = int(S[r, op])
-        for col in range(c1):
-            S[pr, oX + col] = S[r, oY + col]
+        pr = int(perm[r])
+        S[pr, oX] = S[r, oy]
+        for f in range(k):
+            S[pr, oX + 1 + f] = z[pr, f]
     # W [x_s Z] in full also for a diagonal W (the velocity laws' B_n: its zeros add nothing);
     # a flag for the diagonal case would compile this kernel twice, once per literal value
     for i in range(n):
@@ -553,6 +619,49 @@ def nb_resolve_metric(
 
 
 @njit(cache=True)
+def nb_resolve_metric(
+    J_hat: np.ndarray,
+    W: np.ndarray,
+    a: np.ndarray,
+    g: np.ndarray,
+    x_out: np.ndarray,
+    wx_out: np.ndarray,
+) -> bool:
+    """The redundancy resolution with the secondary task given as g = W x0: x = argmin
+    ½ xᵀ W x − gᵀ x s.t. Ĵ x = a, i.e. x = x0 + W⁻¹ Ĵᵀ (Ĵ W⁻¹ Ĵᵀ)⁻¹ (a − Ĵ x0) (module
+    docstring), and W x.
+
+    The null-space method: Ĵᵀ = Pᵀ L U by Gaussian elimination with partial (row) pivoting
+    and the null-space basis Z (n, k), k = n − m (:func:`nb_task_factor`), then the solution
+    x_s of the task with y₂ = 0 and x = x_s + Z t with (Zᵀ W Z) t = Zᵀ (g − W x_s)
+    (:func:`nb_resolve_factored`). With W = D, g = τ0 this is the dynamically consistent
+    resolution of the torque laws (17)/(39) without a solve for D⁻¹ τ0, and W x = D q̈ their
+    command term. The laws factor Ĵ once per sample in their null-space record
+    (:func:`nb_task_factor_of`) and call :func:`nb_resolve_factored` directly.
+
+    Args:
+        J_hat: Ĵ (m, n), m <= n (the laws: m = 6).
+        W: (n, n) symmetric, positive definite on Ĵ's null space.
+        a: (m,) the task values.
+        g: (n,) W x0, the secondary task in the metric's units (τ0 [N m] for W = D).
+        x_out: (n,) receives x.
+        wx_out: (n,) receives W x.
+
+    Returns:
+        False (outputs unspecified) if Ĵ is rank deficient (:func:`nb_task_factor`), or
+        Zᵀ W Z is not positive definite, or an entry is not finite
+        (:func:`nb_resolve_factored`); else True.
+    """
+    n = J_hat.shape[1]
+    lu = np.empty((n, TASK_DOF))
+    perm = np.empty(n)
+    z = np.empty((n, max(n - TASK_DOF, 1)))
+    if not nb_task_factor(J_hat, lu, perm, z):
+        return False
+    return nb_resolve_factored(lu, perm, z, W, a, g, x_out, wx_out)
+
+
+@njit(cache=True)
 def nb_resolve(
     J_hat: np.ndarray, W: np.ndarray, a: np.ndarray, x0: np.ndarray, x_out: np.ndarray
 ) -> bool:
@@ -592,13 +701,19 @@ def nb_resolve_velocity(
     (q̇ − q̇0) s.t. Ĵ q̇ = a, by :func:`nb_resolve_metric` with W = ``ns.w_vel`` = diag(B_n)
     and g = B_n q̇0. ``ns`` the null-space record, Ĵ (6, n), ``a`` (6,)
     [m/s, rad/s], ``dq0`` (n,) [rad/s] (zeros: the B_n-weighted least-norm solution);
-    writes ``out`` (n,) [rad/s]. False where :func:`nb_resolve_metric` is."""
+    writes ``out`` (n,) [rad/s]. False where :func:`nb_resolve_metric` is. Ĵ is factored
+    once per Ĵ in ``ns`` (:func:`nb_task_factor_of`)."""
     n = dq0.shape[0]
     g = np.empty(n)
     b = ns.b
     for i in range(n):
         g[i] = b[i] * dq0[i]
-    return nb_resolve_metric(J_hat, ns.w_vel.reshape((n, n)), a, g, out, np.empty(n))
+    if not nb_task_factor_of(ns, J_hat):
+        return False
+    W = ns.w_vel.reshape((n, n))
+    return nb_resolve_factored(
+        ns.task_lu[:], ns.task_perm[:], ns.task_z[:], W, a, g, out, np.empty(n)
+    )
 
 
 def robot_null_space_record(
@@ -656,7 +771,12 @@ def nb_null_admittance(
     """
     n = tau_ext.shape[0]
     y = np.empty(n)
-    if not nb_resolve(J_hat, np.eye(n), np.zeros(TASK_DOF), tau_ext, y):
+    # y = (I − Ĵ⁺ Ĵ) τ_ext: the resolution with W = I, a = 0, x0 = τ_ext (g = W x0 = τ_ext) on
+    # the sample's factorization of Ĵ (nb_task_factor_of: the command's resolution made it)
+    if not nb_task_factor_of(ns, J_hat):
+        return
+    lu, perm, z = ns.task_lu[:], ns.task_perm[:], ns.task_z[:]
+    if not nb_resolve_factored(lu, perm, z, np.eye(n), np.zeros(TASK_DOF), tau_ext, y, np.empty(n)):
         return
     y2 = 0.0
     h = 0.0
