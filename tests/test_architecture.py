@@ -250,8 +250,11 @@ def test_third_party_engines_are_imported_in_one_package_only(library, home):
             assert not any(n.split(".")[0] == library for n in names), path
 
 
-MACHINE_PATHS = re.compile(r"(/work/|/home/\w|/root/|/Users/\w|[A-Z]:\\\\Users|venv/bin/python)")
-"""Absolute paths of a developer's machine (a relative ``.venv/bin/activate`` is fine)."""
+MACHINE_PATHS = re.compile(
+    r"(/work/|/tmp/|/home/\w|/root/|/Users/\w|[A-Z]:\\\\Users|venv/bin/python)"
+)
+"""Absolute paths of a developer's machine, its scratch directory included (a relative
+``.venv/bin/activate`` is fine)."""
 
 
 def test_no_doc_docstring_or_example_names_a_path_of_a_developers_machine():

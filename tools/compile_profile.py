@@ -2,9 +2,9 @@
 
 Usage::
 
-    VFIX_COMPILE_LOG=/tmp/first.jsonl NUMBA_CACHE_DIR=$(mktemp -d) \\
+    VFIX_COMPILE_LOG=first-run.jsonl NUMBA_CACHE_DIR=$(mktemp -d) \\
         vfix run table1-static-hard-surface-dynamic --quiet
-    python tools/compile_profile.py /tmp/first.jsonl [--top 25]
+    python tools/compile_profile.py first-run.jsonl [--top 25]
 
 Prints the entries (compilations started from Python, in order, with the seconds of all they
 compiled), the functions with the most own seconds (typing, lowering and LLVM of the function
