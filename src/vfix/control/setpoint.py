@@ -33,7 +33,7 @@ from vfix.control.orientation import CompliantOrientation
 from vfix.control.redundancy import (
     NullSpace,
     nb_posture_velocity,
-    nb_resolve,
+    nb_resolve_velocity,
     null_space_dtype,
     robot_null_space_record,
 )
@@ -72,7 +72,8 @@ def _setpoint_kernel(
     :mod:`vfix.geometry.primitives`; for n > 6 (``ns.active``, the null-space record of
     :mod:`vfix.control.redundancy`) q̇_ref = J⁺ v + (I − J⁺J) q̇0 with the posture velocity
     q̇0 (:func:`~vfix.control.redundancy.nb_posture_velocity`,
-    :func:`~vfix.control.redundancy.nb_resolve` with W = ``ns.w_vel``)."""
+    :func:`~vfix.control.redundancy.nb_resolve_velocity`, the velocity laws' resolution with
+    W = B_n)."""
     n = q.shape[0]
     Rp = t_mat(R_p)
     phi = t_euler(t_mtm(Rp, t_mat(R_e)))  # φ_ep = ZYX(R_pᵀ R_e)
@@ -84,7 +85,7 @@ def _setpoint_kernel(
     if ns.active != 0.0:
         dq0 = np.empty(n)
         nb_posture_velocity(ns, q, dq0)
-        if not nb_resolve(J, ns.w_vel.reshape((n, n)), v, dq0, out[:n]):
+        if not nb_resolve_velocity(ns, J, v, dq0, out[:n]):
             return False
     elif not nb_solve(J, v, out[:6]):
         return False
